@@ -1,0 +1,130 @@
+"""`coart` — the headless command line (DESIGN §5) and the GUI launcher.
+
+Qt-free: the GUI is imported lazily, only when no subcommand is given. Every bad input is one
+line on stderr and a non-zero exit; tracebacks are for bugs.
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+
+from model.errors import CoartError
+
+EXIT_BAD_INPUT = 2
+SUBCOMMANDS = ("new", "train", "analyze", "populate", "render", "bench")
+
+
+def has_display() -> bool:
+    if os.environ.get("QT_QPA_PLATFORM", "").startswith(("offscreen", "minimal", "vnc")):
+        return True
+    if sys.platform.startswith("linux"):
+        return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+    return True
+
+
+NO_DISPLAY_MESSAGE = (
+    "coart: no display found (DISPLAY/WAYLAND_DISPLAY unset), so the studio window cannot open.\n"
+    "  Headless, try:  coart bench            (timings on the demo session)\n"
+    "                  coart new P.coart --video V.mp4 --labels labels.json; coart train P.coart;\n"
+    "                  coart analyze P.coart V.mp4 --out states.csv; coart render ...\n"
+    "                  make test             (the whole suite, offscreen)\n"
+    "  Or run it under a virtual screen: xvfb-run make demo")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="coart", description="CoArt Studio")
+    sub = p.add_subparsers(dest="command")
+
+    s = sub.add_parser("new", help="create a project from a calibration video")
+    s.add_argument("project")
+    s.add_argument("--video", required=True)
+    s.add_argument("--labels")
+    s.add_argument("--regions")
+    s.add_argument("--link-video", action="store_true", help="reference the video instead of copying it")
+    s.add_argument("--force", action="store_true", help="replace an existing project folder")
+
+    s = sub.add_parser("train", help="train every CR of a project")
+    s.add_argument("project")
+    s.add_argument("--method", choices=("ica", "pca", "pixels"), default="ica")
+    s.add_argument("--region", action="append", help="train only this CR (repeatable)")
+
+    s = sub.add_parser("analyze", help="analyse a video into a states CSV")
+    s.add_argument("project")
+    s.add_argument("video")
+    s.add_argument("--out", required=True)
+
+    s = sub.add_parser("populate", help="build a character from the actor's calibration video")
+    s.add_argument("project")
+    s.add_argument("--character", required=True)
+
+    s = sub.add_parser("render", help="render a performance with a character")
+    s.add_argument("project")
+    s.add_argument("video", nargs="?")
+    s.add_argument("--character", required=True)
+    s.add_argument("--out", required=True)
+    s.add_argument("--states", help="render this states CSV instead of analysing a video")
+    s.add_argument("--side-by-side", action="store_true")
+    s.add_argument("--fps", type=float)
+
+    s = sub.add_parser("bench", help="per-stage timings on the demo session")
+    s.add_argument("--json", action="store_true")
+    s.add_argument("--frames", type=int, default=400)
+
+    p.add_argument("--demo", action="store_true", help="open the GUI on the bundled demo")
+    p.add_argument("--page", help="open on this page (capture, regions, labels, train, character, perform)")
+    p.add_argument("--screenshot", help="render the window offscreen to this PNG and exit")
+    return p
+
+
+def _progress_printer(label: str):
+    last = [-1]
+
+    def progress(frac: float, text: str = "") -> None:
+        pct = int(frac * 100)
+        if pct != last[0] and (pct % 5 == 0 or pct == 100):
+            last[0] = pct
+            print(f"\r{label}: {pct:3d}% {text[:50]:<50}", end="", file=sys.stderr, flush=True)
+            if pct >= 100:
+                print(file=sys.stderr)
+    return progress
+
+
+def run_command(args) -> int:
+    from app import cli_commands
+    handler = getattr(cli_commands, f"cmd_{args.command}")
+    return handler(args, _progress_printer) or 0
+
+
+def run_gui(args, argv_rest: list[str]) -> int:
+    if not has_display() and not args.screenshot:
+        print(NO_DISPLAY_MESSAGE, file=sys.stderr)
+        return 1
+    from app.main import run_gui as _run_gui  # Qt only from here on
+    return _run_gui(project=getattr(args, "gui_project", None), demo=args.demo, page=args.page,
+                    screenshot=args.screenshot)
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    parser = build_parser()
+    # `coart [PROJECT]` opens the GUI: a first positional that is not a subcommand is a project.
+    gui_project = None
+    if argv and not argv[0].startswith("-") and argv[0] not in SUBCOMMANDS:
+        gui_project = argv.pop(0)
+    args = parser.parse_args(argv)
+    args.gui_project = gui_project
+    try:
+        if args.command:
+            return run_command(args)
+        return run_gui(args, argv)
+    except CoartError as err:
+        print(f"coart: error: {err}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except KeyboardInterrupt:
+        print("coart: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())
