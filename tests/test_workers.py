@@ -1,0 +1,116 @@
+"""Background workers: the GUI thread keeps answering while a long model function runs, Cancel
+stops it and is reported as cancelled, errors arrive as errors."""
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pytest
+from PySide6.QtCore import QElapsedTimer, Qt, QTimer
+from PySide6.QtWidgets import QPushButton
+
+from app.workers import ProgressDialog, Worker, run_with_progress
+from model.errors import CancelledError, TrainingError
+
+pytestmark = pytest.mark.gui
+
+
+def long_numeric_job(seconds: float, *, progress=None, cancel=None) -> float:
+    """Stands in for a model function: numpy work in small steps, reporting and checking cancel
+    between steps, as the engine's long functions do."""
+    rng = np.random.default_rng(0)
+    a = rng.standard_normal((120, 120))
+    total = 0.0
+    t0 = time.monotonic()
+    while (elapsed := time.monotonic() - t0) < seconds:
+        if cancel and cancel():
+            raise CancelledError("long_numeric_job cancelled")
+        total += float(np.linalg.svd(a, compute_uv=False)[0])
+        if progress:
+            progress(min(elapsed / seconds, 1.0), f"step {elapsed:.2f} s")
+    if progress:
+        progress(1.0, "done")
+    return total
+
+
+def failing_job(*, progress=None, cancel=None):
+    raise TrainingError("CR5: no positive frames")
+
+
+class TickGapMeter:
+    """A 10 ms QTimer on the GUI thread; records the largest gap between its ticks."""
+
+    def __init__(self):
+        self.timer = QTimer()
+        self.timer.setInterval(10)
+        self.clock = QElapsedTimer()
+        self.ticks = 0
+        self.max_gap_ms = 0
+        self.timer.timeout.connect(self._tick)
+
+    def start(self):
+        self.clock.start()
+        self.timer.start()
+
+    def _tick(self):
+        self.max_gap_ms = max(self.max_gap_ms, self.clock.restart())
+        self.ticks += 1
+
+    def stop(self):
+        self.timer.stop()
+
+
+def test_event_loop_keeps_answering_while_worker_runs(qtbot):
+    meter = TickGapMeter()
+    worker = Worker(long_numeric_job, 0.8)
+    progress_seen = []
+    worker.signals.progress.connect(lambda f, t: progress_seen.append(f))
+    with qtbot.waitSignal(worker.signals.returned, timeout=10_000) as returned:
+        meter.start()
+        worker.start()
+    meter.stop()
+    assert returned.args[0] > 0
+    assert meter.ticks >= 30, f"only {meter.ticks} ticks in 0.8 s"
+    assert meter.max_gap_ms <= 100, f"event loop stalled {meter.max_gap_ms} ms"
+    assert progress_seen and progress_seen[-1] == 1.0
+    # throttled: a handful of updates, not one per step
+    assert len(progress_seen) < 0.8 / 0.03 + 5
+
+
+def test_cancel_stops_the_worker_and_reports_cancelled_not_error(qtbot):
+    worker = Worker(long_numeric_job, 30.0)
+    errors, returns = [], []
+    worker.signals.errored.connect(errors.append)
+    worker.signals.returned.connect(returns.append)
+    started = QElapsedTimer()
+    with qtbot.waitSignal(worker.signals.started, timeout=5000):
+        worker.start()
+    started.start()
+    with qtbot.waitSignals([worker.signals.cancelled, worker.signals.finished], timeout=5000):
+        QTimer.singleShot(100, worker.cancel)
+    assert started.elapsed() < 2000
+    assert not errors and not returns
+
+
+def test_model_error_is_reported_through_errored(qtbot):
+    worker = Worker(failing_job)
+    with qtbot.waitSignal(worker.signals.errored, timeout=5000) as errored:
+        worker.start()
+    assert isinstance(errored.args[0], TrainingError)
+    assert "CR5" in str(errored.args[0])
+
+
+def test_progress_dialog_cancel_button_cancels_the_worker(qtbot):
+    meter = TickGapMeter()
+    worker = Worker(long_numeric_job, 30.0)
+    dialog = run_with_progress(worker, "Training")
+    qtbot.addWidget(dialog)
+    meter.start()
+    qtbot.waitUntil(lambda: dialog.isVisible() and dialog.value() > 0, timeout=5000)
+    assert isinstance(dialog, ProgressDialog)
+    with qtbot.waitSignal(worker.signals.cancelled, timeout=5000):
+        qtbot.mouseClick(dialog.findChild(QPushButton), Qt.MouseButton.LeftButton)
+    qtbot.waitUntil(lambda: not dialog.isVisible(), timeout=2000)
+    meter.stop()
+    assert worker.cancel_requested
+    assert meter.max_gap_ms <= 100, f"event loop stalled {meter.max_gap_ms} ms"
