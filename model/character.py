@@ -1,0 +1,416 @@
+"""Character databases: a neutral drawing plus one RGBA sample per CR state (DESIGN §1 step 5).
+
+A character is a folder an artist can open in Krita:
+
+    NAME/
+      character.json      manifest (format "coart-character", format_version, name, template,
+                          levels, neutral, rects, samples)
+      neutral.png         the neutral drawing, RGB or RGBA, any size
+      samples/<region>_<muscle name>_<level>.png   RGBA, the size of the region's rectangle
+                          (a sample painted on the whole canvas is accepted and cut to the rect)
+
+A CR state is (region, muscle id, level) with level k in 1..L covering intensities
+((k-1)/L, k/L]. Characters are actor-independent: one made for a template's regions and muscles
+plays any performance analysed with that template.
+"""
+from __future__ import annotations
+
+import io
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from PIL import Image
+
+from model.catalogue import MUSCLES, N_MUSCLES
+from model.errors import CharacterError
+from model.fileio import atomic_write_bytes, atomic_write_json
+
+FORMAT = "coart-character"
+FORMAT_VERSION = 1
+MANIFEST = "character.json"
+NEUTRAL_FILE = "neutral.png"
+SAMPLES_DIR = "samples"
+DEFAULT_LEVELS = 4
+BUNDLED_DIR = Path(__file__).resolve().parent.parent / "characters"
+
+State = tuple[str, int, int]          # (region name, muscle id, level 1..L)
+Rect = tuple[int, int, int, int]      # (x, y, w, h) in the character's own pixels
+
+
+@dataclass(frozen=True)
+class CharacterRegion:
+    name: str
+    muscles: tuple[int, ...]
+
+
+def level_of(intensity: float, levels: int) -> int:
+    """Level k in 1..levels with intensity in ((k-1)/L, k/L]; 0 for a neutral (zero) intensity."""
+    if intensity <= 0.0:
+        return 0
+    return min(levels, max(1, math.ceil(intensity * levels - 1e-9)))
+
+
+def level_centre(level: int, levels: int) -> float:
+    return (level - 0.5) / levels
+
+
+def sample_filename(region: str, muscle: int, level: int) -> str:
+    return f"{region}_{MUSCLES[muscle].name}_{level}.png"
+
+
+def to_rgba(img: np.ndarray, what: str) -> np.ndarray:
+    """uint8 (H, W), (H, W, 3) or (H, W, 4) -> contiguous RGBA uint8; CharacterError otherwise."""
+    a = np.asarray(img)
+    if a.dtype != np.uint8:
+        raise CharacterError(f"{what}: image must be uint8, got {a.dtype}")
+    if a.ndim == 2:
+        a = np.repeat(a[:, :, None], 3, axis=2)
+    if a.ndim != 3 or a.shape[2] not in (3, 4) or a.shape[0] < 1 or a.shape[1] < 1:
+        raise CharacterError(f"{what}: expected an (H, W), (H, W, 3) or (H, W, 4) image, got {a.shape}")
+    if a.shape[2] == 3:
+        a = np.concatenate([a, np.full(a.shape[:2] + (1,), 255, np.uint8)], axis=2)
+    return np.ascontiguousarray(a)
+
+
+def read_png_rgba(path: Path) -> np.ndarray:
+    try:
+        with Image.open(path) as im:
+            im.load()
+            return np.asarray(im.convert("RGBA"), dtype=np.uint8).copy()
+    except FileNotFoundError:
+        raise CharacterError(f"{path}: file missing") from None
+    except (OSError, ValueError, SyntaxError) as err:
+        raise CharacterError(f"{path}: not a readable PNG ({err})") from None
+
+
+def png_bytes(rgba: np.ndarray) -> bytes:
+    buf = io.BytesIO()
+    Image.fromarray(rgba, "RGBA").save(buf, format="PNG", optimize=True)
+    return buf.getvalue()
+
+
+@dataclass
+class Character:
+    name: str
+    regions: list[CharacterRegion]
+    neutral: np.ndarray                      # RGBA uint8 (H, W, 4)
+    rects: dict[str, Rect]
+    levels: int = DEFAULT_LEVELS
+    samples: dict[State, np.ndarray] = field(default_factory=dict)   # RGBA, rect-sized
+    path: Path | None = None
+    problems: list[str] = field(default_factory=list)   # damaged samples flagged at load
+    revision: int = 0                        # bumped by every edit; compositors rebuild on change
+
+    # ---- construction ------------------------------------------------------------------
+    @classmethod
+    def new(cls, name: str, template, neutral: np.ndarray, rects: dict[str, Rect] | None = None,
+            levels: int = DEFAULT_LEVELS) -> "Character":
+        """An empty character for `template` (a model.regions.Template or anything with .regions
+        of objects with .name/.muscles). Without rects, each CR's rectangle is the template
+        polygon's bounding box scaled from the template frame to the neutral drawing."""
+        neutral = to_rgba(neutral, f"character {name!r}: neutral drawing")
+        regions = [CharacterRegion(r.name, tuple(int(m) for m in r.muscles)) for r in template.regions]
+        if rects is None:
+            rects = scaled_template_rects(template, neutral.shape[1], neutral.shape[0])
+        ch = cls(name=name, regions=regions, neutral=neutral, rects=dict(rects), levels=levels)
+        ch.validate_layout()
+        return ch
+
+    def validate_layout(self) -> None:
+        where = f"character {self.name!r}"
+        if not isinstance(self.levels, int) or self.levels < 1:
+            raise CharacterError(f"{where}: levels must be a positive integer, got {self.levels!r}")
+        seen: set[str] = set()
+        h, w = self.neutral.shape[:2]
+        for r in self.regions:
+            if r.name in seen:
+                raise CharacterError(f"{where}: region {r.name!r} listed twice")
+            seen.add(r.name)
+            if not r.muscles or any(not 0 <= m < N_MUSCLES for m in r.muscles):
+                raise CharacterError(f"{where}: region {r.name!r} has unknown muscles {list(r.muscles)}")
+            if r.name not in self.rects:
+                raise CharacterError(f"{where}: region {r.name!r} has no placement rectangle")
+            x, y, rw, rh = self.rects[r.name]
+            if rw < 1 or rh < 1 or x < 0 or y < 0 or x + rw > w or y + rh > h:
+                raise CharacterError(f"{where}: rectangle of region {r.name!r} {list(self.rects[r.name])} "
+                                     f"lies outside the {w}x{h} neutral drawing")
+        extra = set(self.rects) - seen
+        if extra:
+            raise CharacterError(f"{where}: rectangles for unknown regions {sorted(extra)}")
+
+    # ---- queries -----------------------------------------------------------------------
+    @property
+    def size(self) -> tuple[int, int]:
+        """(width, height) of the neutral drawing."""
+        return self.neutral.shape[1], self.neutral.shape[0]
+
+    def region(self, name: str) -> CharacterRegion:
+        for r in self.regions:
+            if r.name == name:
+                return r
+        raise CharacterError(f"character {self.name!r} has no region {name!r}")
+
+    def states(self, region: str | None = None) -> list[State]:
+        """Every CR state (filled or not), region by region, muscle by muscle, level by level."""
+        regions = self.regions if region is None else [self.region(region)]
+        return [(r.name, m, k) for r in regions for m in r.muscles for k in range(1, self.levels + 1)]
+
+    def has_sample(self, region: str, muscle: int, level: int) -> bool:
+        return (region, muscle, level) in self.samples
+
+    def fill_count(self, region: str) -> tuple[int, int]:
+        """(filled, total) states of one CR."""
+        states = self.states(region)
+        return sum(s in self.samples for s in states), len(states)
+
+    def fits(self, template) -> list[str]:
+        """Problems that stop this character playing performances analysed with `template`."""
+        mine = {r.name: set(r.muscles) for r in self.regions}
+        problems = []
+        for r in template.regions:
+            if r.name not in mine:
+                problems.append(f"character {self.name!r} has no region {r.name!r}")
+            elif set(r.muscles) != mine[r.name]:
+                problems.append(f"character {self.name!r}: region {r.name!r} has muscles "
+                                f"{sorted(mine[r.name])}, the template has {sorted(r.muscles)}")
+        return problems
+
+    def check_fits(self, template) -> None:
+        problems = self.fits(template)
+        if problems:
+            raise CharacterError("; ".join(problems))
+
+    # ---- edits (the GUI's undo commands call these) ------------------------------------
+    def set_sample(self, region: str, muscle: int, level: int, image: np.ndarray) -> None:
+        """Store a sample; it must be the region rectangle's size or the whole canvas (then cut)."""
+        self._check_state(region, muscle, level)
+        what = f"character {self.name!r}: sample {sample_filename(region, muscle, level)}"
+        self.samples[(region, muscle, level)] = self._fit_to_rect(region, to_rgba(image, what), what)
+        self.revision += 1
+
+    def clear_sample(self, region: str, muscle: int, level: int) -> np.ndarray | None:
+        """Remove a sample; returns the old one (for undo) or None."""
+        old = self.samples.pop((region, muscle, level), None)
+        if old is not None:
+            self.revision += 1
+        return old
+
+    def set_rect(self, region: str, rect: Rect) -> None:
+        """Move a CR's placement rectangle; samples of another size are cut or padded."""
+        self.region(region)
+        old = self.rects[region]
+        self.rects[region] = tuple(int(v) for v in rect)
+        try:
+            self.validate_layout()
+        except CharacterError:
+            self.rects[region] = old
+            raise
+        w, h = self.rects[region][2:]
+        for state, img in list(self.samples.items()):
+            if state[0] == region and img.shape[:2] != (h, w):
+                fitted = np.zeros((h, w, 4), np.uint8)
+                ch, cw = min(h, img.shape[0]), min(w, img.shape[1])
+                fitted[:ch, :cw] = img[:ch, :cw]
+                self.samples[state] = fitted
+        self.revision += 1
+
+    def set_neutral(self, image: np.ndarray) -> None:
+        neutral = to_rgba(image, f"character {self.name!r}: neutral drawing")
+        old, self.neutral = self.neutral, neutral
+        try:
+            self.validate_layout()
+        except CharacterError:
+            self.neutral = old
+            raise
+        self.revision += 1
+
+    def rename(self, name: str) -> None:
+        if not name or "/" in name or "\\" in name:
+            raise CharacterError(f"character name {name!r} must be non-empty and contain no slash")
+        self.name = name
+        self.revision += 1
+
+    def duplicate(self, name: str, path: str | Path | None = None) -> "Character":
+        """A deep copy under a new name (saved to `path` when given)."""
+        copy = Character(name=self.name, regions=list(self.regions), neutral=self.neutral.copy(),
+                         rects=dict(self.rects), levels=self.levels,
+                         samples={s: img.copy() for s, img in self.samples.items()})
+        copy.rename(name)
+        if path is not None:
+            copy.save(path)
+        return copy
+
+    def _check_state(self, region: str, muscle: int, level: int) -> None:
+        r = self.region(region)
+        if muscle not in r.muscles:
+            raise CharacterError(f"character {self.name!r}: muscle {muscle} does not act in region {region!r}")
+        if not 1 <= level <= self.levels:
+            raise CharacterError(f"character {self.name!r}: level {level} outside 1..{self.levels}")
+
+    def _fit_to_rect(self, region: str, img: np.ndarray, what: str) -> np.ndarray:
+        x, y, w, h = self.rects[region]
+        if img.shape[:2] == (h, w):
+            return img
+        if img.shape[:2] == self.neutral.shape[:2]:
+            return np.ascontiguousarray(img[y:y + h, x:x + w])
+        raise CharacterError(f"{what}: size {img.shape[1]}x{img.shape[0]} is neither the {w}x{h} "
+                             f"rectangle of region {region!r} nor the whole drawing")
+
+    # ---- files -------------------------------------------------------------------------
+    def manifest(self) -> dict:
+        samples: dict[str, dict[str, dict[str, str]]] = {}
+        for (region, muscle, level) in sorted(self.samples):
+            samples.setdefault(region, {}).setdefault(MUSCLES[muscle].name, {})[str(level)] = \
+                f"{SAMPLES_DIR}/{sample_filename(region, muscle, level)}"
+        return {
+            "format": FORMAT, "format_version": FORMAT_VERSION, "name": self.name,
+            "template": {"regions": [{"name": r.name, "muscles": list(r.muscles)} for r in self.regions]},
+            "levels": self.levels, "neutral": NEUTRAL_FILE,
+            "rects": {name: list(rect) for name, rect in self.rects.items()},
+            "samples": samples,
+        }
+
+    def save(self, path: str | Path | None = None) -> None:
+        """Write the folder: images first, manifest last, each file atomically, so a reader
+        sees the old manifest or the new one with all its samples present. Sample files no
+        longer listed are removed after the manifest is in place."""
+        folder = Path(path) if path is not None else self.path
+        if folder is None:
+            raise CharacterError(f"character {self.name!r} has no folder to save to")
+        try:
+            atomic_write_bytes(folder / NEUTRAL_FILE, png_bytes(self.neutral))
+            wanted = set()
+            for (region, muscle, level), img in self.samples.items():
+                fname = sample_filename(region, muscle, level)
+                wanted.add(fname)
+                atomic_write_bytes(folder / SAMPLES_DIR / fname, png_bytes(img))
+            atomic_write_json(folder / MANIFEST, self.manifest())
+            for stale in (folder / SAMPLES_DIR).glob("*.png"):
+                if stale.name not in wanted:
+                    stale.unlink()
+        except OSError as err:
+            raise CharacterError(f"{folder}: cannot save character ({err})") from None
+        self.path = folder
+
+    @classmethod
+    def load(cls, path: str | Path) -> "Character":
+        """Load and validate a character folder. A damaged or missing sample is skipped and
+        recorded in `problems` (the rest loads); a bad manifest or neutral raises CharacterError."""
+        folder = Path(path)
+        manifest_path = folder / MANIFEST
+        d = _read_manifest(manifest_path)
+        regions, rects, levels = _parse_layout(d, manifest_path)
+        neutral = read_png_rgba(folder / _relative(d.get("neutral", NEUTRAL_FILE), manifest_path, "neutral"))
+        ch = cls(name=d["name"], regions=regions, neutral=neutral, rects=rects, levels=levels, path=folder)
+        try:
+            ch.validate_layout()
+        except CharacterError as err:
+            raise CharacterError(f"{manifest_path}: {err}") from None
+        for state, rel in _parse_sample_map(d.get("samples", {}), ch, manifest_path):
+            try:
+                img = read_png_rgba(folder / rel)
+                ch.samples[state] = ch._fit_to_rect(state[0], img, str(folder / rel))
+            except CharacterError as err:
+                ch.problems.append(str(err))
+        return ch
+
+
+def _read_manifest(path: Path) -> dict:
+    try:
+        d = json.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise CharacterError(f"{path}: not a character folder (no {MANIFEST})") from None
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as err:
+        raise CharacterError(f"{path}: unreadable manifest ({err})") from None
+    if not isinstance(d, dict) or d.get("format") != FORMAT:
+        raise CharacterError(f"{path}: not a {FORMAT} manifest")
+    version = d.get("format_version")
+    if not isinstance(version, int) or version < 1:
+        raise CharacterError(f"{path}: bad format_version {version!r}")
+    if version > FORMAT_VERSION:
+        raise CharacterError(f"{path}: format_version {version} is newer than this program ({FORMAT_VERSION})")
+    if not isinstance(d.get("name"), str) or not d["name"]:
+        raise CharacterError(f"{path}: missing character name")
+    return d
+
+
+def _parse_layout(d: dict, path: Path) -> tuple[list[CharacterRegion], dict[str, Rect], int]:
+    try:
+        regions = [CharacterRegion(str(r["name"]), tuple(int(m) for m in r["muscles"]))
+                   for r in d["template"]["regions"]]
+        rects = {}
+        for name, rect in d["rects"].items():
+            if len(rect) != 4:
+                raise ValueError(f"rectangle of {name!r} needs [x, y, w, h]")
+            rects[str(name)] = tuple(int(v) for v in rect)
+        levels = d.get("levels", DEFAULT_LEVELS)
+        if not isinstance(levels, int):
+            raise ValueError(f"levels must be an integer, got {levels!r}")
+    except (KeyError, TypeError, ValueError, AttributeError) as err:
+        raise CharacterError(f"{path}: malformed template/rects ({err})") from None
+    return regions, rects, levels
+
+
+def _relative(rel, path: Path, what: str) -> str:
+    """A file named in the manifest: a relative path that stays inside the folder."""
+    if not isinstance(rel, str) or not rel or Path(rel).is_absolute() or ".." in Path(rel).parts:
+        raise CharacterError(f"{path}: {what} must be a relative file inside the folder, got {rel!r}")
+    return rel
+
+
+def _parse_sample_map(samples, ch: Character, path: Path):
+    if not isinstance(samples, dict):
+        raise CharacterError(f"{path}: 'samples' must map region -> muscle name -> level -> file")
+    names = {m.name: m.id for m in MUSCLES}
+    for region, by_muscle in samples.items():
+        for muscle_name, by_level in (by_muscle or {}).items() if isinstance(by_muscle, dict) else ():
+            for level, rel in (by_level or {}).items() if isinstance(by_level, dict) else ():
+                where = f"{path}: sample {region}/{muscle_name}/{level}"
+                try:
+                    state = (region, names[muscle_name], int(level))
+                    ch._check_state(*state)
+                    yield state, _relative(rel, path, f"sample {region}/{muscle_name}/{level}")
+                except (KeyError, ValueError):
+                    ch.problems.append(f"{where}: unknown muscle or level")
+                except CharacterError as err:
+                    ch.problems.append(f"{where}: {err}")
+
+
+def scaled_template_rects(template, width: int, height: int) -> dict[str, Rect]:
+    """Each CR polygon's bounding box, scaled from the template frame to a width x height drawing."""
+    tw, th = template.frame_size
+    sx, sy = width / tw, height / th
+    rects = {}
+    for r in template.regions:
+        poly = np.asarray(r.polygon, dtype=np.float64)
+        x0, y0 = np.floor(poly.min(axis=0) * (sx, sy)).astype(int)
+        x1, y1 = np.ceil(poly.max(axis=0) * (sx, sy)).astype(int)
+        x0, y0 = max(0, x0), max(0, y0)
+        x1, y1 = min(width, x1), min(height, y1)
+        rects[r.name] = (int(x0), int(y0), int(max(1, x1 - x0)), int(max(1, y1 - y0)))
+    return rects
+
+
+def resolve_character(name_or_dir: str | Path, project=None) -> Path:
+    """Find a character folder: a path to one, else NAME under the project's characters/ folder,
+    else a bundled character in characters/. CharacterError listing the places looked in."""
+    candidates = [Path(name_or_dir)]
+    if project is not None and getattr(project, "path", None) is not None:
+        candidates.append(Path(project.path) / "characters" / str(name_or_dir))
+    candidates.append(BUNDLED_DIR / str(name_or_dir))
+    for c in candidates:
+        if (c / MANIFEST).is_file():
+            return c
+    raise CharacterError(f"character {str(name_or_dir)!r} not found (looked in: "
+                         + ", ".join(str(c) for c in candidates) + ")")
+
+
+def load_character(name_or_dir: str | Path, project=None) -> Character:
+    return Character.load(resolve_character(name_or_dir, project))
+
+
+def bundled_characters() -> list[str]:
+    return sorted(p.parent.name for p in BUNDLED_DIR.glob(f"*/{MANIFEST}"))

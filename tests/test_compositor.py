@@ -1,0 +1,135 @@
+"""Compositor pixels: feather profile, several CRs at once, fallback, transparency, speed."""
+import numpy as np
+import pytest
+
+from model.character import Character
+from model.compositor import Compositor, bench_composite, fallback_level, rect_feather
+from model.regions import load_default_template
+
+W, H = 320, 240
+
+
+@pytest.fixture
+def template():
+    return load_default_template()
+
+
+def grey_character(template, neutral_value=100, alpha=None):
+    neutral = np.full((H, W, 4), neutral_value, np.uint8)
+    neutral[:, :, 3] = 255 if alpha is None else alpha
+    return Character.new("grey", template, neutral)
+
+
+def put(ch, region, muscle, level, value, alpha=255):
+    w, h = ch.rects[region][2:]
+    img = np.full((h, w, 4), value, np.uint8)
+    img[:, :, 3] = alpha
+    ch.set_sample(region, muscle, level, img)
+
+
+def state(**by_muscle):
+    s = np.zeros(16, np.float32)
+    for k, v in by_muscle.items():
+        s[int(k[1:])] = v
+    return s
+
+
+def test_feather_profile():
+    f = rect_feather(40, 30, 10)
+    assert f.dtype == np.float32 and f.shape == (30, 40)
+    assert f[0, 20] == 0.0 and f[15, 0] == 0.0 and f[29, 39] == 0.0
+    assert f[15, 5] == pytest.approx(0.5) and f[5, 20] == pytest.approx(0.5)
+    assert f[15, 1] == pytest.approx(0.1)
+    assert np.all(f[10:20, 10:30] == 1.0)
+    assert rect_feather(40, 30, 4)[15, 4] == 1.0 and rect_feather(40, 30, 4)[15, 2] == 0.5
+
+
+def test_feathered_blend_pixels(template):
+    ch = grey_character(template, 100)
+    put(ch, "CR5", 9, 1, 200)
+    x, y, w, h = ch.rects["CR5"]
+    out = Compositor(ch).composite(state(m9=0.2))
+    assert out.dtype == np.uint8 and out.shape == (H, W, 4)
+    cy = y + h // 2
+    assert out[cy, x + w // 2, 0] == 200                 # inside: the sample
+    assert out[cy, x, 0] == 100                          # outermost pixel: neutral
+    assert out[cy, x + 5, 0] == 150                      # half way through the border
+    assert out[cy, x - 1, 0] == 100 and out[y - 1, x + w // 2, 0] == 100
+    assert np.all(out[:, :, 3] == 255)
+
+
+def test_sample_alpha_multiplies_the_feather(template):
+    ch = grey_character(template, 100)
+    put(ch, "CR5", 9, 1, 200, alpha=128)
+    x, y, w, h = ch.rects["CR5"]
+    out = Compositor(ch).composite(state(m9=0.1))
+    assert abs(int(out[y + h // 2, x + w // 2, 0]) - 150) <= 1
+
+
+def test_several_regions_in_one_frame(template):
+    ch = grey_character(template, 100)
+    put(ch, "CR3", 6, 4, 10)
+    put(ch, "CR4", 5, 2, 60)
+    put(ch, "CR8", 15, 3, 250)
+    comp = Compositor(ch)
+    out = comp.composite(state(m6=1.0, m5=0.4, m15=0.7))
+    for region, value in (("CR3", 10), ("CR4", 60), ("CR8", 250)):
+        x, y, w, h = ch.rects[region]
+        assert out[y + h // 2, x + w // 2, 1] == value, region
+    x, y, w, h = ch.rects["CR7"]
+    assert out[y + h // 2, x + w // 2, 1] == 100
+    assert comp.used_states(state(m6=1.0, m5=0.4, m15=0.7)) == [("CR3", 6, 4), ("CR4", 5, 2), ("CR8", 15, 3)]
+
+
+def test_fallback_to_nearest_level_then_neutral(template):
+    assert fallback_level({1, 4}, 2) == 1 and fallback_level({1, 4}, 3) == 4
+    assert fallback_level({2, 4}, 3) == 2 and fallback_level(set(), 3) is None
+    ch = grey_character(template, 100)
+    put(ch, "CR5", 9, 1, 30)
+    put(ch, "CR5", 9, 4, 220)
+    comp = Compositor(ch)
+    x, y, w, h = ch.rects["CR5"]
+    centre = (y + h // 2, x + w // 2, 0)
+    assert comp.composite(state(m9=0.4))[centre] == 30      # level 2 -> 1
+    assert comp.composite(state(m9=0.6))[centre] == 220     # level 3 -> 4
+    assert comp.composite(state(m13=0.9))[centre] == 100    # no frown at all -> neutral
+    assert comp.composite(state())[centre] == 100
+
+
+def test_strongest_muscle_of_a_region_wins(template):
+    ch = grey_character(template, 100)
+    put(ch, "CR5", 9, 2, 30)
+    put(ch, "CR5", 13, 4, 220)
+    x, y, w, h = ch.rects["CR5"]
+    assert Compositor(ch).composite(state(m9=0.4, m13=0.9))[y + h // 2, x + w // 2, 0] == 220
+
+
+def test_edits_show_on_next_frame(template):
+    ch = grey_character(template, 100)
+    comp = Compositor(ch)
+    x, y, w, h = ch.rects["CR8"]
+    assert comp.composite(state(m15=1))[y + h // 2, x + w // 2, 0] == 100
+    put(ch, "CR8", 15, 4, 7)
+    assert comp.composite(state(m15=1))[y + h // 2, x + w // 2, 0] == 7
+
+
+def test_transparent_neutral_gets_over_alpha(template):
+    ch = grey_character(template, 100, alpha=0)
+    put(ch, "CR5", 9, 1, 200)
+    x, y, w, h = ch.rects["CR5"]
+    out = Compositor(ch).composite(state(m9=0.2))
+    cy = y + h // 2
+    assert tuple(out[cy, x + w // 2]) == (200, 200, 200, 255)
+    assert out[cy, x + 5, 0] == 200 and abs(int(out[cy, x + 5, 3]) - 128) <= 1
+    assert out[cy, x - 1, 3] == 0
+
+
+def test_bad_state_shape(template):
+    from model.errors import CharacterError
+    with pytest.raises(CharacterError, match="16"):
+        Compositor(grey_character(template)).composite(np.zeros(9))
+
+
+def test_bench_nine_regions_is_fast():
+    # The target is 0.2 ms; the bound here leaves room for a loaded shared CI machine.
+    assert bench_composite(200) < 1.0
