@@ -1,0 +1,285 @@
+"""Labels of the calibration video (labels.json, DESIGN §4) and training-frame selection.
+
+A segment is one phase (positive = rise, apex = hold, negative = fall) of one gesture over an
+inclusive frame range. Without a `regions` override it holds for every CR that the gesture's
+muscles touch; with one, for those CRs only (so asymmetric gestures can be labelled per side).
+A *take* is one repetition of a gesture: a positive segment and the apex/negative that follow it
+with the same gesture and scope. Takes are the folds of leave-one-take-out cross-validation.
+"""
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from model.catalogue import GESTURES, PHASES, gesture_of_muscle, muscles_of_gesture
+from model.errors import LabelError
+from model.fileio import atomic_write_json
+from model.regions import Region, Template
+
+PHASE_ORDER = {p: i for i, p in enumerate(PHASES)}
+# Frames this close to any segment are not used as neutral: hand-placed edges are rarely exact.
+NEUTRAL_MARGIN = 2
+# At most this many neutral frames per CR, spread evenly over the video.
+NEUTRAL_MAX = 120
+
+
+@dataclass
+class Segment:
+    gesture: str
+    phase: str
+    start: int
+    end: int
+    regions: tuple[str, ...] | None = None
+
+    def __post_init__(self) -> None:
+        if self.regions is not None:
+            self.regions = tuple(self.regions)
+
+    def describe(self, index: int) -> str:
+        scope = f" [{', '.join(self.regions)}]" if self.regions else ""
+        return f"segment {index} ({self.gesture} {self.phase} {self.start}-{self.end}{scope})"
+
+    def frames(self) -> np.ndarray:
+        return np.arange(self.start, self.end + 1)
+
+    def to_dict(self) -> dict:
+        d = {"gesture": self.gesture, "phase": self.phase, "start": self.start, "end": self.end}
+        if self.regions is not None:
+            d["regions"] = list(self.regions)
+        return d
+
+
+@dataclass
+class Labels:
+    neutral_frame: int
+    segments: list[Segment]
+
+    # ---- files -------------------------------------------------------------------------------
+    def to_dict(self) -> dict:
+        return {"neutral_frame": self.neutral_frame, "segments": [s.to_dict() for s in self.segments]}
+
+    @classmethod
+    def from_dict(cls, d: object, source: str = "labels") -> Labels:
+        """Parse the structure (types only); LabelError names `source` and the segment."""
+        if not isinstance(d, dict):
+            raise LabelError(f"{source}: expected a JSON object with neutral_frame and segments")
+        neutral = d.get("neutral_frame", 0)
+        if not _is_int(neutral):
+            raise LabelError(f"{source}: neutral_frame must be an integer, got {neutral!r}")
+        raw = d.get("segments")
+        if not isinstance(raw, list):
+            raise LabelError(f"{source}: segments must be a list")
+        return cls(neutral, [_segment_from_dict(s, i, source) for i, s in enumerate(raw)])
+
+    @classmethod
+    def load(cls, path: str | Path) -> Labels:
+        path = Path(path)
+        try:
+            d = json.loads(path.read_text(encoding="utf-8"))
+        except OSError as err:
+            raise LabelError(f"{path}: cannot read the labels ({err.strerror or err})") from err
+        except (json.JSONDecodeError, UnicodeDecodeError) as err:
+            raise LabelError(f"{path}: not valid JSON ({err})") from err
+        return cls.from_dict(d, source=str(path))
+
+    def save(self, path: str | Path) -> None:
+        atomic_write_json(path, self.to_dict())
+
+    # ---- scope -------------------------------------------------------------------------------
+    def scope(self, segment: Segment, template: Template) -> frozenset[str]:
+        """Names of the CRs a segment holds for."""
+        if segment.regions is not None:
+            return frozenset(segment.regions)
+        touched = (template.region_of_muscle(m) for m in muscles_of_gesture(segment.gesture))
+        return frozenset(r.name for r in touched if r is not None)
+
+    def segments_for(self, region: Region, template: Template) -> list[Segment]:
+        """The segments that hold for `region` (gesture touches it, or the override names it)."""
+        return [s for s in self.segments
+                if s.gesture in GESTURES and region.name in self.scope(s, template)]
+
+    def takes(self, segments: list[Segment]) -> list[list[Segment]]:
+        """Group segments into takes: a positive opens a take for its (gesture, scope); apex and
+        negative segments join the open take of the same gesture and scope, in time order."""
+        takes: list[list[Segment]] = []
+        open_take: dict[tuple, list[Segment]] = {}
+        for s in sorted(segments, key=lambda s: (s.start, PHASE_ORDER.get(s.phase, 0))):
+            key = (s.gesture, s.regions)
+            current = open_take.get(key)
+            if s.phase == "positive" or current is None or current[-1].phase == "negative":
+                current = []
+                takes.append(current)
+                open_take[key] = current
+            current.append(s)
+        return takes
+
+    # ---- validation --------------------------------------------------------------------------
+    def validate(self, n_frames: int, template: Template) -> list[str]:
+        problems: list[str] = []
+        if not 0 <= self.neutral_frame < n_frames:
+            problems.append(f"neutral_frame {self.neutral_frame} is outside the video "
+                            f"(frames 0-{n_frames - 1})")
+        names = set(template.names())
+        for i, s in enumerate(self.segments):
+            problems.extend(_segment_problems(i, s, n_frames, names))
+        problems.extend(self._overlap_problems(template))
+        problems.extend(self._order_problems())
+        return problems
+
+    def check(self, n_frames: int, template: Template, source: str = "labels") -> None:
+        problems = self.validate(n_frames, template)
+        if problems:
+            shown = "; ".join(problems[:3])
+            more = f" (and {len(problems) - 3} more)" if len(problems) > 3 else ""
+            raise LabelError(f"{source}: {shown}{more}")
+
+    def _overlap_problems(self, template: Template) -> list[str]:
+        problems = []
+        index = {id(s): i for i, s in enumerate(self.segments)}
+        by_gesture: dict[str, list[Segment]] = {}
+        for s in self.segments:
+            if s.gesture in GESTURES and s.start <= s.end:
+                by_gesture.setdefault(s.gesture, []).append(s)
+        for segs in by_gesture.values():
+            segs.sort(key=lambda s: s.start)
+            scopes = [self.scope(s, template) for s in segs]
+            for a in range(len(segs)):
+                for b in range(a + 1, len(segs)):
+                    if segs[b].start > segs[a].end:
+                        break
+                    shared = scopes[a] & scopes[b]
+                    if shared:
+                        sa, sb = segs[a], segs[b]
+                        problems.append(
+                            f"{sb.describe(index[id(sb)])}: overlaps {sa.describe(index[id(sa)])} "
+                            f"in {', '.join(sorted(shared))}")
+        return problems
+
+    def _order_problems(self) -> list[str]:
+        """Within a run of back-to-back segments of one gesture and scope the phases must go
+        positive -> apex -> negative; an apex or negative directly before a positive is reversed."""
+        problems = []
+        index = {id(s): i for i, s in enumerate(self.segments)}
+        chains: dict[tuple, list[Segment]] = {}
+        for s in self.segments:
+            if s.phase in PHASE_ORDER and s.start <= s.end:
+                chains.setdefault((s.gesture, s.regions), []).append(s)
+        for segs in chains.values():
+            segs.sort(key=lambda s: s.start)
+            for prev, nxt in zip(segs, segs[1:]):
+                back_to_back = nxt.start <= prev.end + 1 + NEUTRAL_MARGIN
+                if back_to_back and PHASE_ORDER[nxt.phase] < PHASE_ORDER[prev.phase]:
+                    problems.append(f"{prev.describe(index[id(prev)])}: {prev.phase} comes before "
+                                    f"the {nxt.phase} of the same take, "
+                                    f"{nxt.describe(index[id(nxt)])}")
+        return problems
+
+
+def _is_int(v: object) -> bool:
+    return isinstance(v, int) and not isinstance(v, bool)
+
+
+def _segment_from_dict(s: object, i: int, source: str) -> Segment:
+    if not isinstance(s, dict):
+        raise LabelError(f"{source}: segment {i} is not an object")
+    for key in ("gesture", "phase"):
+        if not isinstance(s.get(key), str):
+            raise LabelError(f"{source}: segment {i}: {key} must be a string, got {s.get(key)!r}")
+    for key in ("start", "end"):
+        if not _is_int(s.get(key)):
+            raise LabelError(f"{source}: segment {i} ({s['gesture']} {s['phase']}): {key} must be "
+                             f"an integer frame, got {s.get(key)!r}")
+    regions = s.get("regions")
+    if regions is not None and (not isinstance(regions, list)
+                                or not all(isinstance(r, str) for r in regions)):
+        raise LabelError(f"{source}: segment {i} ({s['gesture']} {s['phase']}): regions must be a "
+                         f"list of CR names, got {regions!r}")
+    return Segment(s["gesture"], s["phase"], s["start"], s["end"],
+                   tuple(regions) if regions is not None else None)
+
+
+def _segment_problems(i: int, s: Segment, n_frames: int, region_names: set[str]) -> list[str]:
+    where = s.describe(i)
+    problems = []
+    if s.gesture not in GESTURES:
+        problems.append(f"{where}: unknown gesture {s.gesture!r} (known: {', '.join(GESTURES)})")
+    if s.phase not in PHASES:
+        problems.append(f"{where}: unknown phase {s.phase!r} (known: {', '.join(PHASES)})")
+    if s.start > s.end:
+        problems.append(f"{where}: starts after it ends")
+    if s.start < 0:
+        problems.append(f"{where}: starts at a negative frame {s.start}")
+    if max(s.start, s.end) > n_frames - 1:
+        problems.append(f"{where}: ends at frame {max(s.start, s.end)}, past the last frame "
+                        f"{n_frames - 1}")
+    for name in s.regions or ():
+        if name not in region_names:
+            problems.append(f"{where}: regions names unknown CR {name!r}")
+    return problems
+
+
+def training_frames(labels: Labels, region: Region, template: Template, *,
+                    n_frames: int | None = None, include_apex: bool = False,
+                    neutral_max: int = NEUTRAL_MAX) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The frames a CR is trained on, with their labels.
+
+    Returns (frames int64, muscle int16 (-1 = neutral), intensity float32, take int16):
+    - for each muscle of the region, the positive frames of its gesture's takes that hold for
+      this region, the j-th of k getting intensity j/k (and, with include_apex, apex frames at 1.0);
+    - neutral frames: the labelled neutral frame plus frames at least NEUTRAL_MARGIN away from
+      every segment, evenly subsampled to at most `neutral_max`; intensity 0, muscle -1.
+    Take ids number this region's takes in time order; each neutral frame gets the id of the take
+    nearest in time so that every cross-validation fold also holds out some neutral frames.
+    `n_frames` bounds the neutral search (default: just past the last segment).
+    """
+    own = labels.segments_for(region, template)
+    rows: list[tuple[np.ndarray, int, np.ndarray, int]] = []
+    take_centres: list[float] = []
+    for take in labels.takes(own):
+        muscle = _muscle_of_take(take[0].gesture, region)
+        if muscle is None:
+            continue
+        take_id = len(take_centres)
+        take_centres.append(float(np.mean([(s.start + s.end) / 2 for s in take])))
+        for s in take:
+            frames = s.frames()
+            if s.phase == "positive":
+                rows.append((frames, muscle, np.arange(1, len(frames) + 1) / len(frames), take_id))
+            elif s.phase == "apex" and include_apex:
+                rows.append((frames, muscle, np.ones(len(frames)), take_id))
+    neutral = _neutral_frames(labels, n_frames, neutral_max)
+    if take_centres:
+        centres = np.array(take_centres)
+        neutral_take = np.abs(neutral[:, None] - centres[None, :]).argmin(axis=1)
+    else:
+        neutral_take = np.zeros(len(neutral), np.int64)
+    frames = np.concatenate([r[0] for r in rows] + [neutral]).astype(np.int64)
+    muscle = np.concatenate([np.full(len(r[0]), r[1]) for r in rows] + [np.full(len(neutral), -1)])
+    intensity = np.concatenate([r[2] for r in rows] + [np.zeros(len(neutral))])
+    take = np.concatenate([np.full(len(r[0]), r[3]) for r in rows] + [neutral_take])
+    return frames, muscle.astype(np.int16), intensity.astype(np.float32), take.astype(np.int16)
+
+
+def _muscle_of_take(gesture: str, region: Region) -> int | None:
+    for m in region.muscles:
+        if gesture_of_muscle(m) == gesture:
+            return m
+    return None
+
+
+def _neutral_frames(labels: Labels, n_frames: int | None, neutral_max: int) -> np.ndarray:
+    last = max((s.end for s in labels.segments), default=labels.neutral_frame)
+    total = n_frames if n_frames is not None else max(last, labels.neutral_frame) + NEUTRAL_MARGIN + 1
+    busy = np.zeros(total, bool)
+    for s in labels.segments:
+        busy[max(0, s.start - NEUTRAL_MARGIN):max(0, min(total, s.end + 1 + NEUTRAL_MARGIN))] = True
+    candidates = np.flatnonzero(~busy)
+    if len(candidates) > neutral_max:
+        candidates = candidates[np.linspace(0, len(candidates) - 1, neutral_max).round().astype(int)]
+    chosen = set(candidates.tolist())
+    if 0 <= labels.neutral_frame < total:
+        chosen.add(labels.neutral_frame)
+    return np.array(sorted(chosen), dtype=np.int64)

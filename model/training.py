@@ -1,0 +1,337 @@
+"""Per-CR training (DESIGN §1 "Training") and leave-one-take-out cross-validation.
+
+For a CR, the data matrix C (n_pix x n_train) holds in its columns the masked, cropped,
+raster-ordered pixel vectors of the pose- and Laplacian-normalised training frames.
+
+- "ica": FastICA is fitted on C with the *pixels as samples*, so its sources are the basis images
+  S (n_pix x k). M = pinv(S) (SVD) is computed once here. A frame x is described by K = Mx/‖Mx‖
+  and the training signatures are the rows of normalize(M C) — exactly how frames are classified.
+- "pca": the same with the first k left singular vectors of the centred C as basis (M = Sᵀ).
+- "pixels": identity basis; the signatures are the normalised raw vectors. The identity is kept
+  implicit (M and basis are stored as empty (0, n_pix) / (n_pix, 0) arrays) rather than as two
+  n_pix² matrices per CR.
+
+k is the number of principal components that explain VARIANCE_KEPT of C's variance, capped by
+K_MAX and by the number of training frames.
+"""
+from __future__ import annotations
+
+import warnings
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass
+
+import numpy as np
+from sklearn.decomposition import FastICA
+from sklearn.exceptions import ConvergenceWarning
+
+from model.catalogue import MUSCLES
+from model.errors import CancelledError, TrainingError
+from model.labels import Labels, training_frames
+from model.regions import Region, Template
+
+METHODS = ("ica", "pca", "pixels")
+VARIANCE_KEPT = 0.97
+K_MAX = 40
+ICA_MAX_ITER = 400
+EPS = 1e-12
+
+Progress = Callable[[float, str], None] | None
+Cancel = Callable[[], bool] | None
+
+
+@dataclass
+class RegionModel:
+    region: str
+    method: str
+    pixel_index: np.ndarray  # int64 (n_pix,) flat indices into the (h, w) normalised frame
+    M: np.ndarray            # float32 (k, n_pix); (0, n_pix) for "pixels" (implicit identity)
+    basis: np.ndarray        # float32 (n_pix, k); (n_pix, 0) for "pixels"
+    signatures: np.ndarray   # float32 (n_train, k) unit rows
+    muscle: np.ndarray       # int16 (n_train,), -1 = neutral
+    intensity: np.ndarray    # float32 (n_train,)
+    take: np.ndarray         # int16 (n_train,)
+
+    @property
+    def n_pixels(self) -> int:
+        return int(self.pixel_index.size)
+
+    @property
+    def uses_identity(self) -> bool:
+        return self.M.shape[0] == 0
+
+    def describe(self, X: np.ndarray) -> np.ndarray:
+        """(n, k) unit descriptors K = Mx/‖Mx‖ of the rows of X (n, n_pix)."""
+        X = np.atleast_2d(np.asarray(X, np.float32))
+        coeffs = X if self.uses_identity else X @ self.M.T
+        return coeffs / np.maximum(np.linalg.norm(coeffs, axis=1, keepdims=True), EPS)
+
+    def classify_batch(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Nearest signature of each row of X: (muscle int16, intensity float32, distance float32)."""
+        similarity = self.describe(X) @ self.signatures.T
+        nearest = similarity.argmax(axis=1)
+        best = similarity[np.arange(len(nearest)), nearest]
+        # Both vectors have unit length, so ‖K − s‖² = 2 − 2 K·s.
+        distance = np.sqrt(np.maximum(2.0 - 2.0 * best, 0.0)).astype(np.float32)
+        return self.muscle[nearest], self.intensity[nearest], distance
+
+    def classify(self, x: np.ndarray) -> tuple[int, float, float]:
+        muscle, intensity, distance = self.classify_batch(np.asarray(x).reshape(1, -1))
+        return int(muscle[0]), float(intensity[0]), float(distance[0])
+
+    # ---- storage -----------------------------------------------------------------------------
+    def to_arrays(self) -> dict[str, np.ndarray]:
+        return {"region": np.array(self.region), "method": np.array(self.method),
+                "pixel_index": self.pixel_index, "M": self.M, "basis": self.basis,
+                "signatures": self.signatures, "muscle": self.muscle,
+                "intensity": self.intensity, "take": self.take}
+
+    @classmethod
+    def from_arrays(cls, d: dict[str, np.ndarray], region: str | None = None) -> RegionModel:
+        """Rebuild from to_arrays() output; TrainingError naming the region on any mismatch."""
+        name = region or (str(d["region"]) if "region" in d else "?")
+        where = f"region {name}: stored model"
+        missing = [k for k in ("method", "pixel_index", "M", "basis", "signatures", "muscle",
+                               "intensity", "take") if k not in d]
+        if missing:
+            raise TrainingError(f"{where} lacks {', '.join(missing)}")
+        method = str(d["method"])
+        if method not in METHODS:
+            raise TrainingError(f"{where} has unknown method {method!r}")
+        model = cls(
+            region=str(d["region"]) if "region" in d else name, method=method,
+            pixel_index=_typed(d, "pixel_index", np.int64, 1, where),
+            M=_typed(d, "M", np.float32, 2, where), basis=_typed(d, "basis", np.float32, 2, where),
+            signatures=_typed(d, "signatures", np.float32, 2, where),
+            muscle=_typed(d, "muscle", np.int16, 1, where),
+            intensity=_typed(d, "intensity", np.float32, 1, where),
+            take=_typed(d, "take", np.int16, 1, where))
+        model._check_shapes(where)
+        return model
+
+    def _check_shapes(self, where: str) -> None:
+        n_pix, (k_m, pix_m), (pix_b, k_b) = self.n_pixels, self.M.shape, self.basis.shape
+        n_train, k_s = self.signatures.shape
+        k = n_pix if self.method == "pixels" else k_m
+        if pix_m != n_pix or pix_b != n_pix or k_b != k_m:
+            raise TrainingError(f"{where}: M {self.M.shape} / basis {self.basis.shape} do not fit "
+                                f"{n_pix} pixels")
+        if (self.method == "pixels") != (k_m == 0) or k_s != k:
+            raise TrainingError(f"{where}: signatures have {k_s} components, the basis {k}")
+        if not (len(self.muscle) == len(self.intensity) == len(self.take) == n_train) or n_train == 0:
+            raise TrainingError(f"{where}: {n_train} signatures but {len(self.muscle)} muscles, "
+                                f"{len(self.intensity)} intensities, {len(self.take)} takes")
+        if self.muscle.min() < -1 or self.muscle.max() >= len(MUSCLES):
+            raise TrainingError(f"{where}: muscle ids outside -1..{len(MUSCLES) - 1}")
+        for name in ("M", "signatures", "intensity"):
+            if not np.isfinite(getattr(self, name)).all():
+                raise TrainingError(f"{where}: {name} holds non-finite values")
+
+
+def _typed(d: dict, key: str, dtype, ndim: int, where: str) -> np.ndarray:
+    a = np.asarray(d[key])
+    if a.dtype != dtype or a.ndim != ndim:
+        raise TrainingError(f"{where}: {key} is {a.dtype} {a.ndim}-D, expected {np.dtype(dtype)} {ndim}-D")
+    return a
+
+
+# ---- fitting ---------------------------------------------------------------------------------
+def choose_k(C: np.ndarray, variance_kept: float = VARIANCE_KEPT, k_max: int = K_MAX) -> int:
+    """Number of principal components of C (pixels as samples) explaining `variance_kept`."""
+    centred = C - C.mean(axis=0, keepdims=True)
+    singular = np.linalg.svd(centred, compute_uv=False)
+    energy = np.cumsum(singular ** 2)
+    k = int(np.searchsorted(energy / max(energy[-1], EPS), variance_kept) + 1)
+    return max(1, min(k, k_max, C.shape[1] - 1 if C.shape[1] > 1 else 1))
+
+
+def fit_basis(C: np.ndarray, method: str, k: int, seed: int = 0) -> np.ndarray:
+    """Basis images S (n_pix x k) of the data matrix C (n_pix x n_train)."""
+    if method == "pca":
+        u, _, _ = np.linalg.svd(C - C.mean(axis=0, keepdims=True), full_matrices=False)
+        return u[:, :k]
+    ica = FastICA(n_components=k, whiten="unit-variance", random_state=seed,
+                  max_iter=ICA_MAX_ITER, tol=1e-3)
+    with warnings.catch_warnings():
+        # A not-quite-converged unmixing still spans the same whitened subspace; the
+        # signatures are computed through the very M used for classification, so they agree.
+        warnings.simplefilter("ignore", ConvergenceWarning)
+        return ica.fit_transform(C)
+
+
+def train_region(region: Region | str, X: np.ndarray, muscle: np.ndarray, intensity: np.ndarray,
+                 take: np.ndarray, method: str = "ica", seed: int = 0,
+                 pixel_index: np.ndarray | None = None, k: int | None = None,
+                 frame_size: tuple[int, int] = (320, 240)) -> RegionModel:
+    """Train one CR from X (n_train, n_pix): rows are the training frames' pixel vectors.
+
+    Without `pixel_index`, a Region's own pixel_index(frame_size) is used. `k` overrides the
+    variance criterion (ignored for "pixels").
+    """
+    name = region.name if isinstance(region, Region) else str(region)
+    if method not in METHODS:
+        raise TrainingError(f"region {name}: unknown training method {method!r} "
+                            f"(use {', '.join(METHODS)})")
+    X = np.asarray(X, np.float32)
+    muscle = np.asarray(muscle, np.int16)
+    if X.ndim != 2 or len(X) != len(muscle) or len(X) != len(intensity) or len(X) != len(take):
+        raise TrainingError(f"region {name}: {X.shape} training matrix does not match "
+                            f"{len(muscle)} labels")
+    if not (muscle >= 0).any():
+        raise TrainingError(f"region {name}: no positive frames to train on (label a positive "
+                            f"segment of one of its gestures)")
+    if pixel_index is None:
+        if not isinstance(region, Region):
+            raise TrainingError(f"region {name}: pixel_index is required")
+        pixel_index = region.pixel_index(frame_size)
+    pixel_index = np.asarray(pixel_index, np.int64)
+    if X.shape[1] != pixel_index.size:
+        raise TrainingError(f"region {name}: training vectors have {X.shape[1]} pixels, "
+                            f"the region {pixel_index.size}")
+    C = X.T.astype(np.float64)
+    n_pix = C.shape[0]
+    if method == "pixels":
+        M = np.zeros((0, n_pix), np.float32)
+        basis = np.zeros((n_pix, 0), np.float32)
+        coeffs = X.astype(np.float64)
+    else:
+        k = k or choose_k(C)
+        S = fit_basis(C, method, k, seed)
+        M_full = np.linalg.pinv(S)
+        M, basis = M_full.astype(np.float32), S.astype(np.float32)
+        coeffs = (M_full @ C).T
+    signatures = coeffs / np.maximum(np.linalg.norm(coeffs, axis=1, keepdims=True), EPS)
+    return RegionModel(name, method, pixel_index, M, basis, signatures.astype(np.float32),
+                       muscle, np.asarray(intensity, np.float32), np.asarray(take, np.int16))
+
+
+# ---- training data from a video --------------------------------------------------------------
+@dataclass
+class TrainingData:
+    region: str
+    frames: np.ndarray     # int64 (n,) video frame of each row
+    X: np.ndarray          # float32 (n, n_pix)
+    muscle: np.ndarray     # int16
+    intensity: np.ndarray  # float32
+    take: np.ndarray       # int16
+    pixel_index: np.ndarray
+    lost: int = 0          # training frames dropped because their LEDs were not found
+
+
+def collect_training_data(source, template: Template, labels: Labels, normaliser,
+                          regions: Iterable[str] | None = None, *, led_params=None,
+                          include_apex: bool = False, progress: Progress = None,
+                          cancel: Cancel = None) -> dict[str, TrainingData]:
+    """Track the LEDs through the calibration video once (sequentially, so the tracker can
+    predict), normalise only the frames some CR needs and gather each CR's pixel vectors."""
+    from model.leds import LedParams, LedTracker  # imported here: leds is a sibling module
+
+    selected = _select_regions(template, regions)
+    n_frames = len(source)
+    plan = {}
+    for r in selected:
+        frames, muscle, intensity, take = training_frames(labels, r, template, n_frames=n_frames,
+                                                          include_apex=include_apex)
+        plan[r.name] = (frames, muscle, intensity, take, r.pixel_index(template.frame_size))
+    rows_of_frame: dict[int, list[tuple[str, int]]] = {}
+    for name, (frames, *_rest) in plan.items():
+        for row, f in enumerate(frames.tolist()):
+            rows_of_frame.setdefault(f, []).append((name, row))
+    X = {name: np.zeros((len(p[0]), p[4].size), np.float32) for name, p in plan.items()}
+    found = {name: np.zeros(len(p[0]), bool) for name, p in plan.items()}
+    tracker = LedTracker(led_params or LedParams())
+    last = max(rows_of_frame, default=-1)
+    for i, img in enumerate(_frames_of(source, last + 1)):
+        if cancel is not None and cancel():
+            raise CancelledError("training cancelled")
+        result = tracker.update(img)
+        needed = rows_of_frame.get(i)
+        if needed and result.points is not None:
+            flat = normaliser.normalise(img, result.points).ravel()
+            for name, row in needed:
+                X[name][row] = flat[plan[name][4]]
+                found[name][row] = True
+        if progress is not None and i % 50 == 0:
+            progress(0.5 * i / max(last, 1), f"tracking frame {i}/{last + 1}")
+    data = {}
+    for name, (frames, muscle, intensity, take, index) in plan.items():
+        ok = found[name]
+        data[name] = TrainingData(name, frames[ok], X[name][ok], muscle[ok], intensity[ok],
+                                  take[ok], index, lost=int((~ok).sum()))
+    return data
+
+
+def _frames_of(source, count: int) -> Iterable[np.ndarray]:
+    """The first `count` frames, sequentially, of an (N, H, W) array or a FrameSource."""
+    if isinstance(source, np.ndarray):
+        return iter(source[:count])
+    return (img for i, img in zip(range(count), source))
+
+
+def _select_regions(template: Template, regions: Iterable[str] | None) -> list[Region]:
+    if regions is None:
+        return list(template.regions)
+    names = list(regions)
+    for n in names:
+        template.region(n)  # RegionError for an unknown name
+    return [r for r in template.regions if r.name in names]
+
+
+def train_all(source, template: Template, labels: Labels, normaliser, method: str = "ica",
+              regions: Iterable[str] | None = None, *, led_params=None, include_apex: bool = False,
+              seed: int = 0, progress: Progress = None, cancel: Cancel = None) -> dict[str, RegionModel]:
+    """Train every (or the selected) CR; LED tracking is done once and shared by all CRs."""
+    data = collect_training_data(source, template, labels, normaliser, regions,
+                                 led_params=led_params, include_apex=include_apex,
+                                 progress=progress, cancel=cancel)
+    models = {}
+    for j, (name, d) in enumerate(data.items()):
+        if cancel is not None and cancel():
+            raise CancelledError("training cancelled")
+        if progress is not None:
+            progress(0.5 + 0.5 * j / len(data), f"training {name}")
+        if not (d.muscle >= 0).any():
+            lost = f" ({d.lost} training frames lost their LEDs)" if d.lost else ""
+            raise TrainingError(f"region {name}: no positive frames to train on{lost}; label a "
+                                f"positive segment of one of its gestures")
+        models[name] = train_region(name, d.X, d.muscle, d.intensity, d.take, method, seed,
+                                    pixel_index=d.pixel_index)
+    if progress is not None:
+        progress(1.0, "trained")
+    return models
+
+
+# ---- cross-validation ------------------------------------------------------------------------
+def cross_validate(data: TrainingData, method: str = "ica", seed: int = 0) -> dict:
+    """Leave one take out: train on the other takes, classify the held-out take's frames.
+
+    Returns {"accuracy": state accuracy over all held-out frames, "intensity_mae": mean
+    |predicted − true| intensity over held-out muscle frames (a wrong muscle counts as 0),
+    "states": ["neutral", muscle names...], "confusion": rows = true state, columns = predicted,
+    "n_folds": number of takes}.
+    """
+    muscles = sorted({int(m) for m in data.muscle if m >= 0})
+    states = [-1] + muscles
+    position = {s: i for i, s in enumerate(states)}
+    confusion = np.zeros((len(states), len(states)), np.int64)
+    errors: list[np.ndarray] = []
+    folds = np.unique(data.take)
+    for t in folds:
+        test = data.take == t
+        train = ~test
+        if not test.any() or not (data.muscle[train] >= 0).any():
+            continue
+        model = train_region(data.region, data.X[train], data.muscle[train], data.intensity[train],
+                             data.take[train], method, seed, pixel_index=data.pixel_index)
+        predicted, intensity, _ = model.classify_batch(data.X[test])
+        truth = data.muscle[test]
+        np.add.at(confusion, ([position[int(m)] for m in truth],
+                              [position.get(int(m), 0) for m in predicted]), 1)
+        active = truth >= 0
+        got = np.where(predicted == truth, intensity, 0.0)
+        errors.append(np.abs(got[active] - data.intensity[test][active]))
+    total = confusion.sum()
+    all_errors = np.concatenate(errors) if errors else np.zeros(0)
+    return {"accuracy": float(np.trace(confusion) / total) if total else float("nan"),
+            "intensity_mae": float(all_errors.mean()) if all_errors.size else float("nan"),
+            "states": ["neutral" if s < 0 else MUSCLES[s].name for s in states],
+            "confusion": confusion.tolist(), "n_folds": int(len(folds))}

@@ -1,0 +1,93 @@
+"""RegionModel training and classification on synthetic pixel vectors (no video needed)."""
+import numpy as np
+import pytest
+
+from model.errors import TrainingError
+from model.fileio import load_npz, npz_bytes
+from model.training import RegionModel, TrainingData, cross_validate, train_region
+
+N_PIX = 500
+MUSCLES = (9, 11, 13)
+
+
+def make_frames(rng, takes=4, ramp=12, neutral=40, gain=(1.0, 1.0), noise=0.05):
+    """A neutral texture plus, per muscle, a distinct pattern scaled by a linear ramp."""
+    base_rng = np.random.default_rng(1234)  # the "face" is the same in every call
+    neutral_vec = base_rng.normal(size=N_PIX)
+    patterns = {m: base_rng.normal(size=N_PIX) * 1.5 for m in MUSCLES}
+    X, muscle, intensity, take = [], [], [], []
+    for t in range(takes):
+        for m in MUSCLES:
+            for j in range(1, ramp + 1):
+                X.append(neutral_vec + j / ramp * patterns[m])
+                muscle.append(m), intensity.append(j / ramp), take.append(t * len(MUSCLES) + MUSCLES.index(m))
+    for i in range(neutral):
+        X.append(neutral_vec.copy())
+        muscle.append(-1), intensity.append(0.0), take.append(i % (takes * len(MUSCLES)))
+    X = np.array(X)
+    X *= rng.uniform(*gain, size=(len(X), 1))           # lighting gain: K = c/|c| must cancel it
+    X += rng.normal(scale=noise, size=X.shape)
+    return (X.astype(np.float32), np.array(muscle, np.int16), np.array(intensity, np.float32),
+            np.array(take, np.int16))
+
+
+@pytest.mark.parametrize("method", ["ica", "pca", "pixels"])
+def test_trained_model_classifies_unseen_frames(method):
+    rng = np.random.default_rng(0)
+    X, muscle, intensity, take = make_frames(rng)
+    model = train_region("CR5", X, muscle, intensity, take, method, pixel_index=np.arange(N_PIX))
+    assert model.signatures.shape[0] == len(X)
+    assert np.allclose(np.linalg.norm(model.signatures, axis=1), 1, atol=1e-5)
+    Xt, mt, it, _ = make_frames(np.random.default_rng(1), takes=1, gain=(0.5, 2.0))
+    predicted, pred_intensity, distance = model.classify_batch(Xt)
+    clear = (it > 0.25) | (mt < 0)                     # the first ramp frames are nearly neutral
+    assert np.mean(predicted[clear] == mt[clear]) >= 0.97
+    active = (mt >= 0) & (predicted == mt)
+    assert np.mean(np.abs(pred_intensity[active] - it[active])) <= 0.1
+    m, i, d = model.classify(Xt[5])
+    assert (m, i) == (predicted[5], pred_intensity[5]) and d == pytest.approx(distance[5], abs=1e-4)
+
+
+def test_ica_projection_is_the_pseudo_inverse_of_the_basis():
+    X, muscle, intensity, take = make_frames(np.random.default_rng(0))
+    model = train_region("CR5", X, muscle, intensity, take, "ica", pixel_index=np.arange(N_PIX))
+    k = model.M.shape[0]
+    assert 2 <= k <= 40 and model.basis.shape == (N_PIX, k)
+    assert np.allclose(model.M @ model.basis, np.eye(k), atol=1e-3)
+    # Signatures are classified the way frames are: a training frame is its own nearest signature.
+    _, _, distance = model.classify_batch(X[:30])
+    assert distance.max() < 1e-3
+
+
+def test_arrays_round_trip_through_npz_and_validate():
+    X, muscle, intensity, take = make_frames(np.random.default_rng(0))
+    for method in ("ica", "pixels"):
+        model = train_region("CR5", X, muscle, intensity, take, method, pixel_index=np.arange(N_PIX))
+        again = RegionModel.from_arrays(load_npz(npz_bytes(model.to_arrays())))
+        assert again.region == "CR5" and again.method == method
+        assert np.array_equal(again.classify_batch(X)[0], model.classify_batch(X)[0])
+    arrays = model.to_arrays()
+    with pytest.raises(TrainingError, match="region CR5: stored model: muscle is int64"):
+        RegionModel.from_arrays({**arrays, "muscle": arrays["muscle"].astype(np.int64)})
+    with pytest.raises(TrainingError, match="region CR5: stored model: .* signatures but"):
+        RegionModel.from_arrays({**arrays, "take": arrays["take"][:-1]})
+    with pytest.raises(TrainingError, match="region CR5: stored model lacks M"):
+        RegionModel.from_arrays({k: v for k, v in arrays.items() if k != "M"})
+
+
+def test_a_region_without_positive_frames_is_refused():
+    X = np.ones((5, N_PIX), np.float32)
+    with pytest.raises(TrainingError, match="region CR8: no positive frames"):
+        train_region("CR8", X, np.full(5, -1), np.zeros(5), np.zeros(5), pixel_index=np.arange(N_PIX))
+    with pytest.raises(TrainingError, match="region CR8: unknown training method 'lda'"):
+        train_region("CR8", X, np.full(5, 9), np.ones(5), np.zeros(5), "lda", pixel_index=np.arange(N_PIX))
+
+
+def test_leave_one_take_out_report():
+    X, muscle, intensity, take = make_frames(np.random.default_rng(0))
+    data = TrainingData("CR5", np.arange(len(X)), X, muscle, intensity, take, np.arange(N_PIX))
+    report = cross_validate(data, "pca")
+    assert report["states"] == ["neutral", "zygomatic_left", "risorius_left", "triangularis_left"]
+    confusion = np.array(report["confusion"])
+    assert confusion.sum() == len(X) and report["n_folds"] == 12
+    assert report["accuracy"] >= 0.9 and report["intensity_mae"] <= 0.1
