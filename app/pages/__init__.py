@@ -7,6 +7,7 @@ is free to import the widgets it needs.
 from __future__ import annotations
 
 import importlib
+import importlib.util
 
 from app.pages.base import Page
 
@@ -28,6 +29,12 @@ def page_class(key: str) -> type[Page]:
         raise KeyError(f"unknown page {key!r}; pages are {', '.join(PAGE_KEYS)}")
     module = importlib.import_module(f"app.pages.{key}")
     return getattr(module, f"{key.capitalize()}Page")
+
+
+def installed_page_keys() -> tuple[str, ...]:
+    """Keys of the pages whose module exists (all six in the product; fewer while they are
+    being written, so the shell stays usable)."""
+    return tuple(key for key in PAGE_KEYS if importlib.util.find_spec(f"app.pages.{key}"))
 
 
 def page_key(name: str) -> str:

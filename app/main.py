@@ -1,0 +1,150 @@
+"""Start the studio: QApplication, style sheet, settings, the project (or the bundled demo), the
+page, the crash handler — and, for documentation and checks, an offscreen screenshot.
+
+Called by app/cli.py as run_gui(project=, demo=, page=, screenshot=) -> exit code.
+"""
+from __future__ import annotations
+
+import sys
+import traceback
+from pathlib import Path
+from types import TracebackType
+from typing import Any
+
+from PySide6.QtCore import QEventLoop, QTimer
+from PySide6.QtWidgets import QApplication, QMessageBox
+
+from app.window import APP_NAME, Dialogs, MainWindow
+from app.workers import Worker, run_with_progress
+from model.errors import CoartError
+
+STYLE_SHEET = Path(__file__).resolve().parents[1] / "resources" / "style.qss"
+# Long enough for queued layout, pyqtgraph's deferred range updates and first paints.
+SCREENSHOT_SETTLE_MS = 400
+EXIT_OK, EXIT_ERROR = 0, 1
+
+
+def create_application(argv: list[str] | None = None) -> QApplication:
+    app = QApplication.instance() or QApplication(argv if argv is not None else sys.argv[:1])
+    app.setApplicationName(APP_NAME)
+    app.setOrganizationName("CoArt")
+    app.setApplicationDisplayName(APP_NAME)
+    app.setStyle("Fusion")  # the style sheet is written against Fusion's metrics
+    app.setStyleSheet(STYLE_SHEET.read_text(encoding="utf-8"))
+    return app
+
+
+class ScreenshotDialogs(Dialogs):
+    """For --screenshot: nobody is there to answer, so errors go to stderr (and still fail the
+    run) instead of blocking on a message box."""
+
+    def show_error(self, parent, title: str, message: str) -> None:
+        print(f"coart: error: {title}: {message}", file=sys.stderr)
+
+
+def keep_recovery_for_later(parent, found) -> str:
+    return "later"
+
+
+def load_settings() -> Any:
+    from model import settings
+    return settings.load()
+
+
+def build_demo_project(parent=None) -> Path | None:
+    """Run model.demo_project.ensure_demo_project in a worker behind a progress dialog; the
+    event loop keeps running. Returns the project path, or None if cancelled or failed."""
+    from model.demo_project import ensure_demo_project
+    outcome: dict[str, Any] = {}
+    loop = QEventLoop()
+    worker = Worker(ensure_demo_project)
+    worker.signals.returned.connect(lambda path: outcome.update(path=Path(path)))
+    worker.signals.errored.connect(lambda err: outcome.update(error=err))
+    worker.signals.finished.connect(loop.quit)
+    dialog = run_with_progress(worker, "Preparing the demo project", parent)
+    loop.exec()
+    dialog.deleteLater()
+    if "error" in outcome:
+        QMessageBox.critical(parent, APP_NAME, f"Could not build the demo project: {outcome['error']}")
+    return outcome.get("path")
+
+
+def install_excepthook(window: MainWindow) -> None:
+    """An uncaught exception in a slot writes an emergency recovery copy, then says so."""
+    def hook(exc_type: type[BaseException], exc: BaseException, tb: TracebackType | None) -> None:
+        traceback.print_exception(exc_type, exc, tb, file=sys.stderr)
+        saved_to = write_emergency_copy(window.autosaver.store, window.project)
+        details = "".join(traceback.format_exception(exc_type, exc, tb))
+        box = QMessageBox(QMessageBox.Icon.Critical, APP_NAME,
+                          f"Something went wrong inside the studio: {exc}", parent=window)
+        box.setInformativeText(f"An emergency copy of your work was saved to {saved_to}."
+                               if saved_to else "No emergency copy could be written.")
+        box.setDetailedText(details)
+        box.open()  # not exec(): the hook must return to the running event loop
+    sys.excepthook = hook
+
+
+def write_emergency_copy(store: Any, project: Any) -> Path | None:
+    """`store.write_emergency(project)` (store: model.recovery), never raising."""
+    if project is None:
+        return None
+    try:
+        return Path(store.write_emergency(project))
+    except Exception as err:  # the crash handler must never raise in turn
+        print(f"coart: emergency copy failed: {err}", file=sys.stderr)
+        return None
+
+
+def grab_screenshot(window: MainWindow, out: str | Path) -> bool:
+    """Let layout settle (queued events, deferred updates), then save the window as PNG."""
+    app = QApplication.instance()
+    loop = QEventLoop()
+    QTimer.singleShot(SCREENSHOT_SETTLE_MS, loop.quit)
+    loop.exec()
+    app.processEvents()
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    return window.grab().save(str(out))
+
+
+def open_start_project(window: MainWindow, project: str | None, demo: bool) -> bool:
+    """The project from the command line, else the demo on --demo or on first launch."""
+    if project:
+        return window.open_project(project)
+    if demo or not window.settings.recent_files:
+        path = build_demo_project(window)
+        return path is not None and window.open_project(path)
+    return True  # an empty window; File ▸ Open Recent has the user's projects
+
+
+def run_gui(project: str | None = None, demo: bool = False, page: str | None = None,
+            screenshot: str | None = None) -> int:
+    app = create_application()
+    try:
+        if screenshot:
+            window = MainWindow(load_settings(), dialogs=ScreenshotDialogs(),
+                                recovery_prompt=keep_recovery_for_later)
+        else:
+            window = MainWindow(load_settings())
+    except CoartError as err:
+        print(f"coart: error: {err}", file=sys.stderr)
+        return EXIT_ERROR
+    install_excepthook(window)
+    window.show()
+    opened = open_start_project(window, project, demo)
+    if page:
+        try:
+            window.show_page(page)
+        except KeyError as err:
+            print(f"coart: error: {err.args[0]}", file=sys.stderr)
+            return EXIT_ERROR
+    if screenshot:
+        if not opened and project:
+            return EXIT_ERROR
+        saved = grab_screenshot(window, screenshot)
+        window.autosaver.stop()
+        window.hide()
+        if not saved:
+            print(f"coart: error: could not write {screenshot}", file=sys.stderr)
+        return EXIT_OK if saved else EXIT_ERROR
+    return app.exec()

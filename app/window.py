@@ -1,0 +1,430 @@
+"""The studio's main window: six pages in workflow order, File/Edit menus, undo history, the
+unsaved-changes mark, the close prompt, recent files and geometry, autosave.
+
+Unsaved = the undo stack is away from its clean index, or a page changed the project outside
+the stack (training results) since the last save. Undoing back to the saved state therefore
+clears the mark, as in every editor.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any, Callable
+
+from PySide6.QtCore import QByteArray, Qt, Signal, Slot
+from PySide6.QtGui import QCloseEvent, QGuiApplication, QUndoStack
+from PySide6.QtWidgets import (QDockWidget, QFileDialog, QHBoxLayout, QLabel, QListWidget,
+                               QListWidgetItem, QMainWindow, QMessageBox, QStackedWidget,
+                               QStatusBar,                               QUndoView, QVBoxLayout, QWidget)
+
+from app import actions as app_actions
+from app.autosave import Autosaver, RecoveryPrompt
+from app.pages import PAGE_KEYS, PAGES, Page, installed_page_keys, page_class, page_key
+from app.workers import Worker, run_with_progress
+from model.errors import CoartError
+
+APP_NAME = "CoArt Studio"
+PROJECT_SUFFIX = ".coart"
+LABELS_FILTER = "Labels (*.json)"
+TEMPLATE_FILTER = "CR templates (*.json)"
+VIDEO_FILTER = "Videos (*.mp4 *.avi *.mov *.mkv);;All files (*)"
+MAX_RECENT = 10
+
+
+class Dialogs:
+    """Every question the window asks the user, in one replaceable object (tests substitute
+    answers; the product asks with the standard Qt dialogs)."""
+
+    def ask_save_changes(self, parent: QWidget, name: str) -> str:
+        """"save", "discard" or "cancel"."""
+        box = QMessageBox(QMessageBox.Icon.Warning, APP_NAME,
+                          f"“{name}” has unsaved changes.", parent=parent)
+        box.setInformativeText("Save them before going on?")
+        box.setStandardButtons(QMessageBox.StandardButton.Save | QMessageBox.StandardButton.Discard
+                               | QMessageBox.StandardButton.Cancel)
+        box.setDefaultButton(QMessageBox.StandardButton.Save)
+        answer = box.exec()
+        return {QMessageBox.StandardButton.Save: "save",
+                QMessageBox.StandardButton.Discard: "discard"}.get(
+                    QMessageBox.StandardButton(answer), "cancel")
+
+    def open_project_path(self, parent: QWidget, start: str) -> Path | None:
+        folder = QFileDialog.getExistingDirectory(parent, "Open project (a .coart folder)", start)
+        return Path(folder) if folder else None
+
+    def save_project_path(self, parent: QWidget, start: str) -> Path | None:
+        path, _ = QFileDialog.getSaveFileName(parent, "Save project as", start,
+                                              f"CoArt projects (*{PROJECT_SUFFIX})")
+        if not path:
+            return None
+        path = Path(path)
+        return path if path.suffix == PROJECT_SUFFIX else path.with_name(path.name + PROJECT_SUFFIX)
+
+    def open_file(self, parent: QWidget, title: str, file_filter: str) -> Path | None:
+        path, _ = QFileDialog.getOpenFileName(parent, title, "", file_filter)
+        return Path(path) if path else None
+
+    def save_file(self, parent: QWidget, title: str, file_filter: str) -> Path | None:
+        path, _ = QFileDialog.getSaveFileName(parent, title, "", file_filter)
+        return Path(path) if path else None
+
+    def show_error(self, parent: QWidget, title: str, message: str) -> None:
+        QMessageBox.critical(parent, title, message)
+
+
+class PageTab(QWidget):
+    """One sidebar entry: the page's title and, under it, what the page still needs."""
+
+    def __init__(self, title: str, parent: QWidget | None = None):
+        super().__init__(parent)
+        self.title_label = QLabel(title)
+        self.title_label.setObjectName("pageTitle")
+        self.badge = QLabel()
+        self.badge.setObjectName("pageBadge")
+        layout = QVBoxLayout(self)
+        layout.setContentsMargins(12, 6, 12, 6)
+        layout.setSpacing(1)
+        layout.addWidget(self.title_label)
+        layout.addWidget(self.badge)
+        self.set_needs(None)
+
+    def set_needs(self, needs: str | None) -> None:
+        self.badge.setText(needs or "ready")
+        self.badge.setProperty("ready", needs is None)
+        self.badge.style().unpolish(self.badge)  # re-apply the style sheet for the property
+        self.badge.style().polish(self.badge)
+
+
+class MainWindow(QMainWindow):
+    """The frame every page lives in. `settings` is the model.settings object (recent files,
+    geometry, autosave interval); `page_factory(key)` builds a page (tests inject stand-ins)."""
+
+    project_changed = Signal()
+
+    def __init__(self, settings: Any, *, page_factory: Callable[[str], Page] | None = None,
+                 dialogs: Dialogs | None = None,
+                 recovery_prompt: RecoveryPrompt | None = None, recovery_store: Any = None):
+        super().__init__()
+        self.settings = settings
+        self.dialogs = dialogs or Dialogs()
+        self.project: Any = None
+        self._modified_outside_stack = False
+        self.undo_stack = QUndoStack(self)
+        self.setObjectName("MainWindow")
+        self.setStatusBar(QStatusBar(self))
+
+        self.pages: dict[str, Page] = {}
+        self.page_tabs: dict[str, PageTab] = {}
+        if page_factory is None:
+            self._build_pages(installed_page_keys(), lambda key: page_class(key)())
+        else:
+            self._build_pages(PAGE_KEYS, page_factory)
+        self._build_history_dock()
+        self.actions = app_actions.create_actions(self, self.undo_stack,
+                                                  self.history_dock.toggleViewAction())
+        app_actions.build_menus(self.menuBar(), self.actions)
+        self.autosaver = Autosaver(self, get_project=lambda: self.project,
+                                   is_dirty=self.is_dirty,
+                                   interval_s=settings.autosave_interval_s,
+                                   prompt=recovery_prompt, store=recovery_store)
+        self.autosaver.warning.connect(lambda text: self.statusBar().showMessage(text))
+
+        self.undo_stack.indexChanged.connect(self._on_stack_changed)
+        self.undo_stack.cleanChanged.connect(self.update_title)
+        self.project_changed.connect(self._refresh_pages)
+        self._rebuild_recent_menu()
+        self._restore_geometry()
+        self._set_project_actions_enabled(False)
+        self.update_title()
+
+    # -- construction -----------------------------------------------------------------------
+    def _build_pages(self, keys: tuple[str, ...], page_factory: Callable[[str], Page]) -> None:
+        self.sidebar = QListWidget()
+        self.sidebar.setObjectName("pageList")
+        self.sidebar.setFixedWidth(210)
+        self.stack = QStackedWidget()
+        titles = dict(PAGES)
+        for key in keys:
+            page = page_factory(key)
+            page.setObjectName(f"page_{key}")
+            page.project_modified.connect(self._on_page_modified_project)
+            page.needs_changed.connect(self.update_badges)
+            page.status_message.connect(lambda text: self.statusBar().showMessage(text, 5000))
+            self.pages[key] = page
+            self.stack.addWidget(page)
+            tab = PageTab(page.title or titles[key])
+            item = QListWidgetItem(app_actions.resource_icon(key), "")
+            item.setData(Qt.ItemDataRole.UserRole, key)
+            item.setSizeHint(tab.sizeHint())
+            self.sidebar.addItem(item)
+            self.sidebar.setItemWidget(item, tab)
+            self.page_tabs[key] = tab
+        self.sidebar.currentRowChanged.connect(self._on_sidebar_row)
+
+        central = QWidget()
+        layout = QHBoxLayout(central)
+        layout.setContentsMargins(0, 0, 0, 0)
+        layout.setSpacing(0)
+        layout.addWidget(self.sidebar)
+        layout.addWidget(self.stack, 1)
+        self.setCentralWidget(central)
+        missing = [titles[key] for key, _ in PAGES if key not in self.pages]
+        if missing:
+            self.statusBar().showMessage("Pages not installed: " + ", ".join(missing))
+        if self.pages:
+            self.sidebar.setCurrentRow(0)
+
+    def _build_history_dock(self) -> None:
+        self.history_dock = QDockWidget("History", self)
+        self.history_dock.setObjectName("historyDock")
+        view = QUndoView(self.undo_stack)
+        view.setEmptyLabel("<saved state>")
+        self.history_dock.setWidget(view)
+        self.addDockWidget(Qt.DockWidgetArea.RightDockWidgetArea, self.history_dock)
+        self.history_dock.hide()
+
+    # -- pages ------------------------------------------------------------------------------
+    def current_page_key(self) -> str | None:
+        item = self.sidebar.currentItem()
+        return item.data(Qt.ItemDataRole.UserRole) if item else None
+
+    def show_page(self, name: str) -> None:
+        """Switch to a page by key or title (`--page Regions`); KeyError names the choices."""
+        key = page_key(name)
+        if key not in self.pages:
+            raise KeyError(f"page {name!r} is not installed")
+        self.sidebar.setCurrentRow(list(self.pages).index(key))
+
+    @Slot(int)
+    def _on_sidebar_row(self, row: int) -> None:
+        if row < 0:
+            return
+        page = self.pages[self.sidebar.item(row).data(Qt.ItemDataRole.UserRole)]
+        self.stack.setCurrentWidget(page)
+        page.on_activated()
+
+    @Slot()
+    def update_badges(self) -> None:
+        for key, page in self.pages.items():
+            needs = page.needs() if self.project is not None else "no project"
+            self.page_tabs[key].set_needs(needs)
+
+    @Slot()
+    def _refresh_pages(self) -> None:
+        for page in self.pages.values():
+            page.refresh()
+        self.update_badges()
+
+    # -- the document -----------------------------------------------------------------------
+    def set_project(self, project: Any, *, unsaved: bool = False) -> None:
+        """Show `project` on every page with a fresh history. `unsaved` marks a document that
+        differs from its folder (a recovered copy)."""
+        self.project = project
+        self.undo_stack.clear()
+        self._modified_outside_stack = unsaved
+        for page in self.pages.values():
+            page.set_project(project, self.undo_stack)
+        self._set_project_actions_enabled(True)
+        self.update_badges()
+        self.update_title()
+        self.autosaver.restart()
+
+    def project_name(self) -> str:
+        path = getattr(self.project, "path", None)
+        return Path(path).stem if path else "Untitled"
+
+    def is_dirty(self) -> bool:
+        return self.project is not None and (not self.undo_stack.isClean()
+                                              or self._modified_outside_stack)
+
+    @Slot()
+    def update_title(self) -> None:
+        if self.project is None:
+            self.setWindowTitle(APP_NAME)
+            return
+        mark = "*" if self.is_dirty() else ""
+        self.setWindowTitle(f"{self.project_name()}{mark} — {APP_NAME}")
+
+    @Slot()
+    def _on_stack_changed(self) -> None:
+        self.update_title()
+        self.project_changed.emit()
+
+    @Slot()
+    def _on_page_modified_project(self) -> None:
+        self._modified_outside_stack = True
+        self.update_title()
+        self.project_changed.emit()
+
+    def _set_project_actions_enabled(self, enabled: bool) -> None:
+        for action in self.actions.project_actions():
+            action.setEnabled(enabled)
+
+    def _mark_saved(self) -> None:
+        self.undo_stack.setClean()
+        self._modified_outside_stack = False
+        self.autosaver.discard_recovery()
+        self.update_title()
+
+    # -- file actions -----------------------------------------------------------------------
+    def open_project(self, path: str | Path) -> bool:
+        """Open the project folder at `path` (after the unsaved-changes prompt); True if
+        opened. A newer recovery copy of it is offered first."""
+        if not self.maybe_save_changes():
+            return False
+        from model.project import Project
+        path = Path(path)
+        try:
+            project = Project.open(path)
+        except CoartError as err:
+            self.show_error("Cannot open project", err)
+            return False
+        recovered = self.autosaver.offer_recovery(path)
+        self.set_project(recovered or project, unsaved=recovered is not None)
+        self._remember_recent(path)
+        self.statusBar().showMessage(f"Opened {path}", 5000)
+        return True
+
+    def open_project_dialog(self) -> None:
+        start = str(Path(self.settings.recent_files[0]).parent) if self.settings.recent_files else ""
+        path = self.dialogs.open_project_path(self, start)
+        if path is not None:
+            self.open_project(path)
+
+    def new_project(self) -> None:
+        if not self.maybe_save_changes():
+            return
+        video = self.dialogs.open_file(self, "Calibration video for the new project", VIDEO_FILTER)
+        if video is None:
+            return
+        target = self.dialogs.save_project_path(self, str(video.with_suffix(PROJECT_SUFFIX)))
+        if target is None:
+            return
+        from model.project import Project
+        worker = Worker(Project.create, target, video, callbacks=False)
+        worker.signals.returned.connect(lambda project: self._on_created(project, target))
+        worker.signals.errored.connect(lambda err: self.show_error("Cannot create project", err))
+        run_with_progress(worker, f"Creating {target.name}", self)
+
+    def _on_created(self, project: Any, path: Path) -> None:
+        self.set_project(project)
+        self._remember_recent(path)
+
+    def save(self) -> bool:
+        if self.project is None:
+            return False
+        if getattr(self.project, "path", None) is None:
+            return self.save_as()
+        return self._save_to(None)
+
+    def save_as(self) -> bool:
+        if self.project is None:
+            return False
+        target = self.dialogs.save_project_path(self, self.project_name() + PROJECT_SUFFIX)
+        return target is not None and self._save_to(target)
+
+    def _save_to(self, target: Path | None) -> bool:
+        QGuiApplication.setOverrideCursor(Qt.CursorShape.WaitCursor)
+        try:
+            self.project.save(target)
+        except CoartError as err:
+            self.show_error("Save failed", err)  # the document stays unsaved
+            return False
+        finally:
+            QGuiApplication.restoreOverrideCursor()
+        self._mark_saved()
+        self._remember_recent(Path(self.project.path))
+        self.statusBar().showMessage(f"Saved {self.project.path}", 5000)
+        return True
+
+    def maybe_save_changes(self) -> bool:
+        """Ask Save/Discard/Cancel when there are unsaved changes; False means stay."""
+        if not self.is_dirty():
+            return True
+        answer = self.dialogs.ask_save_changes(self, self.project_name())
+        if answer == "save":
+            return self.save()
+        if answer == "discard":
+            self.autosaver.discard_recovery()
+            return True
+        return False
+
+    def import_labels(self) -> None:
+        from model.labels import Labels
+        self._import_document("labels", "Import labels", LABELS_FILTER, Labels.load)
+
+    def import_template(self) -> None:
+        from model.regions import Template
+        self._import_document("template", "Import CR template", TEMPLATE_FILTER, Template.load)
+
+    def _import_document(self, attribute: str, title: str, file_filter: str,
+                         load: Callable[[Path], Any]) -> None:
+        """Replace project.<attribute> with a loaded file, as one undoable command."""
+        from app.commands import SetValueCommand
+        path = self.dialogs.open_file(self, title, file_filter)
+        if path is None:
+            return
+        try:
+            new = load(path)
+        except CoartError as err:
+            self.show_error(title, err)
+            return
+        project = self.project
+        self.undo_stack.push(SetValueCommand.from_getter(
+            project, lambda: getattr(project, attribute),
+            lambda value: setattr(project, attribute, value), new, f"{title} {path.name}"))
+
+    def export_labels(self) -> None:
+        if self.project.labels is None:
+            self.show_error("Export labels", CoartError("the project has no labels yet"))
+            return
+        self._export_document(self.project.labels, "Export labels", LABELS_FILTER)
+
+    def export_template(self) -> None:
+        self._export_document(self.project.template, "Export CR template", TEMPLATE_FILTER)
+
+    def _export_document(self, document: Any, title: str, file_filter: str) -> None:
+        path = self.dialogs.save_file(self, title, file_filter)
+        if path is None:
+            return
+        try:
+            document.save(path)
+        except (CoartError, OSError) as err:
+            self.show_error(title, err)
+            return
+        self.statusBar().showMessage(f"Wrote {path}", 5000)
+
+    def show_error(self, title: str, err: BaseException) -> None:
+        """One message box for one model error; also noted in the status bar."""
+        self.statusBar().showMessage(f"{title}: {err}", 10000)
+        self.dialogs.show_error(self, title, str(err))
+
+    # -- recent files and geometry ----------------------------------------------------------
+    def _remember_recent(self, path: Path) -> None:
+        self.settings.add_recent_file(str(path))
+        self.settings.save()
+        self._rebuild_recent_menu()
+
+    def _rebuild_recent_menu(self) -> None:
+        menu = self.actions.recent_menu
+        menu.clear()
+        for path in self.settings.recent_files[:MAX_RECENT]:
+            action = menu.addAction(path)
+            action.triggered.connect(lambda _checked=False, p=path: self.open_project(p))
+        menu.setEnabled(not menu.isEmpty())
+
+    def _restore_geometry(self) -> None:
+        saved = self.settings.window_geometry
+        if not (saved and self.restoreGeometry(QByteArray.fromBase64(saved.encode("ascii")))):
+            self.resize(1280, 800)
+
+    def _store_geometry(self) -> None:
+        self.settings.window_geometry = bytes(self.saveGeometry().toBase64()).decode("ascii")
+        self.settings.save()
+
+    def closeEvent(self, event: QCloseEvent) -> None:
+        if not self.maybe_save_changes():
+            event.ignore()
+            return
+        self.autosaver.stop()
+        self._store_geometry()
+        event.accept()

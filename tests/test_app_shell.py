@@ -1,0 +1,326 @@
+"""The application shell, driven as a user would (real key and mouse events, offscreen):
+unsaved mark and undo/redo, the close prompt, autosave and recovery, the crash handler,
+the offscreen screenshot."""
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import pytest
+from PySide6.QtCore import Qt, QTimer
+from PySide6.QtWidgets import QApplication, QMessageBox, QPushButton, QSpinBox, QVBoxLayout
+
+from app.commands import SetValueCommand, new_interaction_key
+from app.pages import PAGE_KEYS, Page
+from app.window import Dialogs, MainWindow
+
+pytestmark = pytest.mark.gui
+
+
+# -- stand-ins for documents that are being written by others (tests only) ----------------------
+class StandInProject:
+    """The part of model.project.Project the shell touches: path, save, mark_dirty."""
+
+    def __init__(self, path: Path | None):
+        self.path = path
+        self.brightness = 0
+        self.dirty = False
+        self.saves: list[Path] = []
+
+    def mark_dirty(self) -> None:
+        self.dirty = True
+
+    def save(self, path: Path | None = None) -> None:
+        self.path = Path(path or self.path)
+        self.path.mkdir(parents=True, exist_ok=True)
+        (self.path / "project.json").write_text(json.dumps({"brightness": self.brightness}))
+        self.saves.append(self.path)
+        self.dirty = False
+
+
+class StandInSettings:
+    def __init__(self):
+        self.recent_files: list[str] = []
+        self.window_geometry: str | None = None
+        self.autosave_interval_s = 120.0
+        self.saved = 0
+
+    def add_recent_file(self, path: str) -> None:
+        self.recent_files = [path] + [p for p in self.recent_files if p != path]
+
+    def save(self) -> None:
+        self.saved += 1
+
+
+class StandInRecovery:
+    """model.recovery's functions, writing into a folder of the test."""
+
+    def __init__(self, folder: Path):
+        self.folder = folder
+        self.fail_with: Exception | None = None
+        self.writes = 0
+        self.emergencies = 0
+
+    def copy_path(self, project) -> Path:
+        return self.folder / f"{Path(project.path or 'untitled').stem}.recovery.json"
+
+    def write_recovery(self, project) -> Path:
+        if self.fail_with:
+            raise self.fail_with
+        self.writes += 1
+        path = self.copy_path(project)
+        path.write_text(json.dumps({"brightness": project.brightness}))
+        return path
+
+    def write_emergency(self, project) -> Path:
+        self.emergencies += 1
+        return self.write_recovery(project)
+
+    def discard(self, project) -> None:
+        self.copy_path(project).unlink(missing_ok=True)
+
+
+class BrightnessPage(Page):
+    """A page with one undoable edit: a spin box whose changes are SetValueCommands."""
+
+    def __init__(self, key: str):
+        super().__init__()
+        self.title = key.capitalize()
+        self.spin = QSpinBox()
+        self.spin.setRange(0, 100)
+        self.spin.setObjectName("brightness")
+        self.activations = 0
+        layout = QVBoxLayout(self)
+        layout.addWidget(self.spin)
+        self.spin.valueChanged.connect(self._on_spin)
+        self._drag_key = new_interaction_key("brightness")
+
+    def _on_spin(self, value: int) -> None:
+        if self.project is None or value == self.project.brightness:
+            return
+        project = self.project
+        self.undo_stack.push(SetValueCommand(
+            project, lambda v: setattr(project, "brightness", v), project.brightness, value,
+            "Set brightness", merge_key=self._drag_key))
+
+    def refresh(self) -> None:
+        if self.project is not None:
+            self.spin.blockSignals(True)
+            self.spin.setValue(self.project.brightness)
+            self.spin.blockSignals(False)
+
+    def needs(self) -> str | None:
+        return "brightness unset" if self.project.brightness == 0 else None
+
+    def on_activated(self) -> None:
+        self.activations += 1
+
+
+class ScriptedDialogs(Dialogs):
+    def __init__(self, answer: str = "cancel"):
+        self.answer = answer
+        self.asked = 0
+        self.errors: list[str] = []
+
+    def ask_save_changes(self, parent, name):
+        self.asked += 1
+        return self.answer
+
+    def show_error(self, parent, title, message):
+        self.errors.append(f"{title}: {message}")
+
+
+@pytest.fixture
+def store(tmp_path):
+    folder = tmp_path / "recovery"
+    folder.mkdir()
+    return StandInRecovery(folder)
+
+
+@pytest.fixture
+def window(qtbot, store):
+    win = MainWindow(StandInSettings(), page_factory=BrightnessPage, dialogs=ScriptedDialogs(),
+                     recovery_store=store)
+    qtbot.addWidget(win)
+    win.show()
+    qtbot.waitExposed(win)
+    return win
+
+
+@pytest.fixture
+def project(tmp_path):
+    return StandInProject(tmp_path / "actor.coart")
+
+
+def page_spin(window) -> QSpinBox:
+    return window.stack.currentWidget().findChild(QSpinBox, "brightness")
+
+
+def type_up(qtbot, window, times: int = 1) -> None:
+    spin = page_spin(window)
+    spin.setFocus()
+    for _ in range(times):
+        qtbot.keyClick(spin, Qt.Key.Key_Up)
+
+
+# -- the frame --------------------------------------------------------------------------------
+def test_window_lists_six_pages_in_workflow_order(window):
+    assert list(window.pages) == list(PAGE_KEYS)
+    titles = [window.page_tabs[k].title_label.text() for k in PAGE_KEYS]
+    assert titles == ["Capture", "Regions", "Labels", "Train", "Character", "Perform"]
+
+
+def test_badges_show_what_each_page_needs(window, project, qtbot):
+    window.set_project(project)
+    assert window.page_tabs["capture"].badge.text() == "brightness unset"
+    type_up(qtbot, window)
+    assert window.page_tabs["train"].badge.text() == "ready"
+
+
+def test_clicking_a_page_in_the_sidebar_switches_to_it(window, qtbot):
+    row = PAGE_KEYS.index("labels")
+    rect = window.sidebar.visualItemRect(window.sidebar.item(row))
+    qtbot.mouseClick(window.sidebar.viewport(), Qt.MouseButton.LeftButton, pos=rect.center())
+    assert window.current_page_key() == "labels"
+    assert window.stack.currentWidget() is window.pages["labels"]
+    assert window.pages["labels"].activations == 1
+    window.show_page("Perform")
+    assert window.current_page_key() == "perform"
+
+
+# -- unsaved mark, undo, redo ------------------------------------------------------------------
+def test_title_marks_unsaved_after_edit_and_not_after_undo_to_clean(window, project, qtbot):
+    window.set_project(project)
+    assert window.windowTitle() == "actor — CoArt Studio"
+    type_up(qtbot, window)
+    assert project.brightness == 1 and project.dirty
+    assert window.windowTitle() == "actor* — CoArt Studio"
+    qtbot.keyClick(window, Qt.Key.Key_Z, Qt.KeyboardModifier.ControlModifier)
+    assert project.brightness == 0
+    assert window.windowTitle() == "actor — CoArt Studio"
+    qtbot.keyClick(window, Qt.Key.Key_Z,
+                   Qt.KeyboardModifier.ControlModifier | Qt.KeyboardModifier.ShiftModifier)
+    assert project.brightness == 1
+    assert window.windowTitle() == "actor* — CoArt Studio"
+    assert page_spin(window).value() == 1  # the page refreshed from the undo stack
+
+
+def test_one_drag_is_one_undo_step(window, project, qtbot):
+    window.set_project(project)
+    type_up(qtbot, window, times=5)
+    assert project.brightness == 5
+    assert window.undo_stack.count() == 1
+    window.undo_stack.undo()
+    assert project.brightness == 0
+
+
+def test_save_makes_the_title_clean_and_remembers_the_project(window, project, qtbot):
+    window.set_project(project)
+    type_up(qtbot, window)
+    qtbot.keyClick(window, Qt.Key.Key_S, Qt.KeyboardModifier.ControlModifier)
+    assert project.saves == [project.path]
+    assert window.windowTitle() == "actor — CoArt Studio"
+    assert window.settings.recent_files == [str(project.path)]
+    assert [a.text() for a in window.actions.recent_menu.actions()] == [str(project.path)]
+
+
+def test_page_change_outside_the_stack_marks_unsaved_until_saved(window, project):
+    window.set_project(project)
+    window.pages["train"].announce_project_modified()
+    assert window.is_dirty() and window.windowTitle().startswith("actor*")
+    window.save()
+    assert not window.is_dirty()
+
+
+# -- close prompt ------------------------------------------------------------------------------
+def test_close_with_unsaved_changes_prompts_and_cancel_keeps_the_window(window, project, qtbot):
+    window.set_project(project)
+    type_up(qtbot, window)
+    window.dialogs.answer = "cancel"
+    assert not window.close()
+    assert window.dialogs.asked == 1 and window.isVisible()
+    window.dialogs.answer = "save"
+    assert window.close()
+    assert project.saves and not window.isVisible()
+
+
+def test_close_prompt_is_a_real_message_box_with_save_discard_cancel(qtbot, store, project):
+    win = MainWindow(StandInSettings(), page_factory=BrightnessPage, recovery_store=store)
+    qtbot.addWidget(win)
+    win.show()
+    win.set_project(project)
+    type_up(qtbot, win)
+    seen = {}
+
+    def answer_discard():
+        box = QApplication.activeModalWidget()
+        seen["buttons"] = sorted(b.text().replace("&", "") for b in box.findChildren(QPushButton))
+        qtbot.mouseClick(box.button(QMessageBox.StandardButton.Discard), Qt.MouseButton.LeftButton)
+
+    QTimer.singleShot(50, answer_discard)
+    assert win.close()
+    assert seen["buttons"] == ["Cancel", "Discard", "Save"]
+    assert not project.saves
+
+
+def test_clean_window_closes_without_prompt_and_stores_geometry(window, project):
+    window.set_project(project)
+    assert window.close()
+    assert window.dialogs.asked == 0
+    assert window.settings.window_geometry and window.settings.saved
+
+
+# -- autosave and recovery ---------------------------------------------------------------------
+def test_autosave_writes_a_recovery_copy_and_not_the_project(window, project, store, qtbot):
+    window.set_project(project)
+    window.autosaver.timer.setInterval(20)
+    window.autosaver.restart()
+    type_up(qtbot, window)
+    with qtbot.waitSignal(window.autosaver.saved, timeout=2000):
+        pass
+    assert json.loads(store.copy_path(project).read_text()) == {"brightness": 1}
+    assert not project.saves and not project.path.exists()
+    assert window.is_dirty()
+    window.save()
+    assert not store.copy_path(project).exists()
+
+
+def test_autosave_does_nothing_while_clean(window, project, store):
+    window.set_project(project)
+    assert not window.autosaver.autosave_now()
+    assert store.writes == 0
+
+
+def test_failed_autosave_warns_once_and_editing_goes_on(window, project, store, qtbot):
+    window.set_project(project)
+    type_up(qtbot, window)
+    store.fail_with = OSError(28, "No space left on device")
+    warnings = []
+    window.autosaver.warning.connect(warnings.append)
+    assert not window.autosaver.autosave_now()
+    assert not window.autosaver.autosave_now()
+    assert len(warnings) == 1 and "No space left" in warnings[0]
+    assert "Autosave failed" in window.statusBar().currentMessage()
+    type_up(qtbot, window)
+    assert project.brightness == 2
+
+
+# -- crash handler -----------------------------------------------------------------------------
+def test_excepthook_writes_an_emergency_copy_then_shows_the_error(window, project, store, qtbot,
+                                                                 monkeypatch):
+    from app import main as app_main
+    monkeypatch.setattr(sys, "excepthook", sys.excepthook)
+    window.set_project(project)
+    type_up(qtbot, window)
+    app_main.install_excepthook(window)
+    try:
+        raise RuntimeError("boom in a slot")
+    except RuntimeError:
+        sys.excepthook(*sys.exc_info())
+    assert store.emergencies == 1
+    assert json.loads(store.copy_path(project).read_text()) == {"brightness": 1}
+    box = next(w for w in QApplication.topLevelWidgets()
+               if isinstance(w, QMessageBox) and w.isVisible())
+    assert "boom in a slot" in box.text() and str(store.copy_path(project)) in box.informativeText()
+    box.close()
