@@ -1,0 +1,126 @@
+"""The live state of every CR as a horizontal bar: muscle, level and intensity.
+
+One row per CR: its name, then a track split into L level divisions, filled to the active
+muscle's intensity in that muscle's colour (widgets.common.muscle_colour) and labelled with the
+muscle name and level; a neutral CR shows an empty track and "neutral". `set_state` is meant to
+be called every displayed frame (60 fps): it stores a few numbers and repaints only when they
+change.
+"""
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from PySide6.QtCore import QRect, QSize, Qt
+from PySide6.QtGui import QColor, QPainter, QPen
+from PySide6.QtWidgets import QSizePolicy, QWidget
+
+from model.catalogue import DEFAULT_REGION_TITLES, MUSCLES, N_MUSCLES
+from widgets.common import muscle_colour, qcolor
+
+ROW_HEIGHT = 22
+LABEL_WIDTH = 130
+MARGIN = 6
+TRACK_COLOUR = QColor(70, 70, 70)
+TICK_COLOUR = QColor(255, 255, 255, 60)
+
+
+@dataclass(frozen=True)
+class BarState:
+    muscle: int          # catalogue id, -1 = neutral
+    level: int           # 1..L, 0 for neutral
+    intensity: float     # 0..1
+
+
+NEUTRAL = BarState(-1, 0, 0.0)
+
+
+class StateBars(QWidget):
+    """Bars for CRs [(name, muscle ids)]; update with set_state(state_vector, region_states)."""
+
+    def __init__(self, regions: Sequence[tuple[str, Sequence[int]]] = (), levels: int = 4,
+                 titles: Mapping[str, str] = DEFAULT_REGION_TITLES,
+                 parent: QWidget | None = None) -> None:
+        super().__init__(parent)
+        self._titles = dict(titles)
+        self.setSizePolicy(QSizePolicy.Policy.Expanding, QSizePolicy.Policy.Fixed)
+        self.set_regions(regions, levels)
+
+    def set_regions(self, regions: Sequence[tuple[str, Sequence[int]]], levels: int) -> None:
+        self._regions = [(name, tuple(int(m) for m in muscles)) for name, muscles in regions]
+        self._levels = max(int(levels), 1)
+        self._bars = [NEUTRAL] * len(self._regions)
+        self.setMinimumHeight(self.sizeHint().height())
+        self.updateGeometry()
+        self.update()
+
+    def set_state(self, state: np.ndarray,
+                  region_states: Sequence[tuple[int, int]] | Mapping[str, tuple[int, int]]) -> None:
+        """Show one frame's states. `state` is the (16,) intensity vector; `region_states` gives
+        (muscle, level) per CR — a sequence in the order of the regions, or a mapping by name —
+        with muscle -1 for neutral. The bar length is state[muscle]."""
+        state = np.asarray(state, dtype=np.float32)
+        if state.shape != (N_MUSCLES,):
+            raise ValueError(f"state vector must have shape ({N_MUSCLES},), got {state.shape}")
+        if isinstance(region_states, Mapping):
+            pairs = [region_states.get(name, (-1, 0)) for name, _ in self._regions]
+        else:
+            pairs = list(region_states)
+            if len(pairs) != len(self._regions):
+                raise ValueError(f"{len(pairs)} region states for {len(self._regions)} CRs")
+        bars = [BarState(int(m), int(k), float(np.clip(state[m], 0.0, 1.0))) if m >= 0 else NEUTRAL
+                for m, k in pairs]
+        if bars != self._bars:
+            self._bars = bars
+            self.update()
+
+    def bars(self) -> dict[str, BarState]:
+        return {name: bar for (name, _), bar in zip(self._regions, self._bars)}
+
+    def track_rect(self, region: str) -> QRect:
+        """Where the region's bar track is drawn, in widget coordinates."""
+        row = [name for name, _ in self._regions].index(region)
+        top = MARGIN + row * ROW_HEIGHT
+        return QRect(MARGIN + LABEL_WIDTH, top + 2, max(self.width() - 2 * MARGIN - LABEL_WIDTH, 10),
+                     ROW_HEIGHT - 4)
+
+    def sizeHint(self) -> QSize:  # noqa: N802
+        return QSize(LABEL_WIDTH + 260, 2 * MARGIN + ROW_HEIGHT * max(len(self._regions), 1))
+
+    def paintEvent(self, event) -> None:  # noqa: N802
+        painter = QPainter(self)
+        painter.fillRect(self.rect(), self.palette().window())
+        text_colour = self.palette().windowText().color()
+        for (name, _), bar in zip(self._regions, self._bars):
+            track = self.track_rect(name)
+            label = QRect(MARGIN, track.top(), LABEL_WIDTH - MARGIN, track.height())
+            title = self._titles.get(name)
+            painter.setPen(text_colour)
+            painter.drawText(label, Qt.AlignmentFlag.AlignVCenter | Qt.AlignmentFlag.AlignLeft,
+                             f"{name} {title}" if title else name)
+            self._paint_track(painter, track, bar)
+        painter.end()
+
+    def _paint_track(self, painter: QPainter, track: QRect, bar: BarState) -> None:
+        painter.fillRect(track, TRACK_COLOUR)
+        if bar.muscle >= 0:
+            filled = QRect(track.left(), track.top(), round(track.width() * bar.intensity),
+                           track.height())
+            painter.fillRect(filled, qcolor(muscle_colour(bar.muscle)))
+        painter.setPen(QPen(TICK_COLOUR, 1))
+        for k in range(1, self._levels):
+            x = track.left() + round(track.width() * k / self._levels)
+            painter.drawLine(x, track.top(), x, track.bottom())
+        text_rect = track.adjusted(6, 0, -6, 0)
+        align = Qt.AlignmentFlag.AlignVCenter | Qt.AlignmentFlag.AlignLeft
+        if bar.muscle < 0:
+            painter.setPen(QColor(170, 170, 170))
+            painter.drawText(text_rect, align, "neutral")
+            return
+        # White with a dark drop shadow reads on the dark track and on every muscle colour.
+        text = f"{MUSCLES[bar.muscle].name}  L{bar.level}  {bar.intensity:.2f}"
+        painter.setPen(QColor(0, 0, 0, 200))
+        painter.drawText(text_rect.translated(1, 1), align, text)
+        painter.setPen(QColor("white"))
+        painter.drawText(text_rect, align, text)
