@@ -1,0 +1,362 @@
+"""Frame sources: one interface over a video file, an image folder, a camera and an in-memory array.
+
+Every source yields grayscale ``uint8 (h, w)`` frames at the *working size*: colour becomes
+grayscale, and a native size other than the working width is scaled to it with the aspect kept
+(``scale = working_w / native_w``; native coordinates = working coordinates / ``scale``).
+Anything that cannot be opened or read raises :class:`model.errors.SourceError` naming the path.
+
+    src = open_source("take1.mp4")        # or a folder, 0 / "camera:0", an (N, H, W[, 3]) array
+    for frame in src: ...                 # fast sequential decoding
+    frame = src.read(120)                 # random access (not for a live camera)
+    write_video("out.mp4", frames, fps=30)
+"""
+from __future__ import annotations
+
+import os
+import re
+import tempfile
+import threading
+from collections.abc import Iterable, Iterator
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from model.errors import SourceError
+
+WORKING_SIZE = (320, 240)
+IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff")
+DEFAULT_FPS = 30.0
+# Reading forward by decoding is cheaper than a container seek for short hops.
+MAX_FORWARD_SKIP = 48
+
+
+def working_shape(native_size: tuple[int, int], working_size: tuple[int, int]) -> tuple[tuple[int, int], float]:
+    """Working (w, h) and scale for a native (w, h): scaled to the working width, aspect kept."""
+    native_w, native_h = native_size
+    if native_size == tuple(working_size):
+        return (native_w, native_h), 1.0
+    scale = working_size[0] / native_w
+    return (working_size[0], max(1, round(native_h * scale))), scale
+
+
+def to_working_gray(frame: np.ndarray, size: tuple[int, int], colour_order: str = "RGB") -> np.ndarray:
+    """Grayscale uint8 at `size` (w, h) from a gray / RGB(A) / BGR(A) frame of any size."""
+    if frame.dtype != np.uint8:
+        frame = np.clip(frame, 0, 255).astype(np.uint8)
+    if frame.ndim == 3:
+        channels = frame.shape[2]
+        if channels == 1:
+            frame = frame[:, :, 0]
+        else:
+            code = {("RGB", 3): cv2.COLOR_RGB2GRAY, ("RGB", 4): cv2.COLOR_RGBA2GRAY,
+                    ("BGR", 3): cv2.COLOR_BGR2GRAY, ("BGR", 4): cv2.COLOR_BGRA2GRAY}[(colour_order, channels)]
+            frame = cv2.cvtColor(frame, code)
+    h, w = frame.shape
+    if (w, h) != tuple(size):
+        shrinking = w > size[0]
+        frame = cv2.resize(frame, tuple(size), interpolation=cv2.INTER_AREA if shrinking else cv2.INTER_LINEAR)
+    return np.ascontiguousarray(frame)
+
+
+class FrameSource:
+    """Common interface. Subclasses set size, scale, fps, count and implement read/__iter__/close."""
+
+    size: tuple[int, int]
+    scale: float
+    fps: float
+    count: int | None
+    name: str
+
+    def __len__(self) -> int:
+        if self.count is None:
+            raise TypeError(f"{self.name} is a live source with no length; use .count (None)")
+        return self.count
+
+    def read(self, i: int) -> np.ndarray:
+        raise NotImplementedError
+
+    def __iter__(self) -> Iterator[np.ndarray]:
+        for i in range(len(self)):
+            yield self.read(i)
+
+    def close(self) -> None:
+        """Release the underlying device or file; the default holds nothing."""
+
+    def __enter__(self) -> FrameSource:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def _check_index(self, i: int) -> int:
+        if not isinstance(i, (int, np.integer)) or not 0 <= i < len(self):
+            raise SourceError(f"frame {i} is outside {self.name} ({len(self)} frames)")
+        return int(i)
+
+
+class ArraySource(FrameSource):
+    """Frames held in memory: (N, H, W) gray or (N, H, W, 3|4) RGB(A), any numeric dtype."""
+
+    def __init__(self, frames: np.ndarray, working_size: tuple[int, int] = WORKING_SIZE,
+                 fps: float = DEFAULT_FPS, name: str = "in-memory frames"):
+        frames = np.asarray(frames)
+        self.name = name
+        if frames.ndim not in (3, 4) or (frames.ndim == 4 and frames.shape[3] not in (1, 3, 4)):
+            raise SourceError(f"{name}: expected (N, H, W) or (N, H, W, 3) frames, got shape {frames.shape}")
+        if frames.shape[0] == 0:
+            raise SourceError(f"{name} holds zero frames")
+        self._frames = frames
+        self.size, self.scale = working_shape((frames.shape[2], frames.shape[1]), working_size)
+        self.fps = float(fps)
+        self.count = frames.shape[0]
+
+    def read(self, i: int) -> np.ndarray:
+        return to_working_gray(self._frames[self._check_index(i)], self.size)
+
+
+def natural_key(path: Path) -> list:
+    """Sort key so that frame2.png comes before frame10.png."""
+    return [int(part) if part.isdigit() else part.lower() for part in re.split(r"(\d+)", path.name)]
+
+
+class ImageFolderSource(FrameSource):
+    """The images of a folder (png/jpg/bmp/tif) in natural order, or a single image file."""
+
+    def __init__(self, path: str | os.PathLike, working_size: tuple[int, int] = WORKING_SIZE,
+                 fps: float = DEFAULT_FPS):
+        path = Path(path)
+        self.name = str(path)
+        if path.is_dir():
+            files = [p for p in path.iterdir() if p.is_file() and p.suffix.lower() in IMAGE_SUFFIXES]
+            if not files:
+                raise SourceError(f"no images ({', '.join(IMAGE_SUFFIXES)}) in folder {path}")
+            self._files = sorted(files, key=natural_key)
+        elif path.is_file():
+            self._files = [path]
+        else:
+            raise SourceError(f"image folder {path} does not exist")
+        first = self._load(self._files[0])
+        self._native_shape = first.shape
+        self.size, self.scale = working_shape((first.shape[1], first.shape[0]), working_size)
+        self.fps = float(fps)
+        self.count = len(self._files)
+
+    @staticmethod
+    def _load(file: Path) -> np.ndarray:
+        # imdecode from bytes: cv2.imread cannot open non-ASCII paths on every platform.
+        try:
+            data = np.fromfile(file, dtype=np.uint8)
+        except OSError as err:
+            raise SourceError(f"cannot read image {file}: {err.strerror}") from None
+        img = cv2.imdecode(data, cv2.IMREAD_GRAYSCALE) if data.size else None
+        if img is None:
+            raise SourceError(f"cannot decode image {file}")
+        return img
+
+    def read(self, i: int) -> np.ndarray:
+        file = self._files[self._check_index(i)]
+        img = self._load(file)
+        if img.shape != self._native_shape:
+            raise SourceError(f"image {file} is {img.shape[1]}x{img.shape[0]}, but the first image of "
+                              f"{self.name} is {self._native_shape[1]}x{self._native_shape[0]}")
+        return to_working_gray(img, self.size)
+
+    @property
+    def files(self) -> list[Path]:
+        return list(self._files)
+
+
+def _open_capture(target: str | int, name: str) -> cv2.VideoCapture:
+    cap = cv2.VideoCapture(target)
+    if not cap.isOpened():
+        cap.release()
+        raise SourceError(f"cannot open {name}")
+    return cap
+
+
+class VideoFileSource(FrameSource):
+    """A video file through cv2.VideoCapture: random access by seeking, fast sequential iteration."""
+
+    def __init__(self, path: str | os.PathLike, working_size: tuple[int, int] = WORKING_SIZE):
+        path = Path(path)
+        self.name = str(path)
+        if not path.is_file():
+            raise SourceError(f"video {path} does not exist")
+        self._path = path
+        self._lock = threading.Lock()
+        self._cap = _open_capture(str(path), f"video {path}")
+        ok, first = self._cap.read()
+        if not ok or first is None:
+            self._cap.release()
+            raise SourceError(f"video {path} has no readable frames")
+        self._next = 1  # index of the frame the capture decodes next
+        reported = int(self._cap.get(cv2.CAP_PROP_FRAME_COUNT))
+        self.count = reported if reported > 0 else self._count_by_decoding()
+        fps = self._cap.get(cv2.CAP_PROP_FPS)
+        self.fps = float(fps) if fps and np.isfinite(fps) and fps > 0 else DEFAULT_FPS
+        self.size, self.scale = working_shape((first.shape[1], first.shape[0]), working_size)
+        self._working_size = working_size
+
+    def _count_by_decoding(self) -> int:
+        cap = _open_capture(str(self._path), f"video {self._path}")
+        n = 0
+        while cap.grab():
+            n += 1
+        cap.release()
+        return n
+
+    def read(self, i: int) -> np.ndarray:
+        i = self._check_index(i)
+        with self._lock:
+            if self._cap is None:
+                raise SourceError(f"video {self.name} is closed")
+            if not self._next <= i <= self._next + MAX_FORWARD_SKIP:
+                self._cap.set(cv2.CAP_PROP_POS_FRAMES, i)
+                self._next = i
+            while self._next < i:
+                if not self._cap.grab():
+                    break
+                self._next += 1
+            ok, frame = self._cap.read()
+            self._next += 1
+        if not ok or frame is None:
+            raise SourceError(f"cannot read frame {i} of video {self.name}")
+        return to_working_gray(frame, self.size, colour_order="BGR")
+
+    def __iter__(self) -> Iterator[np.ndarray]:
+        # A capture of its own, so iterating does not disturb random access (and vice versa).
+        cap = _open_capture(str(self._path), f"video {self._path}")
+        try:
+            for _ in range(self.count):
+                ok, frame = cap.read()
+                if not ok or frame is None:
+                    return
+                yield to_working_gray(frame, self.size, colour_order="BGR")
+        finally:
+            cap.release()
+
+    def close(self) -> None:
+        with self._lock:
+            if self._cap is not None:
+                self._cap.release()
+                self._cap = None
+
+
+class CameraSource(FrameSource):
+    """A live camera (device index). Unbounded: count is None, len() raises TypeError.
+
+    `read(i)` returns the newest frame whatever `i` is: a live device cannot seek. The device
+    may also be given as a video path (or URL), which is how the tests drive this code.
+    """
+
+    def __init__(self, device: int | str = 0, working_size: tuple[int, int] = WORKING_SIZE):
+        self.name = f"camera {device}"
+        self._lock = threading.Lock()
+        self._cap = _open_capture(device, self.name)
+        ok, first = self._cap.read()
+        if not ok or first is None:
+            self._cap.release()
+            raise SourceError(f"{self.name} delivers no frames")
+        self._pending: np.ndarray | None = first
+        self.count = None
+        fps = self._cap.get(cv2.CAP_PROP_FPS)
+        self.fps = float(fps) if fps and np.isfinite(fps) and fps > 0 else DEFAULT_FPS
+        self.size, self.scale = working_shape((first.shape[1], first.shape[0]), working_size)
+
+    def _grab_frame(self) -> np.ndarray | None:
+        with self._lock:
+            if self._cap is None:
+                return None
+            if self._pending is not None:
+                frame, self._pending = self._pending, None
+                return frame
+            ok, frame = self._cap.read()
+        return frame if ok else None
+
+    def read(self, i: int = 0) -> np.ndarray:
+        frame = self._grab_frame()
+        if frame is None:
+            raise SourceError(f"{self.name} stopped delivering frames")
+        return to_working_gray(frame, self.size, colour_order="BGR")
+
+    def __iter__(self) -> Iterator[np.ndarray]:
+        while (frame := self._grab_frame()) is not None:
+            yield to_working_gray(frame, self.size, colour_order="BGR")
+
+    def close(self) -> None:
+        with self._lock:
+            if self._cap is not None:
+                self._cap.release()
+                self._cap = None
+
+
+_CAMERA_SPEC = re.compile(r"camera:(\d+)")
+
+
+def open_source(spec: str | os.PathLike | int | np.ndarray | FrameSource,
+                working_size: tuple[int, int] = WORKING_SIZE) -> FrameSource:
+    """A frame source for a path (video, image folder, image), int / "camera:N", or an array."""
+    if isinstance(spec, FrameSource):
+        return spec
+    if isinstance(spec, np.ndarray):
+        return ArraySource(spec, working_size)
+    if isinstance(spec, (int, np.integer)) and not isinstance(spec, bool):
+        return CameraSource(int(spec), working_size)
+    if isinstance(spec, str) and (m := _CAMERA_SPEC.fullmatch(spec.strip())):
+        return CameraSource(int(m.group(1)), working_size)
+    if not isinstance(spec, (str, os.PathLike)):
+        raise SourceError(f"cannot open a frame source from {type(spec).__name__} {spec!r}")
+    path = Path(spec)
+    if not path.exists():
+        raise SourceError(f"{path} does not exist")
+    if path.is_dir() or path.suffix.lower() in IMAGE_SUFFIXES:
+        return ImageFolderSource(path, working_size)
+    return VideoFileSource(path, working_size)
+
+
+def _as_bgr(frame: np.ndarray) -> np.ndarray:
+    frame = np.asarray(frame)
+    if frame.dtype != np.uint8:
+        frame = np.clip(frame, 0, 255).astype(np.uint8)
+    if frame.ndim == 2:
+        return cv2.cvtColor(frame, cv2.COLOR_GRAY2BGR)
+    if frame.ndim == 3 and frame.shape[2] == 3:
+        return cv2.cvtColor(frame, cv2.COLOR_RGB2BGR)
+    if frame.ndim == 3 and frame.shape[2] == 4:
+        return cv2.cvtColor(frame, cv2.COLOR_RGBA2BGR)
+    raise SourceError(f"cannot write a frame of shape {frame.shape} to a video")
+
+
+def write_video(path: str | os.PathLike, frames: Iterable[np.ndarray], fps: float) -> None:
+    """Write gray (H, W) or RGB(A) frames as an mp4 ('mp4v'); atomic: a temp file renamed at the end."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    # The container is chosen by extension, so the temporary name keeps the suffix.
+    fd, tmp_name = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=path.suffix or ".mp4", dir=path.parent)
+    os.close(fd)
+    tmp = Path(tmp_name)
+    writer = None
+    size = None
+    try:
+        for n, frame in enumerate(frames):
+            bgr = _as_bgr(frame)
+            if writer is None:
+                size = (bgr.shape[1], bgr.shape[0])
+                writer = cv2.VideoWriter(str(tmp), cv2.VideoWriter_fourcc(*"mp4v"), float(fps), size)
+                if not writer.isOpened():
+                    raise SourceError(f"cannot write video {path} (mp4v at {size[0]}x{size[1]})")
+            elif (bgr.shape[1], bgr.shape[0]) != size:
+                raise SourceError(f"frame {n} for video {path} is {bgr.shape[1]}x{bgr.shape[0]}, "
+                                  f"earlier frames are {size[0]}x{size[1]}")
+            writer.write(bgr)
+        if writer is None:
+            raise SourceError(f"no frames to write to video {path}")
+        writer.release()
+        writer = None
+        os.replace(tmp, path)
+    finally:
+        if writer is not None:
+            writer.release()
+        if tmp.exists():
+            tmp.unlink()

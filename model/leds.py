@@ -1,0 +1,428 @@
+"""Finding and tracking the four glasses LEDs (DESIGN §1, step 1).
+
+Full detection (`detect_leds`): threshold and binarise; connected components; keep the clusters
+whose area lies in [area_min, area_max] (fractions of the image) and whose compactness p²/a
+(contour perimeter and area; 4π for a disc) is below `max_compactness`; among those choose the
+four of most similar area that also form a plausible quadrilateral (convex, not collinear, close
+to a parallelogram). With the automatic threshold a short ladder of levels between the image's
+peak (the LEDs are near-saturated) and its median is tried, brightest first, so a brighter face
+or a lighting gradient does not merge the LEDs with the skin.
+
+Tracking (`LedTracker`): each centroid is predicted from its velocity and only a small window
+around each prediction is examined, with the threshold of the last detection; the window must
+hold one blob of plausible area that does not touch the window edge, is not elongated, and the
+four together must keep their order and shape. Otherwise the whole frame is searched again
+("redetected"); failing that the frame is "lost" (points None) and the last good points are kept
+for the next prediction. A manual seed (four clicks) is refined to the nearest blob centroids.
+
+Centroids are sub-pixel: intensity-weighted moments of (I - threshold)+ over the blob.
+Points are float64 (4, 2) arrays of (x, y) ordered TL, TR, BL, BR.
+"""
+from __future__ import annotations
+
+import itertools
+import math
+from dataclasses import asdict, dataclass, fields
+
+import cv2
+import numpy as np
+
+from model.errors import LedError
+
+STATUSES = ("tracked", "redetected", "seeded", "lost")
+# Candidates beyond this many (the brightest are kept) would make the 4-subset search explode.
+MAX_CANDIDATES = 12
+
+
+@dataclass
+class LedParams:
+    """Every detection and tracking threshold, with the paper's defaults where it gives them."""
+
+    threshold: int | None = None        # binarisation level 0..255; None = automatic ladder
+    area_min: float = 0.0013            # blob area, fraction of the image area (paper: 0.13 %)
+    area_max: float = 0.008             # (paper: 0.8 %)
+    max_compactness: float = 20.0       # p²/a bound; a disc is 4π ≈ 12.6, a 3:1 ellipse ≈ 19
+    area_ratio_max: float = 2.5         # largest / smallest area among the four
+    max_shape_deviation: float = 0.6    # distance from a parallelogram, relative to the side length
+    auto_levels: int = 4                # rungs of the automatic threshold ladder
+    search_radius: float = 12.0         # px a centroid may stray from its prediction while tracked
+    max_elongation: float = 2.5         # ratio of principal axes of a tracked blob (moments)
+    max_area_change: float = 1.6        # tracked blob area vs the previous frame, either way
+    max_shape_change: float = 0.2       # relative change of the quad's sides between frames
+    seed_radius: float = 25.0           # px from a click to the blob it selects
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, d: dict) -> LedParams:
+        if not isinstance(d, dict):
+            raise LedError(f"LED parameters must be an object, got {type(d).__name__}")
+        known = {f.name: f for f in fields(cls)}
+        unknown = sorted(set(d) - set(known))
+        if unknown:
+            raise LedError(f"unknown LED parameter(s): {', '.join(unknown)}")
+        values = {}
+        for name, value in d.items():
+            values[name] = _checked_param(name, value)
+        params = cls(**values)
+        params.validate()
+        return params
+
+    def validate(self) -> None:
+        if self.threshold is not None and not 0 <= self.threshold <= 254:
+            raise LedError(f"LED parameter threshold must be within 0..254, got {self.threshold}")
+        if not 0 < self.area_min < self.area_max < 1:
+            raise LedError(f"LED parameters need 0 < area_min < area_max < 1, "
+                           f"got {self.area_min} and {self.area_max}")
+        if self.auto_levels < 1:
+            raise LedError(f"LED parameter auto_levels must be at least 1, got {self.auto_levels}")
+        for name in ("max_compactness", "area_ratio_max", "max_shape_deviation", "search_radius",
+                     "max_elongation", "max_area_change", "max_shape_change", "seed_radius"):
+            if not getattr(self, name) > 0:
+                raise LedError(f"LED parameter {name} must be positive, got {getattr(self, name)}")
+
+
+_INT_PARAMS = {"threshold", "auto_levels"}
+
+
+def _checked_param(name: str, value):
+    if name == "threshold" and value is None:
+        return None
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise LedError(f"LED parameter {name} must be a number, got {type(value).__name__} {value!r}")
+    if name in _INT_PARAMS:
+        if not float(value).is_integer():
+            raise LedError(f"LED parameter {name} must be an integer, got {value!r}")
+        return int(value)
+    if not math.isfinite(value):
+        raise LedError(f"LED parameter {name} must be finite, got {value!r}")
+    return float(value)
+
+
+@dataclass
+class LedResult:
+    points: np.ndarray | None   # (4, 2) float64 TL, TR, BL, BR; None when lost
+    status: str                 # one of STATUSES
+
+    @property
+    def found(self) -> bool:
+        return self.points is not None
+
+
+@dataclass
+class _Blobs:
+    """The four LEDs of a detection: centres (TL, TR, BL, BR), areas in px, threshold used."""
+
+    points: np.ndarray
+    areas: np.ndarray
+    threshold: int
+
+
+# ----------------------------------------------------------------------------- geometry
+
+def order_quad(points: np.ndarray) -> np.ndarray:
+    """Indices that put four points in TL, TR, BL, BR order, robust to a roll up to ±45°.
+
+    The points are taken in cyclic order around their centroid; of the four rotations of that
+    cycle, the one whose top and bottom edges point most nearly along +x is the upright one.
+    """
+    centred = points - points.mean(axis=0)
+    cycle = np.argsort(np.arctan2(centred[:, 1], centred[:, 0]))  # clockwise on screen (y down)
+    best, best_roll = None, math.inf
+    for k in range(4):
+        tl, tr, br, bl = np.roll(cycle, -k)
+        horizontal = (points[tr] - points[tl]) + (points[br] - points[bl])
+        roll = abs(math.atan2(horizontal[1], horizontal[0]))
+        if roll < best_roll:
+            best, best_roll = np.array([tl, tr, bl, br]), roll
+    return best
+
+
+def quad_shape_deviation(quad: np.ndarray) -> float:
+    """How far an ordered quad (TL, TR, BL, BR) is from a convex parallelogram; inf if not convex.
+
+    0 for a parallelogram; the mismatch of opposite sides relative to the mean side length.
+    """
+    tl, tr, bl, br = quad
+    ring = np.array([tl, tr, br, bl])
+    edges = np.roll(ring, -1, axis=0) - ring
+    turns = edges[:, 0] * np.roll(edges, -1, axis=0)[:, 1] - edges[:, 1] * np.roll(edges, -1, axis=0)[:, 0]
+    sides = np.hypot(edges[:, 0], edges[:, 1])
+    mean_side = sides.mean()
+    if mean_side <= 0 or np.any(turns <= 0):
+        return math.inf
+    # Collinear-ish quads: the enclosed area is tiny compared with the square of the side.
+    x, y = ring[:, 0], ring[:, 1]
+    area = 0.5 * abs(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1)))
+    if area < 0.05 * mean_side ** 2:
+        return math.inf
+    mismatch = np.linalg.norm((tr - tl) - (br - bl)) + np.linalg.norm((bl - tl) - (br - tr))
+    return float(mismatch / (2 * mean_side))
+
+
+def _quad_sides(quad: np.ndarray) -> np.ndarray:
+    tl, tr, bl, br = quad
+    return np.hypot(*np.array([tr - tl, br - bl, bl - tl, br - tr]).T)
+
+
+# ----------------------------------------------------------------------------- detection
+
+def automatic_thresholds(img: np.ndarray, levels: int) -> list[int]:
+    """Thresholds from near the image peak down towards its median, brightest first.
+
+    LEDs are near-saturated, so they stay above a level close to the peak whatever the lighting
+    does to the face; lower rungs recover dimmer LEDs (off-axis, compressed video).
+    """
+    sample = img[::4, ::4]
+    peak = int(img.max())
+    median = float(np.median(sample))
+    span = peak - median
+    if span < 8:
+        return []
+    fractions = np.linspace(0.15, 0.6, levels) if levels > 1 else np.array([0.3])
+    return sorted({int(round(peak - f * span)) for f in fractions}, reverse=True)
+
+
+def _blob_centroid(img: np.ndarray, mask: np.ndarray, x0: int, y0: int, threshold: int) -> tuple[float, float]:
+    """Sub-pixel centre of a blob: moments of (I - threshold)+ restricted to its mask."""
+    weights = np.where(mask, img.astype(np.float32) - threshold, 0.0).astype(np.float32)
+    m = cv2.moments(weights)
+    if m["m00"] <= 0:
+        ys, xs = np.nonzero(mask)
+        return x0 + xs.mean(), y0 + ys.mean()
+    return x0 + m["m10"] / m["m00"], y0 + m["m01"] / m["m00"]
+
+
+def _compactness(mask: np.ndarray) -> float:
+    padded = np.pad(mask.astype(np.uint8), 1)
+    contours, _ = cv2.findContours(padded, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
+    contour = max(contours, key=len)
+    area = cv2.contourArea(contour)
+    if area <= 0:
+        return math.inf
+    return cv2.arcLength(contour, True) ** 2 / area
+
+
+def _candidates(img: np.ndarray, threshold: int, params: LedParams):
+    """Compact blobs within the area range: (centres (n, 2), areas (n,), brightness (n,))."""
+    _, binary = cv2.threshold(img, threshold, 255, cv2.THRESH_BINARY)
+    n, labels, stats, _ = cv2.connectedComponentsWithStats(binary, connectivity=8)
+    image_area = img.shape[0] * img.shape[1]
+    areas = stats[1:, cv2.CC_STAT_AREA]
+    in_range = np.flatnonzero((areas >= params.area_min * image_area) & (areas <= params.area_max * image_area)) + 1
+    centres, kept_areas, brightness = [], [], []
+    for label in in_range:
+        x, y, w, h = stats[label, :4]
+        mask = labels[y:y + h, x:x + w] == label
+        if _compactness(mask) > params.max_compactness:
+            continue
+        patch = img[y:y + h, x:x + w]
+        centres.append(_blob_centroid(patch, mask, x, y, threshold))
+        kept_areas.append(stats[label, cv2.CC_STAT_AREA])
+        brightness.append(float(patch[mask].mean()))
+    return np.array(centres, float).reshape(-1, 2), np.array(kept_areas, float), np.array(brightness)
+
+
+def _best_four(centres: np.ndarray, areas: np.ndarray, brightness: np.ndarray, params: LedParams,
+               prior: np.ndarray | None):
+    """The 4-subset of most similar area forming a plausible quad (closest to `prior` if given)."""
+    if len(centres) > MAX_CANDIDATES:
+        if prior is not None:
+            nearest = np.linalg.norm(centres[:, None, :] - prior[None], axis=2).min(axis=1)
+            keep = np.argsort(nearest)[:MAX_CANDIDATES]
+        else:
+            keep = np.argsort(-brightness)[:MAX_CANDIDATES]
+        centres, areas = centres[keep], areas[keep]
+    best, best_score = None, math.inf
+    for combo in itertools.combinations(range(len(centres)), 4):
+        combo = np.array(combo)
+        ratio = areas[combo].max() / areas[combo].min()
+        if ratio > params.area_ratio_max:
+            continue
+        quad_idx = combo[order_quad(centres[combo])]
+        quad = centres[quad_idx]
+        deviation = quad_shape_deviation(quad)
+        if deviation > params.max_shape_deviation:
+            continue
+        score = math.log(ratio) + deviation
+        if prior is not None:
+            score += float(np.linalg.norm(quad - prior, axis=1).mean() / _quad_sides(prior).mean())
+        if score < best_score:
+            best, best_score = quad_idx, score
+    if best is None:
+        return None
+    return centres[best], areas[best]
+
+
+def _detect(img: np.ndarray, params: LedParams, prior: np.ndarray | None = None) -> _Blobs | None:
+    img = _as_gray(img)
+    levels = [params.threshold] if params.threshold is not None else automatic_thresholds(img, params.auto_levels)
+    for threshold in levels:
+        centres, areas, brightness = _candidates(img, threshold, params)
+        if len(centres) < 4:
+            continue
+        found = _best_four(centres, areas, brightness, params, prior)
+        if found is not None:
+            return _Blobs(found[0], found[1], threshold)
+    return None
+
+
+def detect_leds(img: np.ndarray, params: LedParams = LedParams()) -> np.ndarray | None:
+    """The four LED centres (4, 2) TL, TR, BL, BR in one frame, or None when not found."""
+    found = _detect(img, params)
+    return None if found is None else found.points
+
+
+def _as_gray(img: np.ndarray) -> np.ndarray:
+    img = np.asarray(img)
+    if img.ndim != 2 or img.dtype != np.uint8:
+        raise LedError(f"LED detection needs a grayscale uint8 frame, got {img.dtype} {img.shape}")
+    return img
+
+
+# ----------------------------------------------------------------------------- seeding
+
+def refine_seed(img: np.ndarray, clicks: np.ndarray, params: LedParams = LedParams()) -> _Blobs:
+    """Snap each of four clicks to the nearest compact bright blob within `seed_radius`.
+
+    Area and similarity limits are not applied: the user's clicks say which blobs are the LEDs.
+    A click with no blob near it raises LedError naming the click.
+    """
+    img = _as_gray(img)
+    clicks = np.asarray(clicks, float)
+    if clicks.shape != (4, 2) or not np.all(np.isfinite(clicks)):
+        raise LedError(f"a seed needs four (x, y) points, got {clicks.shape}")
+    levels = [params.threshold] if params.threshold is not None else automatic_thresholds(img, params.auto_levels)
+    for threshold in levels:
+        snapped = _snap_clicks(img, clicks, threshold, params.seed_radius)
+        if snapped is not None:
+            order = order_quad(snapped[0])
+            return _Blobs(snapped[0][order], snapped[1][order], threshold)
+    raise LedError(f"no bright blob within {params.seed_radius:g} px of the seed points "
+                   f"{np.round(clicks, 1).tolist()}")
+
+
+def _snap_clicks(img: np.ndarray, clicks: np.ndarray, threshold: int, radius: float):
+    _, binary = cv2.threshold(img, threshold, 255, cv2.THRESH_BINARY)
+    n, labels, stats, centroids = cv2.connectedComponentsWithStats(binary, connectivity=8)
+    if n < 5:
+        return None
+    distance = np.linalg.norm(centroids[None, 1:] - clicks[:, None], axis=2)
+    chosen = distance.argmin(axis=1) + 1
+    if len(set(chosen)) < 4 or np.any(distance.min(axis=1) > radius):
+        return None
+    points, areas = [], []
+    for label in chosen:
+        x, y, w, h = stats[label, :4]
+        mask = labels[y:y + h, x:x + w] == label
+        points.append(_blob_centroid(img[y:y + h, x:x + w], mask, x, y, threshold))
+        areas.append(stats[label, cv2.CC_STAT_AREA])
+    return np.array(points, float), np.array(areas, float)
+
+
+# ----------------------------------------------------------------------------- tracking
+
+class LedTracker:
+    """Frame-to-frame LED tracking with prediction, fallback to full detection, and seeding."""
+
+    def __init__(self, params: LedParams = LedParams(), seed: np.ndarray | None = None):
+        self.params = params
+        self.reset(seed)
+
+    def reset(self, seed: np.ndarray | None = None) -> None:
+        """Forget the track; with `seed` (four clicks) the next frame snaps to those blobs."""
+        self._seed = None if seed is None else np.asarray(seed, float)
+        self._last: _Blobs | None = None
+        self._velocity = np.zeros((4, 2))
+
+    @property
+    def last_points(self) -> np.ndarray | None:
+        """The most recent good LED positions (kept through lost frames)."""
+        return None if self._last is None else self._last.points.copy()
+
+    def update(self, img: np.ndarray) -> LedResult:
+        img = _as_gray(img)
+        if self._seed is not None:
+            blobs = refine_seed(img, self._seed, self.params)
+            self._seed = None
+            return self._accept(blobs, "seeded", moved=False)
+        if self._last is not None:
+            prediction = self._last.points + self._velocity
+            blobs = self._track(img, prediction)
+            if blobs is not None:
+                return self._accept(blobs, "tracked", moved=True)
+        prior = None if self._last is None else self._last.points + self._velocity
+        blobs = _detect(img, self.params, prior)
+        if blobs is not None:
+            return self._accept(blobs, "redetected", moved=self._last is not None)
+        self._velocity[:] = 0.0
+        return LedResult(None, "lost")
+
+    def _accept(self, blobs: _Blobs, status: str, moved: bool) -> LedResult:
+        self._velocity = blobs.points - self._last.points if moved else np.zeros((4, 2))
+        self._last = blobs
+        return LedResult(blobs.points.copy(), status)
+
+    def _track(self, img: np.ndarray, prediction: np.ndarray) -> _Blobs | None:
+        last, p = self._last, self.params
+        h, w = img.shape
+        image_area = h * w
+        area_lo, area_hi = p.area_min * image_area, p.area_max * image_area
+        threshold = last.threshold
+        lut = _excess_lut(threshold)
+        points = np.empty((4, 2))
+        areas = np.empty(4)
+        for k in range(4):
+            radius = math.sqrt(last.areas[k] / math.pi)
+            half = int(radius * 1.5 + p.search_radius) + 1
+            cx, cy = int(round(prediction[k, 0])), int(round(prediction[k, 1]))
+            x0, y0 = max(cx - half, 0), max(cy - half, 0)
+            x1, y1 = min(cx + half + 1, w), min(cy + half + 1, h)
+            if x1 - x0 < 3 or y1 - y0 < 3:
+                return None
+            weights = cv2.LUT(img[y0:y1, x0:x1], lut)  # (I - t)+, so area = pixels above t
+            area = cv2.countNonZero(weights)
+            if not area_lo <= area <= area_hi:
+                return None
+            ratio = area / last.areas[k]
+            if not 1 / p.max_area_change <= ratio <= p.max_area_change:
+                return None
+            if cv2.countNonZero(weights[1:-1, 1:-1]) != area:
+                return None  # touches the window edge: a bar, the background, or a missed jump
+            centre = _window_centroid(weights, p.max_elongation)
+            if centre is None:
+                return None
+            points[k] = (x0 + centre[0], y0 + centre[1])
+            areas[k] = area
+        if not self._consistent(points):
+            return None
+        return _Blobs(points, areas, threshold)
+
+    def _consistent(self, points: np.ndarray) -> bool:
+        """Same TL, TR, BL, BR order, still a plausible quad, sides changed only a little."""
+        if not np.array_equal(order_quad(points), np.arange(4)):
+            return False
+        if quad_shape_deviation(points) > self.params.max_shape_deviation:
+            return False
+        change = np.abs(_quad_sides(points) / _quad_sides(self._last.points) - 1)
+        return bool(change.max() <= self.params.max_shape_change)
+
+
+def _excess_lut(threshold: int) -> np.ndarray:
+    """Lookup table i -> max(i - threshold, 0): one cv2.LUT call gives a window's blob weights."""
+    return np.clip(np.arange(256) - threshold, 0, 255).astype(np.uint8)
+
+
+def _window_centroid(weights: np.ndarray, max_elongation: float) -> tuple[float, float] | None:
+    """Centre of a window's weights (I - t)+, or None if the blob is more elongated than allowed."""
+    m = cv2.moments(weights)
+    if m["m00"] <= 0:
+        return None
+    # Central second moments give the covariance of the blob; its eigenvalues the axis lengths².
+    cxx, cyy, cxy = m["mu20"] / m["m00"], m["mu02"] / m["m00"], m["mu11"] / m["m00"]
+    spread = math.sqrt((cxx - cyy) ** 2 + 4 * cxy * cxy)
+    major, minor = (cxx + cyy + spread) / 2, (cxx + cyy - spread) / 2
+    if minor <= 0 or major / minor > max_elongation ** 2:
+        return None
+    return m["m10"] / m["m00"], m["m01"] / m["m00"]
