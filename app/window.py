@@ -14,7 +14,7 @@ from PySide6.QtCore import QByteArray, Qt, Signal, Slot
 from PySide6.QtGui import QCloseEvent, QGuiApplication, QUndoStack
 from PySide6.QtWidgets import (QDockWidget, QFileDialog, QHBoxLayout, QLabel, QListWidget,
                                QListWidgetItem, QMainWindow, QMessageBox, QStackedWidget,
-                               QStatusBar,                               QUndoView, QVBoxLayout, QWidget)
+                               QStatusBar, QUndoView, QVBoxLayout, QWidget)
 
 from app import actions as app_actions
 from app.autosave import Autosaver, RecoveryPrompt

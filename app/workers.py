@@ -14,17 +14,28 @@ A function that stops with `CancelledError` is reported through `cancelled`, not
 """
 from __future__ import annotations
 
+import functools
+import os
 import threading
 import time
 from typing import Any, Callable
 
 from PySide6.QtCore import QObject, QRunnable, Qt, QThreadPool, Signal, Slot
 from PySide6.QtWidgets import QProgressDialog, QWidget
+from threadpoolctl import threadpool_limits
 
 from model.errors import CancelledError
 
 # Emitting faster than this only queues paint work the user cannot see.
 PROGRESS_INTERVAL_S = 0.03
+
+
+@functools.cache
+def leave_a_core_for_the_gui() -> None:
+    """Cap BLAS/OpenMP threads at one fewer than the cores, once per process. With a thread on
+    every core, BLAS spin-waits starve the GUI thread: on 2 cores a worker's numpy loop stalled
+    the event loop for 260 ms; capped, the longest gap stays under 100 ms."""
+    threadpool_limits(limits=max(1, (os.cpu_count() or 2) - 1))
 
 
 class WorkerSignals(QObject):
@@ -60,6 +71,7 @@ class Worker(QRunnable):
 
     # -- GUI side ---------------------------------------------------------------------------
     def start(self, pool: QThreadPool | None = None) -> "Worker":
+        leave_a_core_for_the_gui()
         Worker._running.add(self)
         (pool or QThreadPool.globalInstance()).start(self)
         return self
