@@ -66,8 +66,9 @@ class PreviewPane(QWidget):
     """Shows a numpy image fitted to the widget, with an optional caption and FPS readout.
 
     set_image(arr) at any rate; set_caption(text); set_show_fps(True) to overlay the rate at
-    which set_image is being called (exponential average). `image_rect()` is where the image
-    is drawn, in widget coordinates.
+    which new images are actually painted (frames displayed, not frames offered: several
+    set_image calls between two repaints count once). `image_rect()` is where the image is
+    drawn, in widget coordinates.
     """
 
     _FPS_SMOOTHING = 0.1   # weight of the newest frame interval in the average
@@ -84,6 +85,8 @@ class PreviewPane(QWidget):
         self._show_fps = False
         self._fps = 0.0
         self._last_frame_time: float | None = None
+        self._generation = 0                 # bumped by set_image
+        self._painted_generation = 0         # generation on screen
         self._smooth = True
         self._background = QColor("#202020")
         self._checker = checkerboard_pixmap()
@@ -93,7 +96,7 @@ class PreviewPane(QWidget):
     # -- data -------------------------------------------------------------------------------
     def set_image(self, image: np.ndarray | None) -> None:
         """Show `image` (None clears). The pane keeps its own reference to the display array."""
-        self._tick_fps()
+        self._generation += 1
         if image is None:
             self._array, self._qimage = None, None
         else:
@@ -117,7 +120,7 @@ class PreviewPane(QWidget):
         self.update()
 
     def fps(self) -> float:
-        """Average rate of set_image calls, frames per second."""
+        """Average rate of newly painted images, frames per second."""
         return self._fps
 
     def set_smooth(self, smooth: bool) -> None:
@@ -146,6 +149,9 @@ class PreviewPane(QWidget):
 
     # -- drawing ----------------------------------------------------------------------------
     def paintEvent(self, event) -> None:  # noqa: N802 (Qt override)
+        if self._generation != self._painted_generation:
+            self._painted_generation = self._generation
+            self._tick_fps()
         painter = QPainter(self)
         painter.fillRect(self.rect(), self._background)
         if self._qimage is not None:
