@@ -58,13 +58,17 @@ class Autosaver(QObject):
         self._is_dirty = is_dirty
         self._prompt = prompt or ask_recovery
         self._warned = False
+        self._kept_for_later = False
+        self.interval_s = interval_s
         self.timer = QTimer(self)
         self.timer.setInterval(max(1, int(interval_s * 1000)))
         self.timer.timeout.connect(self.autosave_now)
 
     def restart(self) -> None:
+        """(Re)start the timer for a newly shown document; an interval of 0 means no autosave."""
         self._warned = False
-        self.timer.start()
+        if self.interval_s > 0:
+            self.timer.start()
 
     def stop(self) -> None:
         self.timer.stop()
@@ -84,14 +88,18 @@ class Autosaver(QObject):
                                   "save it when you can.")
             return False
         self._warned = False
+        self._kept_for_later = False  # the copy now holds this session's work
         self.saved.emit(path)
         return True
 
-    def discard_recovery(self) -> None:
-        """The document is saved or knowingly abandoned: its recovery copy goes."""
+    def discard_recovery(self, *, saved: bool = False) -> None:
+        """The document is saved (`saved`) or closed clean: its recovery copy goes — unless the
+        user chose Later for it and nothing has replaced it since."""
         project = self._get_project()
-        if project is not None:
-            self.store.discard(project)
+        if project is None or (self._kept_for_later and not saved):
+            return
+        self._kept_for_later = False
+        self.store.discard(project)
 
     def offer_recovery(self, project_path: Path) -> Any:
         """Ask about a recovery copy of `project_path` newer than the project; return the
@@ -104,4 +112,6 @@ class Autosaver(QObject):
             return self.store.load_recovery(found)
         if answer == "discard":
             self.store.discard_found(found)
+        else:
+            self._kept_for_later = True
         return None

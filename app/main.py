@@ -17,6 +17,7 @@ from PySide6.QtWidgets import QApplication, QMessageBox
 from app.window import APP_NAME, Dialogs, MainWindow
 from app.workers import Worker, run_with_progress
 from model.errors import CoartError
+from model.settings import load_settings
 
 STYLE_SHEET = Path(__file__).resolve().parents[1] / "resources" / "style.qss"
 # Long enough for queued layout, pyqtgraph's deferred range updates and first paints.
@@ -44,11 +45,6 @@ class ScreenshotDialogs(Dialogs):
 
 def keep_recovery_for_later(parent, found) -> str:
     return "later"
-
-
-def load_settings() -> Any:
-    from model import settings
-    return settings.load()
 
 
 def build_demo_project(parent=None) -> Path | None:

@@ -21,13 +21,13 @@ from app.autosave import Autosaver, RecoveryPrompt
 from app.pages import PAGE_KEYS, PAGES, Page, installed_page_keys, page_class, page_key
 from app.workers import Worker, run_with_progress
 from model.errors import CoartError
+from model.settings import AppSettings, save_settings
 
 APP_NAME = "CoArt Studio"
 PROJECT_SUFFIX = ".coart"
 LABELS_FILTER = "Labels (*.json)"
 TEMPLATE_FILTER = "CR templates (*.json)"
 VIDEO_FILTER = "Videos (*.mp4 *.avi *.mov *.mkv);;All files (*)"
-MAX_RECENT = 10
 
 
 class Dialogs:
@@ -95,12 +95,12 @@ class PageTab(QWidget):
 
 
 class MainWindow(QMainWindow):
-    """The frame every page lives in. `settings` is the model.settings object (recent files,
-    geometry, autosave interval); `page_factory(key)` builds a page (tests inject stand-ins)."""
+    """The frame every page lives in. `settings` holds recent files, geometry, the autosave
+    interval and the last page; `page_factory(key)` builds a page (tests inject stand-ins)."""
 
     project_changed = Signal()
 
-    def __init__(self, settings: Any, *, page_factory: Callable[[str], Page] | None = None,
+    def __init__(self, settings: AppSettings, *, page_factory: Callable[[str], Page] | None = None,
                  dialogs: Dialogs | None = None,
                  recovery_prompt: RecoveryPrompt | None = None, recovery_store: Any = None):
         super().__init__()
@@ -135,6 +135,12 @@ class MainWindow(QMainWindow):
         self._restore_geometry()
         self._set_project_actions_enabled(False)
         self.update_title()
+        if self.settings.last_page in self.pages:
+            self.show_page(self.settings.last_page)
+        if self.settings.set_aside:
+            self.statusBar().showMessage(
+                f"The settings file was unreadable; it was moved to {self.settings.set_aside} "
+                "and defaults are used.")
 
     # -- construction -----------------------------------------------------------------------
     def _build_pages(self, keys: tuple[str, ...], page_factory: Callable[[str], Page]) -> None:
@@ -262,7 +268,7 @@ class MainWindow(QMainWindow):
     def _mark_saved(self) -> None:
         self.undo_stack.setClean()
         self._modified_outside_stack = False
-        self.autosaver.discard_recovery()
+        self.autosaver.discard_recovery(saved=True)
         self.update_title()
 
     # -- file actions -----------------------------------------------------------------------
@@ -285,8 +291,7 @@ class MainWindow(QMainWindow):
         return True
 
     def open_project_dialog(self) -> None:
-        start = str(Path(self.settings.recent_files[0]).parent) if self.settings.recent_files else ""
-        path = self.dialogs.open_project_path(self, start)
+        path = self.dialogs.open_project_path(self, self.settings.last_folder)
         if path is not None:
             self.open_project(path)
 
@@ -400,31 +405,43 @@ class MainWindow(QMainWindow):
 
     # -- recent files and geometry ----------------------------------------------------------
     def _remember_recent(self, path: Path) -> None:
-        self.settings.add_recent_file(str(path))
-        self.settings.save()
+        self.settings.add_recent(path)
+        self.settings.last_folder = str(Path(path).parent)
+        self._save_settings()
         self._rebuild_recent_menu()
 
     def _rebuild_recent_menu(self) -> None:
         menu = self.actions.recent_menu
         menu.clear()
-        for path in self.settings.recent_files[:MAX_RECENT]:
+        for path in self.settings.recent_files:
             action = menu.addAction(path)
             action.triggered.connect(lambda _checked=False, p=path: self.open_project(p))
         menu.setEnabled(not menu.isEmpty())
 
     def _restore_geometry(self) -> None:
-        saved = self.settings.window_geometry
-        if not (saved and self.restoreGeometry(QByteArray.fromBase64(saved.encode("ascii")))):
+        geometry, state = self.settings.window_geometry, self.settings.window_state
+        if not (geometry and self.restoreGeometry(QByteArray(geometry))):
             self.resize(1280, 800)
+        if state:
+            self.restoreState(QByteArray(state))
 
-    def _store_geometry(self) -> None:
-        self.settings.window_geometry = bytes(self.saveGeometry().toBase64()).decode("ascii")
-        self.settings.save()
+    def _store_window_settings(self) -> None:
+        self.settings.window_geometry = bytes(self.saveGeometry().data())
+        self.settings.window_state = bytes(self.saveState().data())
+        self.settings.last_page = self.current_page_key() or self.settings.last_page
+        self._save_settings()
+
+    def _save_settings(self) -> None:
+        try:
+            save_settings(self.settings)
+        except CoartError as err:  # settings are a convenience: say so, never block the work
+            self.statusBar().showMessage(str(err), 10000)
 
     def closeEvent(self, event: QCloseEvent) -> None:
         if not self.maybe_save_changes():
             event.ignore()
             return
         self.autosaver.stop()
-        self._store_geometry()
+        self.autosaver.discard_recovery()
+        self._store_window_settings()
         event.accept()

@@ -14,6 +14,7 @@ from PySide6.QtWidgets import QApplication, QMessageBox, QPushButton, QSpinBox, 
 from app.commands import SetValueCommand, new_interaction_key
 from app.pages import PAGE_KEYS, Page
 from app.window import Dialogs, MainWindow
+from model.settings import AppSettings, load_settings
 
 pytestmark = pytest.mark.gui
 
@@ -37,20 +38,6 @@ class StandInProject:
         (self.path / "project.json").write_text(json.dumps({"brightness": self.brightness}))
         self.saves.append(self.path)
         self.dirty = False
-
-
-class StandInSettings:
-    def __init__(self):
-        self.recent_files: list[str] = []
-        self.window_geometry: str | None = None
-        self.autosave_interval_s = 120.0
-        self.saved = 0
-
-    def add_recent_file(self, path: str) -> None:
-        self.recent_files = [path] + [p for p in self.recent_files if p != path]
-
-    def save(self) -> None:
-        self.saved += 1
 
 
 class StandInRecovery:
@@ -140,7 +127,7 @@ def store(tmp_path):
 
 @pytest.fixture
 def window(qtbot, store):
-    win = MainWindow(StandInSettings(), page_factory=BrightnessPage, dialogs=ScriptedDialogs(),
+    win = MainWindow(AppSettings(), page_factory=BrightnessPage, dialogs=ScriptedDialogs(),
                      recovery_store=store)
     qtbot.addWidget(win)
     win.show()
@@ -221,8 +208,9 @@ def test_save_makes_the_title_clean_and_remembers_the_project(window, project, q
     qtbot.keyClick(window, Qt.Key.Key_S, Qt.KeyboardModifier.ControlModifier)
     assert project.saves == [project.path]
     assert window.windowTitle() == "actor — CoArt Studio"
-    assert window.settings.recent_files == [str(project.path)]
-    assert [a.text() for a in window.actions.recent_menu.actions()] == [str(project.path)]
+    assert window.settings.recent_files == [str(project.path.resolve())]
+    assert [a.text() for a in window.actions.recent_menu.actions()] == [str(project.path.resolve())]
+    assert load_settings().recent_files[0] == str(project.path.resolve())
 
 
 def test_page_change_outside_the_stack_marks_unsaved_until_saved(window, project):
@@ -246,7 +234,7 @@ def test_close_with_unsaved_changes_prompts_and_cancel_keeps_the_window(window, 
 
 
 def test_close_prompt_is_a_real_message_box_with_save_discard_cancel(qtbot, store, project):
-    win = MainWindow(StandInSettings(), page_factory=BrightnessPage, recovery_store=store)
+    win = MainWindow(AppSettings(), page_factory=BrightnessPage, recovery_store=store)
     qtbot.addWidget(win)
     win.show()
     win.set_project(project)
@@ -264,11 +252,19 @@ def test_close_prompt_is_a_real_message_box_with_save_discard_cancel(qtbot, stor
     assert not project.saves
 
 
-def test_clean_window_closes_without_prompt_and_stores_geometry(window, project):
+def test_clean_window_closes_without_prompt_and_stores_geometry_and_page(window, project, store):
     window.set_project(project)
+    window.resize(760, 560)  # inside the offscreen screen (800x600)
+    window.show_page("train")
     assert window.close()
     assert window.dialogs.asked == 0
-    assert window.settings.window_geometry and window.settings.saved
+    stored = load_settings()
+    assert stored.window_geometry and stored.last_page == "train"
+    reopened = MainWindow(stored, page_factory=BrightnessPage, dialogs=ScriptedDialogs(),
+                          recovery_store=store)
+    assert reopened.size().toTuple() == (760, 560)
+    assert reopened.current_page_key() == "train"
+    reopened.deleteLater()
 
 
 # -- autosave and recovery ---------------------------------------------------------------------
