@@ -3,7 +3,10 @@ unsaved mark and undo/redo, the close prompt, autosave and recovery, the crash h
 the offscreen screenshot."""
 from __future__ import annotations
 
+import importlib.util
 import json
+import os
+import subprocess
 import sys
 from pathlib import Path
 
@@ -17,6 +20,7 @@ from app.window import Dialogs, MainWindow
 from model.settings import AppSettings, load_settings
 
 pytestmark = pytest.mark.gui
+ROOT = Path(__file__).resolve().parents[1]
 
 
 # -- stand-ins for documents that are being written by others (tests only) ----------------------
@@ -320,3 +324,50 @@ def test_excepthook_writes_an_emergency_copy_then_shows_the_error(window, projec
                if isinstance(w, QMessageBox) and w.isVisible())
     assert "boom in a slot" in box.text() and str(store.copy_path(project)) in box.informativeText()
     box.close()
+
+
+# -- offscreen screenshot ----------------------------------------------------------------------
+def test_grab_screenshot_saves_the_laid_out_window(window, project, tmp_path):
+    from PySide6.QtGui import QImage
+
+    from app.main import grab_screenshot
+    window.set_project(project)
+    window.show_page("regions")
+    out = tmp_path / "shots" / "regions.png"
+    assert grab_screenshot(window, out)
+    image = QImage(str(out))
+    assert image.size() == window.size()
+    # the sidebar (dark) and the selected entry's accent bar (blue) are both painted
+    row_rect = window.sidebar.visualItemRect(window.sidebar.item(PAGE_KEYS.index("regions")))
+    accent = image.pixelColor(window.sidebar.mapTo(window, row_rect.topLeft()).x() + 1,
+                              window.sidebar.mapTo(window, row_rect.center()).y())
+    assert accent.blue() > 150 and accent.blue() > accent.red() + 80
+
+
+DOCUMENT_READY = all(importlib.util.find_spec(name) for name in ("model.project", "model.recovery"))
+PRODUCT_READY = DOCUMENT_READY and all(importlib.util.find_spec(name) for name in
+                                       ("model.demo_project",
+                                        *(f"app.pages.{key}" for key in PAGE_KEYS)))
+
+
+@pytest.mark.skipif(not PRODUCT_READY, reason="project, recovery, demo or page modules not in yet")
+def test_coart_demo_screenshot_runs_offscreen_and_exits_zero(tmp_path):
+    out = tmp_path / "train.png"
+    env = dict(os.environ, QT_QPA_PLATFORM="offscreen")
+    run = subprocess.run([sys.executable, "-m", "app.cli", "--demo", "--page", "train",
+                          "--screenshot", str(out)], cwd=ROOT, env=env, capture_output=True,
+                         text=True, timeout=240)
+    assert run.returncode == 0, run.stderr
+    assert out.stat().st_size > 10_000
+
+
+@pytest.mark.skipif(not DOCUMENT_READY, reason="model.project / model.recovery not in yet")
+def test_coart_screenshot_of_a_missing_project_fails_with_one_line(tmp_path):
+    out = tmp_path / "x.png"
+    env = dict(os.environ, QT_QPA_PLATFORM="offscreen")
+    run = subprocess.run([sys.executable, "-m", "app.cli", str(tmp_path / "nowhere.coart"),
+                          "--screenshot", str(out)], cwd=ROOT, env=env, capture_output=True,
+                         text=True, timeout=120)
+    assert run.returncode != 0
+    assert "nowhere.coart" in run.stderr and "Traceback" not in run.stderr
+    assert not out.exists()
