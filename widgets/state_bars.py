@@ -24,6 +24,7 @@ LABEL_WIDTH = 130
 MARGIN = 6
 TRACK_COLOUR = QColor(70, 70, 70)
 TICK_COLOUR = QColor(255, 255, 255, 60)
+NEUTRAL_TEXT_COLOUR = QColor(170, 170, 170)
 
 
 @dataclass(frozen=True)
@@ -104,10 +105,11 @@ class StateBars(QWidget):
 
     def _paint_track(self, painter: QPainter, track: QRect, bar: BarState) -> None:
         painter.fillRect(track, TRACK_COLOUR)
+        fill_colour = qcolor(muscle_colour(bar.muscle))
+        filled = QRect(track.left(), track.top(), round(track.width() * bar.intensity),
+                       track.height())
         if bar.muscle >= 0:
-            filled = QRect(track.left(), track.top(), round(track.width() * bar.intensity),
-                           track.height())
-            painter.fillRect(filled, qcolor(muscle_colour(bar.muscle)))
+            painter.fillRect(filled, fill_colour)
         painter.setPen(QPen(TICK_COLOUR, 1))
         for k in range(1, self._levels):
             x = track.left() + round(track.width() * k / self._levels)
@@ -115,12 +117,22 @@ class StateBars(QWidget):
         text_rect = track.adjusted(6, 0, -6, 0)
         align = Qt.AlignmentFlag.AlignVCenter | Qt.AlignmentFlag.AlignLeft
         if bar.muscle < 0:
-            painter.setPen(QColor(170, 170, 170))
+            painter.setPen(NEUTRAL_TEXT_COLOUR)
             painter.drawText(text_rect, align, "neutral")
             return
-        # White with a dark drop shadow reads on the dark track and on every muscle colour.
+        # Progress-bar style: the label is drawn twice, clipped to the filled part in a colour
+        # that reads on the muscle's colour, and to the empty track in white.
         text = f"{MUSCLES[bar.muscle].name}  L{bar.level}  {bar.intensity:.2f}"
-        painter.setPen(QColor(0, 0, 0, 200))
-        painter.drawText(text_rect.translated(1, 1), align, text)
-        painter.setPen(QColor("white"))
-        painter.drawText(text_rect, align, text)
+        on_fill = QColor("black") if _luminance(fill_colour) > 150 else QColor("white")
+        for clip, colour in ((filled, on_fill),
+                             (QRect(filled.right() + 1, track.top(), track.width(), track.height()),
+                              QColor("white"))):
+            painter.setClipRect(clip)
+            painter.setPen(colour)
+            painter.drawText(text_rect, align, text)
+        painter.setClipping(False)
+
+
+def _luminance(colour: QColor) -> float:
+    """Perceived brightness 0..255 (Rec. 601 weights): decides dark or light text."""
+    return 0.299 * colour.red() + 0.587 * colour.green() + 0.114 * colour.blue()
