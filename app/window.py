@@ -7,6 +7,7 @@ clears the mark, as in every editor.
 """
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 from typing import Any, Callable
 
@@ -155,6 +156,7 @@ class MainWindow(QMainWindow):
             page.project_modified.connect(self._on_page_modified_project)
             page.needs_changed.connect(self.update_badges)
             page.status_message.connect(lambda text: self.statusBar().showMessage(text, 5000))
+            page.error_raised.connect(self.show_exception)
             self.pages[key] = page
             self.stack.addWidget(page)
             tab = PageTab(page.title or titles[key])
@@ -307,7 +309,7 @@ class MainWindow(QMainWindow):
         from model.project import Project
         worker = Worker(Project.create, target, video, callbacks=False)
         worker.signals.returned.connect(lambda project: self._on_created(project, target))
-        worker.signals.errored.connect(lambda err: self.show_error("Cannot create project", err))
+        worker.signals.errored.connect(lambda err: self.show_exception("Cannot create project", err))
         run_with_progress(worker, f"Creating {target.name}", self)
 
     def _on_created(self, project: Any, path: Path) -> None:
@@ -402,6 +404,13 @@ class MainWindow(QMainWindow):
         """One message box for one model error; also noted in the status bar."""
         self.statusBar().showMessage(f"{title}: {err}", 10000)
         self.dialogs.show_error(self, title, str(err))
+
+    def show_exception(self, title: str, err: BaseException) -> None:
+        """A model error in one message box; anything else is a bug for the crash handler."""
+        if isinstance(err, CoartError):
+            self.show_error(title, err)
+        else:
+            sys.excepthook(type(err), err, err.__traceback__)
 
     # -- recent files and geometry ----------------------------------------------------------
     def _remember_recent(self, path: Path) -> None:

@@ -371,3 +371,20 @@ def test_coart_screenshot_of_a_missing_project_fails_with_one_line(tmp_path):
     assert run.returncode != 0
     assert "nowhere.coart" in run.stderr and "Traceback" not in run.stderr
     assert not out.exists()
+
+
+def test_a_page_reports_a_model_error_in_one_message_box(window, project):
+    from model.errors import TrainingError
+    window.set_project(project)
+    window.pages["train"].report_error("Training failed", TrainingError("CR5: no positive frames"))
+    assert window.dialogs.errors == ["Training failed: CR5: no positive frames"]
+    assert "CR5" in window.statusBar().currentMessage()
+
+
+def test_a_bug_in_a_worker_goes_to_the_crash_handler(window, project, monkeypatch):
+    seen = []
+    monkeypatch.setattr(sys, "excepthook", lambda *exc: seen.append(exc[1]))
+    window.set_project(project)
+    bug = ZeroDivisionError("division by zero in a page")
+    window.pages["train"].report_error("Training failed", bug)
+    assert seen == [bug] and window.dialogs.errors == []

@@ -28,6 +28,9 @@ class Page(QWidget):
     needs_changed = Signal()
     # A line for the window's status bar.
     status_message = Signal(str)
+    # (title, exception): the window shows a model error in one message box; any other
+    # exception is a bug and goes to the crash handler (emergency copy first).
+    error_raised = Signal(str, object)
 
     def __init__(self, parent: QWidget | None = None):
         super().__init__(parent)
@@ -54,3 +57,7 @@ class Page(QWidget):
 
     def announce_project_modified(self) -> None:
         self.project_modified.emit()
+
+    def report_error(self, title: str, err: BaseException) -> None:
+        """For a worker's `errored` or a caught CoartError: shown by the window."""
+        self.error_raised.emit(title, err)
