@@ -3,7 +3,10 @@
 A project is a folder ``NAME.coart/``::
 
     project.json          the manifest (written last, atomically)
-    media/ models/ characters/ takes/    assets, under content-addressed names
+    media/ models/ takes/     assets, under content-addressed names
+    characters/NAME/      sub-document folders with their own manifest, written by their own
+                          module (model/character.py); storage copies them on save-as and
+                          otherwise leaves them alone
     backups/project.N.json               the previous manifests (newest N highest, 3 kept)
 
 The manifest is ``{"format": "coart-project", "format_version": V, "document": {...},
@@ -52,7 +55,8 @@ FORMAT = "coart-project"
 FORMAT_VERSION = 1
 MANIFEST = "project.json"
 BACKUP_DIR = "backups"
-ASSET_DIRS = ("media", "models", "characters", "takes")
+ASSET_DIRS = ("media", "models", "takes")
+SUBDOCUMENT_DIRS = ("characters",)
 DEFAULT_BACKUPS = 3
 MAX_MANIFEST_BYTES = 64 * 1024 * 1024  # a manifest is metadata; anything larger is not ours
 CHUNK = 1 << 20
@@ -169,8 +173,13 @@ def list_backups(folder: str | os.PathLike) -> list[Path]:
 # ----------------------------------------------------------------------------------- saving
 
 def save_project(folder: str | os.PathLike, document: dict, assets: Mapping[str, AssetData],
-                 *, backups: int = DEFAULT_BACKUPS) -> SaveResult:
-    """Atomically make ``folder`` hold ``document`` and exactly ``assets``; see module doc."""
+                 *, backups: int = DEFAULT_BACKUPS,
+                 carry: Mapping[str, Path] | None = None) -> SaveResult:
+    """Atomically make ``folder`` hold ``document`` and exactly ``assets``; see module doc.
+
+    ``carry`` maps a sub-document folder (``characters/bob``) to the folder it is copied from
+    when the target lacks it (save-as); the copy is part of the transaction.
+    """
     folder = Path(folder)
     for key in assets:
         if not _KEY_RE.match(key) or ".." in key.split("/"):
@@ -180,6 +189,8 @@ def save_project(folder: str | os.PathLike, document: dict, assets: Mapping[str,
     txn = _SaveTransaction(folder)
     try:
         refs = {key: txn.put_asset(key, data) for key, data in sorted(assets.items())}
+        for rel, source in sorted((carry or {}).items()):
+            txn.copy_folder(source, folder / rel)
         manifest_bytes = encode_manifest(document, refs)
         old_manifest = _read_existing_manifest(folder)
         if old_manifest == manifest_bytes:
@@ -253,10 +264,26 @@ class _SaveTransaction:
         if not (target.is_file() and target.stat().st_size == size):
             self.mkdirs(target.parent)
             if isinstance(data, FileAsset):
-                self.write_atomically(target, _file_chunks(data.path))
+                self.link_or_copy(data.path, target)
             else:
                 self.write_atomically(target, [data])
         return AssetRef(key, rel, size, sha)
+
+    def link_or_copy(self, source: Path, target: Path) -> None:
+        """Assets are never modified in place, so a hard link is as safe as a copy and free."""
+        try:
+            os.link(source, target)
+        except OSError:
+            self.write_atomically(target, _file_chunks(source))
+            return
+        self.created_files.append(target)
+
+    def copy_folder(self, source: Path, target: Path) -> None:
+        if target.exists() or not source.is_dir():
+            return
+        for path in sorted(source.rglob("*")):
+            if path.is_file() and not _TEMP_RE.match(path.name):
+                self.write_atomically(target / path.relative_to(source), _file_chunks(path))
 
     @staticmethod
     def _digest(data: AssetData) -> tuple[str, int]:
