@@ -28,13 +28,14 @@ PHASE_COLOURS: dict[str, RGB] = {
 # Keyboard / display letter of each phase.
 PHASE_LETTERS: dict[str, str] = {"P": "positive", "A": "apex", "N": "negative"}
 
-# One colour per catalogue muscle id (model.catalogue.MUSCLES, 16 of them): a qualitative
-# palette where muscles sharing a CR (e.g. 9, 11, 13 in CR5) land on clearly different hues.
+# One colour per catalogue muscle id (model.catalogue.MUSCLES, 16 of them), saturated enough for
+# a dark background; muscles sharing a CR get clearly different hues: CR1 {1, 3}, CR3 {4, 6},
+# CR4 {5, 7}, CR5 {9, 11, 13}, CR6 {10, 12, 14}.
 MUSCLE_COLOURS: tuple[RGB, ...] = (
-    (230, 25, 75), (60, 180, 75), (255, 225, 25), (0, 130, 200),
-    (245, 130, 48), (145, 30, 180), (70, 240, 240), (240, 50, 230),
-    (210, 245, 60), (250, 190, 212), (0, 128, 128), (220, 190, 255),
-    (170, 110, 40), (255, 250, 200), (128, 0, 0), (170, 255, 195),
+    (230, 25, 75), (60, 180, 75), (0, 130, 200), (245, 130, 48),
+    (145, 30, 180), (70, 240, 240), (255, 225, 25), (240, 50, 230),
+    (210, 245, 60), (255, 140, 0), (255, 90, 90), (0, 200, 255),
+    (60, 220, 120), (200, 60, 255), (255, 235, 60), (255, 160, 200),
 )
 NEUTRAL_COLOUR: RGB = (160, 160, 160)  # the neutral state (muscle -1)
 
@@ -82,6 +83,13 @@ def as_points(pts, *, minimum: int = 0, what: str = "points") -> np.ndarray:
     if not np.all(np.isfinite(arr)):
         raise ValueError(f"{what}: points must be finite")
     return arr
+
+
+def fit_axis_to_labels(axis: pg.AxisItem, labels: Sequence[str], margin: int = 16) -> None:
+    """Widen a vertical axis so its longest tick label fits (pyqtgraph silently drops labels
+    that do not fit the axis width)."""
+    metrics = QtGui.QFontMetrics(axis.style.get("tickFont") or QtGui.QFont())
+    axis.setWidth(max((metrics.horizontalAdvance(t) for t in labels), default=0) + margin)
 
 
 def run_example(build: Callable[[], QtWidgets.QWidget], title: str) -> int:

@@ -30,7 +30,7 @@ from PySide6 import QtCore, QtGui, QtWidgets
 
 from model.catalogue import GESTURES
 from widgets.common import (PHASE_COLOURS, PHASE_LETTERS, PLAYHEAD_COLOUR, PROBLEM_COLOUR,
-                            SELECTION_COLOUR, qcolor)
+                            SELECTION_COLOUR, fit_axis_to_labels, qcolor)
 
 Qt = QtCore.Qt
 ROW_HEIGHT = 0.32     # height of one gesture row, in units of the (normalised) energy axis
@@ -212,11 +212,8 @@ class Timeline(pg.PlotWidget):
     def _relayout(self) -> None:
         labels = ["energy"] + self._rows
         ticks = [(self._row_top(r) - ROW_HEIGHT / 2, name) for r, name in enumerate(self._rows)]
-        axis = self.getAxis("left")
-        axis.setTicks([[(0.5, "energy")] + ticks, []])
-        # pyqtgraph drops tick labels that do not fit the axis: make room for the longest name
-        metrics = QtGui.QFontMetrics(axis.style.get("tickFont") or self.font())
-        axis.setWidth(max(metrics.horizontalAdvance(t) for t in labels) + 16)
+        self.getAxis("left").setTicks([[(0.5, "energy")] + ticks, []])
+        fit_axis_to_labels(self.getAxis("left"), labels)
         for stripe in self._stripes:
             self.removeItem(stripe)
         self._stripes = [self._make_stripe(r) for r in range(1, len(self._rows), 2)]

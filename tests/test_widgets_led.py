@@ -1,0 +1,78 @@
+"""LedOverlay on an ImageView: drawing and seeding by four real clicks."""
+import numpy as np
+import pytest
+from PySide6 import QtCore
+
+from widgets.examples.sample_data import SAMPLE_LEDS, face
+from widgets.image_view import ImageView
+from widgets.led_overlay import LedOverlay
+
+pytestmark = pytest.mark.gui
+Qt = QtCore.Qt
+LEFT = Qt.MouseButton.LeftButton
+
+
+@pytest.fixture
+def view(qtbot):
+    w = ImageView(face())
+    w.resize(640, 480)
+    qtbot.addWidget(w)
+    w.show()
+    qtbot.waitExposed(w)
+    w.fitImage()
+    return w
+
+
+def click(qtbot, view, x, y):
+    qtbot.mouseClick(view.viewport(), LEFT, pos=view.mapFromImage(x, y))
+
+
+def test_seed_by_four_clicks_emits_points_in_click_order(qtbot, view):
+    overlay = LedOverlay(view)
+    overlay.setLeds(None, "lost")
+    overlay.startSeeding()
+    for x, y in SAMPLE_LEDS[:3]:
+        click(qtbot, view, x, y)
+    assert overlay.isSeeding() and len(overlay.seedClicks()) == 3
+    with qtbot.waitSignal(overlay.seedPoints) as blocker:
+        click(qtbot, view, *SAMPLE_LEDS[3])
+    pts = blocker.args[0]
+    assert pts.shape == (4, 2) and pts.dtype == np.float64
+    np.testing.assert_allclose(pts, SAMPLE_LEDS, atol=view.imageUnitsPerPixel())
+    assert not overlay.isSeeding() and overlay.status() == "seeded"
+    np.testing.assert_array_equal(overlay.leds(), pts)
+
+
+def test_backspace_takes_back_a_click_and_escape_cancels(qtbot, view):
+    overlay = LedOverlay(view)
+    seeds = []
+    overlay.seedPoints.connect(seeds.append)
+    overlay.startSeeding()
+    click(qtbot, view, 10, 10)
+    click(qtbot, view, 20, 10)
+    qtbot.keyClick(view, Qt.Key.Key_Backspace)
+    assert len(overlay.seedClicks()) == 1
+    qtbot.keyClick(view, Qt.Key.Key_Escape)
+    assert not overlay.isSeeding()
+    click(qtbot, view, 30, 10)  # clicks outside seed mode do nothing
+    assert seeds == [] and overlay.leds() is None
+
+
+def test_seeding_screenshot_shows_prompt(qtbot, view):
+    overlay = LedOverlay(view)
+    overlay.startSeeding()
+    click(qtbot, view, *SAMPLE_LEDS[0])
+    assert "LED 2 of 4: TR" in overlay.promptText()
+    view.grab().save("/tmp/widgets_led_seeding.png")
+
+
+def test_markers_follow_points_and_status(view):
+    overlay = LedOverlay(view)
+    overlay.setLeds(SAMPLE_LEDS, "redetected")
+    assert overlay.status() == "redetected"
+    xs, ys = overlay._markers.getData()
+    np.testing.assert_array_equal(np.c_[xs, ys], SAMPLE_LEDS)
+    with pytest.raises(ValueError, match="status"):
+        overlay.setLeds(SAMPLE_LEDS, "great")
+    with pytest.raises(ValueError, match="LED points"):
+        overlay.setLeds(SAMPLE_LEDS[:3], "tracked")
