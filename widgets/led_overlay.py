@@ -14,7 +14,7 @@ import numpy as np
 import pyqtgraph as pg
 from PySide6 import QtCore
 
-from widgets.common import LED_STATUS_COLOURS, SELECTION_COLOUR, as_points, qcolor
+from widgets.common import LED_STATUS_COLOURS, as_points, qcolor
 from widgets.image_view import ImageView
 
 Qt = QtCore.Qt
@@ -38,9 +38,10 @@ class LedOverlay(QtCore.QObject):
         self._labels = [pg.TextItem(f"{i + 1} {name}", anchor=(-0.25, 1.1))
                         for i, name in enumerate(LED_NAMES)]
         self._status_text = pg.TextItem(anchor=(0, 0))
-        self._seed_markers = pg.ScatterPlotItem(symbol="+", size=16,
-                                                pen=pg.mkPen(SELECTION_COLOUR, width=2),
-                                                brush=pg.mkBrush(SELECTION_COLOUR))
+        seed_colour = LED_STATUS_COLOURS["seeded"]  # blue reads on the white LED blobs
+        self._seed_markers = pg.ScatterPlotItem(symbol="+", size=22,
+                                                pen=pg.mkPen(seed_colour, width=1),
+                                                brush=pg.mkBrush(seed_colour))
         self._prompt = pg.TextItem(anchor=(0.5, 1.0), fill=pg.mkBrush(0, 0, 0, 170))
         for z, item in enumerate([self._quad, self._markers, *self._labels, self._status_text,
                                   self._seed_markers, self._prompt]):
