@@ -121,49 +121,56 @@ class _Blobs:
 
 # ----------------------------------------------------------------------------- geometry
 
+# These run on four points, several times per frame: plain floats beat numpy at this size.
+
 def order_quad(points: np.ndarray) -> np.ndarray:
     """Indices that put four points in TL, TR, BL, BR order, robust to a roll up to ±45°.
 
     The points are taken in cyclic order around their centroid; of the four rotations of that
     cycle, the one whose top and bottom edges point most nearly along +x is the upright one.
     """
-    centred = points - points.mean(axis=0)
-    cycle = np.argsort(np.arctan2(centred[:, 1], centred[:, 0]))  # clockwise on screen (y down)
+    pts = np.asarray(points, float).tolist()
+    mx = sum(p[0] for p in pts) / 4
+    my = sum(p[1] for p in pts) / 4
+    cycle = sorted(range(4), key=lambda i: math.atan2(pts[i][1] - my, pts[i][0] - mx))  # clockwise (y down)
     best, best_roll = None, math.inf
     for k in range(4):
-        tl, tr, br, bl = np.roll(cycle, -k)
-        horizontal = (points[tr] - points[tl]) + (points[br] - points[bl])
-        roll = abs(math.atan2(horizontal[1], horizontal[0]))
+        tl, tr, br, bl = cycle[k:] + cycle[:k]
+        hx = pts[tr][0] - pts[tl][0] + pts[br][0] - pts[bl][0]
+        hy = pts[tr][1] - pts[tl][1] + pts[br][1] - pts[bl][1]
+        roll = abs(math.atan2(hy, hx))
         if roll < best_roll:
-            best, best_roll = np.array([tl, tr, bl, br]), roll
-    return best
+            best, best_roll = [tl, tr, bl, br], roll
+    return np.array(best)
 
 
 def quad_shape_deviation(quad: np.ndarray) -> float:
-    """How far an ordered quad (TL, TR, BL, BR) is from a convex parallelogram; inf if not convex.
+    """How far an ordered quad (TL, TR, BL, BR) is from a convex parallelogram; inf if not.
 
-    0 for a parallelogram; the mismatch of opposite sides relative to the mean side length.
+    0 for a parallelogram: the mismatch of opposite sides relative to the mean side length.
+    Non-convex or nearly collinear quads (tiny area for their sides) are inf.
     """
-    tl, tr, bl, br = quad
-    ring = np.array([tl, tr, br, bl])
-    edges = np.roll(ring, -1, axis=0) - ring
-    turns = edges[:, 0] * np.roll(edges, -1, axis=0)[:, 1] - edges[:, 1] * np.roll(edges, -1, axis=0)[:, 0]
-    sides = np.hypot(edges[:, 0], edges[:, 1])
-    mean_side = sides.mean()
-    if mean_side <= 0 or np.any(turns <= 0):
+    tl, tr, bl, br = quad.tolist() if isinstance(quad, np.ndarray) else quad
+    ring = (tl, tr, br, bl)
+    edges = [(ring[(i + 1) % 4][0] - ring[i][0], ring[(i + 1) % 4][1] - ring[i][1]) for i in range(4)]
+    turns = [edges[i][0] * edges[(i + 1) % 4][1] - edges[i][1] * edges[(i + 1) % 4][0] for i in range(4)]
+    mean_side = sum(math.hypot(ex, ey) for ex, ey in edges) / 4
+    if mean_side <= 0 or min(turns) <= 0:
         return math.inf
-    # Collinear-ish quads: the enclosed area is tiny compared with the square of the side.
-    x, y = ring[:, 0], ring[:, 1]
-    area = 0.5 * abs(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1)))
+    # Shoelace area; twice the area is the sum of the cross products of consecutive vertices.
+    area = 0.5 * abs(sum(ring[i][0] * ring[(i + 1) % 4][1] - ring[i][1] * ring[(i + 1) % 4][0]
+                         for i in range(4)))
     if area < 0.05 * mean_side ** 2:
         return math.inf
-    mismatch = np.linalg.norm((tr - tl) - (br - bl)) + np.linalg.norm((bl - tl) - (br - tr))
-    return float(mismatch / (2 * mean_side))
+    mismatch = (math.hypot(tr[0] - tl[0] - br[0] + bl[0], tr[1] - tl[1] - br[1] + bl[1])
+                + math.hypot(bl[0] - tl[0] - br[0] + tr[0], bl[1] - tl[1] - br[1] + tr[1]))
+    return mismatch / (2 * mean_side)
 
 
-def _quad_sides(quad: np.ndarray) -> np.ndarray:
-    tl, tr, bl, br = quad
-    return np.hypot(*np.array([tr - tl, br - bl, bl - tl, br - tr]).T)
+def _quad_sides(quad: np.ndarray) -> list[float]:
+    """Lengths of the top, bottom, left and right sides of an ordered quad."""
+    tl, tr, bl, br = np.asarray(quad, float).tolist()
+    return [math.dist(tl, tr), math.dist(bl, br), math.dist(tl, bl), math.dist(tr, br)]
 
 
 # ----------------------------------------------------------------------------- detection
@@ -247,7 +254,7 @@ def _best_four(centres: np.ndarray, areas: np.ndarray, brightness: np.ndarray, p
             continue
         score = math.log(ratio) + deviation
         if prior is not None:
-            score += float(np.linalg.norm(quad - prior, axis=1).mean() / _quad_sides(prior).mean())
+            score += float(np.linalg.norm(quad - prior, axis=1).mean()) / (sum(_quad_sides(prior)) / 4)
         if score < best_score:
             best, best_score = quad_idx, score
     if best is None:
@@ -335,6 +342,7 @@ class LedTracker:
         self._seed = None if seed is None else np.asarray(seed, float)
         self._last: _Blobs | None = None
         self._velocity = np.zeros((4, 2))
+        self._lut, self._lut_threshold = None, None
 
     @property
     def last_points(self) -> np.ndarray | None:
@@ -362,51 +370,58 @@ class LedTracker:
     def _accept(self, blobs: _Blobs, status: str, moved: bool) -> LedResult:
         self._velocity = blobs.points - self._last.points if moved else np.zeros((4, 2))
         self._last = blobs
+        self._last_sides = _quad_sides(blobs.points)
         return LedResult(blobs.points.copy(), status)
 
     def _track(self, img: np.ndarray, prediction: np.ndarray) -> _Blobs | None:
+        """Examine only a window around each predicted centre (the hot path: plain floats)."""
         last, p = self._last, self.params
         h, w = img.shape
-        image_area = h * w
-        area_lo, area_hi = p.area_min * image_area, p.area_max * image_area
-        threshold = last.threshold
-        lut = _excess_lut(threshold)
-        points = np.empty((4, 2))
-        areas = np.empty(4)
-        for k in range(4):
-            radius = math.sqrt(last.areas[k] / math.pi)
-            half = int(radius * 1.5 + p.search_radius) + 1
-            cx, cy = int(round(prediction[k, 0])), int(round(prediction[k, 1]))
+        area_lo, area_hi = p.area_min * h * w, p.area_max * h * w
+        if self._lut_threshold != last.threshold:
+            self._lut, self._lut_threshold = _excess_lut(last.threshold), last.threshold
+        points, areas = [], []
+        for (px, py), last_area in zip(prediction.tolist(), last.areas.tolist()):
+            half = int(math.sqrt(last_area / math.pi) * 1.5 + p.search_radius) + 1
+            cx, cy = int(round(px)), int(round(py))
             x0, y0 = max(cx - half, 0), max(cy - half, 0)
             x1, y1 = min(cx + half + 1, w), min(cy + half + 1, h)
             if x1 - x0 < 3 or y1 - y0 < 3:
                 return None
-            weights = cv2.LUT(img[y0:y1, x0:x1], lut)  # (I - t)+, so area = pixels above t
+            weights = cv2.LUT(img[y0:y1, x0:x1], self._lut)  # (I - t)+, so area = pixels above t
             area = cv2.countNonZero(weights)
             if not area_lo <= area <= area_hi:
                 return None
-            ratio = area / last.areas[k]
-            if not 1 / p.max_area_change <= ratio <= p.max_area_change:
+            if not 1 / p.max_area_change <= area / last_area <= p.max_area_change:
                 return None
             if cv2.countNonZero(weights[1:-1, 1:-1]) != area:
                 return None  # touches the window edge: a bar, the background, or a missed jump
             centre = _window_centroid(weights, p.max_elongation)
             if centre is None:
                 return None
-            points[k] = (x0 + centre[0], y0 + centre[1])
-            areas[k] = area
+            points.append((x0 + centre[0], y0 + centre[1]))
+            areas.append(area)
         if not self._consistent(points):
             return None
-        return _Blobs(points, areas, threshold)
+        return _Blobs(np.array(points), np.array(areas, float), last.threshold)
 
-    def _consistent(self, points: np.ndarray) -> bool:
-        """Same TL, TR, BL, BR order, still a plausible quad, sides changed only a little."""
-        if not np.array_equal(order_quad(points), np.arange(4)):
-            return False
+    def _consistent(self, points: list[tuple[float, float]]) -> bool:
+        """Same TL, TR, BL, BR order, still a plausible quad, sides changed only a little.
+
+        The order holds when TL→TR→BR→BL is still a clockwise convex ring whose top and bottom
+        edges point within 45° of +x (what `order_quad` would choose); written out in floats
+        because this runs on every tracked frame.
+        """
+        tl, tr, bl, br = points
         if quad_shape_deviation(points) > self.params.max_shape_deviation:
+            return False  # also rejects a ring that is no longer convex and clockwise
+        hx = tr[0] - tl[0] + br[0] - bl[0]
+        hy = tr[1] - tl[1] + br[1] - bl[1]
+        if abs(hy) >= hx:
             return False
-        change = np.abs(_quad_sides(points) / _quad_sides(self._last.points) - 1)
-        return bool(change.max() <= self.params.max_shape_change)
+        before = self._last_sides
+        now = (math.dist(tl, tr), math.dist(bl, br), math.dist(tl, bl), math.dist(tr, br))
+        return max(abs(a / b - 1) for a, b in zip(now, before)) <= self.params.max_shape_change
 
 
 def _excess_lut(threshold: int) -> np.ndarray:

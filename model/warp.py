@@ -102,20 +102,22 @@ class PoseNormaliser:
         bx0, by0, bx1, by1 = self.box
         self._roi_in_box = (slice(y0 - by0, y1 - by0), slice(x0 - bx0, x1 - bx0))
         # map = rows @ cols with rows = [1, y] @ K (K from the coefficients) and cols = [x; 1].
-        ys = np.arange(by0, by1, dtype=np.float64)
+        ys = np.arange(by0, by1, dtype=np.float32)
         self._row_basis = np.stack([np.ones_like(ys), ys], axis=1)
         self._col_basis = np.stack([np.arange(bx0, bx1), np.ones(bx1 - bx0)]).astype(np.float32)
-        corners_x = np.array([bx0, bx1 - 1, bx0, bx1 - 1], dtype=np.float64)
-        corners_y = np.array([by0, by0, by1 - 1, by1 - 1], dtype=np.float64)
-        self._box_corners = (corners_x, corners_y)
+        self._box_corners = ((bx0, by0), (bx1 - 1, by0), (bx0, by1 - 1), (bx1 - 1, by1 - 1))
 
     def coefficients(self, leds) -> np.ndarray:
         """c1..c8 of the map reference -> current frame for this frame's LEDs."""
         if leds is None:
             raise LedError("cannot normalise a frame whose LEDs were not found")
-        leds = _as_points(leds, "LED positions")
-        coeffs = self._reference_inverse @ leds
-        return np.concatenate([coeffs[:, 0], coeffs[:, 1]])
+        leds = np.asarray(leds, dtype=np.float64)
+        if leds.shape != (4, 2):
+            raise LedError(f"LED positions must be four (x, y) points, got shape {leds.shape}")
+        coeffs = (self._reference_inverse @ leds).T.ravel()  # x' coefficients, then y'
+        if not math.isfinite(coeffs.sum()):
+            raise LedError(f"LED positions must be finite, got {leds.tolist()}")
+        return coeffs
 
     def _check_frame(self, img: np.ndarray) -> np.ndarray:
         img = np.asarray(img)
@@ -124,23 +126,34 @@ class PoseNormaliser:
                               f"{self.frame_size[0]}x{self.frame_size[1]} grayscale frame size")
         return img
 
+    def _source_box(self, c: list[float], w: int, h: int) -> tuple[int, int, int, int]:
+        """The part of the frame the box maps into (+1 px for interpolation), clipped.
+
+        The map is bilinear, so over the box its extremes are at the box's corners.
+        """
+        c1, c2, c3, c4, c5, c6, c7, c8 = c
+        xs, ys = [], []
+        for x, y in self._box_corners:
+            xs.append(c1 * x + c2 * y + c3 * x * y + c4)
+            ys.append(c5 * x + c6 * y + c7 * x * y + c8)
+        sx0 = min(max(math.floor(min(xs)) - 1, 0), w - 1)
+        sy0 = min(max(math.floor(min(ys)) - 1, 0), h - 1)
+        sx1 = min(max(math.ceil(max(xs)) + 2, sx0 + 1), w)
+        sy1 = min(max(math.ceil(max(ys)) + 2, sy0 + 1), h)
+        return sx0, sy0, sx1, sy1
+
     def _warp_box(self, img: np.ndarray, leds) -> np.ndarray:
         """The warped pixels of the box (roi + kernel margin), float32."""
         img = self._check_frame(img)
-        c1, c2, c3, c4, c5, c6, c7, c8 = self.coefficients(leds)
-        h, w = img.shape
-        # Only the part of the frame the box maps onto is converted to float; the box's map is
-        # bilinear, so its extremes are at the box corners.
-        cx, cy = apply_bilinear((c1, c2, c3, c4, c5, c6, c7, c8), *self._box_corners)
-        sx0 = int(np.clip(math.floor(cx.min()) - 1, 0, w - 1))
-        sy0 = int(np.clip(math.floor(cy.min()) - 1, 0, h - 1))
-        sx1 = int(np.clip(math.ceil(cx.max()) + 2, sx0 + 1, w))
-        sy1 = int(np.clip(math.ceil(cy.max()) + 2, sy0 + 1, h))
+        c = self.coefficients(leds).tolist()
+        c1, c2, c3, c4, c5, c6, c7, c8 = c
+        sx0, sy0, sx1, sy1 = self._source_box(c, img.shape[1], img.shape[0])
+        # Only the part of the frame that is sampled is converted to float.
         source = img[sy0:sy1, sx0:sx1].astype(np.float32)
         # x' - sx0 = (c1 + c3·y)·x + (c2·y + c4 - sx0), likewise y'; offsets folded into c4, c8.
         k = np.array([[c1, c4 - sx0, c5, c8 - sy0],
-                      [c3, c2, c7, c6]])
-        rows = (self._row_basis @ k).astype(np.float32)
+                      [c3, c2, c7, c6]], dtype=np.float32)
+        rows = self._row_basis @ k
         map_x = rows[:, 0:2] @ self._col_basis
         map_y = rows[:, 2:4] @ self._col_basis
         return cv2.remap(source, map_x, map_y, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
