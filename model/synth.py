@@ -235,7 +235,7 @@ class SyntheticActor:
         img += face * _inside(V - hairline, 2.5) * (48.0 - img)
 
         for cx, cy in EYE_CENTRES:   # eye sockets, cheek highlights
-            img -= 12.0 * _gauss(U, V, cx, cy + 1, 15, 9)
+            img -= 16.0 * _gauss(U, V, cx, cy + 1, 15, 9)
             img += 7.0 * _gauss(U, V, cx - 8 if cx < 160 else cx + 8, 134, 12, 10)
         for side in (-1, 1):
             bx = 160.0 + side * 34.0   # brow centre
@@ -253,23 +253,23 @@ class SyntheticActor:
         # nose: bridge highlight, side shadows, tip, nostrils, alar creases
         img += 10.0 * _line(U, V, [(160, 96), (160, 132)], 3.5)
         for side in (-1, 1):
-            img -= 13.0 * _line(U, V, [(160 + side * 7, 100), (160 + side * 9, 137)], 2.8)
-            img -= 50.0 * _inside(_ellipse_distance(U, V, 160 + side * 6.5, 143, 3.6, 2.0), 0.8)
+            img -= 17.0 * _line(U, V, [(160 + side * 7, 100), (160 + side * 9, 137)], 2.8)
+            img -= 62.0 * _inside(_ellipse_distance(U, V, 160 + side * 6.5, 143, 3.6, 2.0), 0.8)
             img -= 14.0 * _line(U, V, [(160 + side * 10, 137), (160 + side * 12, 142), (160 + side * 9, 146)], 1.4)
             # nasolabial fold
-            img -= 11.0 * _line(U, V, [(160 + side * 12, 141), (160 + side * 20, 158), (160 + side * 28, 178)], 2.4)
+            img -= 11.0 * _line(U, V, [(160 + side * 13, 141), (160 + side * 26, 158), (160 + side * 33, 180)], 2.6)
         img += 12.0 * _gauss(U, V, 160, 135, 6, 5)
         # lips: upper lip darker, lower lip with a highlight, soft mouth line
         t = np.clip((U - 160.0) / 26.0, -1.0, 1.0)
         span = np.abs(U - 160.0) < 26.0
         arch = 1.0 - t * t
         mouth_y = 172.0 + 1.2 * arch
-        upper_lip = span * _inside(-(V - (mouth_y - 6.0 * arch ** 0.7 + 1.2 * np.exp(-(t / 0.12) ** 2))), 1.0) \
-            * _inside(V - mouth_y, 1.0)
-        lower_lip = span * _inside(mouth_y - V, 1.0) * _inside(V - (mouth_y + 7.0 * arch ** 0.8), 1.0)
-        img -= 28.0 * upper_lip + 18.0 * lower_lip
-        img += 10.0 * _gauss(U, V, 160, 177, 10, 2)
-        img -= 55.0 * span * np.exp(-0.5 * ((V - mouth_y) / 1.0) ** 2) * (0.5 + 0.5 * arch)
+        upper_lip_top = mouth_y - 7.5 * arch ** 0.6 + 1.5 * np.exp(-(t / 0.12) ** 2)   # cupid's bow
+        upper_lip = span * _inside(upper_lip_top - V, 1.2) * _inside(V - mouth_y, 1.0)
+        lower_lip = span * _inside(mouth_y - V, 1.0) * _inside(V - (mouth_y + 8.5 * arch ** 0.7), 1.5)
+        img -= 34.0 * upper_lip + 28.0 * lower_lip
+        img += 12.0 * _gauss(U, V, 160, 178, 11, 2.2)
+        img -= 62.0 * span * np.exp(-0.5 * ((V - mouth_y) / 1.0) ** 2) * (0.5 + 0.5 * arch)
         for cx, cy in MOUTH_CORNERS:
             img -= 20.0 * _gauss(U, V, cx, cy, 1.8, 1.5)
         # chin: crease under the lower lip, rounded chin highlight
@@ -525,7 +525,7 @@ def _zygomatic(side):
         cx, cy = MOUTH_CORNERS[0 if side < 0 else 1]
         corner = _gauss(U, V, cx, cy, 9, 8)
         cheek = _gauss(U, V, 160 + side * 38, 142, 13, 11)
-        fold = _line(U, V, [(160 + side * 12, 141), (160 + side * 21, 158), (160 + side * 30, 176)], 2.0)
+        fold = _line(U, V, [(160 + side * 14, 141), (160 + side * 28, 157), (160 + side * 35, 177)], 2.2)
         shade = (-16.0 * fold + 10.0 * _gauss(U, V, 160 + side * 38, 146, 10, 8)
                  - 12.0 * _gauss(U, V, cx + side * 4, cy - 4, 2.5, 2))
         return side * (4.0 * corner + cheek), -5.0 * corner - 3.0 * cheek, shade
@@ -535,9 +535,9 @@ def _zygomatic(side):
 def _risorius(side):
     def build(U, V, rng):
         cx, cy = MOUTH_CORNERS[0 if side < 0 else 1]
-        dimple = -22.0 * _gauss(U, V, cx + side * 10, cy + 3, 2.2, 6) \
+        dimple = -30.0 * _gauss(U, V, cx + side * 10, cy + 3, 2.2, 6) \
             + 6.0 * _gauss(U, V, cx + side * 13, cy + 3, 2.5, 6)
-        return side * 7.0 * _gauss(U, V, cx, cy, 10, 7), np.zeros_like(U), dimple
+        return side * 8.0 * _gauss(U, V, cx, cy, 11, 7), np.zeros_like(U), dimple
     return build
 
 
@@ -545,17 +545,19 @@ def _triangularis(side):
     def build(U, V, rng):
         cx, cy = MOUTH_CORNERS[0 if side < 0 else 1]
         corner = _gauss(U, V, cx, cy + 2, 9, 9)
-        marionette = _line(U, V, [(cx + side, cy + 5), (cx + side * 4, cy + 14), (cx + side * 6, cy + 24)], 1.6)
-        shade = -16.0 * marionette - 6.0 * _gauss(U, V, cx + side * 2, cy + 16, 6, 6)
+        marionette = _line(U, V, [(cx + side, cy + 5), (cx + side * 4, cy + 14), (cx + side * 6, cy + 24)], 2.2)
+        shade = -15.0 * marionette - 6.0 * _gauss(U, V, cx + side * 2, cy + 16, 6, 6)
         return side * 1.0 * corner, 5.5 * corner, shade
     return build
 
 
 def _mentalis(U, V, rng):
-    dimpling = cv2.GaussianBlur(rng.standard_normal(U.shape).astype(np.float32), (0, 0), 1.6)
+    # the "peach stone" chin: a fine even dimpling over the chin boss, whose top bulges up
+    dimpling = cv2.GaussianBlur(rng.standard_normal(U.shape).astype(np.float32), (0, 0), 1.2)
     dimpling /= dimpling.std()
-    crease = _line(U, V, _curve(148, 172, lambda x: 192 + 0.012 * (x - 160) ** 2), 1.6)
-    shade = 12.0 * _gauss(U, V, 160, 212, 13, 8) * dimpling - 12.0 * crease
+    boss = _gauss(U, V, 160, 211, 14, 9)
+    crease = _line(U, V, _curve(146, 174, lambda x: 193 + 0.012 * (x - 160) ** 2), 1.8)
+    shade = 9.0 * np.clip(boss * 1.6, 0, 1) * dimpling + 6.0 * _gauss(U, V, 160, 204, 10, 4) - 12.0 * crease
     dy = -3.0 * _gauss(U, V, 160, 212, 16, 10) - 1.5 * _gauss(U, V, 160, 184, 12, 4)
     return np.zeros_like(U), dy, shade
 
