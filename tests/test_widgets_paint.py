@@ -210,3 +210,16 @@ def test_screenshot(qtbot, canvas):
     drag(qtbot, canvas, [(25, 18), (55, 18)])
     qtbot.mouseMove(canvas, at(canvas, 65, 15))
     canvas.grab().save("/tmp/widgets2_paint_canvas.png")
+
+
+def test_nothing_to_commit_or_pick_outside_the_layer(qtbot, canvas):
+    strokes, picked = record(canvas.strokeCommitted), record(canvas.colorPicked)
+    outside = canvas.layer_to_widget(-5, -5).toPoint()
+    qtbot.mousePress(canvas, Qt.MouseButton.LeftButton, pos=outside)
+    qtbot.mouseMove(canvas, outside + QPoint(-10, 0))
+    qtbot.mouseRelease(canvas, Qt.MouseButton.LeftButton, pos=outside + QPoint(-10, 0))
+    qtbot.keyClick(canvas, Qt.Key.Key_E)
+    drag(qtbot, canvas, [(10, 10), (30, 10)])                # erasing what is already clear
+    qtbot.mouseClick(canvas, Qt.MouseButton.LeftButton, Qt.KeyboardModifier.ControlModifier,
+                     at(canvas, 10, 10))                      # nothing visible to pick
+    assert strokes == [] and picked == []

@@ -17,7 +17,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from PySide6.QtCore import QPointF, QRectF, Qt, Signal
+from PySide6.QtCore import QPointF, QRect, QRectF, Qt, Signal
 from PySide6.QtGui import QColor, QImage, QPainter, QPen
 from PySide6.QtWidgets import QWidget
 
@@ -394,7 +394,7 @@ class PaintCanvas(QWidget):
 
     def mouseMoveEvent(self, event) -> None:  # noqa: N802
         pos = event.position()
-        self._hover = pos
+        previous_hover, self._hover = self._hover, pos
         if self._pan_anchor is not None:
             self._offset += pos - self._pan_anchor
             self._pan_anchor = pos
@@ -403,7 +403,7 @@ class PaintCanvas(QWidget):
         elif self._stroke is not None:
             self._continue_stroke(pos)
         else:
-            self.update()                 # move the brush outline
+            self.update(self._outline_rect(previous_hover) | self._outline_rect(pos))
 
     def mouseReleaseEvent(self, event) -> None:  # noqa: N802
         if self._pan_anchor is not None and event.button() in (
@@ -462,6 +462,13 @@ class PaintCanvas(QWidget):
         top_left = self.layer_to_widget(x0, y0)
         bottom_right = self.layer_to_widget(x1, y1)
         return QRectF(top_left, bottom_right).toAlignedRect().adjusted(-2, -2, 2, 2)
+
+    def _outline_rect(self, centre: QPointF | None) -> QRect:
+        """Screen area of the brush outline at `centre` (empty for None)."""
+        if centre is None:
+            return QRect()
+        reach = self._size / 2 * self._zoom + 3
+        return QRectF(centre.x() - reach, centre.y() - reach, 2 * reach, 2 * reach).toAlignedRect()
 
     def paintEvent(self, event) -> None:  # noqa: N802
         painter = QPainter(self)

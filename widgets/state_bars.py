@@ -12,8 +12,8 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from PySide6.QtCore import QRect, QSize, Qt
-from PySide6.QtGui import QColor, QPainter, QPen
+from PySide6.QtCore import QEvent, QPointF, QRect, QSize
+from PySide6.QtGui import QColor, QPainter, QPen, QStaticText
 from PySide6.QtWidgets import QSizePolicy, QWidget
 
 from model.catalogue import DEFAULT_REGION_TITLES, MUSCLES, N_MUSCLES
@@ -45,6 +45,7 @@ class StateBars(QWidget):
                  parent: QWidget | None = None) -> None:
         super().__init__(parent)
         self._titles = dict(titles)
+        self._text_cache: dict[str, QStaticText] = {}
         self.setSizePolicy(QSizePolicy.Policy.Expanding, QSizePolicy.Policy.Fixed)
         self.set_regions(regions, levels)
 
@@ -72,34 +73,63 @@ class StateBars(QWidget):
                 raise ValueError(f"{len(pairs)} region states for {len(self._regions)} CRs")
         bars = [BarState(int(m), int(k), float(np.clip(state[m], 0.0, 1.0))) if m >= 0 else NEUTRAL
                 for m, k in pairs]
-        if bars != self._bars:
-            self._bars = bars
-            self.update()
+        # Repaint only the rows that changed: in a performance most CRs hold still.
+        for row, (old, new) in enumerate(zip(self._bars, bars)):
+            if old != new:
+                self.update(self._row_rect(row))
+        self._bars = bars
 
     def bars(self) -> dict[str, BarState]:
         return {name: bar for (name, _), bar in zip(self._regions, self._bars)}
 
     def track_rect(self, region: str) -> QRect:
         """Where the region's bar track is drawn, in widget coordinates."""
-        row = [name for name, _ in self._regions].index(region)
+        return self._track_rect([name for name, _ in self._regions].index(region))
+
+    def _track_rect(self, row: int) -> QRect:
         top = MARGIN + row * ROW_HEIGHT
         return QRect(MARGIN + LABEL_WIDTH, top + 2, max(self.width() - 2 * MARGIN - LABEL_WIDTH, 10),
                      ROW_HEIGHT - 4)
 
+    def _row_rect(self, row: int) -> QRect:
+        return QRect(0, MARGIN + row * ROW_HEIGHT, self.width(), ROW_HEIGHT)
+
+    def _text(self, text: str) -> QStaticText:
+        """Laid-out text, cached: re-laying out ~20 strings per frame is most of a repaint."""
+        static = self._text_cache.get(text)
+        if static is None:
+            static = self._text_cache[text] = QStaticText(text)
+            static.prepare(font=self.font())
+        return static
+
+    def _draw_text(self, painter: QPainter, rect: QRect, text: str) -> None:
+        """Left-aligned, vertically centred in `rect`."""
+        static = self._text(text)
+        painter.drawStaticText(QPointF(rect.left(), rect.top() + (rect.height() - static.size().height()) / 2),
+                               static)
+
     def sizeHint(self) -> QSize:  # noqa: N802
         return QSize(LABEL_WIDTH + 260, 2 * MARGIN + ROW_HEIGHT * max(len(self._regions), 1))
 
+    def changeEvent(self, event) -> None:  # noqa: N802
+        if event.type() == QEvent.Type.FontChange:
+            self._text_cache.clear()
+        super().changeEvent(event)
+
     def paintEvent(self, event) -> None:  # noqa: N802
         painter = QPainter(self)
-        painter.fillRect(self.rect(), self.palette().window())
+        painter.fillRect(event.rect(), self.palette().window())
         text_colour = self.palette().windowText().color()
-        for (name, _), bar in zip(self._regions, self._bars):
-            track = self.track_rect(name)
+        for row, ((name, _), bar) in enumerate(zip(self._regions, self._bars)):
+            if not event.region().intersects(self._row_rect(row)):
+                continue
+            track = self._track_rect(row)
             label = QRect(MARGIN, track.top(), LABEL_WIDTH - MARGIN, track.height())
             title = self._titles.get(name)
             painter.setPen(text_colour)
-            painter.drawText(label, Qt.AlignmentFlag.AlignVCenter | Qt.AlignmentFlag.AlignLeft,
-                             f"{name} {title}" if title else name)
+            painter.setClipRect(label)
+            self._draw_text(painter, label, f"{name} {title}" if title else name)
+            painter.setClipping(False)
             self._paint_track(painter, track, bar)
         painter.end()
 
@@ -115,10 +145,9 @@ class StateBars(QWidget):
             x = track.left() + round(track.width() * k / self._levels)
             painter.drawLine(x, track.top(), x, track.bottom())
         text_rect = track.adjusted(6, 0, -6, 0)
-        align = Qt.AlignmentFlag.AlignVCenter | Qt.AlignmentFlag.AlignLeft
         if bar.muscle < 0:
             painter.setPen(NEUTRAL_TEXT_COLOUR)
-            painter.drawText(text_rect, align, "neutral")
+            self._draw_text(painter, text_rect, "neutral")
             return
         # Progress-bar style: the label is drawn twice, clipped to the filled part in a colour
         # that reads on the muscle's colour, and to the empty track in white.
@@ -127,9 +156,9 @@ class StateBars(QWidget):
         for clip, colour in ((filled, on_fill),
                              (QRect(filled.right() + 1, track.top(), track.width(), track.height()),
                               QColor("white"))):
-            painter.setClipRect(clip)
+            painter.setClipRect(clip & text_rect)
             painter.setPen(colour)
-            painter.drawText(text_rect, align, text)
+            self._draw_text(painter, text_rect, text)
         painter.setClipping(False)
 
 

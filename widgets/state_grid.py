@@ -16,7 +16,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from PySide6.QtCore import QRect, QRectF, QSize, Qt, Signal
+from PySide6.QtCore import QPoint, QRect, QRectF, QSize, Qt, Signal
 from PySide6.QtGui import QBrush, QColor, QFont, QImage, QPainter, QPen
 from PySide6.QtWidgets import QScrollArea, QWidget
 
@@ -311,9 +311,12 @@ class StateGrid(QScrollArea):
             painter.drawImage(target, thumb)
             painter.setPen(QPen(QColor(128, 128, 128), 1))
             painter.drawRect(cell.adjusted(0, 0, -1, -1))
-        painter.setPen(palette.text().color())
-        painter.drawText(cell.adjusted(3, 1, -3, -1),
-                         Qt.AlignmentFlag.AlignTop | Qt.AlignmentFlag.AlignLeft, str(state[2]))
+        # The level number on a small tab so it reads over any thumbnail.
+        tab = painter.fontMetrics().boundingRect(str(state[2])).adjusted(-2, 0, 2, 0)
+        tab.moveTopLeft(cell.topLeft() + QPoint(1, 1))
+        painter.fillRect(tab, QColor(255, 255, 255, 190))
+        painter.setPen(QColor(40, 40, 40))
+        painter.drawText(tab, Qt.AlignmentFlag.AlignCenter, str(state[2]))
         if state == self._selected:
             colour = palette.highlight().color()
             if not focused:
