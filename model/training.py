@@ -11,8 +11,8 @@ raster-ordered pixel vectors of the pose- and Laplacian-normalised training fram
   implicit (M and basis are stored as empty (0, n_pix) / (n_pix, 0) arrays) rather than as two
   n_pix² matrices per CR.
 
-k is the number of principal components that explain VARIANCE_KEPT of C's variance, capped by
-K_MAX and by the number of training frames.
+k is one (the face common to all frames) plus the number of principal components explaining
+VARIANCE_KEPT of the frames' variation about their mean, capped by K_MAX and the training frames.
 """
 from __future__ import annotations
 
@@ -27,6 +27,7 @@ from sklearn.exceptions import ConvergenceWarning
 from model.catalogue import MUSCLES
 from model.errors import CancelledError, TrainingError
 from model.labels import Labels, training_frames
+from model.leds import LedParams, LedTracker
 from model.regions import Region, Template
 
 METHODS = ("ica", "pca", "pixels")
@@ -136,11 +137,14 @@ def _typed(d: dict, key: str, dtype, ndim: int, where: str) -> np.ndarray:
 
 # ---- fitting ---------------------------------------------------------------------------------
 def choose_k(C: np.ndarray, variance_kept: float = VARIANCE_KEPT, k_max: int = K_MAX) -> int:
-    """Number of principal components of C (pixels as samples) explaining `variance_kept`."""
-    centred = C - C.mean(axis=0, keepdims=True)
-    singular = np.linalg.svd(centred, compute_uv=False)
+    """Basis size for C (n_pix x n_train): one component for the face common to every frame
+    plus the principal components explaining `variance_kept` of how the frames differ from
+    their mean (the common face dwarfs the expressions, so a plain variance criterion on C
+    would keep only it)."""
+    variation = C - C.mean(axis=1, keepdims=True)
+    singular = np.linalg.svd(variation, compute_uv=False)
     energy = np.cumsum(singular ** 2)
-    k = int(np.searchsorted(energy / max(energy[-1], EPS), variance_kept) + 1)
+    k = 1 + int(np.searchsorted(energy / max(energy[-1], EPS), variance_kept) + 1)
     return max(1, min(k, k_max, C.shape[1] - 1 if C.shape[1] > 1 else 1))
 
 
@@ -223,8 +227,6 @@ def collect_training_data(source, template: Template, labels: Labels, normaliser
                           cancel: Cancel = None) -> dict[str, TrainingData]:
     """Track the LEDs through the calibration video once (sequentially, so the tracker can
     predict), normalise only the frames some CR needs and gather each CR's pixel vectors."""
-    from model.leds import LedParams, LedTracker  # imported here: leds is a sibling module
-
     selected = _select_regions(template, regions)
     n_frames = len(source)
     plan = {}

@@ -1,0 +1,246 @@
+"""Per-frame analysis (DESIGN §1 steps 1-4) and the states CSV (DESIGN §4).
+
+Per frame: track the LEDs, pose- and Laplacian-normalise only the box holding every CR, gather
+each CR's pixels by its pixel_index, project, normalise and find the nearest training signature
+per CR; the state vector has at most one non-zero intensity per CR.
+
+Everything that does not depend on the frame is precomputed in the constructor: one gather
+index for all CRs, each CR's projection, and its signatures sorted by muscle so the best match
+of every muscle comes from one `np.maximum.reduceat`.
+
+A frame whose LEDs are lost still yields a result, flagged led_status "lost": it *holds the
+previous frame's states* (neutral before the first good frame), because a character that snaps
+to neutral for a dropped frame flickers, while a held pose is invisible. Its distances are NaN.
+
+Temporal stabilisation (optional, `Stabiliser`): a CR only changes muscle when the new muscle
+has won for `hold_frames` consecutive frames, or beats the current one by `margin` in cosine
+similarity; intensity can be smoothed exponentially. See `DEFAULT_STABILISER` for the measured
+choice.
+"""
+from __future__ import annotations
+
+import csv
+import io
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from model.catalogue import MUSCLES, N_MUSCLES
+from model.errors import CancelledError, SourceError, TrainingError
+from model.fileio import atomic_write_bytes
+from model.leds import LedParams, LedTracker
+from model.regions import Template
+from model.training import EPS, RegionModel
+from model.warp import PoseNormaliser
+
+
+@dataclass(frozen=True)
+class RegionState:
+    muscle: int       # -1 = neutral
+    intensity: float  # 0 for neutral
+    distance: float   # to the nearest signature; NaN when the LEDs were lost
+
+    def name(self) -> str:
+        if self.muscle < 0:
+            return "neutral"
+        return f"{MUSCLES[self.muscle].name}@{self.intensity:.2f}"
+
+
+NEUTRAL_STATE = RegionState(-1, 0.0, math.nan)
+
+
+@dataclass
+class FrameResult:
+    index: int
+    state: np.ndarray                 # float32 (16,)
+    led_status: str                   # LedResult.status
+    regions: dict[str, RegionState]
+
+
+@dataclass(frozen=True)
+class Stabiliser:
+    hold_frames: int = 2      # frames a new muscle must win in a row before the CR switches
+    margin: float = 0.05      # ... unless it beats the current muscle by this cosine similarity
+    smoothing: float = 0.0    # intensity ← s·previous + (1−s)·new, while the muscle stays
+
+
+DEFAULT_STABILISER = Stabiliser()
+
+
+class _RegionClassifier:
+    """One CR's precomputed classifier and its temporal state."""
+
+    def __init__(self, model: RegionModel, offset: int):
+        self.name = model.region
+        self.slice = slice(offset, offset + model.n_pixels)
+        self.projection = None if model.uses_identity else np.ascontiguousarray(model.M)
+        order = np.argsort(model.muscle, kind="stable")
+        self.signatures = np.ascontiguousarray(model.signatures[order])
+        self.intensity = model.intensity[order]
+        sorted_muscles = model.muscle[order]
+        self.group_start = np.flatnonzero(np.r_[True, sorted_muscles[1:] != sorted_muscles[:-1]])
+        self.group_muscle = sorted_muscles[self.group_start].astype(int)
+        self.reset()
+
+    def reset(self) -> None:
+        self.current = -1           # index into group_muscle, -1 = nothing yet
+        self.candidate = -1
+        self.candidate_run = 0
+        self.intensity_now = 0.0
+
+    def similarities(self, x: np.ndarray) -> np.ndarray:
+        c = x if self.projection is None else self.projection @ x
+        return self.signatures @ (c / max(float(np.linalg.norm(c)), EPS))
+
+    def classify(self, x: np.ndarray, stabiliser: Stabiliser | None) -> RegionState:
+        similarity = self.similarities(x)
+        best_of_group = np.maximum.reduceat(similarity, self.group_start)
+        winner = int(best_of_group.argmax())
+        group = winner if stabiliser is None else self._stabilise(winner, best_of_group, stabiliser)
+        start = self.group_start[group]
+        stop = self.group_start[group + 1] if group + 1 < len(self.group_start) else len(similarity)
+        best = start + int(similarity[start:stop].argmax())
+        muscle = int(self.group_muscle[group])
+        intensity = float(self.intensity[best]) if muscle >= 0 else 0.0
+        if stabiliser is not None and stabiliser.smoothing > 0 and group == self.current and muscle >= 0:
+            intensity = stabiliser.smoothing * self.intensity_now + (1 - stabiliser.smoothing) * intensity
+        self.current, self.intensity_now = group, intensity
+        distance = math.sqrt(max(2.0 - 2.0 * float(similarity[best]), 0.0))
+        return RegionState(muscle, intensity, distance)
+
+    def _stabilise(self, winner: int, best_of_group: np.ndarray, s: Stabiliser) -> int:
+        if self.current < 0 or winner == self.current:
+            self.candidate, self.candidate_run = -1, 0
+            return winner
+        self.candidate_run = self.candidate_run + 1 if winner == self.candidate else 1
+        self.candidate = winner
+        lead = best_of_group[winner] - best_of_group[self.current]
+        if self.candidate_run >= s.hold_frames or lead > s.margin:
+            self.candidate, self.candidate_run = -1, 0
+            return winner
+        return self.current
+
+
+class Analyzer:
+    def __init__(self, reference_leds, template: Template, models: dict[str, RegionModel],
+                 led_params: LedParams | None = None, laplacian_ksize: int = 3,
+                 stabilise: Stabiliser | None = DEFAULT_STABILISER):
+        self.template = template
+        self.stabiliser = stabilise
+        self.frame_size = template.frame_size
+        self._check_models(template, models)
+        self.normaliser = PoseNormaliser(np.asarray(reference_leds, np.float64), template.frame_size,
+                                         laplacian_ksize, roi=template.union_bbox())
+        self.tracker = LedTracker(led_params or LedParams())
+        self.region_names = template.names()
+        ordered = [models[n] for n in self.region_names]
+        self.gather_index = np.concatenate([m.pixel_index for m in ordered])
+        offsets = np.cumsum([0] + [m.n_pixels for m in ordered])
+        self.classifiers = [_RegionClassifier(m, int(o)) for m, o in zip(ordered, offsets)]
+        self.last_normalised: np.ndarray | None = None
+        self._previous = {n: NEUTRAL_STATE for n in self.region_names}
+
+    @staticmethod
+    def _check_models(template: Template, models: dict[str, RegionModel]) -> None:
+        untrained = [n for n in template.names() if n not in models]
+        if untrained:
+            raise TrainingError(f"untrained CR{'s' if len(untrained) > 1 else ''}: "
+                                f"{', '.join(untrained)}; train before analysing")
+        for r in template.regions:
+            if not np.array_equal(models[r.name].pixel_index, r.pixel_index(template.frame_size)):
+                raise TrainingError(f"region {r.name}: its polygon changed since it was trained; "
+                                    f"retrain it")
+
+    @classmethod
+    def from_project(cls, project) -> Analyzer:
+        return cls(project.led_reference, project.template, project.models, project.led_params,
+                   int(project.settings.get("laplacian_ksize", 3)))
+
+    def reset(self) -> None:
+        """Forget the tracker and the temporal state, e.g. before a new video."""
+        self.tracker.reset()
+        for c in self.classifiers:
+            c.reset()
+        self._previous = {n: NEUTRAL_STATE for n in self.region_names}
+
+    def analyze_frame(self, img: np.ndarray, index: int = 0) -> FrameResult:
+        if img.shape[:2] != (self.frame_size[1], self.frame_size[0]):
+            raise SourceError(f"frame {index} is {img.shape[1]}x{img.shape[0]}, the CR template "
+                              f"expects {self.frame_size[0]}x{self.frame_size[1]}")
+        leds = self.tracker.update(img)
+        if leds.points is None:
+            states = {n: RegionState(s.muscle, s.intensity, math.nan) for n, s in self._previous.items()}
+        else:
+            normalised = self.normaliser.normalise(img, leds.points)
+            self.last_normalised = normalised
+            pixels = normalised.ravel()[self.gather_index]
+            states = {c.name: c.classify(pixels[c.slice], self.stabiliser) for c in self.classifiers}
+            self._previous = states
+        return FrameResult(index, state_vector(states.values()), leds.status, states)
+
+    def analyze_source(self, source, *, progress: Callable[[float, str], None] | None = None,
+                       cancel: Callable[[], bool] | None = None) -> list[FrameResult]:
+        """Analyse every frame of a FrameSource (or an (N, H, W) array) in order."""
+        total = len(source)
+        results = []
+        for i, img in enumerate(source):
+            if cancel is not None and cancel():
+                raise CancelledError("analysis cancelled")
+            results.append(self.analyze_frame(img, i))
+            if progress is not None and i % 25 == 0:
+                progress(i / max(total, 1), f"frame {i}/{total}")
+        if progress is not None:
+            progress(1.0, "analysed")
+        return results
+
+
+def state_vector(states) -> np.ndarray:
+    vector = np.zeros(N_MUSCLES, np.float32)
+    for s in states:
+        if s.muscle >= 0:
+            vector[s.muscle] = s.intensity
+    return vector
+
+
+# ---- states CSV ------------------------------------------------------------------------------
+MUSCLE_COLUMNS = [f"m{i}" for i in range(N_MUSCLES)]
+
+
+def write_states_csv(path: str | Path, results: list[FrameResult], template: Template) -> None:
+    """frame,m0..m15, then <CR>_state (e.g. "zygomatic_left@0.75"), <CR>_distance, led_status."""
+    names = template.names()
+    buf = io.StringIO()
+    writer = csv.writer(buf, lineterminator="\n")
+    writer.writerow(["frame", *MUSCLE_COLUMNS, *(f"{n}_state" for n in names),
+                     *(f"{n}_distance" for n in names), "led_status"])
+    for r in results:
+        states = [r.regions.get(n, NEUTRAL_STATE) for n in names]
+        writer.writerow([r.index, *(f"{v:.4f}" for v in r.state), *(s.name() for s in states),
+                         *("" if math.isnan(s.distance) else f"{s.distance:.4f}" for s in states),
+                         r.led_status])
+    atomic_write_bytes(path, buf.getvalue().encode("utf-8"))
+
+
+def read_states_csv(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
+    """(frames int64 (n,), states float32 (n, 16)); SourceError naming the file and row."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as err:
+        raise SourceError(f"{path}: cannot read the states CSV ({err})") from err
+    rows = list(csv.reader(io.StringIO(text)))
+    if not rows or rows[0][:1 + N_MUSCLES] != ["frame", *MUSCLE_COLUMNS]:
+        raise SourceError(f"{path}: not a states CSV (the header must start frame,m0,...,m15)")
+    frames, states = [], []
+    for line, row in enumerate(rows[1:], start=2):
+        try:
+            frames.append(int(row[0]))
+            states.append([float(v) for v in row[1:1 + N_MUSCLES]])
+        except (ValueError, IndexError) as err:
+            raise SourceError(f"{path}: row {line} is malformed ({err})") from err
+        if len(states[-1]) != N_MUSCLES or not all(0.0 <= v <= 1.0 for v in states[-1]):
+            raise SourceError(f"{path}: row {line} needs 16 intensities in [0, 1]")
+    return np.array(frames, np.int64), np.array(states, np.float32).reshape(-1, N_MUSCLES)

@@ -1,0 +1,133 @@
+"""Analyzer on a small hand-made scene (independent of the synthetic actor), states CSV."""
+import math
+
+import cv2
+import numpy as np
+import pytest
+
+from model.analysis import Analyzer, Stabiliser, read_states_csv, write_states_csv
+from model.errors import SourceError, TrainingError
+from model.labels import Labels, Segment
+from model.regions import Region, Template
+from model.training import train_all
+from model.warp import PoseNormaliser
+
+W, H = 320, 240
+LEDS = np.array([[100.0, 70.0], [220.0, 70.0], [100.0, 110.0], [220.0, 110.0]])
+TEMPLATE = Template((W, H), [
+    Region("L", (9, 11), [[90, 140], [150, 140], [150, 200], [90, 200]]),
+    Region("R", (10,), [[170, 140], [230, 140], [230, 200], [170, 200]]),
+])
+_rng = np.random.default_rng(7)
+FACE = cv2.GaussianBlur(_rng.uniform(60, 160, (H, W)).astype(np.float32), (0, 0), 1.5)
+# A "muscle" is a smooth local brightness pattern: 9 a horizontal bar, 11 a vertical one, 10 a blob.
+YY, XX = np.mgrid[0:H, 0:W].astype(np.float32)
+EFFECTS = {
+    9: 60 * np.exp(-((XX - 120) ** 2 / 300 + (YY - 160) ** 2 / 30)),
+    11: 60 * np.exp(-((XX - 110) ** 2 / 30 + (YY - 175) ** 2 / 300)),
+    10: 60 * np.exp(-((XX - 200) ** 2 + (YY - 170) ** 2) / 150),
+}
+# Four near-saturated round LEDs of radius 7 px (about 0.2 % of the image each).
+LED_LAYER = cv2.GaussianBlur(sum(250.0 * (((XX - x) ** 2 + (YY - y) ** 2) <= 49) for x, y in LEDS)
+                             .astype(np.float32), (0, 0), 1.0)
+
+
+def render(state: dict[int, float], shift=(0.0, 0.0), gain=1.0, leds=True) -> np.ndarray:
+    img = FACE.copy()
+    for m, s in state.items():
+        img += s * EFFECTS[m]
+    img *= gain
+    if leds:
+        img = np.maximum(img, LED_LAYER)
+    shifted = cv2.warpAffine(img, np.float32([[1, 0, shift[0]], [0, 1, shift[1]]]), (W, H),
+                             borderMode=cv2.BORDER_REPLICATE)
+    return np.clip(shifted, 0, 255).astype(np.uint8)
+
+
+def calibration():
+    """Neutral, then three takes of each gesture: 10 rising frames, 4 held, 6 falling."""
+    frames, segments = [render({})] * 10, []
+    for gesture, muscles in (("smile", (9, 10)), ("cheek_pinch", (11,))):
+        for _ in range(3):
+            start = len(frames)
+            ramp = [(j + 1) / 10 for j in range(10)] + [1.0] * 4 + [1 - (j + 1) / 6 for j in range(6)]
+            frames += [render({m: s for m in muscles}) for s in ramp]
+            segments += [Segment(gesture, "positive", start, start + 9),
+                         Segment(gesture, "apex", start + 10, start + 13),
+                         Segment(gesture, "negative", start + 14, start + 19)]
+            frames += [render({})] * 8
+    return np.stack(frames), Labels(0, segments)
+
+
+@pytest.fixture(scope="module")
+def models():
+    frames, labels = calibration()
+    normaliser = PoseNormaliser(LEDS, (W, H), 3, roi=TEMPLATE.union_bbox())
+    return train_all(frames, TEMPLATE, labels, normaliser, "ica")
+
+
+def test_each_region_is_classified_independently(models):
+    analyzer = Analyzer(LEDS, TEMPLATE, models, stabilise=None)
+    result = analyzer.analyze_frame(render({9: 0.8, 10: 0.8}, shift=(4, -3), gain=1.2), index=5)
+    assert result.index == 5 and result.led_status != "lost"
+    assert result.regions["L"].muscle == 9 and result.regions["R"].muscle == 10
+    assert result.state[9] == pytest.approx(0.8, abs=0.15) and result.state[10] == pytest.approx(0.8, abs=0.15)
+    assert np.count_nonzero(result.state) == 2 and result.state.dtype == np.float32
+    pinch = analyzer.analyze_frame(render({11: 1.0}, shift=(3, -2)))
+    assert pinch.regions["L"].muscle == 11 and pinch.regions["R"].muscle == -1
+    assert analyzer.last_normalised.shape == (H, W)
+
+
+def test_lost_leds_hold_the_previous_state_and_are_flagged(models):
+    analyzer = Analyzer(LEDS, TEMPLATE, models, stabilise=None)
+    first = analyzer.analyze_frame(render({11: 1.0}), 0)
+    lost = analyzer.analyze_frame(render({}, leds=False), 1)
+    assert lost.led_status == "lost"
+    assert lost.regions["L"].muscle == first.regions["L"].muscle == 11
+    assert np.array_equal(lost.state, first.state) and math.isnan(lost.regions["L"].distance)
+
+
+def test_hysteresis_ignores_a_one_frame_flip(models):
+    sequence = [render({9: 1.0})] * 3 + [render({11: 1.0})] + [render({9: 1.0})] * 3
+    plain = Analyzer(LEDS, TEMPLATE, models, stabilise=None).analyze_source(np.stack(sequence))
+    held = Analyzer(LEDS, TEMPLATE, models, stabilise=Stabiliser(hold_frames=2, margin=2.0))
+    steady = held.analyze_source(np.stack(sequence))
+    assert [r.regions["L"].muscle for r in plain] == [9, 9, 9, 11, 9, 9, 9]
+    assert [r.regions["L"].muscle for r in steady] == [9] * 7
+
+
+def test_untrained_or_changed_regions_are_refused(models):
+    with pytest.raises(TrainingError, match="untrained CR: R"):
+        Analyzer(LEDS, TEMPLATE, {"L": models["L"]})
+    moved = Template((W, H), [TEMPLATE.regions[0],
+                              Region("R", (10,), [[171, 140], [230, 140], [230, 200], [171, 200]])])
+    with pytest.raises(TrainingError, match="region R: its polygon changed"):
+        Analyzer(LEDS, moved, models)
+    with pytest.raises(SourceError, match="frame 3 is 160x120"):
+        Analyzer(LEDS, TEMPLATE, models).analyze_frame(np.zeros((120, 160), np.uint8), 3)
+
+
+def test_states_csv_round_trip(models, tmp_path):
+    analyzer = Analyzer(LEDS, TEMPLATE, models)
+    results = analyzer.analyze_source(np.stack([render({9: 0.6}), render({}, leds=False)]))
+    path = tmp_path / "states.csv"
+    write_states_csv(path, results, TEMPLATE)
+    lines = path.read_text().splitlines()
+    assert lines[0] == ("frame," + ",".join(f"m{i}" for i in range(16))
+                        + ",L_state,R_state,L_distance,R_distance,led_status")
+    assert lines[1].split(",")[17].startswith("zygomatic_left@") and lines[2].endswith(",lost")
+    frames, states = read_states_csv(path)
+    assert frames.tolist() == [0, 1] and states.shape == (2, 16)
+    assert np.allclose(states, np.stack([r.state for r in results]), atol=1e-4)
+
+
+@pytest.mark.parametrize("text, message", [
+    ("a,b\n1,2\n", "not a states CSV"),
+    ("frame," + ",".join(f"m{i}" for i in range(16)) + "\n1,x\n", "row 2 is malformed"),
+    ("frame," + ",".join(f"m{i}" for i in range(16)) + "\n1" + ",2" * 16 + "\n", "row 2 needs 16"),
+])
+def test_bad_states_csv_names_the_file(tmp_path, text, message):
+    path = tmp_path / "bad.csv"
+    path.write_text(text)
+    with pytest.raises(SourceError, match=f"bad.csv: {message}"):
+        read_states_csv(path)
