@@ -1,6 +1,9 @@
 """PaintCanvas driven with real mouse and keyboard events (offscreen)."""
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from hypothesis.extra.numpy import arrays
 from PySide6.QtCore import QPoint, QPointF, Qt
 from PySide6.QtGui import QColor, QWheelEvent
 from PySide6.QtWidgets import QApplication
@@ -223,3 +226,19 @@ def test_nothing_to_commit_or_pick_outside_the_layer(qtbot, canvas):
     qtbot.mouseClick(canvas, Qt.MouseButton.LeftButton, Qt.KeyboardModifier.ControlModifier,
                      at(canvas, 10, 10))                      # nothing visible to pick
     assert strokes == [] and picked == []
+
+
+@settings(max_examples=60, deadline=None)
+@given(base=arrays(np.uint8, (4, 5, 4)), alpha=arrays(np.float32, (4, 5), elements=st.floats(0, 1, width=32)),
+       rgb=arrays(np.float32, 3, elements=st.floats(0, 1, width=32)))
+def test_over_and_erase_properties(base, alpha, rgb):
+    painted = composite_over(base, rgb, alpha)
+    untouched = alpha == 0
+    np.testing.assert_array_equal(painted[untouched], base[untouched])
+    assert np.all(painted[..., 3] >= base[..., 3])            # painting never makes it clearer
+    opaque = alpha == 1
+    np.testing.assert_array_equal(painted[opaque][:, :3], np.broadcast_to(
+        np.rint(rgb * 255).astype(np.uint8), (int(opaque.sum()), 3)))
+    erased = erase(base, alpha)
+    np.testing.assert_array_equal(erased[..., :3], base[..., :3])
+    assert np.all(erased[..., 3] <= base[..., 3])
