@@ -124,23 +124,26 @@ class _Blobs:
 # These run on four points, several times per frame: plain floats beat numpy at this size.
 
 def order_quad(points: np.ndarray) -> np.ndarray:
-    """Indices that put four points in TL, TR, BL, BR order, robust to a roll up to ±45°.
+    """Indices that put four points in TL, TR, BL, BR order, robust to a roll up to ±30° and more.
 
     The points are taken in cyclic order around their centroid; of the four rotations of that
-    cycle, the one whose top and bottom edges point most nearly along +x is the upright one.
+    cycle, the upright one has its top/bottom edges closest to +x and its left/right edges
+    closest to +y (summed angular deviations), which also tolerates trapezoids and shear.
     """
     pts = np.asarray(points, float).tolist()
     mx = sum(p[0] for p in pts) / 4
     my = sum(p[1] for p in pts) / 4
     cycle = sorted(range(4), key=lambda i: math.atan2(pts[i][1] - my, pts[i][0] - mx))  # clockwise (y down)
-    best, best_roll = None, math.inf
+    best, best_cost = None, math.inf
     for k in range(4):
         tl, tr, br, bl = cycle[k:] + cycle[:k]
         hx = pts[tr][0] - pts[tl][0] + pts[br][0] - pts[bl][0]
         hy = pts[tr][1] - pts[tl][1] + pts[br][1] - pts[bl][1]
-        roll = abs(math.atan2(hy, hx))
-        if roll < best_roll:
-            best, best_roll = [tl, tr, bl, br], roll
+        vx = pts[bl][0] - pts[tl][0] + pts[br][0] - pts[tr][0]
+        vy = pts[bl][1] - pts[tl][1] + pts[br][1] - pts[tr][1]
+        cost = abs(math.atan2(hy, hx)) + abs(math.atan2(-vx, vy))  # both 0 when upright
+        if cost < best_cost:
+            best, best_cost = [tl, tr, bl, br], cost
     return np.array(best)
 
 

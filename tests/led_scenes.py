@@ -2,6 +2,8 @@
 fine texture and saturated gaussian LED blobs. Independent of model/synth.py on purpose."""
 from __future__ import annotations
 
+import functools
+
 import cv2
 import numpy as np
 
@@ -10,8 +12,8 @@ SIZE = (320, 240)
 NEUTRAL_LEDS = np.array([[110.0, 80.0], [210.0, 80.0], [110.0, 125.0], [210.0, 125.0]])
 
 
-def face_background(seed: int = 0, size=SIZE, gain: float = 1.0, gradient: float = 0.0) -> np.ndarray:
-    """float32 face-ish image: bright ellipse, darker eyes and mouth, fine texture, lighting."""
+@functools.lru_cache(maxsize=16)
+def _face_background(seed: int, size: tuple[int, int], gain: float, gradient: float) -> np.ndarray:
     w, h = size
     rng = np.random.default_rng(seed)
     yy, xx = np.mgrid[0:h, 0:w].astype(np.float32)
@@ -24,18 +26,27 @@ def face_background(seed: int = 0, size=SIZE, gain: float = 1.0, gradient: float
     texture = cv2.GaussianBlur(rng.normal(0, 12, (h, w)).astype(np.float32), (0, 0), 1.2)
     img += texture
     img = img * gain + gradient * (xx - w / 2)
+    img.flags.writeable = False
     return img
+
+
+def face_background(seed: int = 0, size=SIZE, gain: float = 1.0, gradient: float = 0.0) -> np.ndarray:
+    """float32 face-ish image: bright ellipse, darker eyes and mouth, fine texture, lighting."""
+    return _face_background(seed, tuple(size), float(gain), float(gradient)).copy()
 
 
 def draw_leds(img: np.ndarray, points: np.ndarray, sigma: float = 6.0) -> np.ndarray:
     """Saturated-core gaussian blobs at sub-pixel `points` over a float image; returns uint8."""
     h, w = img.shape
-    yy, xx = np.mgrid[0:h, 0:w].astype(np.float32)
     out = img.astype(np.float32).copy()
     sigmas = np.broadcast_to(np.asarray(sigma, np.float32), (len(points),))
     for (x, y), s in zip(points, sigmas):
+        r = int(5 * s)  # beyond 5 sigma the blob is far below any background
+        x0, x1 = max(int(x) - r, 0), min(int(x) + r + 1, w)
+        y0, y1 = max(int(y) - r, 0), min(int(y) + r + 1, h)
+        yy, xx = np.mgrid[y0:y1, x0:x1].astype(np.float32)
         led = 255.0 * np.minimum(1.0, 1.6 * np.exp(-((xx - x) ** 2 + (yy - y) ** 2) / (2 * s * s)))
-        out = np.maximum(out, led)
+        out[y0:y1, x0:x1] = np.maximum(out[y0:y1, x0:x1], led)
     return np.clip(out, 0, 255).astype(np.uint8)
 
 

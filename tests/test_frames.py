@@ -164,3 +164,11 @@ def test_write_video_refuses_empty_and_mismatched_frames_leaving_nothing(tmp_pat
     with pytest.raises(SourceError, match="frame 1"):
         write_video(tmp_path / "b.mp4", [np.zeros((240, 320), np.uint8), np.zeros((100, 100), np.uint8)], 30)
     assert list(tmp_path.iterdir()) == []
+
+
+def test_a_video_container_without_frames_is_a_source_error(tmp_path):
+    path = tmp_path / "zero.mp4"
+    writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"mp4v"), 30, (320, 240))
+    writer.release()
+    with pytest.raises(SourceError, match="zero.mp4"):
+        open_source(path)

@@ -2,6 +2,8 @@
 import cv2
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from tests.led_scenes import NEUTRAL_LEDS, face_background, draw_leds, rolled, scene
 from model.errors import LedError
@@ -74,20 +76,18 @@ def test_three_leds_are_not_four():
 
 
 def sway(n, peak_speed):
-    """Smooth left-right and up-down head motion whose top speed is `peak_speed` px/frame."""
-    t = np.arange(n)
-    omega = 2 * np.pi / 40
+    """Side-to-side head motion (with some nodding and roll) reaching `peak_speed` px/frame."""
+    omega = 2 * np.pi / 16
     amplitude = peak_speed / omega
-    dx = amplitude * np.sin(omega * t)
-    dy = 0.3 * amplitude * np.sin(2 * omega * t)
-    return [rolled(NEUTRAL_LEDS, 5 * np.sin(omega * i), shift=(dx[i] * 0.6, dy[i] * 0.5))
-            for i in range(n)]
+    return [rolled(NEUTRAL_LEDS, 5 * np.sin(omega * t),
+                   shift=(amplitude * np.sin(omega * t), 0.25 * amplitude * np.sin(2 * omega * t)))
+            for t in range(n)]
 
 
 def test_tracks_through_fast_motion():
     truths = sway(40, peak_speed=20.0)
     steps = np.linalg.norm(np.diff([p.mean(axis=0) for p in truths], axis=0), axis=1)
-    assert steps.max() > 11.0
+    assert steps.max() > 19.0
     tracker = LedTracker()
     statuses = []
     for i, truth in enumerate(truths):
@@ -96,6 +96,16 @@ def test_tracks_through_fast_motion():
         assert_leds(result.points, truth)
     assert statuses[0] == "redetected"
     assert statuses.count("tracked") >= 0.9 * len(truths)
+
+
+def test_tracking_looks_only_near_the_predictions():
+    tracker = LedTracker()
+    tracker.update(scene(NEUTRAL_LEDS))
+    # A fifth LED-like spot appears far from the glasses: the windows never see it.
+    img = draw_leds(face_background(0), np.vstack([NEUTRAL_LEDS + 1.5, [[280.0, 200.0]]]))
+    result = tracker.update(img)
+    assert result.status == "tracked"
+    assert_leds(result.points, NEUTRAL_LEDS + 1.5)
 
 
 def test_a_sudden_jump_falls_back_to_full_detection():
@@ -174,3 +184,16 @@ def test_params_round_trip_and_validation():
             LedParams.from_dict(bad)
     with pytest.raises(LedError):
         LedParams.from_dict([1, 2])
+
+
+@settings(max_examples=200, deadline=None)
+@given(roll=st.floats(-35, 35), aspect=st.floats(0.3, 3.0), tilt=st.floats(-15, 15),
+       taper=st.floats(-0.2, 0.2), permutation=st.permutations(range(4)))
+def test_order_quad_recovers_tl_tr_bl_br_of_any_rolled_quad(roll, aspect, tilt, taper, permutation):
+    """Rectangles, parallelograms (sides tilted) and trapezoids (head yaw), rolled."""
+    h = 100 * aspect
+    dx = h * np.tan(np.radians(tilt))
+    quad = np.array([[0.0, 0.0], [100.0, 0.0], [dx - 50 * taper, h], [100 + dx + 50 * taper, h]])
+    quad = rolled(quad, roll)
+    shuffled = quad[list(permutation)]
+    np.testing.assert_array_equal(shuffled[order_quad(shuffled)], quad)
