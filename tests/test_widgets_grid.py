@@ -1,7 +1,9 @@
 """StateGrid: click and keyboard selection, fill counts, thumbnails (offscreen)."""
 import numpy as np
 import pytest
-from PySide6.QtCore import QPoint, Qt
+from PySide6.QtCore import QEvent, QMimeData, QPoint, QPointF, Qt, QUrl
+from PySide6.QtGui import QDragEnterEvent, QDragMoveEvent, QDropEvent
+from PySide6.QtWidgets import QApplication
 
 from widgets.state_grid import StateGrid
 
@@ -111,3 +113,24 @@ def test_screenshot(qtbot, grid):
     grid.select("CR5", 11, 2)
     grid.surface.setFocus()
     grid.grab().save("/tmp/widgets2_state_grid.png")
+
+
+def test_right_click_selects_and_a_dropped_file_names_its_cell(qtbot, grid, tmp_path):
+    qtbot.mouseClick(grid.surface, Qt.MouseButton.RightButton, pos=grid.cell_rect("CR8", 15, 2).center())
+    assert grid.selected() == ("CR8", 15, 2)
+    path = tmp_path / "smile.png"
+    path.write_bytes(b"")
+    mime = QMimeData()
+    mime.setUrls([QUrl.fromLocalFile(str(path))])
+    dropped = record(grid.fileDropped)
+    target = QPointF(grid.cell_rect("CR5", 13, 4).center())
+    for event_type in (QEvent.Type.DragEnter, QEvent.Type.DragMove):
+        cls = QDragEnterEvent if event_type == QEvent.Type.DragEnter else QDragMoveEvent
+        event = cls(target, Qt.DropAction.CopyAction, mime, Qt.MouseButton.LeftButton,
+                    Qt.KeyboardModifier.NoModifier)
+        QApplication.sendEvent(grid.surface, event)
+        assert event.isAccepted()
+    drop = QDropEvent(target, Qt.DropAction.CopyAction, mime, Qt.MouseButton.LeftButton,
+                      Qt.KeyboardModifier.NoModifier)
+    QApplication.sendEvent(grid.surface, drop)
+    assert dropped == [("CR5", 13, 4, str(path))] and grid.selected() == ("CR5", 13, 4)

@@ -6,7 +6,9 @@ over a checkerboard, aspect kept); an empty one is hatched with a dashed border 
 
 Signals: `stateSelected(region, muscle, level)` when the user selects a cell (click or arrow
 keys); `stateActivated(region, muscle, level)` on double-click or Enter (e.g. "paint this one").
+`fileDropped(region, muscle, level, path)` when a file is dropped on a cell (import a sample).
 Programmatic `select()` does not emit, so the app can mirror its own state without loops.
+Right-click selects the cell under the cursor, for the app's context menu.
 Keys: arrows move (left/right = level, up/down = muscle row, across CRs), Home/End = first/last
 level of the row, Enter activates.
 """
@@ -39,6 +41,10 @@ class _Row:
     top: int                           # y of the row's cells in surface coordinates
 
 
+def _local_files(mime) -> list[str]:
+    return [url.toLocalFile() for url in mime.urls() if url.isLocalFile()]
+
+
 class _GridSurface(QWidget):
     """The painted grid; StateGrid wraps it in a scroll area."""
 
@@ -46,6 +52,7 @@ class _GridSurface(QWidget):
         super().__init__()
         self._grid = grid
         self.setFocusPolicy(Qt.FocusPolicy.StrongFocus)
+        self.setAcceptDrops(True)
         self._checker = checkerboard_pixmap(cell=5)
 
     def sizeHint(self) -> QSize:  # noqa: N802
@@ -58,9 +65,29 @@ class _GridSurface(QWidget):
         painter.end()
 
     def mousePressEvent(self, event) -> None:  # noqa: N802
+        # Right-click selects too, so the app's context-menu actions act on the cell clicked.
         state = self._grid.state_at(event.position().toPoint())
-        if state is not None and event.button() == Qt.MouseButton.LeftButton:
+        if state is not None and event.button() in (Qt.MouseButton.LeftButton,
+                                                    Qt.MouseButton.RightButton):
             self._grid._user_select(state)
+
+    def dragEnterEvent(self, event) -> None:  # noqa: N802
+        if _local_files(event.mimeData()):
+            event.acceptProposedAction()
+
+    def dragMoveEvent(self, event) -> None:  # noqa: N802
+        if self._grid.state_at(event.position().toPoint()) is not None:
+            event.acceptProposedAction()
+        else:
+            event.ignore()
+
+    def dropEvent(self, event) -> None:  # noqa: N802
+        state = self._grid.state_at(event.position().toPoint())
+        files = _local_files(event.mimeData())
+        if state is not None and files:
+            event.acceptProposedAction()
+            self._grid._user_select(state)
+            self._grid.fileDropped.emit(*state, files[0])
 
     def mouseDoubleClickEvent(self, event) -> None:  # noqa: N802
         state = self._grid.state_at(event.position().toPoint())
@@ -77,6 +104,7 @@ class StateGrid(QScrollArea):
 
     stateSelected = Signal(str, int, int)
     stateActivated = Signal(str, int, int)
+    fileDropped = Signal(str, int, int, str)          # state, local path of the first file
 
     def __init__(self, regions: Sequence[tuple[str, Sequence[int]]] = (), levels: int = 4,
                  titles: Mapping[str, str] = DEFAULT_REGION_TITLES,

@@ -1,5 +1,6 @@
 """Run: python -m widgets.examples.state_grid [--screenshot OUT.png] — the default catalogue's CR
-states with some filled thumbnails; click or use the arrow keys, Enter 'activates'."""
+states with some filled thumbnails; click or use the arrow keys, Enter 'activates', drop an image
+file on a cell."""
 import sys
 
 import cv2
@@ -36,6 +37,7 @@ def build() -> QWidget:
     status = QLabel("click a state")
     grid.stateSelected.connect(lambda r, m, k: status.setText(f"selected {r} {MUSCLES[m].name} L{k}"))
     grid.stateActivated.connect(lambda r, m, k: status.setText(f"activated {r} {MUSCLES[m].name} L{k}"))
+    grid.fileDropped.connect(lambda r, m, k, path: status.setText(f"dropped {path} on {r} L{k}"))
     window = QWidget()
     layout = QVBoxLayout(window)
     layout.addWidget(grid, 1)
