@@ -9,9 +9,9 @@ peak (the LEDs are near-saturated) and its median is tried, brightest first, so 
 or a lighting gradient does not merge the LEDs with the skin.
 
 Tracking (`LedTracker`): each centroid is predicted from its velocity and only a small window
-around each prediction is examined, with the threshold of the last detection; the window must
-hold one blob of plausible area that does not touch the window edge, is not elongated, and the
-four together must keep their order and shape. Otherwise the whole frame is searched again
+around each prediction is examined, with the threshold of the last detection; each window must
+hold a blob whose area is close to the last frame's, that does not touch the window edge and is
+not elongated, and the four together must keep their order and shape. Otherwise the whole frame is searched again
 ("redetected"); failing that the frame is "lost" (points None) and the last good points are kept
 for the next prediction. A manual seed (four clicks) is refined to the nearest blob centroids.
 
@@ -197,10 +197,7 @@ def automatic_thresholds(img: np.ndarray, levels: int) -> list[int]:
 def _blob_centroid(img: np.ndarray, mask: np.ndarray, x0: int, y0: int, threshold: int) -> tuple[float, float]:
     """Sub-pixel centre of a blob: moments of (I - threshold)+ restricted to its mask."""
     weights = np.where(mask, img.astype(np.float32) - threshold, 0.0).astype(np.float32)
-    m = cv2.moments(weights)
-    if m["m00"] <= 0:
-        ys, xs = np.nonzero(mask)
-        return x0 + xs.mean(), y0 + ys.mean()
+    m = cv2.moments(weights)  # every masked pixel is above the threshold, so m00 > 0
     return x0 + m["m10"] / m["m00"], y0 + m["m01"] / m["m00"]
 
 
@@ -294,10 +291,11 @@ def _as_gray(img: np.ndarray) -> np.ndarray:
 # ----------------------------------------------------------------------------- seeding
 
 def refine_seed(img: np.ndarray, clicks: np.ndarray, params: LedParams = LedParams()) -> _Blobs:
-    """Snap each of four clicks to the nearest compact bright blob within `seed_radius`.
+    """Snap each of four clicks to the nearest bright blob (centroid within `seed_radius`).
 
-    Area and similarity limits are not applied: the user's clicks say which blobs are the LEDs.
-    A click with no blob near it raises LedError naming the click.
+    Only blobs no larger than `area_max` count (not the lit face); the lower area bound,
+    compactness and similarity are not applied, since the clicks say which blobs are the LEDs.
+    Raises LedError naming the clicks when no threshold gives four distinct blobs near them.
     """
     img = _as_gray(img)
     clicks = np.asarray(clicks, float)
@@ -305,7 +303,7 @@ def refine_seed(img: np.ndarray, clicks: np.ndarray, params: LedParams = LedPara
         raise LedError(f"a seed needs four (x, y) points, got {clicks.shape}")
     levels = [params.threshold] if params.threshold is not None else automatic_thresholds(img, params.auto_levels)
     for threshold in levels:
-        snapped = _snap_clicks(img, clicks, threshold, params.seed_radius)
+        snapped = _snap_clicks(img, clicks, threshold, params.seed_radius, params.area_max)
         if snapped is not None:
             order = order_quad(snapped[0])
             return _Blobs(snapped[0][order], snapped[1][order], threshold)
@@ -313,13 +311,14 @@ def refine_seed(img: np.ndarray, clicks: np.ndarray, params: LedParams = LedPara
                    f"{np.round(clicks, 1).tolist()}")
 
 
-def _snap_clicks(img: np.ndarray, clicks: np.ndarray, threshold: int, radius: float):
+def _snap_clicks(img: np.ndarray, clicks: np.ndarray, threshold: int, radius: float, area_max: float):
     _, binary = cv2.threshold(img, threshold, 255, cv2.THRESH_BINARY)
-    n, labels, stats, centroids = cv2.connectedComponentsWithStats(binary, connectivity=8)
-    if n < 5:
+    _, labels, stats, centroids = cv2.connectedComponentsWithStats(binary, connectivity=8)
+    small = np.flatnonzero(stats[1:, cv2.CC_STAT_AREA] <= area_max * img.size) + 1
+    if len(small) < 4:
         return None
-    distance = np.linalg.norm(centroids[None, 1:] - clicks[:, None], axis=2)
-    chosen = distance.argmin(axis=1) + 1
+    distance = np.linalg.norm(centroids[None, small] - clicks[:, None], axis=2)
+    chosen = small[distance.argmin(axis=1)]
     if len(set(chosen)) < 4 or np.any(distance.min(axis=1) > radius):
         return None
     points, areas = [], []
@@ -355,9 +354,8 @@ class LedTracker:
     def update(self, img: np.ndarray) -> LedResult:
         img = _as_gray(img)
         if self._seed is not None:
-            blobs = refine_seed(img, self._seed, self.params)
-            self._seed = None
-            return self._accept(blobs, "seeded", moved=False)
+            seed, self._seed = self._seed, None  # a seed that fails is not retried forever
+            return self._accept(refine_seed(img, seed, self.params), "seeded", moved=False)
         if self._last is not None:
             prediction = self._last.points + self._velocity
             blobs = self._track(img, prediction)
@@ -380,7 +378,6 @@ class LedTracker:
         """Examine only a window around each predicted centre (the hot path: plain floats)."""
         last, p = self._last, self.params
         h, w = img.shape
-        area_lo, area_hi = p.area_min * h * w, p.area_max * h * w
         if self._lut_threshold != last.threshold:
             self._lut, self._lut_threshold = _excess_lut(last.threshold), last.threshold
         points, areas = [], []
@@ -393,9 +390,8 @@ class LedTracker:
                 return None
             weights = cv2.LUT(img[y0:y1, x0:x1], self._lut)  # (I - t)+, so area = pixels above t
             area = cv2.countNonZero(weights)
-            if not area_lo <= area <= area_hi:
-                return None
-            if not 1 / p.max_area_change <= area / last_area <= p.max_area_change:
+            # Consistency with the last frame, not the detection range: a seeded LED may lie outside it.
+            if area == 0 or not 1 / p.max_area_change <= area / last_area <= p.max_area_change:
                 return None
             if cv2.countNonZero(weights[1:-1, 1:-1]) != area:
                 return None  # touches the window edge: a bar, the background, or a missed jump

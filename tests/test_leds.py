@@ -197,3 +197,20 @@ def test_order_quad_recovers_tl_tr_bl_br_of_any_rolled_quad(roll, aspect, tilt, 
     quad = rolled(quad, roll)
     shuffled = quad[list(permutation)]
     np.testing.assert_array_equal(shuffled[order_quad(shuffled)], quad)
+
+
+def test_a_seed_tracks_leds_too_small_for_full_detection():
+    small = scene(NEUTRAL_LEDS, sigma=3.0)
+    assert detect_leds(small) is None  # below the 0.13 % area bound
+    tracker = LedTracker(seed=NEUTRAL_LEDS + 4.0)
+    assert tracker.update(small).status == "seeded"
+    result = tracker.update(scene(NEUTRAL_LEDS + [1.0, 0.5], sigma=3.0))
+    assert result.status == "tracked"
+    assert_leds(result.points, NEUTRAL_LEDS + [1.0, 0.5])
+
+
+def test_a_failed_seed_is_reported_once_then_detection_takes_over():
+    tracker = LedTracker(seed=NEUTRAL_LEDS + 80.0)
+    with pytest.raises(LedError):
+        tracker.update(scene(NEUTRAL_LEDS))
+    assert tracker.update(scene(NEUTRAL_LEDS)).status == "redetected"
