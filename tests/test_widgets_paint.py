@@ -242,3 +242,18 @@ def test_over_and_erase_properties(base, alpha, rgb):
     erased = erase(base, alpha)
     np.testing.assert_array_equal(erased[..., :3], base[..., :3])
     assert np.all(erased[..., 3] <= base[..., 3])
+
+
+def test_switching_tool_mid_drag_commits_the_stroke_so_far(qtbot, canvas):
+    strokes = record(canvas.strokeCommitted)
+    canvas.set_hardness(1.0)
+    qtbot.mousePress(canvas, Qt.MouseButton.LeftButton, pos=at(canvas, 10, 10))
+    qtbot.mouseMove(canvas, at(canvas, 40, 10))
+    qtbot.keyClick(canvas, Qt.Key.Key_BracketRight)           # size may change while drawing
+    qtbot.mouseMove(canvas, at(canvas, 60, 10))
+    assert strokes == []
+    qtbot.keyClick(canvas, Qt.Key.Key_E)
+    assert len(strokes) == 1
+    qtbot.mouseMove(canvas, at(canvas, 70, 40))
+    qtbot.mouseRelease(canvas, Qt.MouseButton.LeftButton, pos=at(canvas, 70, 40))
+    assert len(strokes) == 1 and canvas.layer()[10, 50, 3] == 255

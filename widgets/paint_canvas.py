@@ -217,10 +217,15 @@ class PaintCanvas(QWidget):
         return self._onions[name].opacity
 
     # -- tool and brush ---------------------------------------------------------------------
+    # Changing tool, colour or opacity mid-drag commits the stroke so far: the layer under a
+    # stroke is recomputed from its base with the current settings, which would otherwise
+    # repaint earlier parts of the stroke. Size and hardness only shape new dabs, so they may
+    # change mid-stroke ([ and ] while drawing, as in Krita).
     def set_tool(self, tool: str) -> None:
         if tool not in TOOLS:
             raise ValueError(f"unknown tool {tool!r}; expected one of {TOOLS}")
         if tool != self._tool:
+            self._finish_stroke()
             self._tool = tool
             self.toolChanged.emit(tool)
             self.update()
@@ -244,6 +249,7 @@ class PaintCanvas(QWidget):
         return self._hardness
 
     def set_opacity(self, opacity: float) -> None:
+        self._finish_stroke()
         self._opacity = _unit(opacity)
         self.brushChanged.emit()
 
@@ -251,6 +257,7 @@ class PaintCanvas(QWidget):
         return self._opacity
 
     def set_colour(self, colour: QColor | str | tuple[int, ...]) -> None:
+        self._finish_stroke()
         self._colour = QColor(*colour) if isinstance(colour, tuple) else QColor(colour)
         self.brushChanged.emit()
 
