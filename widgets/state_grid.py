@@ -288,7 +288,7 @@ class StateGrid(QScrollArea):
     def _paint(self, painter: QPainter, dirty: QRect, checker, focused: bool) -> None:
         palette = self.surface.palette()
         text_colour = palette.text().color()
-        for name, y in self._headers.items():
+        for name in self._headers:
             header = self._header_rect(name)
             if header.intersects(dirty):
                 self._paint_header(painter, name, header, text_colour)
