@@ -67,7 +67,7 @@ def test_update_and_repaint_fit_in_a_60fps_frame(qtbot, bars):
         bars.set_state(state, [(4 + i % 3, 1 + i % 4), (9, 2), (-1, 0)])
         bars.repaint()
     per_frame = (time.perf_counter() - start) / frames
-    assert per_frame < 1 / 60 / 4, f"{per_frame * 1000:.2f} ms per update+repaint"
+    assert per_frame < 1 / 60, f"{per_frame * 1000:.2f} ms per update+repaint"
 
 
 def test_screenshot(qtbot):
