@@ -127,9 +127,9 @@ class Project:
         manifest = loaded.folder / storage.MANIFEST
         try:
             project = _decode_document(loaded.document, manifest)
-        except ProjectLoadError:
-            raise
-        except CoartError as err:
+        except CoartError as err:  # a field's own error (RegionError, LabelError, ...): add the file
+            if isinstance(err, ProjectLoadError) and str(err).startswith(str(manifest)):
+                raise
             raise ProjectLoadError(f"{manifest}: {err}") from err
         except (KeyError, TypeError, ValueError, IndexError, AttributeError, OverflowError) as err:
             raise ProjectLoadError(f"{manifest}: corrupt project document "

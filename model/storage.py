@@ -263,8 +263,10 @@ class _SaveTransaction:
         target = self.folder / rel
         if not (target.is_file() and target.stat().st_size == size):
             self.mkdirs(target.parent)
-            if isinstance(data, FileAsset):
-                self.link_or_copy(data.path, target)
+            if isinstance(data, FileAsset) and data.sha256:
+                self.link_or_copy(data.path, target)  # an asset of a project: never edited
+            elif isinstance(data, FileAsset):
+                self.write_atomically(target, _file_chunks(data.path))  # the user's own file
             else:
                 self.write_atomically(target, [data])
         return AssetRef(key, rel, size, sha)
