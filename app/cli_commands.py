@@ -1,0 +1,101 @@
+"""Handlers of the `coart` subcommands: thin layers over the engine's scripting API (Qt-free)."""
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+from model.errors import CoartError
+
+
+def _say(text: str) -> None:
+    print(text, file=sys.stderr)
+
+
+def cmd_new(args, progress_for) -> int:
+    from model.labels import Labels
+    from model.project import Project
+    from model.regions import Template
+
+    target = Path(args.project)
+    if target.exists() and not args.force:
+        raise CoartError(f"{target}: already exists (use --force to replace it)")
+    labels = Labels.load(args.labels) if args.labels else None
+    regions = Template.load(args.regions) if args.regions else None
+    project = Project.create(target, args.video, labels=labels, regions=regions,
+                             copy_video=not args.link_video, overwrite=args.force)
+    n = len(project.template.regions)
+    _say(f"created {target}: {n} CRs, "
+         f"{'labels loaded' if project.labels else 'no labels yet (add them before training)'}")
+    return 0
+
+
+def cmd_train(args, progress_for) -> int:
+    from model.project import Project
+
+    project = Project.open(args.project)
+    project.train(method=args.method, regions=args.region, progress=progress_for("train"))
+    project.save()
+    for name, report in sorted(project.training_summary().items()):
+        _say(f"{name}: {report}")
+    return 0
+
+
+def cmd_analyze(args, progress_for) -> int:
+    from model.analysis import write_states_csv
+    from model.frames import open_source
+    from model.project import Project
+
+    project = Project.open(args.project)
+    analyzer = project.analyzer()
+    source = open_source(args.video, working_size=tuple(project.template.frame_size))
+    try:
+        results = analyzer.analyze_source(source, progress=progress_for("analyze"))
+    finally:
+        source.close()
+    write_states_csv(args.out, results, project.template)
+    lost = sum(r.led_status == "lost" for r in results)
+    _say(f"wrote {args.out}: {len(results)} frames"
+         + (f", {lost} with LEDs lost (flagged)" if lost else ""))
+    return 0
+
+
+def cmd_populate(args, progress_for) -> int:
+    from model.populate import populate_character
+    from model.project import Project
+
+    project = Project.open(args.project)
+    character = populate_character(project, args.character, progress=progress_for("populate"))
+    project.save()
+    filled = sum(character.fill_count(r.name)[0] for r in project.template.regions)
+    total = sum(character.fill_count(r.name)[1] for r in project.template.regions)
+    _say(f"character {character.name!r}: {filled} of {total} states filled from the calibration video")
+    for problem in character.problems:
+        _say(f"  {problem}")
+    return 0
+
+
+def cmd_render(args, progress_for) -> int:
+    from model.project import Project
+    from model.render import render_take
+
+    if not args.video and not args.states:
+        raise CoartError("render needs a VIDEO to analyse or --states STATES.csv")
+    project = Project.open(args.project)
+    result = render_take(project, args.character, args.out, video=args.video, states=args.states,
+                         side_by_side=args.side_by_side, fps=args.fps,
+                         progress=progress_for("render"))
+    _say(f"wrote {result.out}: {result.frames} frames ({result.kind}, "
+         f"{result.size[0]}x{result.size[1]}, {result.fps:g} fps)")
+    return 0
+
+
+def cmd_bench(args, progress_for) -> int:
+    from model.bench import format_report, run_bench
+
+    report = run_bench(n_frames=args.frames, progress=progress_for("bench"))
+    if args.json:
+        print(json.dumps(report, indent=1))
+    else:
+        print(format_report(report))
+    return 0

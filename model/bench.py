@@ -1,0 +1,230 @@
+"""`coart bench`: per-stage timings of the analysis on the demo session, one core, 320x240.
+
+Every stage is timed per frame over the same in-memory frames of the demo performance, medians
+reported in milliseconds, and beside it the straightforward scikit-learn path (per CR per frame
+FastICA.transform + KNeighborsClassifier.predict) measured in the same run, so the ratio is not
+skewed by the machine's load at another moment. Training time is one full `Project.train` of the
+demo calibration session (all nine CRs).
+"""
+from __future__ import annotations
+
+import os
+import platform
+import time
+from collections.abc import Callable
+
+import numpy as np
+
+Progress = Callable[[float, str], None] | None
+
+
+def _one_core():
+    """Limit OpenCV and BLAS to one thread for the measurement; returns a restorer."""
+    import cv2
+    from threadpoolctl import threadpool_limits
+    before = cv2.getNumThreads()
+    cv2.setNumThreads(1)
+    limits = threadpool_limits(1)
+
+    def restore():
+        cv2.setNumThreads(before)
+        limits.unregister() if hasattr(limits, "unregister") else limits.restore_original_limits()
+    return restore
+
+
+def _stats(samples_ns: list[int]) -> dict:
+    a = np.asarray(samples_ns, np.float64) / 1e6
+    return {"median_ms": float(np.median(a)), "p90_ms": float(np.percentile(a, 90)),
+            "mean_ms": float(a.mean())}
+
+
+def _load_frames(video, n_frames: int, size) -> np.ndarray:
+    from model.frames import open_source
+    source = open_source(video, working_size=size)
+    try:
+        frames = [img for _, img in zip(range(n_frames), source)]
+    finally:
+        source.close()
+    return np.stack(frames)
+
+
+def _time_stages(analyzer, frames: np.ndarray) -> tuple[dict[str, list[int]], list]:
+    """LED tracking, normalisation and classification timed separately on each frame, in the
+    order the Analyzer runs them; the gathered pixel vectors are kept for the scikit-learn path."""
+    clock = time.perf_counter_ns
+    times = {"led_tracking": [], "normalisation": [], "classification": []}
+    gathered = []
+    analyzer.reset()
+    for img in frames:
+        t0 = clock()
+        leds = analyzer.tracker.update(img)
+        t1 = clock()
+        if leds.points is None:
+            continue
+        normalised = analyzer.normaliser.normalise(img, leds.points)
+        t2 = clock()
+        pixels = normalised.ravel()[analyzer.gather_index]
+        for c in analyzer.classifiers:
+            c.classify(pixels[c.slice], analyzer.stabiliser)
+        t3 = clock()
+        times["led_tracking"].append(t1 - t0)
+        times["normalisation"].append(t2 - t1)
+        times["classification"].append(t3 - t2)
+        gathered.append(pixels)
+    return times, gathered
+
+
+def _time_total(analyzer, frames: np.ndarray) -> tuple[list[int], list]:
+    clock = time.perf_counter_ns
+    analyzer.reset()
+    samples, results = [], []
+    for i, img in enumerate(frames):
+        t0 = clock()
+        r = analyzer.analyze_frame(img, i)
+        samples.append(clock() - t0)
+        results.append(r)
+    return samples, results
+
+
+def _training_data(project) -> dict:
+    from model.training import collect_training_data
+    from model.warp import PoseNormaliser
+    normaliser = PoseNormaliser(project.led_reference, tuple(project.template.frame_size),
+                                int(project.settings["laplacian_ksize"]),
+                                roi=project.template.union_bbox())
+    source = project.training_source()
+    try:
+        return collect_training_data(source, project.template, project.labels, normaliser,
+                                     led_params=project.led_params)
+    finally:
+        source.close()
+
+
+def _sklearn_path(project, analyzer, gathered: list[np.ndarray], n_eval: int) -> dict:
+    """Per CR: FastICA fitted on the CR's training vectors (frames as samples, as a newcomer to
+    scikit-learn would, with the same number of components) and a 1-NN classifier on the
+    normalised training codes; per frame, per CR, FastICA.transform + KNeighborsClassifier.predict."""
+    import warnings
+
+    from sklearn.decomposition import FastICA
+    from sklearn.exceptions import ConvergenceWarning
+    from sklearn.neighbors import KNeighborsClassifier
+    from sklearn.preprocessing import normalize
+
+    warnings.simplefilter("ignore", ConvergenceWarning)
+    data = _training_data(project)
+    pipelines = []
+    for c in analyzer.classifiers:
+        d, model = data[c.name], project.models[c.name]
+        k = max(1, model.signatures.shape[1])
+        ica = FastICA(n_components=min(k, len(d.X)), random_state=0, max_iter=200).fit(d.X)
+        codes = normalize(ica.transform(d.X))
+        labels = d.muscle.astype(np.int64) * 1000 + np.round(d.intensity * 999).astype(np.int64)
+        knn = KNeighborsClassifier(n_neighbors=1).fit(codes, labels)
+        pipelines.append((c.slice, ica, knn))
+    clock = time.perf_counter_ns
+    samples = []
+    for pixels in gathered[:n_eval]:
+        t0 = clock()
+        for sl, ica, knn in pipelines:
+            knn.predict(normalize(ica.transform(pixels[sl][None, :])))
+        samples.append(clock() - t0)
+    return {"classification": _stats(samples), "frames": len(samples)}
+
+
+def _time_composite(project, results) -> dict:
+    from model.character import bundled_characters, load_character
+    from model.compositor import Compositor
+    names = bundled_characters()
+    character = load_character(names[0], project)
+    compositor = Compositor(character)
+    out = None
+    clock = time.perf_counter_ns
+    samples = []
+    for r in results:
+        t0 = clock()
+        out = compositor.composite(r.state, out)
+        samples.append(clock() - t0)
+    stats = _stats(samples)
+    stats["character"] = character.name
+    stats["size"] = list(character.size)
+    return stats
+
+
+def _time_training(project_path, progress: Progress) -> float:
+    from model.project import Project
+    project = Project.open(project_path)
+    t0 = time.perf_counter()
+    project.train(progress=progress)
+    return time.perf_counter() - t0
+
+
+def run_bench(n_frames: int = 400, sklearn_frames: int = 100, progress: Progress = None) -> dict:
+    from model.demo import ensure_demo
+    from model.demo_project import ensure_demo_project
+    from model.project import Project
+
+    say = progress or (lambda f, t="": None)
+    say(0.0, "preparing the demo project")
+    project_path = ensure_demo_project()
+    paths = ensure_demo()
+    project = Project.open(project_path)
+    size = tuple(project.template.frame_size)
+    frames = _load_frames(paths.performance_video, n_frames, size)
+    restore = _one_core()
+    try:
+        analyzer = project.analyzer()
+        say(0.1, "timing the stages")
+        stage_times, gathered = _time_stages(analyzer, frames)
+        total_times, results = _time_total(analyzer, frames)
+        say(0.3, "timing compositing")
+        composite = _time_composite(project, results)
+        say(0.4, "timing the scikit-learn path")
+        sk = _sklearn_path(project, analyzer, gathered, sklearn_frames)
+        say(0.6, "timing training")
+        train_s = _time_training(project_path, None)
+    finally:
+        restore()
+    stages = {k: _stats(v) for k, v in stage_times.items()}
+    total = _stats(total_times)
+    sk_total = (stages["led_tracking"]["median_ms"] + stages["normalisation"]["median_ms"]
+                + sk["classification"]["median_ms"])
+    say(1.0, "done")
+    calib = Project.open(project_path).training_source()
+    n_calib = len(calib)
+    calib.close()
+    return {
+        "frames": int(len(frames)), "frame_size": list(size),
+        "regions": len(project.template.regions), "threads": 1,
+        "stages": stages, "total": total,
+        "composite": composite,
+        "analysis_plus_composite_median_ms": total["median_ms"] + composite["median_ms"],
+        "sklearn": {"classification": sk["classification"], "frames": sk["frames"],
+                    "total_median_ms_estimate": sk_total},
+        "speedup_vs_sklearn": {
+            "classification": sk["classification"]["median_ms"] / stages["classification"]["median_ms"],
+            "total": sk_total / total["median_ms"]},
+        "training": {"seconds": train_s, "calibration_frames": n_calib},
+        "lost_frames": int(sum(r.led_status == "lost" for r in results)),
+        "machine": {"python": platform.python_version(), "cpu": platform.processor() or platform.machine(),
+                    "cores": os.cpu_count()},
+    }
+
+
+def format_report(r: dict) -> str:
+    s = r["stages"]
+    lines = [f"coart bench — demo performance, {r['frames']} frames, {r['frame_size'][0]}x"
+             f"{r['frame_size'][1]}, {r['regions']} CRs, {r['threads']} thread (medians, ms/frame)",
+             f"  LED tracking          {s['led_tracking']['median_ms']:8.3f}",
+             f"  normalisation         {s['normalisation']['median_ms']:8.3f}",
+             f"  classification (all)  {s['classification']['median_ms']:8.3f}",
+             f"  total analysis        {r['total']['median_ms']:8.3f}",
+             f"  composite ({r['composite']['character']})  {r['composite']['median_ms']:8.3f}",
+             f"  analysis + composite  {r['analysis_plus_composite_median_ms']:8.3f}",
+             f"  scikit-learn path: classification {r['sklearn']['classification']['median_ms']:.3f}, "
+             f"total ≈ {r['sklearn']['total_median_ms_estimate']:.3f}",
+             f"  speed-up vs scikit-learn: classification ×{r['speedup_vs_sklearn']['classification']:.1f}, "
+             f"total ×{r['speedup_vs_sklearn']['total']:.1f}",
+             f"  training all CRs: {r['training']['seconds']:.2f} s for "
+             f"{r['training']['calibration_frames']} calibration frames"]
+    return "\n".join(lines)
