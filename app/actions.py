@@ -89,11 +89,17 @@ def create_actions(window, undo_stack: QUndoStack, toggle_history: QAction) -> W
                                 tip="Replace the co-articulation regions with a regions.json"),
         export_template=_action(window, "Export CR T&emplate…", window.export_template,
                                 tip="Write the co-articulation regions to a regions.json"),
-        quit=_action(window, "&Quit", window.close, shortcut=StandardKey.Quit,
-                     tip="Close the studio"),
+        quit=_quit_action(window),
         undo=undo, redo=redo, history=toggle_history,
         recent_menu=QMenu("Open &Recent", window),
     )
+
+
+def _quit_action(window: QMainWindow) -> QAction:
+    action = _action(window, "&Quit", window.close, tip="Close the studio")
+    # StandardKey.Quit is empty on some Linux desktops; Ctrl+Q is what users expect there.
+    action.setShortcuts(_unique([QKeySequence(StandardKey.Quit), QKeySequence("Ctrl+Q")]))
+    return action
 
 
 def _unique(sequences: list[QKeySequence]) -> list[QKeySequence]:

@@ -27,10 +27,11 @@ DEFAULT_INTERVAL_S = 120.0
 
 def ask_recovery(parent: QWidget, found: Any) -> str:
     """The product's prompt: a message box with Recover / Discard / Later."""
+    name = f"“{Path(found.project_path).stem}”" if found.project_path else "an untitled project"
+    why = "saved when the studio stopped on an error" if found.kind == "emergency" else "autosaved"
     box = QMessageBox(QMessageBox.Icon.Question, "Recover unsaved work?",
-                      f"A recovery copy of “{Path(found.project_path).stem}” from "
-                      f"{found.saved_at:%Y-%m-%d %H:%M} is newer than the saved project.",
-                      parent=parent)
+                      f"A recovery copy of {name}, {why} at {found.saved_at:%Y-%m-%d %H:%M}, "
+                      "is newer than the saved project.", parent=parent)
     box.setInformativeText("Recover opens the copy (save it to keep it); Discard deletes it; "
                            "Later asks again next time.")
     recover = box.addButton("Recover", QMessageBox.ButtonRole.AcceptRole)
@@ -81,7 +82,7 @@ class Autosaver(QObject):
             return False
         try:
             path = self.store.write_recovery(project)
-        except (CoartError, OSError) as err:
+        except CoartError as err:  # model.recovery turns every I/O failure into RecoveryError
             if not self._warned:
                 self._warned = True
                 self.warning.emit(f"Autosave failed ({err}); your work is only in memory — "
@@ -103,7 +104,8 @@ class Autosaver(QObject):
 
     def offer_recovery(self, project_path: Path) -> Any:
         """Ask about a recovery copy of `project_path` newer than the project; return the
-        recovered project if the user chose Recover, else None."""
+        recovered project if the user chose Recover, else None. A copy that cannot be opened
+        raises ProjectLoadError (the saved project is still there)."""
         found = self.store.find_recovery(project_path)
         if found is None:
             return None

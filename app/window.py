@@ -286,7 +286,11 @@ class MainWindow(QMainWindow):
         except CoartError as err:
             self.show_error("Cannot open project", err)
             return False
-        recovered = self.autosaver.offer_recovery(path)
+        try:
+            recovered = self.autosaver.offer_recovery(path)
+        except CoartError as err:
+            self.show_error("Cannot recover", err)  # the saved project opens instead
+            recovered = None
         self.set_project(recovered or project, unsaved=recovered is not None)
         self._remember_recent(path)
         self.statusBar().showMessage(f"Opened {path}", 5000)

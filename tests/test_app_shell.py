@@ -17,6 +17,7 @@ from PySide6.QtWidgets import QApplication, QMessageBox, QPushButton, QSpinBox, 
 from app.commands import SetValueCommand, new_interaction_key
 from app.pages import PAGE_KEYS, Page
 from app.window import Dialogs, MainWindow
+from model.errors import ProjectSaveError
 from model.settings import AppSettings, load_settings
 
 pytestmark = pytest.mark.gui
@@ -87,29 +88,34 @@ class BrightnessPage(Page):
         self.spin.valueChanged.connect(self._on_spin)
         self._drag_key = new_interaction_key("brightness")
 
+    def brightness(self) -> int:
+        """The stand-in value; a document opened from disk has none yet."""
+        return getattr(self.project, "brightness", 0)
+
     def _on_spin(self, value: int) -> None:
-        if self.project is None or value == self.project.brightness:
+        if self.project is None or value == self.brightness():
             return
         project = self.project
         self.undo_stack.push(SetValueCommand(
-            project, lambda v: setattr(project, "brightness", v), project.brightness, value,
+            project, lambda v: setattr(project, "brightness", v), self.brightness(), value,
             "Set brightness", merge_key=self._drag_key))
 
     def refresh(self) -> None:
         if self.project is not None:
             self.spin.blockSignals(True)
-            self.spin.setValue(self.project.brightness)
+            self.spin.setValue(self.brightness())
             self.spin.blockSignals(False)
 
     def needs(self) -> str | None:
-        return "brightness unset" if self.project.brightness == 0 else None
+        return "brightness unset" if self.brightness() == 0 else None
 
     def on_activated(self) -> None:
         self.activations += 1
 
 
 class ScriptedDialogs(Dialogs):
-    def __init__(self, answer: str = "cancel"):
+    # "discard" by default, so that qtbot's closing of a dirty window at teardown succeeds
+    def __init__(self, answer: str = "discard"):
         self.answer = answer
         self.asked = 0
         self.errors: list[str] = []
@@ -133,10 +139,16 @@ def store(tmp_path):
 def window(qtbot, store):
     win = MainWindow(AppSettings(), page_factory=BrightnessPage, dialogs=ScriptedDialogs(),
                      recovery_store=store)
+    show_active(qtbot, win)
+    return win
+
+
+def show_active(qtbot, win: MainWindow) -> None:
+    """Shown and active, so that window shortcuts (Ctrl+Z, Ctrl+S) reach it."""
     qtbot.addWidget(win)
     win.show()
-    qtbot.waitExposed(win)
-    return win
+    win.activateWindow()
+    qtbot.waitUntil(lambda: QApplication.activeWindow() is win, timeout=2000)
 
 
 @pytest.fixture
@@ -239,8 +251,7 @@ def test_close_with_unsaved_changes_prompts_and_cancel_keeps_the_window(window, 
 
 def test_close_prompt_is_a_real_message_box_with_save_discard_cancel(qtbot, store, project):
     win = MainWindow(AppSettings(), page_factory=BrightnessPage, recovery_store=store)
-    qtbot.addWidget(win)
-    win.show()
+    show_active(qtbot, win)
     win.set_project(project)
     type_up(qtbot, win)
     seen = {}
@@ -295,7 +306,7 @@ def test_autosave_does_nothing_while_clean(window, project, store):
 def test_failed_autosave_warns_once_and_editing_goes_on(window, project, store, qtbot):
     window.set_project(project)
     type_up(qtbot, window)
-    store.fail_with = OSError(28, "No space left on device")
+    store.fail_with = ProjectSaveError("recovery copy not written: No space left on device")
     warnings = []
     window.autosaver.warning.connect(warnings.append)
     assert not window.autosaver.autosave_now()
@@ -388,3 +399,183 @@ def test_a_bug_in_a_worker_goes_to_the_crash_handler(window, project, monkeypatc
     bug = ZeroDivisionError("division by zero in a page")
     window.pages["train"].report_error("Training failed", bug)
     assert seen == [bug] and window.dialogs.errors == []
+
+
+# -- with the real project document ------------------------------------------------------------
+class FileDialogs(ScriptedDialogs):
+    """Answers the file dialogs with paths chosen by the test."""
+
+    def __init__(self, paths: dict[str, Path]):
+        super().__init__()
+        self.paths = paths
+
+    def save_project_path(self, parent, start):
+        return self.paths["project"]
+
+    def open_file(self, parent, title, file_filter):
+        return self.paths["open"]
+
+    def save_file(self, parent, title, file_filter):
+        return self.paths["save"]
+
+
+@pytest.fixture
+def real_project():
+    from model.project import Project
+    from model.regions import load_default_template
+    project = Project(load_default_template())
+    project.brightness = 0  # what the stand-in pages edit
+    return project
+
+
+def test_real_project_edit_marks_it_dirty_and_save_as_writes_the_folder(qtbot, store, tmp_path,
+                                                                        real_project):
+    target = tmp_path / "anna.coart"
+    win = MainWindow(AppSettings(), page_factory=BrightnessPage,
+                     dialogs=FileDialogs({"project": target}), recovery_store=store)
+    show_active(qtbot, win)
+    win.set_project(real_project)
+    assert win.windowTitle() == "Untitled — CoArt Studio"
+    type_up(qtbot, win)
+    assert real_project.dirty and win.windowTitle() == "Untitled* — CoArt Studio"
+    qtbot.keyClick(win, Qt.Key.Key_S, Qt.KeyboardModifier.ControlModifier)  # never saved: Save As
+    assert win.dialogs.errors == []
+    assert (target / "project.json").is_file()
+    assert not real_project.dirty and win.windowTitle() == "anna — CoArt Studio"
+
+
+def test_import_template_is_one_undoable_command(qtbot, store, tmp_path, real_project):
+    from model.regions import Template
+    template_file = tmp_path / "regions.json"
+    smaller = Template(real_project.template.frame_size, real_project.template.regions[:3])
+    smaller.save(template_file)
+    win = MainWindow(AppSettings(), page_factory=BrightnessPage,
+                     dialogs=FileDialogs({"open": template_file}), recovery_store=store)
+    qtbot.addWidget(win)
+    win.set_project(real_project)
+    original = real_project.template
+    win.actions.import_template.trigger()
+    assert real_project.template.names() == smaller.names()
+    assert win.is_dirty()
+    assert win.actions.undo.text() == "&Undo Import CR template regions.json"
+    win.actions.undo.trigger()
+    assert real_project.template is original and not win.is_dirty()
+
+
+def test_import_of_bad_labels_shows_one_error_and_changes_nothing(qtbot, store, tmp_path,
+                                                                 real_project):
+    bad = tmp_path / "labels.json"
+    bad.write_text('{"neutral_frame": 0, "segments": [{"gesture": "yawn"')
+    dialogs = FileDialogs({"open": bad})
+    win = MainWindow(AppSettings(), page_factory=BrightnessPage, dialogs=dialogs,
+                     recovery_store=store)
+    qtbot.addWidget(win)
+    win.set_project(real_project)
+    win.actions.import_labels.trigger()
+    assert len(dialogs.errors) == 1 and "labels.json" in dialogs.errors[0]
+    assert real_project.labels is None and win.undo_stack.count() == 0
+
+
+def test_export_labels_writes_the_interchange_file(qtbot, store, tmp_path, real_project):
+    from model.labels import Labels, Segment
+    out = tmp_path / "out" / "labels.json"
+    real_project.labels = Labels(0, [Segment("smile", "positive", 10, 14)])
+    win = MainWindow(AppSettings(), page_factory=BrightnessPage,
+                     dialogs=FileDialogs({"save": out}), recovery_store=store)
+    qtbot.addWidget(win)
+    win.set_project(real_project)
+    win.actions.export_labels.trigger()
+    assert json.loads(out.read_text())["segments"][0] == {
+        "gesture": "smile", "phase": "positive", "start": 10, "end": 14}
+
+
+# -- with the real recovery store (model.recovery, in the session's COART_DATA_DIR) -------------
+def folder_bytes(folder: Path) -> dict[str, bytes]:
+    return {str(p.relative_to(folder)): p.read_bytes() for p in sorted(folder.rglob("*"))
+            if p.is_file()}
+
+
+@pytest.fixture
+def saved_project(tmp_path, real_project):
+    real_project.save(tmp_path / "anna.coart")
+    return real_project
+
+
+def real_window(qtbot, answer: str = "later") -> MainWindow:
+    win = MainWindow(AppSettings(), page_factory=BrightnessPage, dialogs=ScriptedDialogs(),
+                     recovery_prompt=lambda parent, found: answer)
+    show_active(qtbot, win)
+    return win
+
+
+def edit_labels(win: MainWindow, project) -> None:
+    """One undoable edit of the real document: a labels change pushed as a command."""
+    from model.labels import Labels, Segment
+    new = Labels(0, [Segment("smile", "positive", 3, 9)])
+    win.undo_stack.push(SetValueCommand(project, lambda v: setattr(project, "labels", v),
+                                        project.labels, new, "Set labels"))
+
+
+def test_real_autosave_writes_a_recovery_copy_outside_the_project(qtbot, saved_project):
+    from model import recovery
+    before = folder_bytes(saved_project.path)
+    win = real_window(qtbot)
+    win.set_project(saved_project)
+    edit_labels(win, saved_project)
+    assert win.autosaver.autosave_now()
+    copy = recovery.slot_for(saved_project.path) / "copy.coart"
+    assert (copy / "project.json").is_file()
+    assert copy.resolve().is_relative_to(Path(os.environ["COART_DATA_DIR"]).resolve())
+    assert folder_bytes(saved_project.path) == before  # the project itself untouched
+    assert saved_project.dirty and win.is_dirty()
+    win.save()
+    assert not copy.exists()
+
+
+@pytest.mark.parametrize("answer", ["recover", "discard", "later"])
+def test_recovery_is_offered_after_a_crash_and_the_answer_is_honoured(qtbot, saved_project,
+                                                                     answer):
+    from model import recovery
+    from model.labels import Labels, Segment
+    # the session that crashed: an unsaved edit, then the excepthook's emergency copy
+    saved_project.labels = Labels(0, [Segment("smile", "positive", 3, 9)])
+    saved_project.mark_dirty()
+    recovery.write_emergency(saved_project)
+
+    win = real_window(qtbot, answer)
+    assert win.open_project(saved_project.path)
+    found = recovery.find_recovery(saved_project.path)
+    if answer == "recover":
+        assert win.project.labels is not None and win.project.labels.segments[0].gesture == "smile"
+        assert win.is_dirty() and win.windowTitle() == "anna* — CoArt Studio"
+        assert Path(win.project.path) == saved_project.path
+    else:
+        assert win.project.labels is None and not win.is_dirty()
+    if answer == "discard":
+        assert found is None
+    if answer == "later":
+        assert found is not None
+        win.close()  # a clean close keeps a copy the user put off
+        assert recovery.find_recovery(saved_project.path) is not None
+        recovery.discard_found(found)
+
+
+def test_real_excepthook_writes_an_emergency_copy(qtbot, saved_project, monkeypatch):
+    from app import main as app_main
+    from model import recovery
+    monkeypatch.setattr(sys, "excepthook", sys.excepthook)
+    win = real_window(qtbot)
+    win.set_project(saved_project)
+    edit_labels(win, saved_project)
+    app_main.install_excepthook(win)
+    try:
+        raise KeyError("a bug")
+    except KeyError:
+        sys.excepthook(*sys.exc_info())
+    found = recovery.find_recovery(saved_project.path)
+    assert found is not None and found.kind == "emergency"
+    for box in QApplication.topLevelWidgets():
+        if isinstance(box, QMessageBox) and box.isVisible():
+            assert str(found.copy_path) in box.informativeText()
+            box.close()
+    recovery.discard_found(found)
