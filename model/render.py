@@ -14,6 +14,7 @@ import cv2
 import numpy as np
 from PIL import Image
 
+from model.catalogue import MUSCLES
 from model.character import Character, level_centre, load_character
 from model.compositor import DEFAULT_FEATHER, Compositor
 from model.errors import CancelledError, CoartError
@@ -237,7 +238,6 @@ def contact_sheet(character: Character, scale: float = 0.5, feather: int = DEFAU
         cv2.putText(img, label, (3, 11), cv2.FONT_HERSHEY_SIMPLEX, 0.33, (180, 0, 0), 1, cv2.LINE_AA)
         return img
 
-    from model.catalogue import MUSCLES
     blank = np.full((th, tw, 3), 255, np.uint8)
     rows = [[tile(character.neutral, "neutral")] + [blank] * (character.levels - 1)]
     for r in character.regions:
