@@ -1,0 +1,613 @@
+"""Regions page: see where a gesture moves the face, draw and edit the co-articulation regions.
+
+Pick a gesture (and one of its takes): the page shows the pose-normalised neutral frame with the
+difference image (apex − neutral, raw or of the Laplacians the classifier sees) colour-mapped
+over it. The CR polygons are drawn and edited on top (widgets.polygon_editor): click vertices,
+Enter or a double-click closes, Esc cancels; drag a vertex or the whole polygon; Shift+drag on
+an edge or a double-click inserts a vertex, right-click deletes one. The list on the right names
+every CR with its muscles; check muscles to assign them (a muscle belongs to one CR: checking it
+moves it here), rename, delete, merge overlapping ROIs into CRs, save and load templates
+(regions.json, DESIGN §4; also File ▸ Import/Export CR template in the window).
+
+Every edit is one TemplateEditCommand (app/pages/regions_commands.py); the page redraws from
+the project in refresh(), after every step of the undo stack.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from PySide6.QtCore import Qt, Slot
+from PySide6.QtWidgets import (QCheckBox, QComboBox, QFileDialog, QFormLayout, QGroupBox,
+                               QHBoxLayout, QLabel, QLineEdit, QListWidget, QListWidgetItem,
+                               QPushButton, QSlider, QSpinBox, QVBoxLayout, QWidget)
+
+from app.pages.base import Page
+from app.pages.regions_commands import TemplateEditCommand, copy_region, copy_template
+from model.catalogue import DEFAULT_REGION_TITLES, GESTURES, MUSCLES, N_MUSCLES
+from model.errors import CoartError, LedError, RegionError
+from model.labels import Labels, Segment
+from model.leds import detect_leds
+from model.regions import Region, Template, difference_image, merge_rois
+from model.warp import PoseNormaliser
+from widgets.polygon_editor import MIN_VERTICES, PolygonEditor
+
+TEMPLATE_FILTER = "CR templates (*.json)"
+DEFAULT_OPACITY_PERCENT = 70
+DIFFERENCE_COLORMAP = "CET-D1"   # diverging: blue where the apex is darker, red where brighter
+# The colour map saturates at this percentile of |difference|: a few extreme pixels (LED glints,
+# noise) would otherwise wash the gesture's own change out to near-transparent.
+OVERLAY_PEAK_PERCENTILE = 99.5
+
+
+# ---- frames for the difference image (no Qt) ---------------------------------------------------
+
+def gesture_takes(labels: Labels | None, gesture: str) -> list[list[Segment]]:
+    """The labelled takes of `gesture`, in time order."""
+    if labels is None:
+        return []
+    return labels.takes([s for s in labels.segments if s.gesture == gesture])
+
+
+def apex_frame(take: list[Segment]) -> int:
+    """The frame that shows a take at its strongest: the middle of its apex, else the end of its
+    positive (rising) phase, else the middle of the take."""
+    by_phase = {s.phase: s for s in take}
+    if "apex" in by_phase:
+        return (by_phase["apex"].start + by_phase["apex"].end) // 2
+    if "positive" in by_phase:
+        return by_phase["positive"].end
+    return (take[0].start + take[-1].end) // 2
+
+
+@dataclass
+class GestureView:
+    """What the editor shows: the neutral frame, the difference overlay (None without a take)
+    and a line saying what it is."""
+    neutral: np.ndarray
+    difference: np.ndarray | None
+    note: str
+
+
+class PoseFrames:
+    """Pose-normalised frames of a project's calibration video, cached by index."""
+
+    def __init__(self, project):
+        self.project = project
+        self.source = project.training_source()
+        self.n_frames = len(self.source)
+        self.ksize = int(project.settings.get("laplacian_ksize", 3))
+        self.normaliser = PoseNormaliser(project.led_reference, tuple(project.template.frame_size),
+                                         self.ksize)
+        self._warped: dict[int, np.ndarray] = {}
+
+    def close(self) -> None:
+        self.source.close()
+
+    def warped(self, index: int, fallback_leds: np.ndarray | None = None) -> np.ndarray:
+        """Frame `index` warped onto the reference pose (LedError when its LEDs are not found
+        and there is no fallback)."""
+        if index not in self._warped:
+            if not 0 <= index < self.n_frames:
+                raise RegionError(f"frame {index} is outside the calibration video "
+                                  f"(frames 0-{self.n_frames - 1})")
+            img = self.source.read(index)
+            leds = detect_leds(img, self.project.led_params)
+            if leds is None:
+                leds = fallback_leds
+            if leds is None:
+                raise LedError(f"LEDs not found in frame {index} of the calibration video")
+            self._warped[index] = self.normaliser.warp(img, leds)
+        return self._warped[index]
+
+    def gesture_view(self, labels: Labels | None, gesture: str, take_index: int,
+                     laplacian: bool) -> GestureView:
+        neutral_index = labels.neutral_frame if labels is not None else 0
+        neutral = self.warped(neutral_index, fallback_leds=self.project.led_reference)
+        takes = gesture_takes(labels, gesture)
+        if not takes:
+            return GestureView(neutral, None, f"no labelled take of {gesture}: label it on the "
+                                              f"Labels page to see its difference image")
+        take_index = min(max(take_index, 0), len(takes) - 1)
+        apex = apex_frame(takes[take_index])
+        diff = difference_image(neutral, self.warped(apex), laplacian, self.ksize)
+        kind = "Laplacian" if laplacian else "raw"
+        return GestureView(neutral, diff, f"{gesture}, take {take_index + 1} of {len(takes)}: "
+                                          f"apex frame {apex} − neutral frame {neutral_index} "
+                                          f"({kind})")
+
+
+# ---- template edits (no Qt) ---------------------------------------------------------------------
+
+def free_region_name(template: Template) -> str:
+    taken = set(template.names())
+    return next(f"CR{i}" for i in range(len(taken) + 1) if f"CR{i}" not in taken)
+
+
+def muscles_without_region(template: Template) -> list[int]:
+    owned = {m for r in template.regions for m in r.muscles}
+    return [m for m in range(N_MUSCLES) if m not in owned]
+
+
+def with_muscle(template: Template, region_name: str, muscle: int, checked: bool) -> Template:
+    """A copy where `muscle` is in `region_name` (and in no other CR) or out of it."""
+    edited = copy_template(template)
+    for region in edited.regions:
+        if region.name == region_name:
+            others = [m for m in region.muscles if m != muscle]
+            region.muscles = tuple(sorted(others + [muscle])) if checked else tuple(others)
+        elif checked and muscle in region.muscles:
+            region.muscles = tuple(m for m in region.muscles if m != muscle)
+    return edited
+
+
+def describe_polygon_edit(old: np.ndarray, new: np.ndarray) -> str:
+    if len(new) > len(old):
+        return "insert a vertex in"
+    if len(new) < len(old):
+        return "delete a vertex of"
+    moved = new - old
+    return "move" if np.allclose(moved, moved[0]) else "move a vertex of"
+
+
+def region_caption(region: Region) -> str:
+    title = DEFAULT_REGION_TITLES.get(region.name)
+    head = f"{region.name} ({title})" if title else region.name
+    muscles = ", ".join(MUSCLES[m].name for m in region.muscles if 0 <= m < N_MUSCLES)
+    polygon = "" if len(region.polygon) >= MIN_VERTICES else "  — no polygon: draw one"
+    return f"{head}: {muscles or 'no muscle'}{polygon}"
+
+
+# ---- the page -----------------------------------------------------------------------------------
+
+class RegionsPage(Page):
+    title = "Regions"
+
+    def __init__(self, parent: QWidget | None = None):
+        super().__init__(parent)
+        self._frames: PoseFrames | None = None
+        self._frames_error = ""
+        self._views: dict[tuple, GestureView] = {}
+        self._shown_view_key: tuple | None = None
+        self._editor_rows: list[int] = []      # template index of each polygon in the editor
+        self._selected_name: str | None = None
+        self._draw_target: str | None = None   # a polygon-less CR that the next drawing fills
+        self._syncing = False
+        self._build()
+
+    # -- construction ---------------------------------------------------------------------------
+    def _build(self) -> None:
+        self.gesture_combo = QComboBox()
+        self.gesture_combo.addItems(GESTURES)
+        self.take_spin = QSpinBox()
+        self.take_spin.setPrefix("take ")
+        self.take_spin.setRange(1, 1)
+        self.laplacian_check = QCheckBox("Laplacian")
+        self.laplacian_check.setToolTip("Difference of the Laplacian-filtered frames (what the "
+                                        "classifier sees) instead of the raw frames")
+        self.opacity_slider = QSlider(Qt.Orientation.Horizontal)
+        self.opacity_slider.setRange(0, 100)
+        self.opacity_slider.setValue(DEFAULT_OPACITY_PERCENT)
+        self.opacity_slider.setFixedWidth(140)
+        self.note_label = QLabel()
+        self.note_label.setObjectName("regionsNote")
+        self.note_label.setWordWrap(True)
+
+        bar = QHBoxLayout()
+        bar.addWidget(QLabel("Gesture"))
+        bar.addWidget(self.gesture_combo)
+        bar.addWidget(self.take_spin)
+        bar.addWidget(self.laplacian_check)
+        bar.addSpacing(12)
+        bar.addWidget(QLabel("Overlay"))
+        bar.addWidget(self.opacity_slider)
+        bar.addStretch(1)
+
+        self.editor = PolygonEditor()
+        self.editor.setMinimumSize(420, 320)
+
+        left = QVBoxLayout()
+        left.addLayout(bar)
+        left.addWidget(self.editor, 1)
+        left.addWidget(self.note_label)
+
+        layout = QHBoxLayout(self)
+        layout.addLayout(left, 1)
+        layout.addWidget(self._build_side_panel())
+
+        self.gesture_combo.currentIndexChanged.connect(self._on_view_options)
+        self.take_spin.valueChanged.connect(self._on_view_options)
+        self.laplacian_check.toggled.connect(self._on_view_options)
+        self.opacity_slider.valueChanged.connect(
+            lambda value: self.editor.setOverlayOpacity(value / 100.0))
+        self.editor.polygonAdded.connect(self._on_polygon_added)
+        self.editor.polygonChanged.connect(self._on_polygon_changed)
+        self.editor.polygonRemoved.connect(self._on_polygon_removed)
+        self.editor.polygonSelected.connect(self._on_editor_selected)
+        self.editor.drawingChanged.connect(self._on_drawing_changed)
+
+    def _build_side_panel(self) -> QWidget:
+        panel = QWidget()
+        panel.setFixedWidth(330)
+        self.region_list = QListWidget()
+        self.region_list.setObjectName("regionList")
+        self.region_list.setWordWrap(True)
+        self.name_edit = QLineEdit()
+        self.name_edit.setPlaceholderText("name of the selected CR")
+        self.muscle_list = QListWidget()
+        self.muscle_list.setObjectName("muscleList")
+        for muscle in MUSCLES:
+            item = QListWidgetItem()
+            item.setData(Qt.ItemDataRole.UserRole, muscle.id)
+            item.setFlags(Qt.ItemFlag.ItemIsEnabled | Qt.ItemFlag.ItemIsUserCheckable)
+            item.setCheckState(Qt.CheckState.Unchecked)
+            self.muscle_list.addItem(item)
+        self.draw_button = QPushButton("Draw CR")
+        self.draw_button.setToolTip("Click the vertices; Enter or a double-click closes, Esc "
+                                    "cancels")
+        self.delete_button = QPushButton("Delete CR")
+        self.merge_button = QPushButton("Merge overlapping")
+        self.merge_button.setToolTip("Merge CRs whose polygons overlap into one CR (convex hull, "
+                                     "union of the muscles)")
+        self.load_button = QPushButton("Load template…")
+        self.save_button = QPushButton("Save template…")
+        self.problems_label = QLabel()
+        self.problems_label.setObjectName("regionsProblems")
+        self.problems_label.setWordWrap(True)
+
+        crs = QGroupBox("Co-articulation regions")
+        crs_layout = QVBoxLayout(crs)
+        crs_layout.addWidget(self.region_list, 2)
+        row = QHBoxLayout()
+        for button in (self.draw_button, self.delete_button, self.merge_button):
+            row.addWidget(button)
+        crs_layout.addLayout(row)
+        form = QFormLayout()
+        form.addRow("Name", self.name_edit)
+        crs_layout.addLayout(form)
+        crs_layout.addWidget(QLabel("Muscles of the selected CR"))
+        crs_layout.addWidget(self.muscle_list, 3)
+        files = QHBoxLayout()
+        files.addWidget(self.load_button)
+        files.addWidget(self.save_button)
+
+        layout = QVBoxLayout(panel)
+        layout.setContentsMargins(0, 0, 0, 0)
+        layout.addWidget(crs, 1)
+        layout.addLayout(files)
+        layout.addWidget(self.problems_label)
+
+        self.region_list.currentRowChanged.connect(self._on_list_selected)
+        self.name_edit.editingFinished.connect(self._on_rename)
+        self.muscle_list.itemChanged.connect(self._on_muscle_toggled)
+        self.draw_button.clicked.connect(self.start_drawing)
+        self.delete_button.clicked.connect(self._on_delete_clicked)
+        self.merge_button.clicked.connect(self.merge_overlapping)
+        self.load_button.clicked.connect(self._on_load_clicked)
+        self.save_button.clicked.connect(self._on_save_clicked)
+        return panel
+
+    # -- Page interface -------------------------------------------------------------------------
+    def set_project(self, project, undo_stack) -> None:
+        if self._frames is not None:
+            self._frames.close()
+        self._frames = None
+        self._views.clear()
+        self._shown_view_key = None
+        self._selected_name = None
+        self._frames_error = ""
+        if project is not None:
+            try:
+                self._frames = PoseFrames(project)
+            except CoartError as err:
+                self._frames_error = str(err)
+        super().set_project(project, undo_stack)
+
+    def refresh(self) -> None:
+        if self.project is None:
+            return
+        self._show_gesture()
+        self._sync_regions()
+
+    def needs(self) -> str | None:
+        if self.project is None:
+            return None
+        template = self.project.template
+        parts = []
+        missing = len(muscles_without_region(template))
+        if missing:
+            parts.append(f"{missing} muscle{'s' if missing > 1 else ''} without a CR")
+        problems = len(template.problems())
+        if problems:
+            parts.append(f"{problems} template problem{'s' if problems > 1 else ''}")
+        return ", ".join(parts) or None
+
+    # -- the image ------------------------------------------------------------------------------
+    def _view_key(self) -> tuple:
+        labels = self.project.labels
+        segments = tuple((s.gesture, s.phase, s.start, s.end, s.regions)
+                         for s in (labels.segments if labels else ()))
+        neutral = labels.neutral_frame if labels else 0
+        return (self.gesture_combo.currentText(), self.take_spin.value(),
+                self.laplacian_check.isChecked(), neutral, hash(segments))
+
+    def _show_gesture(self) -> None:
+        self._update_take_range()
+        key = self._view_key()
+        if key == self._shown_view_key:
+            return
+        self._shown_view_key = key
+        view = self._gesture_view(key)
+        self.editor.setImage(view.neutral)
+        if view.difference is None:
+            self.editor.clearOverlay()
+        else:
+            peak = float(np.percentile(np.abs(view.difference), OVERLAY_PEAK_PERCENTILE)) or 1.0
+            self.editor.setOverlay(view.difference, colormap=DIFFERENCE_COLORMAP,
+                                   levels=(-peak, peak),
+                                   opacity=self.opacity_slider.value() / 100.0)
+        self.note_label.setText(view.note)
+
+    def _gesture_view(self, key: tuple) -> GestureView:
+        if key in self._views:
+            return self._views[key]
+        w, h = self.project.template.frame_size
+        if self._frames is None:
+            return GestureView(np.zeros((h, w), np.float32), None,
+                               f"no calibration video: {self._frames_error}")
+        gesture, take, laplacian = key[0], key[1] - 1, key[2]
+        try:
+            view = self._frames.gesture_view(self.project.labels, gesture, take, laplacian)
+        except CoartError as err:
+            return GestureView(np.zeros((h, w), np.float32), None, str(err))
+        self._views[key] = view
+        return view
+
+    def _update_take_range(self) -> None:
+        n = len(gesture_takes(self.project.labels, self.gesture_combo.currentText()))
+        self.take_spin.blockSignals(True)
+        self.take_spin.setRange(1, max(1, n))
+        self.take_spin.setSuffix(f" of {n}")
+        self.take_spin.setEnabled(n > 1)
+        self.take_spin.blockSignals(False)
+
+    @Slot()
+    def _on_view_options(self) -> None:
+        if self.project is not None:
+            self._show_gesture()
+
+    # -- regions: model -> widgets --------------------------------------------------------------
+    def _regions(self) -> list[Region]:
+        return self.project.template.regions
+
+    def _selected_region(self) -> Region | None:
+        names = self.project.template.names() if self.project is not None else []
+        return self._regions()[names.index(self._selected_name)] \
+            if self._selected_name in names else None
+
+    def _sync_regions(self) -> None:
+        self._syncing = True
+        try:
+            regions = self._regions()
+            self._editor_rows = [i for i, r in enumerate(regions) if len(r.polygon) >= MIN_VERTICES]
+            self.editor.setPolygons([(regions[i].name, regions[i].polygon)
+                                     for i in self._editor_rows])
+            self.region_list.clear()
+            for region in regions:
+                self.region_list.addItem(region_caption(region))
+            if self._selected_name not in self.project.template.names():
+                self._selected_name = None
+            self._sync_selection()
+            problems = self.project.template.problems()
+            self.problems_label.setText("\n".join(problems[:4]) +
+                                        (f"\n(and {len(problems) - 4} more)"
+                                         if len(problems) > 4 else ""))
+        finally:
+            self._syncing = False
+
+    def _sync_selection(self) -> None:
+        """List row, editor selection, name field and muscle checks of the selected CR."""
+        was_syncing, self._syncing = self._syncing, True
+        try:
+            names = self.project.template.names()
+            row = names.index(self._selected_name) if self._selected_name in names else -1
+            self.region_list.setCurrentRow(row)
+            editor_index = self._editor_rows.index(row) if row in self._editor_rows else -1
+            if self.editor.selectedIndex() != editor_index:
+                self.editor.setSelectedIndex(editor_index)
+            region = self._selected_region()
+            self.name_edit.setText(region.name if region else "")
+            self.name_edit.setEnabled(region is not None)
+            self.muscle_list.setEnabled(region is not None)
+            self.delete_button.setEnabled(region is not None)
+            self._sync_muscles(region)
+        finally:
+            self._syncing = was_syncing
+
+    def _sync_muscles(self, region: Region | None) -> None:
+        owner = {m: r.name for r in self._regions() for m in r.muscles}
+        self.muscle_list.blockSignals(True)
+        for row, muscle in enumerate(MUSCLES):
+            item = self.muscle_list.item(row)
+            held = region is not None and muscle.id in region.muscles
+            elsewhere = owner.get(muscle.id)
+            where = "" if held or elsewhere is None else f"  (in {elsewhere})"
+            item.setText(f"{muscle.id:2d}  {muscle.name}{where}")
+            item.setToolTip(f"{muscle.name}: exercised by {muscle.gesture}")
+            item.setCheckState(Qt.CheckState.Checked if held else Qt.CheckState.Unchecked)
+        self.muscle_list.blockSignals(False)
+
+    # -- selection ------------------------------------------------------------------------------
+    @Slot(int)
+    def _on_list_selected(self, row: int) -> None:
+        if self._syncing or self.project is None:
+            return
+        names = self.project.template.names()
+        self._selected_name = names[row] if 0 <= row < len(names) else None
+        self._sync_selection()
+
+    @Slot(int)
+    def _on_editor_selected(self, index: int) -> None:
+        if self._syncing or self.project is None:
+            return
+        self._selected_name = (self._regions()[self._editor_rows[index]].name
+                               if 0 <= index < len(self._editor_rows) else None)
+        self._sync_selection()
+
+    # -- edits ----------------------------------------------------------------------------------
+    def _push(self, template: Template, text: str, renames: dict[str, str] | None = None) -> None:
+        command = TemplateEditCommand(self.project, template, text, renames)
+        if command.isObsolete():
+            return
+        dropped = command.dropped_models()
+        self.undo_stack.push(command)
+        if dropped:
+            self.status_message.emit(f"{text}: the trained model of {', '.join(dropped)} no longer "
+                                     f"fits; retrain on the Train page")
+
+    def start_drawing(self) -> None:
+        """Draw a new CR (or the polygon of the selected CR that has none)."""
+        region = self._selected_region()
+        if region is not None and len(region.polygon) < MIN_VERTICES:
+            self._draw_target = region.name
+        else:
+            self._draw_target = None
+        self.editor.startDrawing(self._draw_target or free_region_name(self.project.template))
+
+    @Slot(bool)
+    def _on_drawing_changed(self, drawing: bool) -> None:
+        self.draw_button.setEnabled(not drawing)
+        if drawing:
+            self.status_message.emit("Click the vertices of the CR; Enter or a double-click "
+                                     "closes it, Esc cancels")
+
+    @Slot(str, object)
+    def _on_polygon_added(self, name: str, pts: np.ndarray) -> None:
+        edited = copy_template(self.project.template)
+        if self._draw_target is not None and self._draw_target in edited.names():
+            edited.region(self._draw_target).polygon = np.asarray(pts, np.float64)
+            text = f"Draw the polygon of {self._draw_target}"
+        else:
+            name = name if name not in edited.names() else free_region_name(edited)
+            edited.regions.append(Region(name, (), np.asarray(pts, np.float64)))
+            text = f"Draw {name}"
+        self._selected_name = self._draw_target or name
+        self._draw_target = None
+        self._push(edited, text)
+
+    @Slot(int, object, object)
+    def _on_polygon_changed(self, index: int, old: np.ndarray, new: np.ndarray) -> None:
+        edited = copy_template(self.project.template)
+        region = edited.regions[self._editor_rows[index]]
+        region.polygon = np.asarray(new, np.float64)
+        self._selected_name = region.name
+        self._push(edited, f"{describe_polygon_edit(old, new).capitalize()} {region.name}")
+
+    @Slot(int, str, object)
+    def _on_polygon_removed(self, index: int, name: str, _pts: np.ndarray) -> None:
+        self._remove_region(self._editor_rows[index])
+
+    @Slot()
+    def _on_delete_clicked(self) -> None:
+        region = self._selected_region()
+        if region is not None:
+            self._remove_region(self.project.template.names().index(region.name))
+
+    def _remove_region(self, template_index: int) -> None:
+        edited = copy_template(self.project.template)
+        removed = edited.regions.pop(template_index)
+        self._selected_name = None
+        self._push(edited, f"Delete {removed.name}")
+
+    @Slot()
+    def _on_rename(self) -> None:
+        region = self._selected_region()
+        if self._syncing or region is None:
+            return
+        new_name = self.name_edit.text().strip()
+        if new_name == region.name:
+            return
+        if not new_name or new_name in self.project.template.names():
+            self.name_edit.setText(region.name)
+            why = "is empty" if not new_name else "is taken by another CR"
+            self.report_error("Rename CR", RegionError(f"region {region.name}: the new name "
+                                                       f"{new_name!r} {why}"))
+            return
+        edited = copy_template(self.project.template)
+        edited.region(region.name).name = new_name
+        old_name, self._selected_name = region.name, new_name
+        self._push(edited, f"Rename {old_name} to {new_name}", renames={old_name: new_name})
+
+    @Slot(QListWidgetItem)
+    def _on_muscle_toggled(self, item: QListWidgetItem) -> None:
+        region = self._selected_region()
+        if self._syncing or region is None:
+            return
+        muscle = int(item.data(Qt.ItemDataRole.UserRole))
+        checked = item.checkState() == Qt.CheckState.Checked
+        edited = with_muscle(self.project.template, region.name, muscle, checked)
+        verb = "Assign" if checked else "Unassign"
+        self._push(edited, f"{verb} {MUSCLES[muscle].name} {'to' if checked else 'from'} "
+                           f"{region.name}")
+
+    def merge_overlapping(self) -> None:
+        """Merge every group of overlapping polygons into one CR (model.regions.merge_rois)."""
+        template = self.project.template
+        drawn = [copy_region(r) for r in template.regions if len(r.polygon) >= MIN_VERTICES]
+        undrawn = [copy_region(r) for r in template.regions if len(r.polygon) < MIN_VERTICES]
+        merged = merge_rois(drawn)
+        if len(merged) == len(drawn):
+            self.status_message.emit("No overlapping CRs to merge")
+            return
+        kept = {r.name for r in merged}
+        absorbed = [r.name for r in drawn if r.name not in kept]
+        self._push(Template(template.frame_size, merged + undrawn),
+                   f"Merge overlapping CRs ({', '.join(absorbed)} absorbed)")
+
+    # -- template files -------------------------------------------------------------------------
+    def ask_template_to_load(self) -> Path | None:
+        path, _ = QFileDialog.getOpenFileName(self, "Load CR template", "", TEMPLATE_FILTER)
+        return Path(path) if path else None
+
+    def ask_template_save_path(self) -> Path | None:
+        path, _ = QFileDialog.getSaveFileName(self, "Save CR template", "regions.json",
+                                              TEMPLATE_FILTER)
+        return Path(path) if path else None
+
+    @Slot()
+    def _on_load_clicked(self) -> None:
+        path = self.ask_template_to_load()
+        if path is not None:
+            self.load_template(path)
+
+    def load_template(self, path: Path) -> None:
+        """Replace the CRs by those of a regions.json, as one undoable edit."""
+        try:
+            template = Template.load(path)
+            own_size = tuple(self.project.template.frame_size)
+            if tuple(template.frame_size) != own_size:
+                raise RegionError(f"{path}: the template is for {template.frame_size[0]}x"
+                                  f"{template.frame_size[1]} frames, this project's are "
+                                  f"{own_size[0]}x{own_size[1]}")
+        except CoartError as err:
+            self.report_error("Load CR template", err)
+            return
+        self._push(template, f"Load template {Path(path).name}")
+
+    @Slot()
+    def _on_save_clicked(self) -> None:
+        path = self.ask_template_save_path()
+        if path is not None:
+            self.save_template(path)
+
+    def save_template(self, path: Path) -> None:
+        try:
+            try:
+                self.project.template.save(path)
+            except OSError as err:
+                raise RegionError(f"{path}: cannot write the CR template ({err})") from err
+        except CoartError as err:
+            self.report_error("Save CR template", err)
+            return
+        self.status_message.emit(f"Wrote {path}")
