@@ -1,7 +1,7 @@
 """Per-frame analysis (DESIGN §1 steps 1-4) and the states CSV (DESIGN §4).
 
-Per frame: track the LEDs, pose- and Laplacian-normalise only the box holding every CR, gather
-each CR's pixels by its pixel_index, project, normalise and find the nearest training signature
+Per frame: track the LEDs, pose- and Laplacian-normalise and blur only the box holding every CR
+(model.training.Descriptor, the same as in training), gather each CR's pixels by its pixel_index, project, normalise and find the nearest training signature
 per CR; the state vector has at most one non-zero intensity per CR.
 
 Everything that does not depend on the frame is precomputed in the constructor: one gather
@@ -14,8 +14,10 @@ to neutral for a dropped frame flickers, while a held pose is invisible. Its dis
 
 Temporal stabilisation (optional, `Stabiliser`): a CR only changes muscle when the new muscle
 has won for `hold_frames` consecutive frames, or beats the current one by `margin` in cosine
-similarity; intensity can be smoothed exponentially. See `DEFAULT_STABILISER` for the measured
-choice.
+similarity; intensity can be smoothed exponentially. It is off by default (`DEFAULT_STABILISER`):
+on held-out synthetic performances it lowered active-CR accuracy (onsets are delayed by the
+hold) without reducing neutral false positives; a project can turn it on with the setting
+"stabilisation": true.
 """
 from __future__ import annotations
 
@@ -33,8 +35,7 @@ from model.errors import CancelledError, SourceError, TrainingError
 from model.fileio import atomic_write_bytes
 from model.leds import LedParams, LedTracker
 from model.regions import Template
-from model.training import EPS, RegionModel
-from model.warp import PoseNormaliser
+from model.training import EPS, Descriptor, RegionModel
 
 
 @dataclass(frozen=True)
@@ -67,7 +68,7 @@ class Stabiliser:
     smoothing: float = 0.0    # intensity ← s·previous + (1−s)·new, while the muscle stays
 
 
-DEFAULT_STABILISER = Stabiliser()
+DEFAULT_STABILISER = None  # measured: hysteresis lags onsets and lowers accuracy (report)
 
 
 class _RegionClassifier:
@@ -126,25 +127,27 @@ class _RegionClassifier:
 
 class Analyzer:
     def __init__(self, reference_leds, template: Template, models: dict[str, RegionModel],
-                 led_params: LedParams | None = None, laplacian_ksize: int = 3,
+                 led_params: LedParams | None = None, laplacian_ksize: int | None = None,
                  stabilise: Stabiliser | None = DEFAULT_STABILISER):
+        """`laplacian_ksize` defaults to the one the models were trained with; a different
+        one raises TrainingError (the CRs must be retrained)."""
         self.template = template
         self.stabiliser = stabilise
         self.frame_size = template.frame_size
-        self._check_models(template, models)
-        self.normaliser = PoseNormaliser(np.asarray(reference_leds, np.float64), template.frame_size,
-                                         laplacian_ksize, roi=template.union_bbox())
+        ksize, blur = self._check_models(template, models, laplacian_ksize)
+        self.descriptor = Descriptor(reference_leds, template, ksize, blur)
         self.tracker = LedTracker(led_params or LedParams())
         self.region_names = template.names()
         ordered = [models[n] for n in self.region_names]
-        self.gather_index = np.concatenate([m.pixel_index for m in ordered])
+        self.gather_index = self.descriptor.box_index(np.concatenate([m.pixel_index for m in ordered]))
         offsets = np.cumsum([0] + [m.n_pixels for m in ordered])
         self.classifiers = [_RegionClassifier(m, int(o)) for m, o in zip(ordered, offsets)]
         self.last_normalised: np.ndarray | None = None
         self._previous = {n: NEUTRAL_STATE for n in self.region_names}
 
     @staticmethod
-    def _check_models(template: Template, models: dict[str, RegionModel]) -> None:
+    def _check_models(template: Template, models: dict[str, RegionModel],
+                      laplacian_ksize: int | None) -> tuple[int, float]:
         untrained = [n for n in template.names() if n not in models]
         if untrained:
             raise TrainingError(f"untrained CR{'s' if len(untrained) > 1 else ''}: "
@@ -153,11 +156,22 @@ class Analyzer:
             if not np.array_equal(models[r.name].pixel_index, r.pixel_index(template.frame_size)):
                 raise TrainingError(f"region {r.name}: its polygon changed since it was trained; "
                                     f"retrain it")
+        first = models[template.regions[0].name]
+        wanted = (laplacian_ksize if laplacian_ksize is not None else first.laplacian_ksize, first.blur)
+        for r in template.regions:
+            m = models[r.name]
+            if (m.laplacian_ksize, m.blur) != wanted:
+                raise TrainingError(f"region {r.name}: trained with Laplacian {m.laplacian_ksize} "
+                                    f"and blur {m.blur:g}, analysing with Laplacian {wanted[0]} and "
+                                    f"blur {wanted[1]:g}; retrain it")
+        return wanted
 
     @classmethod
     def from_project(cls, project) -> Analyzer:
+        stabilise = Stabiliser() if project.settings.get("stabilisation", False) else DEFAULT_STABILISER
+        ksize = project.settings.get("laplacian_ksize")
         return cls(project.led_reference, project.template, project.models, project.led_params,
-                   int(project.settings.get("laplacian_ksize", 3)))
+                   int(ksize) if ksize is not None else None, stabilise)
 
     def reset(self) -> None:
         """Forget the tracker and the temporal state, e.g. before a new video."""
@@ -174,9 +188,9 @@ class Analyzer:
         if leds.points is None:
             states = {n: RegionState(s.muscle, s.intensity, math.nan) for n, s in self._previous.items()}
         else:
-            normalised = self.normaliser.normalise(img, leds.points)
+            normalised, box = self.descriptor.compute(img, leds.points)
             self.last_normalised = normalised
-            pixels = normalised.ravel()[self.gather_index]
+            pixels = box.ravel()[self.gather_index]
             states = {c.name: c.classify(pixels[c.slice], self.stabiliser) for c in self.classifiers}
             self._previous = states
         return FrameResult(index, state_vector(states.values()), leds.status, states)
