@@ -1,0 +1,307 @@
+"""Recorded takes: a performance's states (and optionally its source frames) kept in the project.
+
+A take is what the Perform page records: per frame the 16-muscle state vector, the muscle each
+CR showed (-1 neutral), the LED status, and optionally the grayscale input frame. It replays
+with any character (the states are actor-independent) and exports as a states CSV/JSON or, via
+model.render.render_take(states=take.states), as mp4 / PNG sequence / GIF.
+
+Storage in a Project (model/project.py): the list of takes is JSON in
+``project.extra["takes"]`` (one record per take: id, name, frames, fps, regions, has_frames,
+created, asset, format_version), the arrays one ``.npz`` asset per take (``takes/<id>.npz``,
+no pickle). Encoding a long take with its frames takes a while, so the GUI encodes in a worker
+(`encode_take`) and then adds the bytes as one undoable step (`add_encoded_take`).
+
+Deleting removes the take's record; its asset stays among the project's assets (the Project has
+no way to drop an asset yet), so undoing a delete is exact.
+
+    rec = TakeRecorder(template.names(), fps=30.0)
+    rec.append(state, region_muscles, "tracked", frame)      # per analysed frame
+    take = rec.take("take 1")
+    info = add_take(project, take)
+    again = load_take(project, info.id)
+"""
+from __future__ import annotations
+
+import math
+import time
+import uuid
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from model.analysis import FrameResult, RegionState, write_states_csv
+from model.catalogue import MUSCLES, N_MUSCLES
+from model.errors import CoartError, ProjectLoadError
+from model.fileio import atomic_write_json, load_npz, npz_bytes
+
+EXTRA_KEY = "takes"
+ASSET_PREFIX = "takes/"
+TAKE_FORMAT_VERSION = 1
+# LedResult.status values, stored as small integers per frame.
+LED_STATUSES = ("tracked", "redetected", "seeded", "lost")
+
+
+class TakeError(CoartError):
+    """A take that cannot be recorded, stored, found or read."""
+
+
+@dataclass
+class Take:
+    """One recorded performance. `region_muscles[i, r]` is the muscle CR `regions[r]` showed in
+    frame i (-1 = neutral); `frames` is (n, h, w) uint8 or None."""
+    name: str
+    states: np.ndarray             # float32 (n, 16)
+    regions: tuple[str, ...]
+    region_muscles: np.ndarray     # int16 (n, len(regions))
+    led_status: np.ndarray         # uint8 (n,), index into LED_STATUSES
+    fps: float
+    frames: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        self.states = np.asarray(self.states, np.float32)
+        self.region_muscles = np.asarray(self.region_muscles, np.int16)
+        self.led_status = np.asarray(self.led_status, np.uint8)
+        self.regions = tuple(str(r) for r in self.regions)
+        n = len(self.states)
+        where = f"take {self.name!r}"
+        if self.states.ndim != 2 or self.states.shape[1] != N_MUSCLES:
+            raise TakeError(f"{where}: states must be (n, {N_MUSCLES}), got {self.states.shape}")
+        if not np.isfinite(self.states).all() or self.states.min(initial=0) < 0 \
+                or self.states.max(initial=0) > 1:
+            raise TakeError(f"{where}: states must be finite intensities in [0, 1]")
+        if self.region_muscles.shape != (n, len(self.regions)):
+            raise TakeError(f"{where}: region_muscles must be ({n}, {len(self.regions)}), "
+                            f"got {self.region_muscles.shape}")
+        if self.led_status.shape != (n,) or (n and self.led_status.max() >= len(LED_STATUSES)):
+            raise TakeError(f"{where}: led_status must be {n} codes < {len(LED_STATUSES)}")
+        if self.frames is not None:
+            self.frames = np.asarray(self.frames)
+            if self.frames.dtype != np.uint8 or self.frames.ndim != 3 or len(self.frames) != n:
+                raise TakeError(f"{where}: frames must be ({n}, h, w) uint8, got "
+                                f"{self.frames.shape} {self.frames.dtype}")
+        if not (math.isfinite(self.fps) and self.fps > 0):
+            raise TakeError(f"{where}: fps must be positive, got {self.fps!r}")
+
+    def __len__(self) -> int:
+        return len(self.states)
+
+    def region_states(self, i: int) -> dict[str, RegionState]:
+        """Per CR of frame i: its muscle and intensity (distance unknown: NaN)."""
+        out = {}
+        for name, m in zip(self.regions, self.region_muscles[i].tolist()):
+            out[name] = RegionState(m, float(self.states[i, m]) if m >= 0 else 0.0, math.nan)
+        return out
+
+    def frame_results(self) -> list[FrameResult]:
+        """The take as analysis results (for model.analysis.write_states_csv)."""
+        return [FrameResult(i, self.states[i], LED_STATUSES[int(s)], self.region_states(i))
+                for i, s in enumerate(self.led_status.tolist())]
+
+
+@dataclass(frozen=True)
+class TakeInfo:
+    """The JSON record of a stored take (project.extra["takes"])."""
+    id: str
+    name: str
+    frames: int
+    fps: float
+    regions: tuple[str, ...]
+    has_frames: bool
+    created: float                 # seconds since the epoch
+
+    @property
+    def asset(self) -> str:
+        return f"{ASSET_PREFIX}{self.id}.npz"
+
+    @property
+    def duration(self) -> float:
+        return self.frames / self.fps
+
+    def to_dict(self) -> dict:
+        return {"format_version": TAKE_FORMAT_VERSION, "id": self.id, "name": self.name,
+                "frames": self.frames, "fps": self.fps, "regions": list(self.regions),
+                "has_frames": self.has_frames, "created": self.created, "asset": self.asset}
+
+    @classmethod
+    def from_dict(cls, d: dict, where: str) -> "TakeInfo":
+        try:
+            version = d.get("format_version", 1)
+            if not isinstance(version, int) or version > TAKE_FORMAT_VERSION:
+                raise ValueError(f"format_version {version!r} is not supported "
+                                 f"(this program reads up to {TAKE_FORMAT_VERSION})")
+            info = cls(str(d["id"]), str(d["name"]), int(d["frames"]), float(d["fps"]),
+                       tuple(str(r) for r in d["regions"]), bool(d["has_frames"]),
+                       float(d.get("created", 0.0)))
+        except (KeyError, TypeError, ValueError, AttributeError) as err:
+            raise ProjectLoadError(f"{where}: malformed take record ({err})") from None
+        if not info.id.isalnum():
+            raise ProjectLoadError(f"{where}: take id {info.id!r} must be letters and digits")
+        return info
+
+
+class TakeRecorder:
+    """Collects one take frame by frame (the Perform page's analysis thread appends)."""
+
+    def __init__(self, regions, fps: float, keep_frames: bool = True):
+        self.regions = tuple(regions)
+        self.fps = float(fps)
+        self.keep_frames = keep_frames
+        self._states: list[np.ndarray] = []
+        self._muscles: list[list[int]] = []
+        self._status: list[int] = []
+        self._frames: list[np.ndarray] = []
+
+    def __len__(self) -> int:
+        return len(self._states)
+
+    def append(self, state: np.ndarray, region_muscles, led_status: str,
+               frame: np.ndarray | None = None) -> None:
+        """One frame: its state vector, the muscle per CR (in `regions` order, -1 neutral), the
+        LED status and (when keeping frames) the input frame."""
+        self._states.append(np.asarray(state, np.float32))
+        self._muscles.append([int(m) for m in region_muscles])
+        self._status.append(LED_STATUSES.index(led_status))
+        if self.keep_frames:
+            if frame is None:
+                raise TakeError("this recorder keeps frames: append needs the input frame")
+            self._frames.append(frame)
+
+    def take(self, name: str) -> Take:
+        if not self._states:
+            raise TakeError(f"take {name!r}: nothing was recorded")
+        n = len(self._states)
+        frames = np.stack(self._frames) if self.keep_frames else None
+        return Take(name, np.stack(self._states),
+                    self.regions, np.asarray(self._muscles, np.int16).reshape(n, len(self.regions)),
+                    np.asarray(self._status, np.uint8), self.fps, frames)
+
+
+# ---- storage in a project ------------------------------------------------------------------
+
+def _records(project) -> list:
+    records = project.extra.get(EXTRA_KEY, [])
+    if not isinstance(records, list):
+        raise ProjectLoadError(f"{project.path or 'project'}: extra.{EXTRA_KEY} must be a list")
+    return records
+
+
+def list_takes(project) -> list[TakeInfo]:
+    """The project's takes, oldest first."""
+    where = f"{project.path or 'project'}: extra.{EXTRA_KEY}"
+    return [TakeInfo.from_dict(d, f"{where}[{i}]") for i, d in enumerate(_records(project))]
+
+
+def take_info(project, take_id: str) -> TakeInfo:
+    for info in list_takes(project):
+        if info.id == take_id:
+            return info
+    raise TakeError(f"{project.path or 'project'}: no take with id {take_id!r}")
+
+
+def new_take_id() -> str:
+    return uuid.uuid4().hex[:12]
+
+
+def encode_take(take: Take) -> bytes:
+    """The .npz bytes of a take (slow for long takes with frames: run it off the GUI thread)."""
+    arrays = {"states": take.states, "region_muscles": take.region_muscles,
+              "led_status": take.led_status}
+    if take.frames is not None:
+        arrays["frames"] = take.frames
+    return npz_bytes(arrays)
+
+
+def info_for(take: Take, take_id: str | None = None) -> TakeInfo:
+    return TakeInfo(take_id or new_take_id(), take.name, len(take), take.fps, take.regions,
+                    take.frames is not None, time.time())
+
+
+def add_encoded_take(project, info: TakeInfo, data: bytes, index: int | None = None) -> None:
+    """Store an encoded take (and its record, at `index` or last). Marks the project dirty."""
+    if any(other.id == info.id for other in list_takes(project)):
+        raise TakeError(f"{project.path or 'project'}: a take with id {info.id!r} already exists")
+    project.put_asset(info.asset, data)
+    records = list(_records(project))
+    records.insert(len(records) if index is None else index, info.to_dict())
+    project.extra[EXTRA_KEY] = records
+    project.mark_dirty()
+
+
+def add_take(project, take: Take) -> TakeInfo:
+    info = info_for(take)
+    add_encoded_take(project, info, encode_take(take))
+    return info
+
+
+def delete_take(project, take_id: str) -> int:
+    """Remove a take's record; returns its former position (for undo via restore_take)."""
+    records = list(_records(project))
+    for i, d in enumerate(records):
+        if isinstance(d, dict) and d.get("id") == take_id:
+            del records[i]
+            project.extra[EXTRA_KEY] = records
+            project.mark_dirty()
+            return i
+    raise TakeError(f"{project.path or 'project'}: no take with id {take_id!r} to delete")
+
+
+def restore_take(project, info: TakeInfo, index: int) -> None:
+    """Put a deleted take's record back at `index` (its asset never left the project)."""
+    project.read_asset(info.asset)  # ProjectLoadError if the arrays are really gone
+    records = list(_records(project))
+    records.insert(min(index, len(records)), info.to_dict())
+    project.extra[EXTRA_KEY] = records
+    project.mark_dirty()
+
+
+def load_take(project, take_id: str) -> Take:
+    info = take_info(project, take_id)
+    where = f"{project.path or 'project'}: take {info.name!r} ({info.asset})"
+    try:
+        arrays = load_npz(project.read_asset(info.asset))
+    except (ValueError, OSError, EOFError) as err:
+        raise TakeError(f"{where}: damaged ({err})") from None
+    missing = {"states", "region_muscles", "led_status"} - set(arrays)
+    if missing:
+        raise TakeError(f"{where}: damaged (no {', '.join(sorted(missing))})")
+    if info.has_frames and "frames" not in arrays:
+        raise TakeError(f"{where}: damaged (its frames are missing)")
+    try:
+        take = Take(info.name, arrays["states"], info.regions, arrays["region_muscles"],
+                    arrays["led_status"], info.fps, arrays.get("frames"))
+    except TakeError as err:
+        raise TakeError(f"{where}: {err}") from None
+    if len(take) != info.frames:
+        raise TakeError(f"{where}: holds {len(take)} frames, its record says {info.frames}")
+    return take
+
+
+# ---- export ----------------------------------------------------------------------------------
+
+def write_take_csv(take: Take, path: str | Path, template) -> None:
+    """The states CSV of DESIGN §4 (frame, m0..m15, per-CR state and distance, led_status)."""
+    try:
+        write_states_csv(path, take.frame_results(), template)
+    except OSError as err:
+        raise TakeError(f"{path}: cannot write ({err.strerror or err})") from None
+
+
+def take_json(take: Take) -> dict:
+    """A take as JSON: per frame the 16 intensities, the per-CR state names and LED status."""
+    names = [m.name for m in MUSCLES]
+    frames = []
+    for i, (state, status) in enumerate(zip(take.states.tolist(), take.led_status.tolist())):
+        regions = {r: (names[m] if m >= 0 else "neutral")
+                   for r, m in zip(take.regions, take.region_muscles[i].tolist())}
+        frames.append({"frame": i, "state": [round(v, 4) for v in state], "regions": regions,
+                       "led_status": LED_STATUSES[status]})
+    return {"kind": "coart-take", "format_version": TAKE_FORMAT_VERSION, "name": take.name,
+            "fps": take.fps, "muscles": names, "regions": list(take.regions), "frames": frames}
+
+
+def write_take_json(take: Take, path: str | Path) -> None:
+    try:
+        atomic_write_json(path, take_json(take))
+    except OSError as err:
+        raise TakeError(f"{path}: cannot write ({err.strerror or err})") from None
