@@ -1,0 +1,725 @@
+"""Labels page: mark where each take of each gesture rises (P), holds (A) and falls (N).
+
+The pyqtgraph timeline (widgets.timeline) shows the calibration video's motion energy — the mean
+|Laplacian of the pose-normalised frame − that of the neutral frame| inside the face or one CR,
+computed once in a background worker and cached — and one row of P/A/N bands per gesture.
+Drag a band's edge or body; ←/→ step the playhead; P/A/N start that phase of the chosen gesture
+at the playhead; [ and ] set the selected segment's start / end; Delete removes it. The frame
+under the playhead is shown beside the per-CR override of the selected take (for asymmetric
+gestures) and the list of problems (click one to jump to it). "Propose" segments the video from
+the motion energy (see propose_segments); the proposal is a draft until "Accept" makes it the
+labels in one undoable step.
+
+Every edit of the project is one LabelsEditCommand (app/pages/labels_commands.py).
+"""
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass
+from typing import Callable
+
+import cv2
+import numpy as np
+from PySide6.QtCore import Qt, QTimer, Slot
+from PySide6.QtWidgets import (QCheckBox, QComboBox, QGroupBox, QHBoxLayout, QLabel,
+                               QListWidget, QListWidgetItem, QProgressBar, QPushButton,
+                               QVBoxLayout, QWidget)
+
+from app.pages.base import Page
+from app.pages.labels_commands import LabelsEditCommand
+from app.pages.regions_commands import copy_labels
+from app.workers import Worker
+from model.catalogue import GESTURES
+from model.errors import CancelledError, CoartError
+from model.labels import Labels, Segment
+from model.leds import LedParams, LedTracker, detect_leds
+from model.regions import Template
+from model.warp import PoseNormaliser
+from widgets.image_view import ImageView
+from widgets.timeline import Timeline
+
+FACE = "whole face"            # energy scope: the union of every CR
+DEFAULT_PHASE_FRAMES = 10      # length of a phase started with P/A/N when nothing bounds it
+# The Laplacian amplifies pixel noise: unblurred, a gesture raises the mean |change| by only
+# ~20 % over the noise floor of the synthetic session; blurring the change (sigma 3 px) before
+# the absolute value averages the noise out and leaves a 4x rise.
+ENERGY_BLUR_SIGMA = 3.0
+PROGRESS_EVERY = 10            # frames between progress reports of the energy worker
+
+# propose_segments: a frame is active when the normalised, smoothed activity exceeds
+# ACTIVE_LEVEL; active runs closer than MERGE_GAP frames are one event, shorter than
+# MIN_EVENT_FRAMES are noise; the apex is the span where activity stays >= APEX_LEVEL x peak.
+ACTIVE_LEVEL = 0.2
+APEX_LEVEL = 0.8
+MERGE_GAP = 2
+MIN_EVENT_FRAMES = 5
+SMOOTH_FRAMES = 3
+NORMALISE_PERCENTILES = (5.0, 99.0)
+
+
+# ---- motion energy (no Qt; runs in a worker) -----------------------------------------------------
+
+def drawn_regions(template: Template) -> list:
+    return [r for r in template.regions if len(r.polygon) >= 3 and r.mask(template.frame_size).any()]
+
+
+def motion_energy(source, template: Template, led_reference: np.ndarray, led_params: LedParams,
+                  neutral_frame: int, laplacian_ksize: int = 3, *,
+                  progress: Callable[[float, str], None] | None = None,
+                  cancel: Callable[[], bool] | None = None) -> dict[str, np.ndarray]:
+    """Per frame, the mean |G * (L(frame) − L(neutral))| (L = Laplacian of the pose-normalised
+    frame, G a Gaussian blur of ENERGY_BLUR_SIGMA) inside the union of the CRs (key FACE) and inside each CR (key = its name). A frame whose
+    LEDs are lost gets NaN."""
+    regions = drawn_regions(template)
+    w, h = template.frame_size
+    roi = Template(template.frame_size, regions).union_bbox() if regions else (0, 0, w, h)
+    x0, y0, x1, y1 = roi
+    masks = np.stack([r.mask(template.frame_size)[y0:y1, x0:x1] for r in regions]) if regions \
+        else np.ones((0, y1 - y0, x1 - x0), bool)
+    face = masks.any(axis=0) if regions else np.ones((y1 - y0, x1 - x0), bool)
+    weights = np.concatenate([face[None], masks]).reshape(len(regions) + 1, -1).astype(np.float32)
+    weights /= weights.sum(axis=1, keepdims=True)
+    normaliser = PoseNormaliser(led_reference, template.frame_size, laplacian_ksize, roi=roi)
+    neutral_img = source.read(neutral_frame)
+    neutral_leds = detect_leds(neutral_img, led_params)
+    neutral = normaliser.normalise(neutral_img, neutral_leds if neutral_leds is not None
+                                   else led_reference)[y0:y1, x0:x1]
+    n_frames = len(source)
+    energy = np.full((len(weights), n_frames), np.nan, np.float32)
+    tracker = LedTracker(led_params)
+    for i, img in enumerate(source):
+        if i >= n_frames:
+            break
+        if cancel is not None and cancel():
+            raise CancelledError("motion energy cancelled")
+        found = tracker.update(img)
+        if found.points is not None:
+            change = normaliser.normalise(img, found.points)[y0:y1, x0:x1] - neutral
+            change = cv2.GaussianBlur(change, (0, 0), ENERGY_BLUR_SIGMA)
+            energy[:, i] = weights @ np.abs(change).ravel()
+        if progress is not None and i % PROGRESS_EVERY == 0:
+            progress(i / n_frames, f"frame {i} of {n_frames}")
+    return {FACE: energy[0], **{r.name: energy[k + 1] for k, r in enumerate(regions)}}
+
+
+# ---- proposing segments (no Qt) ---------------------------------------------------------------------
+
+def normalised_curve(curve: np.ndarray) -> np.ndarray:
+    """NaNs filled from their neighbours, then (x − p5) / (p99 − p5) clipped to [0, 1]."""
+    values = np.asarray(curve, np.float64)
+    known = np.flatnonzero(np.isfinite(values))
+    if known.size == 0:
+        return np.zeros(len(values))
+    values = np.interp(np.arange(len(values)), known, values[known])
+    lo, hi = np.percentile(values, NORMALISE_PERCENTILES)
+    return np.clip((values - lo) / (hi - lo), 0.0, 1.0) if hi > lo else np.zeros(len(values))
+
+
+def activity(energies: dict[str, np.ndarray], scope: str) -> np.ndarray:
+    """How active the face is per frame, in [0, 1]. For the whole face: the most active CR, each
+    CR normalised to its own range (so a blink counts as much as a smile); for one CR, its own
+    curve."""
+    if scope != FACE:
+        return normalised_curve(energies[scope])
+    curves = [normalised_curve(c) for name, c in energies.items() if name != FACE]
+    return np.max(curves, axis=0) if curves else normalised_curve(energies[FACE])
+
+
+def active_runs(level: np.ndarray) -> list[tuple[int, int]]:
+    """Inclusive (start, end) runs where the smoothed level exceeds ACTIVE_LEVEL, gaps of up to
+    MERGE_GAP frames bridged, runs shorter than MIN_EVENT_FRAMES dropped."""
+    smooth = np.convolve(level, np.ones(SMOOTH_FRAMES) / SMOOTH_FRAMES, mode="same")
+    active = np.concatenate([[False], smooth > ACTIVE_LEVEL, [False]])
+    edges = np.flatnonzero(np.diff(active.astype(np.int8)))
+    runs = [[int(a), int(b) - 1] for a, b in zip(edges[::2], edges[1::2])]
+    merged: list[list[int]] = []
+    for run in runs:
+        if merged and run[0] - merged[-1][1] - 1 <= MERGE_GAP:
+            merged[-1][1] = run[1]
+        else:
+            merged.append(run)
+    return [(a, b) for a, b in merged if b - a + 1 >= MIN_EVENT_FRAMES]
+
+
+def phases_of_run(level: np.ndarray, start: int, end: int) -> list[tuple[str, int, int]]:
+    """positive = the rise up to the plateau, apex = the plateau (>= APEX_LEVEL x peak), negative
+    = the fall after it; each at least one frame."""
+    window = level[start:end + 1]
+    plateau = np.flatnonzero(window >= APEX_LEVEL * window.max())
+    apex_start = int(np.clip(start + plateau[0], start + 1, end - 1))
+    apex_end = int(np.clip(start + plateau[-1], apex_start, end - 1))
+    return [("positive", start, apex_start - 1), ("apex", apex_start, apex_end),
+            ("negative", apex_end + 1, end)]
+
+
+def propose_segments(energies: dict[str, np.ndarray], scope: str = FACE) -> list[Segment]:
+    """P/A/N segments from the motion energy: every active run is one take; takes are given to
+    the gestures in calibration order (model.catalogue.GESTURES), reps = round(takes / 9) each
+    (the guided session records every gesture the same number of times)."""
+    level = activity(energies, scope)
+    runs = active_runs(level)
+    reps = max(1, round(len(runs) / len(GESTURES)))
+    segments = []
+    for k, (start, end) in enumerate(runs):
+        gesture = GESTURES[min(k // reps, len(GESTURES) - 1)]
+        segments.extend(Segment(gesture, phase, a, b) for phase, a, b in
+                        phases_of_run(level, start, end))
+    return segments
+
+
+# ---- problems (no Qt) -----------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class Problem:
+    message: str
+    frame: int
+    segment: int | None    # index into labels.segments, when the problem names one
+
+
+SEGMENT_IN_MESSAGE = re.compile(r"segment (\d+)")
+
+
+def find_problems(labels: Labels, n_frames: int, template: Template) -> list[Problem]:
+    """model.labels validation (overlaps, order, segments past the end, unknown names) plus what
+    the page can see: gestures without a take and gaps between the phases of a take."""
+    messages = labels.validate(n_frames, template) + gap_problems(labels)
+    labelled = {s.gesture for s in labels.segments if s.phase == "positive"}
+    problems = [_problem(m, labels) for m in messages]
+    first = labels.segments[0].start if labels.segments else 0
+    problems += [Problem(f"gesture {g} has no take (no positive segment)", first, None)
+                 for g in GESTURES if g not in labelled]
+    return problems
+
+
+def gap_problems(labels: Labels) -> list[str]:
+    index = {id(s): i for i, s in enumerate(labels.segments)}
+    problems = []
+    for take in labels.takes(labels.segments):
+        for a, b in zip(take, take[1:]):
+            gap = b.start - a.end - 1
+            if gap > 0:
+                problems.append(f"{b.describe(index[id(b)])}: a gap of {gap} frame"
+                                f"{'s' if gap > 1 else ''} after {a.describe(index[id(a)])}")
+    return problems
+
+
+def _problem(message: str, labels: Labels) -> Problem:
+    match = SEGMENT_IN_MESSAGE.search(message)
+    if match and int(match.group(1)) < len(labels.segments):
+        index = int(match.group(1))
+        return Problem(message, max(0, labels.segments[index].start), index)
+    return Problem(message, max(0, labels.neutral_frame), None)
+
+
+# ---- label edits (no Qt) ----------------------------------------------------------------------------
+
+def start_phase(segments: list[Segment], gesture: str, phase: str, frame: int,
+                n_frames: int) -> int:
+    """Start `phase` of `gesture` at `frame`, in place; returns the new segment's index.
+
+    A segment of the gesture starting at `frame` changes phase; one running over `frame` is
+    split there (its end goes to the new phase); otherwise the new phase runs until the next
+    segment of the gesture, at most DEFAULT_PHASE_FRAMES."""
+    own = [(i, s) for i, s in enumerate(segments) if s.gesture == gesture]
+    for i, s in own:
+        if s.start == frame:
+            s.phase = phase
+            return i
+    for i, s in own:
+        if s.start < frame <= s.end:
+            segments.append(Segment(gesture, phase, frame, s.end, s.regions))
+            s.end = frame - 1
+            return len(segments) - 1
+    following = [s.start for _, s in own if s.start > frame]
+    end = min([frame + DEFAULT_PHASE_FRAMES - 1, n_frames - 1] + [f - 1 for f in following])
+    segments.append(Segment(gesture, phase, frame, end))
+    return len(segments) - 1
+
+
+def take_of(labels: Labels, index: int) -> list[int]:
+    """Indices of the segments in the take of segment `index`."""
+    segment = labels.segments[index]
+    for take in labels.takes([s for s in labels.segments if s.gesture == segment.gesture]):
+        if any(s is segment for s in take):
+            return [i for i, s in enumerate(labels.segments) if any(s is t for t in take)]
+    return [index]
+
+
+# ---- the page -----------------------------------------------------------------------------------------
+
+class LabelsPage(Page):
+    title = "Labels"
+
+    def __init__(self, parent: QWidget | None = None):
+        super().__init__(parent)
+        self._source = None
+        self._n_frames = 1
+        self._energy_cache: dict[tuple, dict[str, np.ndarray]] = {}
+        self._failed_keys: set[tuple] = set()
+        self._worker: Worker | None = None
+        self._worker_key: tuple | None = None
+        self._proposal: list[Segment] | None = None
+        self._selected = -1
+        self._problems: list[Problem] = []
+        self._syncing = False
+        self._thumbnail_timer = QTimer(self)
+        self._thumbnail_timer.setSingleShot(True)
+        self._thumbnail_timer.timeout.connect(self._show_thumbnail)
+        self._build()
+
+    # -- construction ---------------------------------------------------------------------------
+    def _build(self) -> None:
+        self.gesture_combo = QComboBox()
+        self.gesture_combo.addItems(GESTURES)
+        self.gesture_combo.setToolTip("The gesture that P, A and N start a phase of")
+        self.scope_combo = QComboBox()
+        self.scope_combo.setToolTip("Motion energy of the whole face or of one CR")
+        self.propose_button = QPushButton("Propose segments")
+        self.accept_button = QPushButton("Accept proposal")
+        self.discard_button = QPushButton("Discard")
+        self.neutral_button = QPushButton("Neutral = playhead")
+        self.energy_bar = QProgressBar()
+        self.energy_bar.setRange(0, 1000)
+        self.energy_bar.setFormat("motion energy %p%")
+        self.energy_bar.setFixedWidth(180)
+        self.energy_cancel = QPushButton("Cancel")
+        self.frame_label = QLabel()
+
+        bar = QHBoxLayout()
+        bar.addWidget(QLabel("Gesture"))
+        bar.addWidget(self.gesture_combo)
+        bar.addWidget(QLabel("Energy"))
+        bar.addWidget(self.scope_combo)
+        for button in (self.propose_button, self.accept_button, self.discard_button,
+                       self.neutral_button):
+            bar.addWidget(button)
+        bar.addWidget(self.energy_bar)
+        bar.addWidget(self.energy_cancel)
+        bar.addStretch(1)
+        bar.addWidget(self.frame_label)
+
+        self.timeline = Timeline()
+        self.timeline.setMinimumHeight(300)
+
+        layout = QVBoxLayout(self)
+        layout.addLayout(bar)
+        layout.addWidget(self.timeline, 3)
+        layout.addLayout(self._build_bottom(), 2)
+
+        self.timeline.segmentEdited.connect(self._on_segment_edited)
+        self.timeline.segmentSelected.connect(self._on_segment_selected)
+        self.timeline.segmentDeleteRequested.connect(self._on_delete_requested)
+        self.timeline.playheadMoved.connect(self._on_playhead_moved)
+        self.timeline.phaseStartRequested.connect(self._on_phase_start)
+        self.timeline.problemClicked.connect(lambda i: self.jump_to_problem(i))
+        self.scope_combo.currentIndexChanged.connect(self._show_energy)
+        self.propose_button.clicked.connect(self.propose)
+        self.accept_button.clicked.connect(self.accept_proposal)
+        self.discard_button.clicked.connect(self.discard_proposal)
+        self.neutral_button.clicked.connect(self._on_set_neutral)
+        self.energy_cancel.clicked.connect(self._cancel_energy)
+
+    def _build_bottom(self) -> QHBoxLayout:
+        self.thumbnail = ImageView()
+        self.thumbnail.setFixedSize(280, 210)
+        self.thumbnail.setInteractive(False)
+
+        segment_box = QGroupBox("Selected take")
+        self.segment_label = QLabel("no segment selected")
+        self.segment_label.setWordWrap(True)
+        self.all_regions_check = QCheckBox("Holds for every CR of the gesture")
+        self.region_list = QListWidget()
+        self.region_list.setObjectName("overrideList")
+        self.region_list.setToolTip("For an asymmetric gesture: the CRs this take holds for")
+        self.delete_button = QPushButton("Delete segment")
+        seg_layout = QVBoxLayout(segment_box)
+        seg_layout.addWidget(self.segment_label)
+        seg_layout.addWidget(self.all_regions_check)
+        seg_layout.addWidget(self.region_list, 1)
+        seg_layout.addWidget(self.delete_button)
+
+        problems_box = QGroupBox("Problems")
+        self.problem_list = QListWidget()
+        self.problem_list.setObjectName("problemList")
+        self.problem_list.setWordWrap(True)
+        QVBoxLayout(problems_box).addWidget(self.problem_list)
+
+        bottom = QHBoxLayout()
+        bottom.addWidget(self.thumbnail)
+        bottom.addWidget(segment_box, 1)
+        bottom.addWidget(problems_box, 2)
+
+        self.all_regions_check.toggled.connect(self._on_all_regions_toggled)
+        self.region_list.itemChanged.connect(self._on_override_toggled)
+        self.delete_button.clicked.connect(lambda: self._on_delete_requested(self._selected))
+        self.problem_list.itemClicked.connect(
+            lambda item: self.jump_to_problem(self.problem_list.row(item)))
+        return bottom
+
+    # -- Page interface -------------------------------------------------------------------------
+    def set_project(self, project, undo_stack) -> None:
+        self._cancel_energy()
+        if self._source is not None:
+            self._source.close()
+        self._source, self._proposal, self._selected = None, None, -1
+        self._source_error = ""
+        if project is not None:
+            try:
+                self._source = project.training_source()
+                self._n_frames = len(self._source)
+            except CoartError as err:
+                self._source_error = str(err)
+        self.timeline.setFrameCount(max(1, self._frames_from_labels(project)))
+        self.timeline.setPlayhead(0)
+        super().set_project(project, undo_stack)
+        self._show_thumbnail()
+
+    def _frames_from_labels(self, project) -> int:
+        if self._source is not None:
+            return self._n_frames
+        labels = getattr(project, "labels", None)
+        self._n_frames = 1 + max([s.end for s in labels.segments] if labels else [0])
+        return self._n_frames
+
+    def refresh(self) -> None:
+        if self.project is None:
+            return
+        self._syncing = True
+        try:
+            self._sync_scopes()
+            segments = self._segments()
+            self.timeline.setSegments(segments)
+            self._selected = self._selected if self._selected < len(segments) else -1
+            self.timeline.setSelectedIndex(self._selected)
+            self._sync_problems()
+            self._sync_selection()
+            self._sync_buttons()
+        finally:
+            self._syncing = False
+        self._show_energy()
+        self._start_energy_if_needed()
+
+    def needs(self) -> str | None:
+        if self.project is None:
+            return None
+        if self.project.labels is None:
+            return "no labels"
+        n = len(self._problems)
+        return f"{n} problem{'s' if n > 1 else ''}" if n else None
+
+    def on_activated(self) -> None:
+        self._start_energy_if_needed()
+        self.timeline.setFocus()
+
+    # -- what is shown --------------------------------------------------------------------------
+    def _labels(self) -> Labels | None:
+        """The labels being shown: the draft proposal or the project's."""
+        if self._proposal is not None:
+            neutral = self.project.labels.neutral_frame if self.project.labels else 0
+            return Labels(neutral, self._proposal)
+        return self.project.labels
+
+    def _segments(self) -> list[Segment]:
+        labels = self._labels()
+        return labels.segments if labels is not None else []
+
+    def _sync_scopes(self) -> None:
+        names = [FACE] + [r.name for r in drawn_regions(self.project.template)]
+        if [self.scope_combo.itemText(i) for i in range(self.scope_combo.count())] == names:
+            return
+        current = self.scope_combo.currentText()
+        self.scope_combo.blockSignals(True)
+        self.scope_combo.clear()
+        self.scope_combo.addItems(names)
+        self.scope_combo.setCurrentText(current if current in names else FACE)
+        self.scope_combo.blockSignals(False)
+
+    def _sync_problems(self) -> None:
+        labels = self._labels()
+        self._problems = ([] if labels is None else
+                          find_problems(labels, self._n_frames, self.project.template))
+        self.problem_list.clear()
+        if labels is None:
+            self.problem_list.addItem("No labels yet: press P at the start of a take, or "
+                                      "Propose segments")
+        elif not self._problems:
+            self.problem_list.addItem("No problems")
+        for problem in self._problems:
+            self.problem_list.addItem(f"frame {problem.frame}: {problem.message}")
+        self.timeline.setProblems([(p.frame, p.message) for p in self._problems])
+
+    def _sync_selection(self) -> None:
+        labels = self._labels()
+        segment = labels.segments[self._selected] if labels and self._selected >= 0 else None
+        self.delete_button.setEnabled(segment is not None)
+        self.all_regions_check.setEnabled(segment is not None)
+        self.region_list.setEnabled(segment is not None and segment.regions is not None)
+        self.region_list.blockSignals(True)
+        self.region_list.clear()
+        if segment is None:
+            self.segment_label.setText("no segment selected")
+        else:
+            self.gesture_combo.setCurrentText(segment.gesture)
+            n = segment.end - segment.start + 1
+            self.segment_label.setText(f"#{self._selected} {segment.gesture} {segment.phase} "
+                                       f"{segment.start}–{segment.end} ({n} frames)")
+            scope = labels.scope(segment, self.project.template)
+            for name in self.project.template.names():
+                item = QListWidgetItem(name)
+                item.setFlags(Qt.ItemFlag.ItemIsEnabled | Qt.ItemFlag.ItemIsUserCheckable)
+                item.setCheckState(Qt.CheckState.Checked if name in scope
+                                   else Qt.CheckState.Unchecked)
+                self.region_list.addItem(item)
+        self.region_list.blockSignals(False)
+        self.all_regions_check.blockSignals(True)
+        self.all_regions_check.setChecked(segment is not None and segment.regions is None)
+        self.all_regions_check.blockSignals(False)
+
+    def _sync_buttons(self) -> None:
+        drafting = self._proposal is not None
+        self.accept_button.setVisible(drafting)
+        self.discard_button.setVisible(drafting)
+        self.propose_button.setEnabled(self._current_energy() is not None)
+        self._update_frame_label()
+
+    def _update_frame_label(self) -> None:
+        labels = self.project.labels if self.project is not None else None
+        neutral = labels.neutral_frame if labels is not None else 0
+        draft = "  — PROPOSAL (draft)" if self._proposal is not None else ""
+        note = f"  — {self._source_error}" if self._source_error else ""
+        self.frame_label.setText(f"frame {self.timeline.playhead()} of {self._n_frames}  "
+                                 f"(neutral {neutral}){draft}{note}")
+
+    # -- thumbnail ------------------------------------------------------------------------------
+    @Slot(int)
+    def _on_playhead_moved(self, _frame: int) -> None:
+        self._update_frame_label()
+        # Coalesce: a fast scrub asks for many frames; only the last one is decoded.
+        self._thumbnail_timer.start(0)
+
+    @Slot()
+    def _show_thumbnail(self) -> None:
+        if self._source is None:
+            return
+        try:
+            self.thumbnail.setImage(self._source.read(self.timeline.playhead()))
+        except CoartError as err:
+            self.status_message.emit(str(err))
+
+    # -- motion energy --------------------------------------------------------------------------
+    def _energy_key(self) -> tuple | None:
+        project = self.project
+        if project is None or self._source is None or project.led_reference is None:
+            return None
+        labels = project.labels
+        regions = tuple((r.name, r.polygon.tobytes()) for r in project.template.regions)
+        return (str(project.video_path()), labels.neutral_frame if labels else 0,
+                project.led_reference.tobytes(), int(project.settings.get("laplacian_ksize", 3)),
+                regions)
+
+    def _current_energy(self) -> dict[str, np.ndarray] | None:
+        return self._energy_cache.get(self._energy_key())
+
+    def _start_energy_if_needed(self) -> None:
+        key = self._energy_key()
+        if (key is None or key in self._energy_cache or key in self._failed_keys
+                or self._worker is not None or not self.isVisible()):
+            self._show_energy_bar()
+            return
+        project = self.project
+        self._worker_key = key
+        self._worker = Worker(_energy_of_project, project.video_path(), project.template,
+                              project.led_reference, project.led_params, key[1], key[3])
+        self._worker.signals.progress.connect(
+            lambda fraction, _text: self.energy_bar.setValue(int(fraction * 1000)))
+        self._worker.signals.returned.connect(self._on_energy_done)
+        self._worker.signals.errored.connect(self._on_energy_failed)
+        self._worker.signals.finished.connect(self._on_energy_finished)
+        self.energy_bar.setValue(0)
+        self._worker.start()
+        self._show_energy_bar()
+
+    def _show_energy_bar(self) -> None:
+        running = self._worker is not None
+        self.energy_bar.setVisible(running)
+        self.energy_cancel.setVisible(running)
+
+    @Slot(object)
+    def _on_energy_done(self, energies: dict) -> None:
+        self._energy_cache[self._worker_key] = energies
+
+    @Slot(object)
+    def _on_energy_failed(self, err: BaseException) -> None:
+        self._failed_keys.add(self._worker_key)
+        self.report_error("Motion energy", err)
+
+    @Slot()
+    def _on_energy_finished(self) -> None:
+        self._worker = None
+        self._show_energy_bar()
+        if self.project is not None:
+            self._show_energy()
+            self._sync_buttons()
+            self._start_energy_if_needed()  # the template changed meanwhile
+
+    def _cancel_energy(self) -> None:
+        if self._worker is not None:
+            self._worker.cancel()
+            self._failed_keys.add(self._worker_key)   # cancelled: wait for an explicit retry
+
+    def has_energy(self) -> bool:
+        """True when the motion energy of the current project is computed (tests, screenshots)."""
+        return self._current_energy() is not None
+
+    def _show_energy(self) -> None:
+        energies = self._current_energy()
+        scope = self.scope_combo.currentText()
+        curve = None if energies is None else energies.get(scope, energies[FACE])
+        self.timeline.setEnergy(None if curve is None else np.nan_to_num(curve))
+
+    # -- proposal -------------------------------------------------------------------------------
+    def propose(self) -> None:
+        """Segment the video from its motion energy; a draft until accepted or discarded."""
+        energies = self._current_energy()
+        if energies is None:
+            return
+        scope = self.scope_combo.currentText()
+        self._proposal = propose_segments(energies, scope if scope in energies else FACE)
+        self._selected = -1
+        self.status_message.emit(f"Proposed {len(self._proposal)} segments: edit them, then "
+                                 f"Accept or Discard")
+        self.refresh()
+        self.needs_changed.emit()
+
+    def accept_proposal(self) -> None:
+        if self._proposal is None:
+            return
+        labels = Labels(self._labels().neutral_frame, self._proposal)
+        self._proposal = None
+        self.undo_stack.push(LabelsEditCommand(self.project, labels,
+                                               f"Accept {len(labels.segments)} proposed segments"))
+
+    def discard_proposal(self) -> None:
+        self._proposal = None
+        self.refresh()
+        self.needs_changed.emit()
+
+    # -- edits ----------------------------------------------------------------------------------
+    def _edit(self, text: str, mutate: Callable[[Labels], int | None]) -> None:
+        """Apply `mutate` (which returns the segment to select, or None) to the draft proposal,
+        or to a copy of the project's labels pushed as one command."""
+        if self._proposal is not None:
+            draft = self._labels()
+            selected = mutate(draft)
+            self._proposal = draft.segments
+            self._selected = self._selected if selected is None else selected
+            self.refresh()
+            self.needs_changed.emit()
+            return
+        labels = copy_labels(self.project.labels) or Labels(0, [])
+        selected = mutate(labels)
+        if selected is not None:
+            self._selected = selected
+        self.undo_stack.push(LabelsEditCommand(self.project, labels, text))
+        self.refresh()   # an obsolete command changes nothing, but the widget moved: put it back
+
+    @Slot(int, object, object)
+    def _on_segment_edited(self, index: int, _old, new) -> None:
+        if self._syncing:
+            return
+
+        def set_span(labels: Labels) -> int:
+            labels.segments[index].start, labels.segments[index].end = int(new[0]), int(new[1])
+            return index
+        segment = self._segments()[index]
+        self._edit(f"{segment.gesture} {segment.phase} → {new[0]}–{new[1]}", set_span)
+
+    @Slot(str, int)
+    def _on_phase_start(self, phase: str, frame: int) -> None:
+        gesture = self.gesture_combo.currentText()
+        self._edit(f"Start {gesture} {phase} at frame {frame}",
+                   lambda labels: start_phase(labels.segments, gesture, phase, frame,
+                                              self._n_frames))
+
+    @Slot(int)
+    def _on_delete_requested(self, index: int) -> None:
+        segments = self._segments()
+        if not 0 <= index < len(segments):
+            return
+        removed = segments[index]
+
+        def delete(labels: Labels) -> int:
+            labels.segments.pop(index)
+            return -1
+        self._edit(f"Delete {removed.gesture} {removed.phase} {removed.start}–{removed.end}",
+                   delete)
+
+    @Slot()
+    def _on_set_neutral(self) -> None:
+        frame = self.timeline.playhead()
+        labels = copy_labels(self.project.labels) or Labels(frame, [])
+        labels.neutral_frame = frame
+        self.undo_stack.push(LabelsEditCommand(self.project, labels, f"Neutral frame {frame}"))
+
+    @Slot(bool)
+    def _on_all_regions_toggled(self, every: bool) -> None:
+        if self._syncing or self._selected < 0:
+            return
+        labels = self._labels()
+        scope = tuple(n for n in self.project.template.names()
+                      if n in labels.scope(labels.segments[self._selected], self.project.template))
+        self._set_take_regions(None if every else scope)
+
+    @Slot(QListWidgetItem)
+    def _on_override_toggled(self, _item: QListWidgetItem) -> None:
+        if self._syncing or self._selected < 0:
+            return
+        checked = tuple(self.region_list.item(i).text() for i in range(self.region_list.count())
+                        if self.region_list.item(i).checkState() == Qt.CheckState.Checked)
+        self._set_take_regions(checked)
+
+    def _set_take_regions(self, regions: tuple[str, ...] | None) -> None:
+        """The per-CR override of the selected segment's whole take (P, A and N together, so
+        they stay one take)."""
+        index = self._selected
+
+        def set_regions(labels: Labels) -> int:
+            for i in take_of(labels, index):
+                labels.segments[i].regions = regions
+            return index
+        what = "every CR of the gesture" if regions is None else ", ".join(regions) or "no CR"
+        self._edit(f"Take holds for {what}", set_regions)
+
+    # -- navigation -----------------------------------------------------------------------------
+    @Slot(int)
+    def _on_segment_selected(self, index: int) -> None:
+        if self._syncing:
+            return
+        self._selected = index
+        self._syncing = True
+        try:
+            self._sync_selection()
+        finally:
+            self._syncing = False
+
+    def jump_to_problem(self, row: int) -> None:
+        if not 0 <= row < len(self._problems):
+            return
+        problem = self._problems[row]
+        self.timeline.setPlayhead(problem.frame)
+        self._on_playhead_moved(problem.frame)
+        if problem.segment is not None:
+            self.timeline.setSelectedIndex(problem.segment)
+        self.timeline.setFocus()
+
+
+def _energy_of_project(video, template, led_reference, led_params, neutral_frame, ksize, *,
+                       progress=None, cancel=None) -> dict[str, np.ndarray]:
+    """motion_energy on a frame source of its own (the worker must not share the page's)."""
+    from model.frames import open_source
+    source = open_source(video, working_size=tuple(template.frame_size))
+    try:
+        return motion_energy(source, template, led_reference, led_params, neutral_frame, ksize,
+                             progress=progress, cancel=cancel)
+    finally:
+        source.close()
