@@ -47,7 +47,7 @@ DOCUMENT_KIND = "coart-studio-project"
 DEFAULT_SETTINGS: dict[str, Any] = {
     "laplacian_ksize": 3,      # Laplacian kernel of the lighting normalisation (odd)
     "method": "ica",           # basis used by train(): ica | pca | pixels
-    "stabilisation": True,     # temporal stabilisation of CR states in analysis
+    "stabilisation": False,    # temporal stabilisation of CR states (off: measured, analysis.py)
     "feather_width": 10,       # px over which a sample's mask falls from 1 to 0 (compositing)
 }
 VIDEO_KEY = "media/session"
@@ -122,7 +122,9 @@ class Project:
         return project
 
     @classmethod
-    def open(cls, path) -> "Project":
+    def open(cls, path, *, strict: bool = False) -> "Project":
+        """Open a project folder. A damaged file is listed in ``problems`` and the rest opens;
+        with ``strict`` (scripts, the CLI) the first such problem is a ProjectLoadError."""
         loaded = storage.load_project(path)
         manifest = loaded.folder / storage.MANIFEST
         try:
@@ -135,6 +137,8 @@ class Project:
             raise ProjectLoadError(f"{manifest}: corrupt project document "
                                    f"({type(err).__name__}: {err})") from err
         project._attach_files(loaded)
+        if strict and project.problems:
+            raise ProjectLoadError(project.problems[0])
         return project
 
     def _attach_files(self, loaded: storage.LoadedProject) -> None:
@@ -167,7 +171,8 @@ class Project:
             raise ProjectLoadError(f"{loaded.folder / storage.MANIFEST}: the model of region "
                                    f"{name} names asset {key!r}, which the manifest lacks")
         try:
-            model = RegionModel.from_arrays(loaded.read_arrays(key), region=name)
+            arrays = _upgrade_model_arrays(loaded.read_arrays(key), self.settings)
+            model = RegionModel.from_arrays(arrays, region=name)
         except CoartError as err:
             self.problems.append(f"{loaded.asset_path(key)}: {err}; retrain region {name}")
             self.damaged_regions.append(name)
@@ -372,19 +377,19 @@ class Project:
         return summary
 
     def analyzer(self):
-        from model.analysis import DEFAULT_STABILISER, Analyzer
+        from model.analysis import Analyzer
         untrained = self.untrained_regions()
         if untrained:
             damaged = [n for n in untrained if n in self.damaged_regions]
-            note = f" (stored model damaged: {', '.join(damaged)})" if damaged else ""
+            files = [p for p in self.problems if "models/" in p][:1]
+            note = (f" (stored model damaged: {'; '.join([', '.join(damaged)] + files)})"
+                    if damaged else "")
             raise TrainingError(f"{self.path or 'project'}: untrained CR"
                                 f"{'s' if len(untrained) > 1 else ''}: {', '.join(untrained)}"
                                 f"{note}; train before analysing")
         if self.led_reference is None:
             raise LedError("the project has no LED reference (LEDs of the neutral frame)")
-        stabiliser = DEFAULT_STABILISER if self.settings["stabilisation"] else None
-        return Analyzer(self.led_reference, self.template, self.models, self.led_params,
-                        int(self.settings["laplacian_ksize"]), stabilise=stabiliser)
+        return Analyzer.from_project(self)
 
 
 # ---- decoding (every check names the field; the caller adds the file) -------------------------
@@ -407,6 +412,16 @@ def _decode_document(doc: dict, manifest: Path) -> Project:
     project.extra = doc["extra"]
     _check_references(doc)
     return project
+
+
+def _upgrade_model_arrays(arrays: dict[str, np.ndarray], settings: dict) -> dict[str, np.ndarray]:
+    """Models saved before the descriptor was recorded in them (format-1 projects up to
+    training.py's Descriptor) were trained on the plain Laplacian of the project's kernel size,
+    without blur: record exactly that, so they keep analysing as they were trained."""
+    if "laplacian_ksize" in arrays or "blur" in arrays:
+        return arrays
+    return {**arrays, "laplacian_ksize": np.array(settings["laplacian_ksize"], np.int64),
+            "blur": np.array(0.0, np.float64)}
 
 
 def _decode_leds(value) -> np.ndarray | None:

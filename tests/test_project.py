@@ -205,6 +205,8 @@ def test_a_damaged_model_means_that_cr_needs_retraining_not_that_the_project_is_
         project.analyzer()
     project.train(method="pca", regions=["CR6"])
     assert project.damaged_regions == [] and project.untrained_regions() == []
+    with pytest.raises(ProjectLoadError, match=f"^{bad}: damaged"):
+        Project.open(path, strict=True)
 
 
 def _rewrite_asset(path: Path, region: str, data: bytes) -> None:
@@ -294,6 +296,7 @@ def test_golden_project_format_1_fixture_loads():
                                 "feather_width": 10}
     model = project.models["CR5"]
     assert model.method == "pca" and model.muscle.dtype == np.int16
+    assert (model.laplacian_ksize, model.blur) == (3, 0.0)  # recorded as it was trained
     assert project.video_path().is_file()
 
 
