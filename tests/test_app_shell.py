@@ -356,32 +356,56 @@ def test_grab_screenshot_saves_the_laid_out_window(window, project, tmp_path):
 
 
 DOCUMENT_READY = all(importlib.util.find_spec(name) for name in ("model.project", "model.recovery"))
-PRODUCT_READY = DOCUMENT_READY and all(importlib.util.find_spec(name) for name in
-                                       ("model.demo_project",
-                                        *(f"app.pages.{key}" for key in PAGE_KEYS)))
 
 
-@pytest.mark.skipif(not PRODUCT_READY, reason="project, recovery, demo or page modules not in yet")
-def test_coart_demo_screenshot_runs_offscreen_and_exits_zero(tmp_path):
-    out = tmp_path / "train.png"
+def run_coart(*args: str, timeout: float = 120) -> subprocess.CompletedProcess:
     env = dict(os.environ, QT_QPA_PLATFORM="offscreen")
-    run = subprocess.run([sys.executable, "-m", "app.cli", "--demo", "--page", "train",
-                          "--screenshot", str(out)], cwd=ROOT, env=env, capture_output=True,
-                         text=True, timeout=240)
-    assert run.returncode == 0, run.stderr
-    assert out.stat().st_size > 10_000
+    return subprocess.run([sys.executable, "-m", "app.cli", *args], cwd=ROOT, env=env,
+                          capture_output=True, text=True, timeout=timeout)
+
+
+def check_screenshot(out: Path) -> None:
+    from PySide6.QtGui import QImage
+    image = QImage(str(out))
+    assert image.width() >= 800 and image.height() >= 600
+    # a window was painted, not a blank buffer: the sidebar and the page differ in colour
+    assert image.pixelColor(5, image.height() // 2) != image.pixelColor(image.width() // 2, 30)
 
 
 @pytest.mark.skipif(not DOCUMENT_READY, reason="model.project / model.recovery not in yet")
-def test_coart_screenshot_of_a_missing_project_fails_with_one_line(tmp_path):
+def test_coart_project_page_screenshot_runs_offscreen_and_exits_zero(tmp_path, real_project):
+    from app.pages import installed_page_keys
+    real_project.save(tmp_path / "anna.coart")
+    out = tmp_path / "shot.png"
+    page = installed_page_keys()[-1] if installed_page_keys() else "capture"
+    run = run_coart(str(tmp_path / "anna.coart"), "--page", page, "--screenshot", str(out))
+    if page not in installed_page_keys():
+        assert run.returncode != 0 and "not installed" in run.stderr
+        return
+    assert run.returncode == 0, run.stderr
+    check_screenshot(out)
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not DOCUMENT_READY, reason="model.project / model.recovery not in yet")
+def test_coart_demo_screenshot_builds_the_demo_and_exits_zero(tmp_path):
+    out = tmp_path / "demo.png"
+    run = run_coart("--demo", "--page", "capture", "--screenshot", str(out), timeout=600)
+    assert run.returncode == 0, run.stderr
+    check_screenshot(out)
+
+
+@pytest.mark.skipif(not DOCUMENT_READY, reason="model.project / model.recovery not in yet")
+def test_screenshot_of_a_missing_project_fails_with_one_line(tmp_path, capsys, monkeypatch):
+    from app.main import run_gui
+    monkeypatch.setattr(sys, "excepthook", sys.excepthook)
     out = tmp_path / "x.png"
-    env = dict(os.environ, QT_QPA_PLATFORM="offscreen")
-    run = subprocess.run([sys.executable, "-m", "app.cli", str(tmp_path / "nowhere.coart"),
-                          "--screenshot", str(out)], cwd=ROOT, env=env, capture_output=True,
-                         text=True, timeout=120)
-    assert run.returncode != 0
-    assert "nowhere.coart" in run.stderr and "Traceback" not in run.stderr
+    assert run_gui(project=str(tmp_path / "nowhere.coart"), screenshot=str(out)) != 0
+    err = capsys.readouterr().err
+    assert "nowhere.coart" in err and "Traceback" not in err
     assert not out.exists()
+    for widget in QApplication.topLevelWidgets():
+        widget.close()
 
 
 def test_a_page_reports_a_model_error_in_one_message_box(window, project):
