@@ -72,18 +72,21 @@ DEFAULT_STABILISER = None  # measured: hysteresis lags onsets and lowers accurac
 
 
 class _RegionClassifier:
-    """One CR's precomputed classifier and its temporal state."""
+    """One CR's signatures sorted by muscle, and its temporal state for the stabilised path."""
 
-    def __init__(self, model: RegionModel, offset: int):
+    def __init__(self, model: RegionModel, pixel_offset: int, k_offset: int, signature_offset: int):
         self.name = model.region
-        self.slice = slice(offset, offset + model.n_pixels)
+        self.pixels = slice(pixel_offset, pixel_offset + model.n_pixels)
         self.projection = None if model.uses_identity else np.ascontiguousarray(model.M)
+        self.k = model.n_pixels if model.uses_identity else model.M.shape[0]
+        self.coefficients = slice(k_offset, k_offset + self.k)
+        self.similarity = slice(signature_offset, signature_offset + len(model.muscle))
         order = np.argsort(model.muscle, kind="stable")
         self.signatures = np.ascontiguousarray(model.signatures[order])
         self.intensity = model.intensity[order]
-        sorted_muscles = model.muscle[order]
-        self.group_start = np.flatnonzero(np.r_[True, sorted_muscles[1:] != sorted_muscles[:-1]])
-        self.group_muscle = sorted_muscles[self.group_start].astype(int)
+        self.muscle = model.muscle[order]
+        self.group_start = np.flatnonzero(np.r_[True, self.muscle[1:] != self.muscle[:-1]])
+        self.group_muscle = self.muscle[self.group_start].astype(int)
         self.reset()
 
     def reset(self) -> None:
@@ -92,21 +95,15 @@ class _RegionClassifier:
         self.candidate_run = 0
         self.intensity_now = 0.0
 
-    def similarities(self, x: np.ndarray) -> np.ndarray:
-        c = x if self.projection is None else self.projection @ x
-        return self.signatures @ (c / max(float(np.linalg.norm(c)), EPS))
-
-    def classify(self, x: np.ndarray, stabiliser: Stabiliser | None) -> RegionState:
-        similarity = self.similarities(x)
+    def classify_stabilised(self, similarity: np.ndarray, stabiliser: Stabiliser) -> RegionState:
         best_of_group = np.maximum.reduceat(similarity, self.group_start)
-        winner = int(best_of_group.argmax())
-        group = winner if stabiliser is None else self._stabilise(winner, best_of_group, stabiliser)
+        group = self._stabilise(int(best_of_group.argmax()), best_of_group, stabiliser)
         start = self.group_start[group]
         stop = self.group_start[group + 1] if group + 1 < len(self.group_start) else len(similarity)
         best = start + int(similarity[start:stop].argmax())
         muscle = int(self.group_muscle[group])
         intensity = float(self.intensity[best]) if muscle >= 0 else 0.0
-        if stabiliser is not None and stabiliser.smoothing > 0 and group == self.current and muscle >= 0:
+        if stabiliser.smoothing > 0 and group == self.current and muscle >= 0:
             intensity = stabiliser.smoothing * self.intensity_now + (1 - stabiliser.smoothing) * intensity
         self.current, self.intensity_now = group, intensity
         distance = math.sqrt(max(2.0 - 2.0 * float(similarity[best]), 0.0))
@@ -125,6 +122,57 @@ class _RegionClassifier:
         return self.current
 
 
+class _AllRegions:
+    """Classify every CR of a frame with a fixed number of numpy calls: one projection and one
+    signature product per CR into preallocated buffers, the rest vectorised over all CRs."""
+
+    def __init__(self, ordered: list[RegionModel]):
+        pixel_offsets = np.cumsum([0] + [m.n_pixels for m in ordered])
+        k_sizes = [m.n_pixels if m.uses_identity else m.M.shape[0] for m in ordered]
+        k_offsets = np.cumsum([0] + k_sizes)
+        n_signatures = [len(m.muscle) for m in ordered]
+        signature_offsets = np.cumsum([0] + n_signatures)
+        self.regions = [_RegionClassifier(m, int(p), int(k), int(s)) for m, p, k, s
+                        in zip(ordered, pixel_offsets, k_offsets, signature_offsets)]
+        self.k_start, self.k_size = k_offsets[:-1], np.array(k_sizes)
+        self.signature_start, self.n_signatures = signature_offsets[:-1], np.array(n_signatures)
+        self.coefficients = np.empty(int(k_offsets[-1]), np.float32)
+        self.similarity = np.empty(int(signature_offsets[-1]), np.float32)
+        self.muscle = np.concatenate([r.muscle for r in self.regions])
+        self.intensity = np.concatenate([r.intensity for r in self.regions])
+
+    def reset(self) -> None:
+        for r in self.regions:
+            r.reset()
+
+    def similarities(self, pixels: np.ndarray) -> np.ndarray:
+        c = self.coefficients
+        for r in self.regions:
+            if r.projection is None:
+                c[r.coefficients] = pixels[r.pixels]
+            else:
+                np.matmul(r.projection, pixels[r.pixels], out=c[r.coefficients])
+        norms = np.maximum(np.sqrt(np.add.reduceat(c * c, self.k_start)), EPS)
+        unit = c / np.repeat(norms, self.k_size)
+        for r in self.regions:
+            np.matmul(r.signatures, unit[r.coefficients], out=self.similarity[r.similarity])
+        return self.similarity
+
+    def classify(self, pixels: np.ndarray, stabiliser: Stabiliser | None) -> list[RegionState]:
+        similarity = self.similarities(pixels)
+        if stabiliser is not None:
+            return [r.classify_stabilised(similarity[r.similarity], stabiliser) for r in self.regions]
+        best = np.maximum.reduceat(similarity, self.signature_start)
+        hits = np.flatnonzero(similarity >= np.repeat(best, self.n_signatures))
+        nearest = hits[np.searchsorted(hits, self.signature_start)]  # first best of each CR
+        muscle = self.muscle[nearest]
+        intensity = np.where(muscle >= 0, self.intensity[nearest], 0.0)
+        # Both vectors have unit length, so ‖K − s‖² = 2 − 2 K·s.
+        distance = np.sqrt(np.maximum(2.0 - 2.0 * best, 0.0))
+        return [RegionState(m, i, d) for m, i, d
+                in zip(muscle.tolist(), intensity.tolist(), distance.tolist())]
+
+
 class Analyzer:
     def __init__(self, reference_leds, template: Template, models: dict[str, RegionModel],
                  led_params: LedParams | None = None, laplacian_ksize: int | None = None,
@@ -140,8 +188,7 @@ class Analyzer:
         self.region_names = template.names()
         ordered = [models[n] for n in self.region_names]
         self.gather_index = self.descriptor.box_index(np.concatenate([m.pixel_index for m in ordered]))
-        offsets = np.cumsum([0] + [m.n_pixels for m in ordered])
-        self.classifiers = [_RegionClassifier(m, int(o)) for m, o in zip(ordered, offsets)]
+        self.classifier = _AllRegions(ordered)
         self.last_normalised: np.ndarray | None = None
         self._previous = {n: NEUTRAL_STATE for n in self.region_names}
 
@@ -176,8 +223,7 @@ class Analyzer:
     def reset(self) -> None:
         """Forget the tracker and the temporal state, e.g. before a new video."""
         self.tracker.reset()
-        for c in self.classifiers:
-            c.reset()
+        self.classifier.reset()
         self._previous = {n: NEUTRAL_STATE for n in self.region_names}
 
     def analyze_frame(self, img: np.ndarray, index: int = 0) -> FrameResult:
@@ -191,7 +237,7 @@ class Analyzer:
             normalised, box = self.descriptor.compute(img, leds.points)
             self.last_normalised = normalised
             pixels = box.ravel()[self.gather_index]
-            states = {c.name: c.classify(pixels[c.slice], self.stabiliser) for c in self.classifiers}
+            states = dict(zip(self.region_names, self.classifier.classify(pixels, self.stabiliser)))
             self._previous = states
         return FrameResult(index, state_vector(states.values()), leds.status, states)
 
