@@ -1,0 +1,154 @@
+"""`coart new/train/analyze` end to end on a short synthetic session, and every bad input of
+DESIGN §5 giving one line on stderr, a non-zero exit and no traceback."""
+from __future__ import annotations
+
+import csv
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from model.frames import write_video
+from model.synth import make_calibration_session, make_performance
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def coart(*args, env=None) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "app.cli", *map(str, args)], cwd=ROOT,
+                          capture_output=True, text=True, env=env or os.environ.copy(), timeout=300)
+
+
+def assert_one_line_error(out: subprocess.CompletedProcess, *needles: str) -> None:
+    assert out.returncode != 0, out.stdout + out.stderr
+    assert "Traceback" not in out.stderr, out.stderr
+    lines = [ln for ln in out.stderr.splitlines() if ln.strip()]
+    assert len(lines) == 1, out.stderr
+    for n in needles:
+        assert n.lower() in lines[0].lower(), lines[0]
+
+
+@pytest.fixture(scope="module")
+def session(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("cli")
+    s = make_calibration_session(seed=0, reps=2)
+    video = folder / "calib.mp4"
+    write_video(video, s.frames, 30.0)
+    (folder / "labels.json").write_text(json.dumps(s.labels))
+    (folder / "regions.json").write_text(json.dumps(s.regions))
+    perf = make_performance(seed=5, n_frames=60)
+    write_video(folder / "perf.mp4", perf.frames, 30.0)
+    return folder, len(s.frames)
+
+
+@pytest.fixture(scope="module")
+def trained(session):
+    folder, _ = session
+    project = folder / "actor.coart"
+    out = coart("new", project, "--video", folder / "calib.mp4", "--labels", folder / "labels.json",
+                "--regions", folder / "regions.json")
+    assert out.returncode == 0, out.stderr
+    out = coart("train", project)
+    assert out.returncode == 0, out.stderr
+    return project
+
+
+def test_new_train_analyze_writes_one_row_per_frame(session, trained, tmp_path):
+    folder, _ = session
+    states = tmp_path / "states.csv"
+    out = coart("analyze", trained, folder / "perf.mp4", "--out", states)
+    assert out.returncode == 0, out.stderr
+    rows = list(csv.reader(states.open()))
+    assert rows[0][:17] == ["frame"] + [f"m{i}" for i in range(16)]
+    assert len(rows) == 1 + 60
+    values = np.array([[float(v) for v in r[1:17]] for r in rows[1:]])
+    assert ((values >= 0) & (values <= 1)).all()
+    assert values.any(), "a performance with gestures gave all-neutral states"
+
+
+def test_new_refuses_to_overwrite_without_force(session, trained):
+    folder, _ = session
+    out = coart("new", trained, "--video", folder / "calib.mp4")
+    assert_one_line_error(out, "already exists")
+
+
+def test_missing_video(tmp_path):
+    assert_one_line_error(coart("new", tmp_path / "p.coart", "--video", tmp_path / "nope.mp4"),
+                          "nope.mp4")
+    assert not (tmp_path / "p.coart").exists()
+
+
+def test_unreadable_video(tmp_path):
+    bad = tmp_path / "garbage.mp4"
+    bad.write_bytes(os.urandom(5000))
+    assert_one_line_error(coart("new", tmp_path / "p.coart", "--video", bad), "garbage.mp4")
+    assert not (tmp_path / "p.coart").exists()
+
+
+def test_leds_not_found(tmp_path):
+    dark = tmp_path / "dark.mp4"
+    write_video(dark, np.full((5, 240, 320), 40, np.uint8), 30.0)
+    assert_one_line_error(coart("new", tmp_path / "p.coart", "--video", dark), "LED")
+    assert not (tmp_path / "p.coart").exists()
+
+
+def test_untrained_region(session, tmp_path):
+    folder, _ = session
+    project = tmp_path / "untrained.coart"
+    assert coart("new", project, "--video", folder / "calib.mp4", "--labels", folder / "labels.json",
+                 "--regions", folder / "regions.json").returncode == 0
+    assert_one_line_error(coart("analyze", project, folder / "perf.mp4", "--out", tmp_path / "s.csv"),
+                          "untrained")
+    assert not (tmp_path / "s.csv").exists()
+
+
+def _labels_with(folder: Path, tmp_path: Path, **change) -> Path:
+    labels = json.loads((folder / "labels.json").read_text())
+    labels["segments"][0].update(change)
+    path = tmp_path / "labels_bad.json"
+    path.write_text(json.dumps(labels))
+    return path
+
+
+def test_labels_naming_an_unknown_gesture(session, tmp_path):
+    folder, _ = session
+    bad = _labels_with(folder, tmp_path, gesture="yawn")
+    assert_one_line_error(coart("new", tmp_path / "p.coart", "--video", folder / "calib.mp4",
+                                "--labels", bad), "yawn")
+
+
+def test_labels_past_the_end(session, tmp_path):
+    folder, n = session
+    bad = _labels_with(folder, tmp_path, end=n + 50)
+    assert_one_line_error(coart("new", tmp_path / "p.coart", "--video", folder / "calib.mp4",
+                                "--labels", bad), str(n + 50))
+
+
+def test_polygon_outside_the_frame(session, tmp_path):
+    folder, _ = session
+    regions = json.loads((folder / "regions.json").read_text())
+    regions["regions"][0]["polygon"][0] = [400, 20]
+    bad = tmp_path / "regions_bad.json"
+    bad.write_text(json.dumps(regions))
+    assert_one_line_error(coart("new", tmp_path / "p.coart", "--video", folder / "calib.mp4",
+                                "--regions", bad), regions["regions"][0]["name"])
+
+
+def test_corrupt_project(tmp_path):
+    project = tmp_path / "broken.coart"
+    project.mkdir()
+    (project / "project.json").write_text('{"format": "coart-pro')
+    assert_one_line_error(coart("train", project), "project.json")
+
+
+def test_demo_without_display_points_to_headless_commands():
+    env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY", "QT_QPA_PLATFORM")}
+    out = coart("--demo", env=env)
+    assert out.returncode != 0
+    assert "no display" in out.stderr.lower()
+    assert "coart bench" in out.stderr and "make test" in out.stderr
+    assert "Traceback" not in out.stderr
