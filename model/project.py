@@ -87,7 +87,8 @@ class Project:
 
         ``labels``/``regions`` are objects or paths to labels.json / regions.json (default
         template when None). The LEDs are detected on the neutral frame to set the pose
-        reference (LedError if they cannot be found).
+        reference (LedError if they cannot be found). A video file is copied into media/
+        (``copy_video``); an image folder is always referenced by its absolute path.
         """
         from model.frames import open_source
         path = Path(path)
@@ -173,7 +174,11 @@ class Project:
         try:
             arrays = _upgrade_model_arrays(loaded.read_arrays(key), self.settings)
             model = RegionModel.from_arrays(arrays, region=name)
-        except CoartError as err:
+        except ProjectLoadError as err:  # unreadable or pickled: the message names the file
+            self.problems.append(f"{err}; retrain region {name}")
+            self.damaged_regions.append(name)
+            return
+        except CoartError as err:  # readable arrays that are not a model
             self.problems.append(f"{loaded.asset_path(key)}: {err}; retrain region {name}")
             self.damaged_regions.append(name)
             return
