@@ -193,9 +193,8 @@ def save_project(folder: str | os.PathLike, document: dict, assets: Mapping[str,
             txn.copy_folder(source, folder / rel)
         manifest_bytes = encode_manifest(document, refs)
         old_manifest = _read_existing_manifest(folder)
-        if old_manifest == manifest_bytes:
-            txn.rollback()  # nothing new was needed: the project on disk is this document
-            return SaveResult(folder, refs, changed=False)
+        if old_manifest == manifest_bytes:  # the project on disk is this document already
+            return SaveResult(folder, refs, changed=False)  # (any asset rewritten was missing)
         txn.write_atomically(folder / MANIFEST, [manifest_bytes], new_file=False)
         txn.manifest_replaced = True
         problems = verify_folder(folder)

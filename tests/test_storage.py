@@ -235,3 +235,13 @@ def test_read_back_failure_restores_the_previous_manifest(tmp_path, monkeypatch)
     with pytest.raises(ProjectSaveError, match="read-back verification failed"):
         make_plain_project(folder, seed=1)
     assert snapshot(folder) == before
+
+
+def test_saving_an_unchanged_document_repairs_a_missing_asset(tmp_path):
+    folder = tmp_path / "p.coart"
+    result = make_plain_project(folder, seed=0)
+    asset = folder / result.assets["models/CR1.npz"].path
+    asset.unlink()
+    again = make_plain_project(folder, seed=0)
+    assert not again.changed and asset.is_file()
+    assert storage.load_project(folder).problems == []
