@@ -104,13 +104,16 @@ def grab_screenshot(window: MainWindow, out: str | Path) -> bool:
 
 
 def open_start_project(window: MainWindow, project: str | None, demo: bool) -> bool:
-    """The project from the command line, else the demo on --demo or on first launch."""
+    """The project from the command line; else the demo on --demo; else the last project
+    (offering its recovery copy if the last session ended badly); else, on first launch or
+    when the last project is gone, the demo."""
     if project:
         return window.open_project(project)
-    if demo or not window.settings.recent_files:
-        path = build_demo_project(window)
-        return path is not None and window.open_project(path)
-    return True  # an empty window; File ▸ Open Recent has the user's projects
+    last = next((p for p in window.settings.recent_files if Path(p).is_dir()), None)
+    if last and not demo:
+        return window.open_project(last)
+    path = build_demo_project(window)
+    return path is not None and window.open_project(path)
 
 
 def run_gui(project: str | None = None, demo: bool = False, page: str | None = None,

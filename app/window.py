@@ -284,6 +284,10 @@ class MainWindow(QMainWindow):
         try:
             project = Project.open(path)
         except CoartError as err:
+            if not path.exists():  # a recent entry that has gone: forget it
+                self.settings.remove_recent(path)
+                self._save_settings()
+                self._rebuild_recent_menu()
             self.show_error("Cannot open project", err)
             return False
         try:

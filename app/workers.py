@@ -128,6 +128,7 @@ class ProgressDialog(QProgressDialog):
         self.setWindowModality(Qt.WindowModality.WindowModal if parent else
                                Qt.WindowModality.ApplicationModal)
         self.setMinimumDuration(300)      # quick jobs finish without a flash of dialog
+        self.setMinimumWidth(380)
         self.setAutoClose(False)
         self.setAutoReset(False)
         self.setValue(0)

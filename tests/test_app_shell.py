@@ -603,3 +603,31 @@ def test_real_excepthook_writes_an_emergency_copy(qtbot, saved_project, monkeypa
             assert str(found.copy_path) in box.informativeText()
             box.close()
     recovery.discard_found(found)
+
+
+def test_open_recent_of_a_vanished_project_shows_one_error_and_forgets_it(qtbot, tmp_path):
+    gone = tmp_path / "gone.coart"
+    win = real_window(qtbot)
+    win.settings.add_recent(gone)
+    win._rebuild_recent_menu()
+    win.actions.recent_menu.actions()[0].trigger()
+    assert len(win.dialogs.errors) == 1 and "gone.coart" in win.dialogs.errors[0]
+    assert win.settings.recent_files == [] and win.actions.recent_menu.isEmpty()
+
+
+def test_start_reopens_the_last_project_and_offers_its_recovery_copy(qtbot, saved_project):
+    from app.main import open_start_project
+    from model import recovery
+    from model.labels import Labels, Segment
+    saved_project.labels = Labels(0, [Segment("frown", "apex", 20, 25)])
+    saved_project.mark_dirty()
+    recovery.write_recovery(saved_project)
+    offered = []
+    win = MainWindow(AppSettings(recent_files=[str(saved_project.path)]),
+                     page_factory=BrightnessPage, dialogs=ScriptedDialogs(),
+                     recovery_prompt=lambda parent, found: offered.append(found) or "recover")
+    show_active(qtbot, win)
+    assert open_start_project(win, None, demo=False)
+    assert len(offered) == 1 and offered[0].project_path == saved_project.path.resolve()
+    assert win.project is not saved_project and win.project.labels.segments[0].gesture == "frown"
+    assert win.is_dirty() and win.windowTitle() == "anna* — CoArt Studio"
