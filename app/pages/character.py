@@ -1,0 +1,779 @@
+"""Character page: paint the puppet — the grid of CR states, a paint canvas, the CR rectangles.
+
+Left, the grid of the character's states (region → muscle → level) with thumbnails and the fill
+count per CR; select a state to paint it. Middle, the paint canvas (Krita keys: B brush,
+E eraser, I picker or Ctrl-click, [ and ] size, wheel zoom, space/middle-drag pan) with onion
+skins under the sample — the neutral drawing cut to the CR's rectangle, the actor's
+pose-normalised training frame for that state (computed in a worker, cached), the
+neighbouring level — each with its own opacity; or, on the second tab, each CR's rectangle on
+the neutral drawing (drag to move/resize). "Edit neutral drawing" puts the neutral drawing
+itself on the canvas. Right, the brush, the onion opacities, import (file, drag a file onto a
+grid cell, or paste) with scale and offset, and a live composite of the selected state.
+
+Characters: the project's own (``PROJECT/characters/``) and the bundled ones (copied into the
+project when chosen); new (from an image or blank), duplicate, rename, populate from the
+training video (a worker with progress and Cancel). Every edit is one undo command
+(app/pages/character_commands.py); characters are written to the project's folder right after
+the project is saved (see CharacterLibrary), so File ▸ Save covers them.
+"""
+from __future__ import annotations
+
+import shutil
+import tempfile
+from pathlib import Path
+
+import cv2
+import numpy as np
+from PySide6.QtCore import Qt, Slot
+from PySide6.QtGui import QColor, QImage
+from PySide6.QtWidgets import (QApplication, QButtonGroup, QColorDialog, QComboBox,
+                               QDoubleSpinBox, QFileDialog, QFormLayout, QGroupBox, QHBoxLayout,
+                               QInputDialog, QLabel, QMenu, QPushButton, QSlider, QSpinBox,
+                               QSplitter, QStackedWidget, QToolButton, QVBoxLayout, QWidget)
+
+from app.pages.base import Page
+from app.pages.character_commands import (NEUTRAL_TARGET, AddCharacterCommand,
+                                          CharacterLibrary, PaintStrokeCommand,
+                                          RenameCharacterCommand, SetRectCommand,
+                                          SetSampleCommand, describe_target, library_for,
+                                          target_image)
+from app.workers import Worker, run_with_progress
+from model.character import (BUNDLED_DIR, Character, State, bundled_characters, level_centre,
+                             load_character, read_png_rgba, to_rgba)
+from model.compositor import Compositor
+from model.errors import CoartError
+from model.leds import detect_leds
+from model.populate import plan_samples
+from model.warp import PoseNormaliser
+from widgets.paint_canvas import PaintCanvas
+from widgets.preview import PreviewPane
+from widgets.rect_editor import RectEditor
+from widgets.state_grid import StateGrid
+
+IMAGE_FILTER = "Images (*.png *.jpg *.jpeg *.bmp *.tif *.tiff);;All files (*)"
+BUNDLED_SUFFIX = " (bundled)"
+BLANK_COLOUR = (255, 255, 255)
+CHECKED_BUTTON_STYLE = ("QPushButton:checked, QToolButton:checked { background: #3d6fb6; "
+                        "color: white; }")
+ONIONS = (("neutral", "Neutral drawing", 40), ("actor", "Actor's training frame", 35),
+          ("neighbour", "Neighbouring level", 25))
+
+
+# ---- pixels for the page (no Qt) ------------------------------------------------------------
+
+def place_image(image: np.ndarray, width: int, height: int, scale: float = 1.0,
+                offset: tuple[float, float] = (0.0, 0.0)) -> np.ndarray:
+    """`image` (any uint8 gray/RGB/RGBA) fitted into a width x height RGBA sample, aspect kept,
+    times `scale`, centred and moved by `offset` pixels; outside it is transparent. Colours are
+    resampled premultiplied so edges do not darken."""
+    rgba = to_rgba(image, "imported image").astype(np.float32)
+    h, w = rgba.shape[:2]
+    fit = min(width / w, height / h) * scale
+    dx = (width - w * fit) / 2 + offset[0]
+    dy = (height - h * fit) / 2 + offset[1]
+    matrix = np.array([[fit, 0, dx], [0, fit, dy]], np.float32)
+    alpha = rgba[:, :, 3:4] / 255.0
+    premultiplied = np.concatenate([rgba[:, :, :3] * alpha, rgba[:, :, 3:4]], axis=2)
+    warped = cv2.warpAffine(premultiplied, matrix, (width, height), flags=cv2.INTER_LINEAR,
+                            borderMode=cv2.BORDER_CONSTANT, borderValue=(0, 0, 0, 0))
+    a = warped[:, :, 3:4] / 255.0
+    rgb = np.divide(warped[:, :, :3], a, out=np.zeros_like(warped[:, :, :3]), where=a > 0)
+    out = np.concatenate([rgb, warped[:, :, 3:4]], axis=2)
+    return np.clip(np.rint(out), 0, 255).astype(np.uint8)
+
+
+def sample_for_import(character: Character, state: State, image: np.ndarray, scale: float,
+                      offset: tuple[float, float]) -> np.ndarray:
+    """An imported image as the state's sample: a picture the size of the whole drawing is cut
+    to the CR's rectangle (the character format's convention), anything else is placed."""
+    x, y, w, h = character.rects[state[0]]
+    if image.shape[:2] == character.neutral.shape[:2]:
+        return to_rgba(image, "imported image")[y:y + h, x:x + w].copy()
+    return place_image(image, w, h, scale, offset)
+
+
+def state_preview(character: Character, state: State) -> np.ndarray:
+    """The character composited with the state's muscle at its level's centre intensity. Only
+    that muscle's samples are built into the compositor: it is rebuilt after every stroke."""
+    region, muscle, level = state
+    samples = {s: img for s, img in character.samples.items() if s[:2] == (region, muscle)}
+    one_muscle = Character(character.name, character.regions, character.neutral,
+                           character.rects, character.levels, samples)
+    vector = np.zeros(16, np.float32)
+    vector[muscle] = level_centre(level, character.levels)
+    return Compositor(one_muscle).composite(vector)
+
+
+def neighbour_level(character: Character, state: State) -> np.ndarray | None:
+    """The sample of the level below (else above) the state's, if painted."""
+    region, muscle, level = state
+    for other in (level - 1, level + 1):
+        sample = character.samples.get((region, muscle, other))
+        if sample is not None:
+            return sample
+    return None
+
+
+def actor_training_frame(project, levels: int, state: State) -> np.ndarray | None:
+    """The actor's pose-normalised training frame for a state, cut to the CR's box in the
+    template frame (what populate would use), or None without labels or usable frames. Slow
+    (seeks the calibration video): run it in a worker."""
+    if project.labels is None or project.led_reference is None:
+        return None
+    region = project.template.region(state[0])
+    source = project.training_source()
+    try:
+        plan = plan_samples(project, len(source), levels)
+        normaliser = PoseNormaliser(project.led_reference, tuple(project.template.frame_size))
+        for index in plan.get(state, []):
+            img = source.read(index)
+            leds = detect_leds(img, project.led_params)
+            if leds is not None:
+                x0, y0, x1, y1 = region.bbox(tuple(project.template.frame_size))
+                return np.clip(np.rint(normaliser.warp(img, leds)[y0:y1, x0:x1]), 0, 255) \
+                    .astype(np.uint8)
+    finally:
+        source.close()
+    return None
+
+
+def qimage_to_rgba(image: QImage) -> np.ndarray:
+    converted = image.convertToFormat(QImage.Format.Format_RGBA8888)
+    h, w = converted.height(), converted.width()
+    buffer = np.frombuffer(converted.constBits(), np.uint8, count=converted.sizeInBytes())
+    return buffer.reshape(h, converted.bytesPerLine())[:, :w * 4].reshape(h, w, 4).copy()
+
+
+class CharacterDialogs:
+    """The questions the page asks (tests substitute answers)."""
+
+    def ask_text(self, parent: QWidget, title: str, label: str, default: str) -> str | None:
+        text, ok = QInputDialog.getText(parent, title, label, text=default)
+        return text.strip() if ok and text.strip() else None
+
+    def open_image(self, parent: QWidget, title: str) -> Path | None:
+        path, _ = QFileDialog.getOpenFileName(parent, title, "", IMAGE_FILTER)
+        return Path(path) if path else None
+
+    def pick_colour(self, parent: QWidget, current: QColor) -> QColor | None:
+        colour = QColorDialog.getColor(current, parent, "Brush colour",
+                                       QColorDialog.ColorDialogOption.ShowAlphaChannel)
+        return colour if colour.isValid() else None
+
+
+# ---- the page -------------------------------------------------------------------------------
+
+class CharacterPage(Page):
+    title = "Character"
+
+    def __init__(self, parent: QWidget | None = None, dialogs: CharacterDialogs | None = None):
+        super().__init__(parent)
+        self.dialogs = dialogs or CharacterDialogs()
+        self.library: CharacterLibrary | None = None
+        self.character_name: str | None = None
+        self.target: State | str | None = None      # what the canvas paints
+        self._canvas_source: tuple | None = None    # (character, target, image object) shown
+        self._thumb_sources: dict[State, np.ndarray] = {}
+        self._thumb_owner: Character | None = None    # whose thumbnails the grid shows
+        self._grid_layout: tuple | None = None
+        self._actor_frames: dict[State, np.ndarray | None] = {}
+        self._actor_worker: Worker | None = None
+        self._populate_worker: Worker | None = None
+        self._syncing = False
+        self._build()
+
+    # -- construction -----------------------------------------------------------------------
+    def _build(self) -> None:
+        self.character_combo = QComboBox()
+        self.character_combo.setMinimumWidth(180)
+        self.character_combo.activated.connect(self._on_character_chosen)
+        self.new_button = QToolButton()
+        self.new_button.setText("New")
+        self.new_button.setPopupMode(QToolButton.ToolButtonPopupMode.InstantPopup)
+        new_menu = QMenu(self.new_button)
+        new_menu.addAction("From a neutral image…", self.new_from_image)
+        new_menu.addAction("Blank", self.new_blank)
+        self.new_button.setMenu(new_menu)
+        self.duplicate_button = QPushButton("Duplicate")
+        self.duplicate_button.clicked.connect(self.duplicate_character)
+        self.rename_button = QPushButton("Rename")
+        self.rename_button.clicked.connect(self.rename_character)
+        self.populate_button = QPushButton("Populate from training video")
+        self.populate_button.setToolTip("A character cut from the actor's own calibration "
+                                        "frames (video reconstruction)")
+        self.populate_button.clicked.connect(self.populate)
+        self.info_label = QLabel()
+        self.info_label.setObjectName("characterInfo")
+        bar = QHBoxLayout()
+        bar.addWidget(QLabel("Character"))
+        for w in (self.character_combo, self.new_button, self.duplicate_button,
+                  self.rename_button, self.populate_button):
+            bar.addWidget(w)
+        bar.addWidget(self.info_label, 1)
+
+        self.grid = StateGrid()
+        self.grid.set_cell_size(60, 44)
+        self.grid.stateSelected.connect(self._on_state_selected)
+        self.grid.stateActivated.connect(self._on_state_selected)
+        self.grid.fileDropped.connect(self._on_file_dropped)
+
+        self.canvas = PaintCanvas()
+        self.canvas.strokeCommitted.connect(self._on_stroke)
+        self.canvas.toolChanged.connect(self._sync_brush_controls)
+        self.canvas.brushChanged.connect(self._sync_brush_controls)
+        self.target_label = QLabel()
+        self.target_label.setObjectName("paintTarget")
+        self.neutral_button = QPushButton("Edit neutral drawing")
+        self.neutral_button.setCheckable(True)
+        self.neutral_button.toggled.connect(self._on_neutral_toggled)
+        self.fit_button = QPushButton("Fit")
+        self.fit_button.clicked.connect(self.canvas.fit_view)
+        paint_head = QHBoxLayout()
+        paint_head.addWidget(self.target_label, 1)
+        paint_head.addWidget(self.neutral_button)
+        paint_head.addWidget(self.fit_button)
+        paint_tab = QWidget()
+        paint_layout = QVBoxLayout(paint_tab)
+        paint_layout.setContentsMargins(0, 4, 0, 0)
+        paint_layout.addLayout(paint_head)
+        paint_layout.addWidget(self.canvas, 1)
+
+        self.rect_editor = RectEditor()
+        self.rect_editor.rectChanged.connect(self._on_rect_changed)
+        # Two views of the middle pane; plain checkable buttons read well on the dark theme.
+        self.views = QStackedWidget()
+        self.views.addWidget(paint_tab)
+        self.views.addWidget(self.rect_editor)
+        self.view_buttons = []
+        view_group = QButtonGroup(self)
+        view_bar = QHBoxLayout()
+        for index, text in enumerate(("Paint", "CR rectangles")):
+            button = QPushButton(text)
+            button.setCheckable(True)
+            button.setChecked(index == 0)
+            button.clicked.connect(lambda _=False, i=index: self.show_view(i))
+            view_group.addButton(button)
+            view_bar.addWidget(button)
+            self.view_buttons.append(button)
+        view_bar.addStretch(1)
+        middle = QWidget()
+        middle_layout = QVBoxLayout(middle)
+        middle_layout.setContentsMargins(0, 0, 0, 0)
+        middle_layout.addLayout(view_bar)
+        middle_layout.addWidget(self.views, 1)
+
+        side = QWidget()
+        side_layout = QVBoxLayout(side)
+        side_layout.setContentsMargins(4, 0, 4, 0)
+        side_layout.addWidget(self._build_brush_box())
+        side_layout.addWidget(self._build_onion_box())
+        side_layout.addWidget(self._build_import_box())
+        self.preview = PreviewPane(caption="live composite")
+        self.preview.setMinimumHeight(160)
+        side_layout.addWidget(self.preview, 1)
+
+        splitter = QSplitter(Qt.Orientation.Horizontal)
+        splitter.addWidget(self.grid)
+        splitter.addWidget(middle)
+        splitter.addWidget(side)
+        splitter.setStretchFactor(1, 1)
+        splitter.setSizes([self.grid.surface.sizeHint().width() + 24, 560, 290])
+        layout = QVBoxLayout(self)
+        layout.addLayout(bar)
+        layout.addWidget(splitter, 1)
+        self.setStyleSheet(CHECKED_BUTTON_STYLE)
+
+    def _build_brush_box(self) -> QGroupBox:
+        box = QGroupBox("Brush")
+        self.tool_buttons: dict[str, QToolButton] = {}
+        group = QButtonGroup(box)
+        tools = QHBoxLayout()
+        for tool, text in (("brush", "Brush (B)"), ("eraser", "Eraser (E)"),
+                           ("picker", "Picker (I)")):
+            button = QToolButton()
+            button.setText(text)
+            button.setCheckable(True)
+            button.clicked.connect(lambda _=False, t=tool: self.canvas.set_tool(t))
+            group.addButton(button)
+            tools.addWidget(button)
+            self.tool_buttons[tool] = button
+        self.size_spin = QDoubleSpinBox()
+        self.size_spin.setRange(1, 500)
+        self.size_spin.setDecimals(0)
+        self.size_spin.setSuffix(" px")
+        self.size_spin.valueChanged.connect(self._on_size_spin)
+        self.hardness_slider = self._percent_slider(self.canvas.set_hardness)
+        self.opacity_slider = self._percent_slider(self.canvas.set_opacity)
+        self.colour_button = QPushButton()
+        self.colour_button.clicked.connect(self._choose_colour)
+        form = QFormLayout(box)
+        form.addRow(tools)
+        form.addRow("Size  [ ]", self.size_spin)
+        form.addRow("Hardness", self.hardness_slider)
+        form.addRow("Opacity", self.opacity_slider)
+        form.addRow("Colour", self.colour_button)
+        self._sync_brush_controls()
+        return box
+
+    def _percent_slider(self, setter) -> QSlider:
+        slider = QSlider(Qt.Orientation.Horizontal)
+        slider.setRange(0, 100)
+        slider.valueChanged.connect(lambda v: None if self._syncing else setter(v / 100.0))
+        return slider
+
+    def _build_onion_box(self) -> QGroupBox:
+        box = QGroupBox("Onion skin")
+        form = QFormLayout(box)
+        self.onion_sliders: dict[str, QSlider] = {}
+        for name, title, default in ONIONS:
+            slider = QSlider(Qt.Orientation.Horizontal)
+            slider.setRange(0, 100)
+            slider.setValue(default)
+            slider.valueChanged.connect(lambda v, n=name: self._on_onion_opacity(n, v))
+            form.addRow(title, slider)
+            self.onion_sliders[name] = slider
+        return box
+
+    def _build_import_box(self) -> QGroupBox:
+        box = QGroupBox("Import into the selected state")
+        self.import_scale = QSpinBox()
+        self.import_scale.setRange(5, 800)
+        self.import_scale.setValue(100)
+        self.import_scale.setSuffix(" %")
+        self.import_dx = QSpinBox()
+        self.import_dy = QSpinBox()
+        for spin in (self.import_dx, self.import_dy):
+            spin.setRange(-2000, 2000)
+            spin.setSuffix(" px")
+        self.import_file_button = QPushButton("File…")
+        self.import_file_button.clicked.connect(self.import_from_file)
+        self.paste_button = QPushButton("Paste")
+        self.paste_button.clicked.connect(self.import_from_clipboard)
+        self.clear_button = QPushButton("Clear state")
+        self.clear_button.clicked.connect(self.clear_state)
+        offset = QHBoxLayout()
+        offset.addWidget(self.import_dx)
+        offset.addWidget(self.import_dy)
+        buttons = QHBoxLayout()
+        for b in (self.import_file_button, self.paste_button, self.clear_button):
+            buttons.addWidget(b)
+        form = QFormLayout(box)
+        form.addRow("Scale", self.import_scale)
+        form.addRow("Offset x, y", offset)
+        form.addRow(buttons)
+        hint = QLabel("Or drop an image file on a grid cell.")
+        hint.setObjectName("hint")
+        form.addRow(hint)
+        return box
+
+    # -- the document -----------------------------------------------------------------------
+    def set_project(self, project, undo_stack) -> None:
+        if self.undo_stack is not None:
+            self.undo_stack.cleanChanged.disconnect(self._on_clean_changed)
+        self.library = library_for(project) if project is not None else None
+        self.character_name = None
+        self.target = None
+        self._actor_frames.clear()
+        undo_stack.cleanChanged.connect(self._on_clean_changed)
+        super().set_project(project, undo_stack)
+
+    def character(self) -> Character | None:
+        if self.library is None or self.character_name not in self.library:
+            return None
+        return self.library.get(self.character_name)
+
+    def needs(self) -> str | None:
+        if self.library is None:
+            return "no project"
+        if not self.library.names():
+            return "no character yet"
+        return None
+
+    def refresh(self) -> None:
+        if self.library is None:
+            return
+        names = self.library.names()
+        if self.character_name not in names:
+            self.character_name = names[0] if names else None
+            self.target = None
+        self._fill_character_combo(names)
+        character = self._current_or_report()
+        enabled = character is not None
+        for w in (self.duplicate_button, self.rename_button, self.grid, self.views,
+                  self.import_file_button, self.paste_button, self.clear_button):
+            w.setEnabled(enabled)
+        if character is None:
+            self.info_label.setText("No character yet: populate one from the training video, "
+                                    "choose a bundled one, or start a new one.")
+            self.grid.set_states([], 1)
+            self.preview.set_image(None)
+            return
+        self._refresh_grid(character)
+        self._refresh_rects(character)
+        if self.target is None or (self.target != NEUTRAL_TARGET
+                                   and self.target not in character.states()):
+            first = character.states()[0] if character.states() else None
+            self.target = first
+        if self.target not in (None, NEUTRAL_TARGET):
+            self.grid.select(*self.target)
+        self._show_target(character)
+        filled = sum(character.fill_count(r.name)[0] for r in character.regions)
+        unsaved = " — unsaved" if self.character_name in self.library.unsaved() else ""
+        w, h = character.size
+        self.info_label.setText(f"{w}×{h}, {character.levels} levels, {filled}/"
+                                f"{len(character.states())} states painted{unsaved}")
+
+    def _current_or_report(self) -> Character | None:
+        try:
+            return self.character()
+        except CoartError as err:
+            self.report_error(f"Cannot load character {self.character_name}", err)
+            self.character_name = None
+            return None
+
+    def _fill_character_combo(self, names: list[str]) -> None:
+        self.character_combo.blockSignals(True)
+        self.character_combo.clear()
+        for name in names:
+            self.character_combo.addItem(name, f"project:{name}")
+        for name in bundled_characters():
+            if name not in names:
+                self.character_combo.addItem(name + BUNDLED_SUFFIX, f"bundled:{name}")
+        index = self.character_combo.findData(f"project:{self.character_name}")
+        self.character_combo.setCurrentIndex(index)
+        self.character_combo.blockSignals(False)
+
+    def _refresh_grid(self, character: Character) -> None:
+        layout = (tuple((r.name, r.muscles) for r in character.regions), character.levels)
+        if layout != self._grid_layout or self._thumb_owner is not character:
+            self.grid.set_states(*layout)
+            self.grid.clear_thumbnails()
+            self._thumb_sources = {}
+            self._grid_layout = layout
+        for state in character.states():
+            sample = character.samples.get(state)
+            if self._thumb_sources.get(state) is not sample:
+                self.grid.set_thumbnail(*state, sample)
+                if sample is None:
+                    self._thumb_sources.pop(state, None)
+                else:
+                    self._thumb_sources[state] = sample
+        self._thumb_owner = character
+
+    def _refresh_rects(self, character: Character) -> None:
+        self.rect_editor.set_image(character.neutral)
+        self.rect_editor.set_rects(character.rects)
+
+    def show_view(self, index: int) -> None:
+        """0: paint the selected state; 1: place the CR rectangles."""
+        self.views.setCurrentIndex(index)
+        self.view_buttons[index].setChecked(True)
+
+    # -- the canvas -------------------------------------------------------------------------
+    def _show_target(self, character: Character) -> None:
+        target = self.target
+        image = target_image(character, target)
+        source = (character, target, image)
+        if self._canvas_source is None or any(a is not b for a, b in zip(source, self._canvas_source)):
+            self.canvas.set_layer(image)
+            self._canvas_source = source
+        self.neutral_button.blockSignals(True)
+        self.neutral_button.setChecked(target == NEUTRAL_TARGET)
+        self.neutral_button.blockSignals(False)
+        if target == NEUTRAL_TARGET:
+            self.target_label.setText("Painting the neutral drawing")
+            for name, _, _ in ONIONS:
+                self.canvas.set_onion_layer(name, None)
+            self.preview.set_image(character.neutral)
+            self.preview.set_caption("neutral drawing")
+            return
+        filled = "" if target in character.samples else " — empty: paint or import"
+        self.target_label.setText(f"{describe_target(target)}{filled}")
+        x, y, w, h = character.rects[target[0]]
+        self._set_onion("neutral", character.neutral[y:y + h, x:x + w])
+        self._set_onion("neighbour", neighbour_level(character, target))
+        self._set_onion("actor", self._actor_frames.get(target))
+        if target not in self._actor_frames:
+            self._request_actor_frame(character.levels, target)
+        self.preview.set_image(state_preview(character, target))
+        self.preview.set_caption(f"live composite: {describe_target(target)}")
+
+    def _set_onion(self, name: str, image: np.ndarray | None) -> None:
+        opacity = self.onion_sliders[name].value() / 100.0
+        self.canvas.set_onion_layer(name, image, opacity)
+
+    @Slot(str, int)
+    def _on_onion_opacity(self, name: str, value: int) -> None:
+        if name in self.canvas.onion_names():
+            self.canvas.set_onion_opacity(name, value / 100.0)
+
+    def _request_actor_frame(self, levels: int, state: State) -> None:
+        if self._actor_worker is not None or self.project is None:
+            return
+        worker = Worker(actor_training_frame, self.project, levels, state, callbacks=False)
+        worker.signals.returned.connect(lambda image, s=state: self._on_actor_frame(s, image))
+        worker.signals.errored.connect(lambda err, s=state: self._on_actor_failed(s, err))
+        worker.signals.finished.connect(self._on_actor_worker_finished)
+        self._actor_worker = worker.start()
+
+    def _on_actor_frame(self, state: State, image: np.ndarray | None) -> None:
+        self._actor_frames[state] = image
+        if state == self.target:
+            self._set_onion("actor", image)
+
+    def _on_actor_failed(self, state: State, err: BaseException) -> None:
+        self._actor_frames[state] = None
+        if isinstance(err, CoartError):   # no video, unreadable frame: just no onion skin
+            self.status_message.emit(f"No actor frame for {describe_target(state)}: {err}")
+        else:
+            self.report_error("Actor frame", err)
+
+    def _on_actor_worker_finished(self) -> None:
+        self._actor_worker = None
+        character = self.character()
+        if character is not None and self.target not in (None, NEUTRAL_TARGET) \
+                and self.target not in self._actor_frames:
+            self._request_actor_frame(character.levels, self.target)
+
+    @Slot(int, int, object, object)
+    def _on_stroke(self, x0: int, y0: int, old: np.ndarray, new: np.ndarray) -> None:
+        character = self.character()
+        if character is None or self.target is None:
+            return
+        command = PaintStrokeCommand(self.project, character, self.target, x0, y0, old, new)
+        self._push(command)
+        # The canvas already shows the stroke: remember the stored image as what it shows.
+        self._canvas_source = (character, self.target, target_image(character, self.target))
+
+    def _push(self, command) -> None:
+        try:
+            self.undo_stack.push(command)
+        except CoartError as err:
+            self.report_error(command.text(), err)
+            self.refresh()
+
+    @Slot(str, int, int)
+    def _on_state_selected(self, region: str, muscle: int, level: int) -> None:
+        self.target = (region, muscle, level)
+        self.show_view(0)
+        character = self.character()
+        if character is not None:
+            self._show_target(character)
+
+    @Slot(bool)
+    def _on_neutral_toggled(self, checked: bool) -> None:
+        character = self.character()
+        if character is None:
+            return
+        self.target = NEUTRAL_TARGET if checked else (self.grid.selected() or character.states()[0])
+        self._show_target(character)
+
+    def _sync_brush_controls(self, *_args) -> None:
+        self._syncing = True
+        for tool, button in self.tool_buttons.items():
+            button.setChecked(self.canvas.tool() == tool)
+        self.size_spin.setValue(self.canvas.brush_size())
+        self.hardness_slider.setValue(round(self.canvas.hardness() * 100))
+        self.opacity_slider.setValue(round(self.canvas.opacity() * 100))
+        colour = self.canvas.colour()
+        self.colour_button.setText(colour.name())
+        self.colour_button.setStyleSheet(f"background: {colour.name()}; color: "
+                                         f"{'black' if colour.lightness() > 128 else 'white'}")
+        self._syncing = False
+
+    def _on_size_spin(self, value: float) -> None:
+        if not self._syncing:
+            self.canvas.set_brush_size(value)
+
+    def _choose_colour(self) -> None:
+        colour = self.dialogs.pick_colour(self, self.canvas.colour())
+        if colour is not None:
+            self.canvas.set_colour(colour)
+
+    # -- rectangles -------------------------------------------------------------------------
+    @Slot(str, object, object)
+    def _on_rect_changed(self, region: str, old, new) -> None:
+        character = self.character()
+        if character is not None:
+            self._push(SetRectCommand(self.project, character, region, old, new))
+
+    # -- import -----------------------------------------------------------------------------
+    def _selected_state(self) -> State | None:
+        return self.target if self.target not in (None, NEUTRAL_TARGET) else None
+
+    def import_image(self, state: State, image: np.ndarray, what: str) -> None:
+        """One undoable import of `image` into `state`, with the page's scale and offset."""
+        character = self.character()
+        if character is None:
+            return
+        try:
+            sample = sample_for_import(character, state, image, self.import_scale.value() / 100.0,
+                                       (self.import_dx.value(), self.import_dy.value()))
+        except CoartError as err:
+            self.report_error("Import", err)
+            return
+        self.target = state
+        self._push(SetSampleCommand(self.project, character, state, sample,
+                                    f"Import {what} into {describe_target(state)}"))
+
+    def import_file(self, state: State, path: str | Path) -> None:
+        try:
+            image = read_png_rgba(Path(path))
+        except CoartError as err:
+            self.report_error("Import", err)
+            return
+        self.import_image(state, image, Path(path).name)
+
+    def import_from_file(self) -> None:
+        state = self._selected_state()
+        if state is None:
+            return
+        path = self.dialogs.open_image(self, f"Import into {describe_target(state)}")
+        if path is not None:
+            self.import_file(state, path)
+
+    @Slot(str, int, int, str)
+    def _on_file_dropped(self, region: str, muscle: int, level: int, path: str) -> None:
+        self.import_file((region, muscle, level), path)
+
+    def import_from_clipboard(self) -> None:
+        state = self._selected_state()
+        image = QApplication.clipboard().image()
+        if state is None:
+            return
+        if image.isNull():
+            self.status_message.emit("The clipboard holds no image")
+            return
+        self.import_image(state, qimage_to_rgba(image), "the clipboard")
+
+    def clear_state(self) -> None:
+        state, character = self._selected_state(), self.character()
+        if state is not None and character is not None:
+            self._push(SetSampleCommand(self.project, character, state, None,
+                                        f"Clear {describe_target(state)}"))
+
+    # -- characters -------------------------------------------------------------------------
+    @Slot(int)
+    def _on_character_chosen(self, index: int) -> None:
+        kind, name = self.character_combo.itemData(index).split(":", 1)
+        if kind == "project":
+            self.select_character(name)
+            return
+        try:
+            bundled = load_character(BUNDLED_DIR / name)
+        except CoartError as err:
+            self.report_error(f"Cannot load the bundled character {name}", err)
+            self.refresh()
+            return
+        self._add_character(bundled.duplicate(self.library.free_name(name)),
+                            f"Copy bundled character {name} into the project")
+
+    def select_character(self, name: str) -> None:
+        if name != self.character_name:
+            self.character_name = name
+            self.target = None
+            self._actor_frames.clear()
+            self.refresh()
+
+    def _add_character(self, character: Character, text: str) -> None:
+        problems = character.fits(self.project.template)
+        if problems:
+            self.status_message.emit("Note: " + "; ".join(problems))
+        self.character_name = character.name
+        self.target = None
+        self._push(AddCharacterCommand(self.project, self.library, character, text))
+
+    def _ask_new_name(self, title: str, base: str) -> str | None:
+        return self.dialogs.ask_text(self, title, "Name", self.library.free_name(base))
+
+    def new_from_image(self) -> None:
+        path = self.dialogs.open_image(self, "Neutral drawing of the new character")
+        if path is None:
+            return
+        try:
+            neutral = read_png_rgba(path)
+        except CoartError as err:
+            self.report_error("New character", err)
+            return
+        self._new_character(neutral)
+
+    def new_blank(self) -> None:
+        w, h = self.project.template.frame_size
+        self._new_character(np.full((h, w, 3), BLANK_COLOUR, np.uint8))
+
+    def _new_character(self, neutral: np.ndarray) -> None:
+        name = self._ask_new_name("New character", "character")
+        if name is None:
+            return
+        try:
+            character = Character.new(name, self.project.template, neutral)
+        except CoartError as err:
+            self.report_error("New character", err)
+            return
+        self._add_character(character, f"New character {name}")
+
+    def duplicate_character(self) -> None:
+        character = self.character()
+        if character is None:
+            return
+        name = self._ask_new_name("Duplicate character", f"{character.name} copy")
+        if name is None:
+            return
+        try:
+            copy = character.duplicate(name)
+        except CoartError as err:
+            self.report_error("Duplicate character", err)
+            return
+        self._add_character(copy, f"Duplicate {character.name} as {name}")
+
+    def rename_character(self) -> None:
+        old = self.character_name
+        if old is None:
+            return
+        new = self.dialogs.ask_text(self, "Rename character", "New name", old)
+        if new is None or new == old:
+            return
+        self.character_name = new
+        self._push(RenameCharacterCommand(self.project, self.library, old, new))
+
+    def populate(self) -> Worker | None:
+        """Build a video-reconstruction character from the training video in a worker."""
+        if self._populate_worker is not None:
+            return None
+        name = self._ask_new_name("Populate from training video", "actor")
+        if name is None:
+            return None
+        from model.populate import populate_character
+        scratch = Path(tempfile.mkdtemp(prefix="coart-populate-"))
+        worker = Worker(populate_character, self.project, name, path=scratch / "character")
+        worker.signals.returned.connect(
+            lambda ch: self._add_character(ch, f"Populate {ch.name} from the training video"))
+        worker.signals.errored.connect(lambda err: self.report_error("Populate", err))
+        worker.signals.cancelled.connect(lambda: self.status_message.emit("Populate cancelled"))
+        worker.signals.finished.connect(lambda: self._on_populate_finished(scratch))
+        self._populate_worker = worker
+        run_with_progress(worker, f"Populating {name} from the training video", self)
+        return worker
+
+    def _on_populate_finished(self, scratch: Path) -> None:
+        # The character is in memory; it is written into the project with the next save.
+        shutil.rmtree(scratch, ignore_errors=True)
+        self._populate_worker = None
+
+    # -- saving with the project ------------------------------------------------------------
+    @Slot(bool)
+    def _on_clean_changed(self, clean: bool) -> None:
+        """The window marks the stack clean right after a successful save (undoing back to
+        the saved state marks the project dirty again, so `dirty` tells the two apart)."""
+        if not clean or self.project is None or self.project.dirty or self.library is None:
+            return
+        try:
+            written = self.library.save()
+        except CoartError as err:
+            self.report_error("Saving characters", err)
+            self.announce_project_modified()   # keep the unsaved mark: nothing is lost
+            return
+        if written:
+            self.status_message.emit("Saved character" + ("s " if len(written) > 1 else " ")
+                                     + ", ".join(written))
+        self.refresh()
