@@ -109,6 +109,7 @@ class MainWindow(QMainWindow):
         self.dialogs = dialogs or Dialogs()
         self.project: Any = None
         self._modified_outside_stack = False
+        self._switching_project = False
         self.undo_stack = QUndoStack(self)
         self.setObjectName("MainWindow")
         self.setStatusBar(QStatusBar(self))
@@ -185,7 +186,8 @@ class MainWindow(QMainWindow):
         self.history_dock = QDockWidget("History", self)
         self.history_dock.setObjectName("historyDock")
         view = QUndoView(self.undo_stack)
-        view.setEmptyLabel("<saved state>")
+        view.setEmptyLabel("Opened")
+        view.setCleanIcon(app_actions.resource_icon("save"))  # marks the saved state
         self.history_dock.setWidget(view)
         self.addDockWidget(Qt.DockWidgetArea.RightDockWidgetArea, self.history_dock)
         self.history_dock.hide()
@@ -226,8 +228,10 @@ class MainWindow(QMainWindow):
     def set_project(self, project: Any, *, unsaved: bool = False) -> None:
         """Show `project` on every page with a fresh history. `unsaved` marks a document that
         differs from its folder (a recovered copy)."""
-        self.project = project
+        self._switching_project = True  # clearing the history must not refresh the old pages
         self.undo_stack.clear()
+        self._switching_project = False
+        self.project = project
         self._modified_outside_stack = unsaved
         for page in self.pages.values():
             page.set_project(project, self.undo_stack)
@@ -254,6 +258,8 @@ class MainWindow(QMainWindow):
 
     @Slot()
     def _on_stack_changed(self) -> None:
+        if self._switching_project:
+            return
         self.update_title()
         self.project_changed.emit()
 

@@ -631,3 +631,19 @@ def test_start_reopens_the_last_project_and_offers_its_recovery_copy(qtbot, save
     assert len(offered) == 1 and offered[0].project_path == saved_project.path.resolve()
     assert win.project is not saved_project and win.project.labels.segments[0].gesture == "frown"
     assert win.is_dirty() and win.windowTitle() == "anna* — CoArt Studio"
+
+
+def test_opening_another_document_starts_a_fresh_history_and_refreshes_pages_once(window,
+                                                                                 project, qtbot,
+                                                                                 tmp_path):
+    window.set_project(project)
+    type_up(qtbot, window, times=2)
+    other = StandInProject(tmp_path / "bob.coart")
+    other.brightness = 9
+    refreshed_with = []
+    page = window.pages["capture"]
+    page.refresh = lambda: refreshed_with.append(page.project)
+    window.set_project(other)
+    assert refreshed_with == [other]
+    assert window.undo_stack.count() == 0 and not window.is_dirty()
+    assert window.windowTitle() == "bob — CoArt Studio"
