@@ -11,7 +11,8 @@ from pathlib import Path
 from types import TracebackType
 from typing import Any
 
-from PySide6.QtCore import QEventLoop, QTimer
+import shiboken6
+from PySide6.QtCore import QElapsedTimer, QEventLoop, QTimer
 from PySide6.QtWidgets import QApplication, QMessageBox
 
 from app.window import APP_NAME, Dialogs, MainWindow
@@ -22,6 +23,10 @@ from model.settings import load_settings
 STYLE_SHEET = Path(__file__).resolve().parents[1] / "resources" / "style.qss"
 # Long enough for queued layout, pyqtgraph's deferred range updates and first paints.
 SCREENSHOT_SETTLE_MS = 400
+# A page's background work (motion energy, thumbnails) is waited for up to this long, so the
+# picture shows its result rather than a progress bar.
+SCREENSHOT_WORK_TIMEOUT_MS = 60_000
+POLL_MS = 50
 EXIT_OK, EXIT_ERROR = 0, 1
 
 
@@ -69,6 +74,8 @@ def install_excepthook(window: MainWindow) -> None:
     """An uncaught exception in a slot writes an emergency recovery copy, then says so."""
     def hook(exc_type: type[BaseException], exc: BaseException, tb: TracebackType | None) -> None:
         traceback.print_exception(exc_type, exc, tb, file=sys.stderr)
+        if not shiboken6.isValid(window):  # during shutdown: nothing left to save or show
+            return
         saved_to = write_emergency_copy(window.autosaver.store, window.project)
         details = "".join(traceback.format_exception(exc_type, exc, tb))
         box = QMessageBox(QMessageBox.Icon.Critical, APP_NAME,
@@ -91,13 +98,25 @@ def write_emergency_copy(store: Any, project: Any) -> Path | None:
         return None
 
 
-def grab_screenshot(window: MainWindow, out: str | Path) -> bool:
-    """Let layout settle (queued events, deferred updates), then save the window as PNG."""
-    app = QApplication.instance()
+def run_event_loop_for(ms: int) -> None:
     loop = QEventLoop()
-    QTimer.singleShot(SCREENSHOT_SETTLE_MS, loop.quit)
+    QTimer.singleShot(ms, loop.quit)
     loop.exec()
-    app.processEvents()
+
+
+def wait_for_background_work(timeout_ms: int) -> None:
+    clock = QElapsedTimer()
+    clock.start()
+    while Worker.running_count() and clock.elapsed() < timeout_ms:
+        run_event_loop_for(POLL_MS)
+
+
+def grab_screenshot(window: MainWindow, out: str | Path) -> bool:
+    """Let the pages' background work finish and layout settle (queued events, deferred
+    updates), then save the window as PNG."""
+    wait_for_background_work(SCREENSHOT_WORK_TIMEOUT_MS)
+    run_event_loop_for(SCREENSHOT_SETTLE_MS)
+    QApplication.processEvents()
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     return window.grab().save(str(out))
@@ -129,7 +148,17 @@ def run_gui(project: str | None = None, demo: bool = False, page: str | None = N
         print(f"coart: error: {err}", file=sys.stderr)
         return EXIT_ERROR
     install_excepthook(window)
+    app.aboutToQuit.connect(Worker.stop_all)
     window.show()
+    try:
+        return show_and_run(app, window, project, demo, page, screenshot)
+    finally:
+        Worker.stop_all()
+        sys.excepthook = sys.__excepthook__
+
+
+def show_and_run(app: QApplication, window: MainWindow, project: str | None, demo: bool,
+                 page: str | None, screenshot: str | None) -> int:
     opened = open_start_project(window, project, demo)
     if page:
         try:
@@ -137,13 +166,13 @@ def run_gui(project: str | None = None, demo: bool = False, page: str | None = N
         except KeyError as err:
             print(f"coart: error: {err.args[0]}", file=sys.stderr)
             return EXIT_ERROR
-    if screenshot:
-        if not opened and project:
-            return EXIT_ERROR
-        saved = grab_screenshot(window, screenshot)
-        window.autosaver.stop()
-        window.hide()
-        if not saved:
-            print(f"coart: error: could not write {screenshot}", file=sys.stderr)
-        return EXIT_OK if saved else EXIT_ERROR
-    return app.exec()
+    if not screenshot:
+        return app.exec()
+    if not opened and project:
+        return EXIT_ERROR
+    saved = grab_screenshot(window, screenshot)
+    window.autosaver.stop()
+    window.hide()
+    if not saved:
+        print(f"coart: error: could not write {screenshot}", file=sys.stderr)
+    return EXIT_OK if saved else EXIT_ERROR

@@ -88,6 +88,18 @@ class Worker(QRunnable):
     def _forget(self) -> None:
         Worker._running.discard(self)
 
+    @classmethod
+    def running_count(cls) -> int:
+        return len(cls._running)
+
+    @classmethod
+    def stop_all(cls, pool: QThreadPool | None = None, timeout_ms: int = 10_000) -> bool:
+        """At shutdown: ask every running worker to cancel and wait for the pool to drain, so
+        no thread outlives the objects its signals belong to. False if one did not stop."""
+        for worker in list(cls._running):
+            worker.cancel()
+        return (pool or QThreadPool.globalInstance()).waitForDone(timeout_ms)
+
     # -- pool thread side -------------------------------------------------------------------
     def _report_progress(self, fraction: float, text: str = "") -> None:
         now = time.monotonic()

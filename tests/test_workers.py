@@ -114,3 +114,17 @@ def test_progress_dialog_cancel_button_cancels_the_worker(qtbot):
     meter.stop()
     assert worker.cancel_requested
     assert meter.max_gap_ms <= 100, f"event loop stalled {meter.max_gap_ms} ms"
+
+
+def test_stop_all_cancels_running_workers_and_waits_for_them(qtbot):
+    workers = [Worker(long_numeric_job, 30.0) for _ in range(2)]
+    for worker in workers:
+        with qtbot.waitSignal(worker.signals.started, timeout=5000):
+            worker.start()
+    assert Worker.running_count() == 2
+    clock = QElapsedTimer()
+    clock.start()
+    assert Worker.stop_all(timeout_ms=5000)
+    assert clock.elapsed() < 3000
+    assert all(worker.cancel_requested for worker in workers)
+    qtbot.waitUntil(lambda: Worker.running_count() == 0, timeout=2000)  # finished delivered
