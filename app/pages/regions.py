@@ -247,7 +247,7 @@ class RegionsPage(Page):
         self.draw_button.setToolTip("Click the vertices; Enter or a double-click closes, Esc "
                                     "cancels")
         self.delete_button = QPushButton("Delete CR")
-        self.merge_button = QPushButton("Merge overlapping")
+        self.merge_button = QPushButton("Merge")
         self.merge_button.setToolTip("Merge CRs whose polygons overlap into one CR (convex hull, "
                                      "union of the muscles)")
         self.load_button = QPushButton("Load template…")
