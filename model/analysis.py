@@ -182,19 +182,20 @@ class Analyzer:
         self.template = template
         self.stabiliser = stabilise
         self.frame_size = template.frame_size
-        ksize, blur = self._check_models(template, models, laplacian_ksize)
-        self.descriptor = Descriptor(reference_leds, template, ksize, blur)
+        ksize, blur, feather = self._check_models(template, models, laplacian_ksize)
+        self.descriptor = Descriptor(reference_leds, template, ksize, blur, feather)
         self.tracker = LedTracker(led_params or LedParams())
         self.region_names = template.names()
         ordered = [models[n] for n in self.region_names]
         self.gather_index = self.descriptor.box_index(np.concatenate([m.pixel_index for m in ordered]))
+        self.gather_weight = np.concatenate([self.descriptor.pixel_weights(r) for r in template.regions])
         self.classifier = _AllRegions(ordered)
         self.last_normalised: np.ndarray | None = None
         self._previous = {n: NEUTRAL_STATE for n in self.region_names}
 
     @staticmethod
     def _check_models(template: Template, models: dict[str, RegionModel],
-                      laplacian_ksize: int | None) -> tuple[int, float]:
+                      laplacian_ksize: int | None) -> tuple[int, float, float]:
         untrained = [n for n in template.names() if n not in models]
         if untrained:
             raise TrainingError(f"untrained CR{'s' if len(untrained) > 1 else ''}: "
@@ -204,13 +205,15 @@ class Analyzer:
                 raise TrainingError(f"region {r.name}: its polygon changed since it was trained; "
                                     f"retrain it")
         first = models[template.regions[0].name]
-        wanted = (laplacian_ksize if laplacian_ksize is not None else first.laplacian_ksize, first.blur)
+        wanted = (laplacian_ksize if laplacian_ksize is not None else first.laplacian_ksize,
+                  first.blur, first.feather_width)
         for r in template.regions:
             m = models[r.name]
-            if (m.laplacian_ksize, m.blur) != wanted:
-                raise TrainingError(f"region {r.name}: trained with Laplacian {m.laplacian_ksize} "
-                                    f"and blur {m.blur:g}, analysing with Laplacian {wanted[0]} and "
-                                    f"blur {wanted[1]:g}; retrain it")
+            if (m.laplacian_ksize, m.blur, m.feather_width) != wanted:
+                raise TrainingError(
+                    f"region {r.name}: trained with Laplacian {m.laplacian_ksize}, blur {m.blur:g}, "
+                    f"feather {m.feather_width:g}; analysing with Laplacian {wanted[0]}, blur "
+                    f"{wanted[1]:g}, feather {wanted[2]:g}; retrain it")
         return wanted
 
     @classmethod
@@ -236,7 +239,7 @@ class Analyzer:
         else:
             normalised, box = self.descriptor.compute(img, leds.points)
             self.last_normalised = normalised
-            pixels = box.ravel()[self.gather_index]
+            pixels = box.ravel()[self.gather_index] * self.gather_weight
             states = dict(zip(self.region_names, self.classifier.classify(pixels, self.stabiliser)))
             self._previous = states
         return FrameResult(index, state_vector(states.values()), leds.status, states)

@@ -16,8 +16,12 @@ pixels are gathered, making the Laplacian a band-pass (a Laplacian of Gaussian):
 alone amplifies camera noise and compression artefacts and is very sensitive to sub-pixel
 registration error, while expression changes (folds, wrinkles, lid and lip shifts) are a few
 pixels wide. Measured on the synthetic actor (report): active-CR accuracy 0.81 -> 0.95.
+Each pixel is then weighted by the CR's feather (1 inside, falling to 0 over FEATHER_WIDTH px
+at the polygon edge): a CR's border picks up its neighbours' muscles (a raised left brow
+reaches into the centre CR), which the calibration cannot teach because one gesture moves them
+together. Measured: accuracy 0.939 -> 0.964, intensity MAE 0.064 -> 0.042.
 `Descriptor` is the one implementation used by training and analysis, and the model records
-the Laplacian size and blur it was trained with, so analysis always sees the same features.
+the Laplacian size, blur and feather it was trained with, so analysis sees the same features.
 
 k is one (the face common to all frames) plus the number of principal components explaining
 VARIANCE_KEPT of the frames' variation about their mean, capped by K_MAX and the training frames.
@@ -32,6 +36,7 @@ import cv2
 import numpy as np
 from sklearn.decomposition import FastICA
 from sklearn.exceptions import ConvergenceWarning
+from threadpoolctl import threadpool_limits
 
 from model.catalogue import MUSCLES
 from model.errors import CancelledError, TrainingError
@@ -45,6 +50,7 @@ VARIANCE_KEPT = 0.95
 K_MAX = 10
 ICA_MAX_ITER = 400
 DESCRIPTOR_BLUR = 2.0
+FEATHER_WIDTH = 16.0
 EPS = 1e-12
 
 Progress = Callable[[float, str], None] | None
@@ -64,6 +70,7 @@ class RegionModel:
     take: np.ndarray         # int16 (n_train,)
     laplacian_ksize: int = 3  # the descriptor this model was trained on (see Descriptor)
     blur: float = DESCRIPTOR_BLUR
+    feather_width: float = FEATHER_WIDTH
 
     @property
     def n_pixels(self) -> int:
@@ -99,7 +106,8 @@ class RegionModel:
                 "signatures": self.signatures, "muscle": self.muscle,
                 "intensity": self.intensity, "take": self.take,
                 "laplacian_ksize": np.array(self.laplacian_ksize, np.int64),
-                "blur": np.array(self.blur, np.float64)}
+                "blur": np.array(self.blur, np.float64),
+                "feather_width": np.array(self.feather_width, np.float64)}
 
     @classmethod
     def from_arrays(cls, d: dict[str, np.ndarray], region: str | None = None) -> RegionModel:
@@ -107,7 +115,8 @@ class RegionModel:
         name = region or (str(d["region"]) if "region" in d else "?")
         where = f"region {name}: stored model"
         missing = [k for k in ("method", "pixel_index", "M", "basis", "signatures", "muscle",
-                               "intensity", "take", "laplacian_ksize", "blur") if k not in d]
+                               "intensity", "take", "laplacian_ksize", "blur", "feather_width")
+                   if k not in d]
         if missing:
             raise TrainingError(f"{where} lacks {', '.join(missing)}")
         method = str(d["method"])
@@ -122,7 +131,8 @@ class RegionModel:
             intensity=_typed(d, "intensity", np.float32, 1, where),
             take=_typed(d, "take", np.int16, 1, where),
             laplacian_ksize=int(_typed(d, "laplacian_ksize", np.int64, 0, where)),
-            blur=float(_typed(d, "blur", np.float64, 0, where)))
+            blur=float(_typed(d, "blur", np.float64, 0, where)),
+            feather_width=float(_typed(d, "feather_width", np.float64, 0, where)))
         model._check_shapes(where)
         return model
 
@@ -143,9 +153,9 @@ class RegionModel:
         for name in ("M", "signatures", "intensity"):
             if not np.isfinite(getattr(self, name)).all():
                 raise TrainingError(f"{where}: {name} holds non-finite values")
-        if self.laplacian_ksize % 2 != 1 or not 0 <= self.blur <= 20:
+        if self.laplacian_ksize % 2 != 1 or not 0 <= self.blur <= 20 or not 0 <= self.feather_width <= 100:
             raise TrainingError(f"{where}: descriptor (Laplacian {self.laplacian_ksize}, blur "
-                                f"{self.blur}) is not a valid one")
+                                f"{self.blur}, feather {self.feather_width}) is not a valid one")
 
 
 def _typed(d: dict, key: str, dtype, ndim: int, where: str) -> np.ndarray:
@@ -186,12 +196,12 @@ def train_region(region: Region | str, X: np.ndarray, muscle: np.ndarray, intens
                  take: np.ndarray, method: str = "ica", seed: int = 0,
                  pixel_index: np.ndarray | None = None, k: int | None = None,
                  frame_size: tuple[int, int] = (320, 240), laplacian_ksize: int = 3,
-                 blur: float = DESCRIPTOR_BLUR) -> RegionModel:
+                 blur: float = DESCRIPTOR_BLUR, feather_width: float = FEATHER_WIDTH) -> RegionModel:
     """Train one CR from X (n_train, n_pix): rows are the training frames' pixel vectors.
 
     Without `pixel_index`, a Region's own pixel_index(frame_size) is used. `k` overrides the
-    variance criterion (ignored for "pixels"). `laplacian_ksize` and `blur` record the
-    descriptor X was computed with.
+    variance criterion (ignored for "pixels"). `laplacian_ksize`, `blur` and `feather_width`
+    record the descriptor X was computed with.
     """
     name = region.name if isinstance(region, Region) else str(region)
     if method not in METHODS:
@@ -220,25 +230,31 @@ def train_region(region: Region | str, X: np.ndarray, muscle: np.ndarray, intens
         basis = np.zeros((n_pix, 0), np.float32)
         coeffs = X.astype(np.float64)
     else:
-        k = k or choose_k(C)
-        S = fit_basis(C, method, k, seed)
-        M_full = np.linalg.pinv(S)
+        # The matrices are small (a few thousand pixels x a few hundred frames): BLAS threads
+        # cost more than they give (measured: the SVD of choose_k took 0.6 s threaded, 5 ms not).
+        with threadpool_limits(limits=1):
+            k = k or choose_k(C)
+            S = fit_basis(C, method, k, seed)
+            M_full = np.linalg.pinv(S)
         M, basis = M_full.astype(np.float32), S.astype(np.float32)
         coeffs = (M_full @ C).T
     signatures = coeffs / np.maximum(np.linalg.norm(coeffs, axis=1, keepdims=True), EPS)
     return RegionModel(name, method, pixel_index, M, basis, signatures.astype(np.float32),
                        muscle, np.asarray(intensity, np.float32), np.asarray(take, np.int16),
-                       int(laplacian_ksize), float(blur))
+                       int(laplacian_ksize), float(blur), float(feather_width))
 
 
 # ---- the per-frame descriptor shared with analysis -------------------------------------------
 class Descriptor:
     """Pose + Laplacian normalisation of the box holding every CR (plus the blur's margin),
-    then a Gaussian blur; `gather` indices address the box, in each CR's raster order."""
+    then a Gaussian blur; `box_index` addresses the box in each CR's raster order and
+    `pixel_weights` gives the feather weights the gathered pixels are multiplied by."""
 
     def __init__(self, reference_leds, template: Template, laplacian_ksize: int = 3,
-                 blur: float = DESCRIPTOR_BLUR):
+                 blur: float = DESCRIPTOR_BLUR, feather_width: float = FEATHER_WIDTH):
         self.laplacian_ksize, self.blur = int(laplacian_ksize), float(blur)
+        self.feather_width = float(feather_width)
+        self.template = template
         w, h = template.frame_size
         margin = int(np.ceil(3 * self.blur)) + 1
         x0, y0, x1, y1 = template.union_bbox()
@@ -252,6 +268,13 @@ class Descriptor:
         x0, y0, x1, _ = self.box
         rows, cols = np.divmod(np.asarray(pixel_index, np.int64), self._frame_width)
         return (rows - y0) * (x1 - x0) + (cols - x0)
+
+    def pixel_weights(self, region: Region) -> np.ndarray:
+        """float32 feather weight of each of the region's pixels (pixel_index order)."""
+        size = self.template.frame_size
+        if self.feather_width <= 0:
+            return np.ones(region.pixel_index(size).size, np.float32)
+        return region.feather(size, self.feather_width).ravel()[region.pixel_index(size)]
 
     def compute(self, img: np.ndarray, leds: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(normalised frame (h, w) float32 for display, blurred box (bh, bw) float32)."""
@@ -276,19 +299,22 @@ class TrainingData:
     lost: int = 0          # training frames dropped because their LEDs were not found
     laplacian_ksize: int = 3
     blur: float = DESCRIPTOR_BLUR
+    feather_width: float = FEATHER_WIDTH
 
 
 def collect_training_data(source, template: Template, labels: Labels, normaliser,
                           regions: Iterable[str] | None = None, *, led_params=None,
                           include_apex: bool = False, blur: float = DESCRIPTOR_BLUR,
-                          progress: Progress = None, cancel: Cancel = None) -> dict[str, TrainingData]:
+                          feather_width: float = FEATHER_WIDTH, progress: Progress = None,
+                          cancel: Cancel = None) -> dict[str, TrainingData]:
     """Track the LEDs through the calibration video once (sequentially, so the tracker can
     predict), compute the descriptor of only the frames some CR needs, gather each CR's vectors.
 
     `normaliser` supplies the reference LEDs and the Laplacian size; the descriptor box is
     always the union of the CR boxes (+ blur margin), exactly as in analysis.
     """
-    descriptor = Descriptor(normaliser.reference_leds, template, normaliser.laplacian_ksize, blur)
+    descriptor = Descriptor(normaliser.reference_leds, template, normaliser.laplacian_ksize, blur,
+                            feather_width)
     selected = _select_regions(template, regions)
     n_frames = len(source)
     plan = {}
@@ -296,7 +322,8 @@ def collect_training_data(source, template: Template, labels: Labels, normaliser
         frames, muscle, intensity, take = training_frames(labels, r, template, n_frames=n_frames,
                                                           include_apex=include_apex)
         index = r.pixel_index(template.frame_size)
-        plan[r.name] = (frames, muscle, intensity, take, index, descriptor.box_index(index))
+        plan[r.name] = (frames, muscle, intensity, take, index, descriptor.box_index(index),
+                        descriptor.pixel_weights(r))
     rows_of_frame: dict[int, list[tuple[str, int]]] = {}
     for name, (frames, *_rest) in plan.items():
         for row, f in enumerate(frames.tolist()):
@@ -313,16 +340,17 @@ def collect_training_data(source, template: Template, labels: Labels, normaliser
         if needed and result.points is not None:
             box = descriptor.compute(img, result.points)[1].ravel()
             for name, row in needed:
-                X[name][row] = box[plan[name][5]]
+                X[name][row] = box[plan[name][5]] * plan[name][6]
                 found[name][row] = True
         if progress is not None and i % 50 == 0:
             progress(0.5 * i / max(last, 1), f"tracking frame {i}/{last + 1}")
     data = {}
-    for name, (frames, muscle, intensity, take, index, _) in plan.items():
+    for name, (frames, muscle, intensity, take, index, *_) in plan.items():
         ok = found[name]
         data[name] = TrainingData(name, frames[ok], X[name][ok], muscle[ok], intensity[ok],
                                   take[ok], index, lost=int((~ok).sum()),
-                                  laplacian_ksize=descriptor.laplacian_ksize, blur=descriptor.blur)
+                                  laplacian_ksize=descriptor.laplacian_ksize, blur=descriptor.blur,
+                                  feather_width=descriptor.feather_width)
     return data
 
 
@@ -362,7 +390,7 @@ def train_all(source, template: Template, labels: Labels, normaliser, method: st
                                 f"positive segment of one of its gestures")
         models[name] = train_region(name, d.X, d.muscle, d.intensity, d.take, method, seed,
                                     pixel_index=d.pixel_index, laplacian_ksize=d.laplacian_ksize,
-                                    blur=d.blur)
+                                    blur=d.blur, feather_width=d.feather_width)
     if progress is not None:
         progress(1.0, "trained")
     return models

@@ -1,0 +1,57 @@
+"""End to end on the synthetic actor: train on the calibration session, analyse a held-out
+performance (another seed, head sway, a lighting change part way, stronger camera noise).
+
+Accuracy counts, for every CR, the frames where the CR is active (some muscle of it is non-zero
+in the truth): correct when the predicted muscle is the true one. MAE is over active muscles,
+a muscle predicted absent counting as intensity 0.
+"""
+import numpy as np
+import pytest
+
+from model.analysis import Analyzer
+from model.labels import Labels
+from model.leds import detect_leds
+from model.regions import Template
+from model.synth import make_calibration_session, make_performance
+from model.training import train_all
+from model.warp import PoseNormaliser
+
+
+def score(results, truth, template):
+    hits = total = 0
+    for region in template.regions:
+        muscles = np.array(region.muscles)
+        t = truth[:, muscles]
+        active = (t > 0).any(axis=1)
+        true_muscle = muscles[t.argmax(axis=1)]
+        predicted = np.array([r.regions[region.name].muscle for r in results])
+        hits += int((predicted[active] == true_muscle[active]).sum())
+        total += int(active.sum())
+    states = np.stack([r.state for r in results])
+    active_muscles = truth > 0
+    return hits / total, float(np.abs(states[active_muscles] - truth[active_muscles]).mean())
+
+
+@pytest.fixture(scope="module")
+def trained():
+    session = make_calibration_session(seed=0)
+    template = Template.from_dict(session.regions)
+    labels = Labels.from_dict(session.labels)
+    labels.check(len(session.frames), template)
+    reference = detect_leds(session.frames[labels.neutral_frame])
+    normaliser = PoseNormaliser(reference, template.frame_size, 3)
+    models = train_all(session.frames, template, labels, normaliser, "ica")
+    return reference, template, models
+
+
+def test_held_out_performance_is_recognised(trained):
+    reference, template, models = trained
+    performance = make_performance(seed=1, head_motion=True, lighting_change=True, noise_sigma=2.0)
+    results = Analyzer(reference, template, models).analyze_source(performance.frames)
+    assert len(results) == len(performance.frames)
+    assert all(np.count_nonzero(r.state[list(reg.muscles)]) <= 1
+               for r in results for reg in template.regions)
+    accuracy, mae = score(results, performance.truth, template)
+    print(f"held-out performance: active-CR accuracy {accuracy:.3f}, intensity MAE {mae:.3f}")
+    assert accuracy >= 0.95
+    assert mae <= 0.08
