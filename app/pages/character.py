@@ -69,8 +69,9 @@ def place_image(image: np.ndarray, width: int, height: int, scale: float = 1.0,
     rgba = to_rgba(image, "imported image").astype(np.float32)
     h, w = rgba.shape[:2]
     fit = min(width / w, height / h) * scale
-    dx = (width - w * fit) / 2 + offset[0]
-    dy = (height - h * fit) / 2 + offset[1]
+    # Pixel centres sit at +0.5: the half-pixel term keeps the scaled picture centred.
+    dx = (width - w * fit) / 2 + offset[0] + 0.5 * (fit - 1)
+    dy = (height - h * fit) / 2 + offset[1] + 0.5 * (fit - 1)
     matrix = np.array([[fit, 0, dx], [0, fit, dy]], np.float32)
     alpha = rgba[:, :, 3:4] / 255.0
     premultiplied = np.concatenate([rgba[:, :, :3] * alpha, rgba[:, :, 3:4]], axis=2)
