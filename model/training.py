@@ -256,7 +256,9 @@ class Descriptor:
         self.feather_width = float(feather_width)
         self.template = template
         w, h = template.frame_size
-        margin = int(np.ceil(3 * self.blur)) + 1
+        # A 3-sigma kernel (OpenCV's default for float images is 4 sigma: a third more work).
+        self._blur_ksize = 2 * int(np.ceil(3 * self.blur)) + 1
+        margin = self._blur_ksize // 2 + 1
         x0, y0, x1, y1 = template.union_bbox()
         self.box = (max(x0 - margin, 0), max(y0 - margin, 0), min(x1 + margin, w), min(y1 + margin, h))
         self.normaliser = PoseNormaliser(reference_leds, template.frame_size, self.laplacian_ksize,
@@ -282,7 +284,8 @@ class Descriptor:
         x0, y0, x1, y1 = self.box
         box = normalised[y0:y1, x0:x1]
         if self.blur > 0:
-            box = cv2.GaussianBlur(box, (0, 0), self.blur, borderType=cv2.BORDER_REPLICATE)
+            box = cv2.GaussianBlur(box, (self._blur_ksize, self._blur_ksize), self.blur,
+                                   borderType=cv2.BORDER_REPLICATE)
         return normalised, box
 
 
@@ -417,7 +420,9 @@ def cross_validate(data: TrainingData, method: str = "ica", seed: int = 0) -> di
         if not test.any() or not (data.muscle[train] >= 0).any():
             continue
         model = train_region(data.region, data.X[train], data.muscle[train], data.intensity[train],
-                             data.take[train], method, seed, pixel_index=data.pixel_index)
+                             data.take[train], method, seed, pixel_index=data.pixel_index,
+                             laplacian_ksize=data.laplacian_ksize, blur=data.blur,
+                             feather_width=data.feather_width)
         predicted, intensity, _ = model.classify_batch(data.X[test])
         truth = data.muscle[test]
         np.add.at(confusion, ([position[int(m)] for m in truth],

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from model.analysis import Analyzer, Stabiliser, read_states_csv, write_states_csv
-from model.errors import SourceError, TrainingError
+from model.errors import CancelledError, SourceError, TrainingError
 from model.labels import Labels, Segment
 from model.regions import Region, Template
 from model.training import train_all
@@ -131,3 +131,24 @@ def test_bad_states_csv_names_the_file(tmp_path, text, message):
     path.write_text(text)
     with pytest.raises(SourceError, match=f"bad.csv: {message}"):
         read_states_csv(path)
+
+
+def test_train_all_reports_progress_honours_cancel_and_names_untrainable_regions():
+    frames, labels = calibration()
+    normaliser = PoseNormaliser(LEDS, (W, H), 3)
+    seen = []
+    train_all(frames, TEMPLATE, labels, normaliser, "pca", regions=["R"],
+              progress=lambda f, text: seen.append((f, text)))
+    assert seen[-1] == (1.0, "trained") and any(t == "training R" for _, t in seen)
+    assert all(0.0 <= f <= 1.0 for f, _ in seen)
+    with pytest.raises(CancelledError):
+        train_all(frames, TEMPLATE, labels, normaliser, cancel=lambda: True)
+    smile_only = Labels(0, [s for s in labels.segments if s.gesture == "smile"])
+    only_l = Template((W, H), [Region("L", (11,), TEMPLATE.regions[0].polygon)])
+    with pytest.raises(TrainingError, match="region L: no positive frames"):
+        train_all(frames, only_l, smile_only, normaliser)
+
+
+def test_analysis_refuses_a_different_laplacian_than_training(models):
+    with pytest.raises(TrainingError, match="region L: trained with Laplacian 3.*analysing with Laplacian 5"):
+        Analyzer(LEDS, TEMPLATE, models, laplacian_ksize=5)
