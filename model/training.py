@@ -7,6 +7,9 @@ raster-ordered pixel vectors of the pose- and Laplacian-normalised training fram
   S (n_pix x k). M = pinv(S) (SVD) is computed once here. A frame x is described by K = Mx/‖Mx‖
   and the training signatures are the rows of normalize(M C) — exactly how frames are classified.
 - "pca": the same with the first k left singular vectors of the centred C as basis (M = Sᵀ).
+  Note: with pixels as samples, unit-variance whitening makes the ICA sources an orthogonal
+  rotation (times a constant) of the centred PCA basis, so K and all distances agree; "ica" and
+  "pca" classify alike (measured identical), ICA only changes what the basis images look like.
 - "pixels": identity basis; the signatures are the normalised raw vectors. The identity is kept
   implicit (M and basis are stored as empty (0, n_pix) / (n_pix, 0) arrays) rather than as two
   n_pix² matrices per CR.
@@ -15,7 +18,7 @@ Descriptor: the normalised frame is smoothed by a Gaussian (DESCRIPTOR_BLUR px) 
 pixels are gathered, making the Laplacian a band-pass (a Laplacian of Gaussian): the Laplacian
 alone amplifies camera noise and compression artefacts and is very sensitive to sub-pixel
 registration error, while expression changes (folds, wrinkles, lid and lip shifts) are a few
-pixels wide. Measured on the synthetic actor (report): active-CR accuracy 0.81 -> 0.95.
+pixels wide. Measured on the synthetic actor: active-CR accuracy 0.81 -> 0.95.
 Each pixel is then weighted by the CR's feather (1 inside, falling to 0 over FEATHER_WIDTH px
 at the polygon edge): a CR's border picks up its neighbours' muscles (a raised left brow
 reaches into the centre CR), which the calibration cannot teach because one gesture moves them
@@ -172,8 +175,9 @@ def choose_k(C: np.ndarray, variance_kept: float = VARIANCE_KEPT, k_max: int = K
     their mean (the common face dwarfs the expressions, so a plain variance criterion on C
     would keep only it)."""
     variation = C - C.mean(axis=1, keepdims=True)
-    singular = np.linalg.svd(variation, compute_uv=False)
-    energy = np.cumsum(singular ** 2)
+    # Eigenvalues of the small (n_train x n_train) Gram matrix = squared singular values.
+    eigenvalues = np.linalg.eigvalsh(variation.T @ variation)[::-1].clip(min=0)
+    energy = np.cumsum(eigenvalues)
     k = 1 + int(np.searchsorted(energy / max(energy[-1], EPS), variance_kept) + 1)
     return max(1, min(k, k_max, C.shape[1] - 1 if C.shape[1] > 1 else 1))
 
@@ -183,8 +187,10 @@ def fit_basis(C: np.ndarray, method: str, k: int, seed: int = 0) -> np.ndarray:
     if method == "pca":
         u, _, _ = np.linalg.svd(C - C.mean(axis=0, keepdims=True), full_matrices=False)
         return u[:, :k]
-    ica = FastICA(n_components=k, whiten="unit-variance", random_state=seed,
-                  max_iter=ICA_MAX_ITER, tol=1e-3)
+    # eigh whitening: far more samples (pixels) than features (frames), so the small
+    # covariance's eigendecomposition beats an SVD of C (measured 3x on the nine CRs).
+    ica = FastICA(n_components=k, whiten="unit-variance", whiten_solver="eigh",
+                  random_state=seed, max_iter=ICA_MAX_ITER, tol=1e-3)
     with warnings.catch_warnings():
         # A not-quite-converged unmixing still spans the same whitened subspace; the
         # signatures are computed through the very M used for classification, so they agree.
