@@ -187,6 +187,7 @@ class Analyzer:
         self.tracker = LedTracker(led_params or LedParams())
         self.region_names = template.names()
         ordered = [models[n] for n in self.region_names]
+        # Indices into the descriptor *box* (not the frame), with the feather weight of each.
         self.gather_index = self.descriptor.box_index(np.concatenate([m.pixel_index for m in ordered]))
         self.gather_weight = np.concatenate([self.descriptor.pixel_weights(r) for r in template.regions])
         self.classifier = _AllRegions(ordered)
@@ -237,12 +238,31 @@ class Analyzer:
         if leds.points is None:
             states = {n: RegionState(s.muscle, s.intensity, math.nan) for n, s in self._previous.items()}
         else:
-            normalised, box = self.descriptor.compute(img, leds.points)
-            self.last_normalised = normalised
-            pixels = box.ravel()[self.gather_index] * self.gather_weight
-            states = dict(zip(self.region_names, self.classifier.classify(pixels, self.stabiliser)))
+            states = self.classify_features(self.features(img, leds.points))
             self._previous = states
         return FrameResult(index, state_vector(states.values()), leds.status, states)
+
+    # The two stages of a tracked frame, public so that `coart bench` can time them apart.
+    def features(self, img: np.ndarray, leds: np.ndarray) -> np.ndarray:
+        """Descriptor pixels of every CR, concatenated in template order (see region_slices);
+        also sets last_normalised."""
+        normalised, box = self.descriptor.compute(img, leds)
+        self.last_normalised = normalised
+        return box.ravel()[self.gather_index] * self.gather_weight
+
+    def classify_features(self, pixels: np.ndarray) -> dict[str, RegionState]:
+        """Each CR's state from features(); advances the stabiliser when one is set."""
+        return dict(zip(self.region_names, self.classifier.classify(pixels, self.stabiliser)))
+
+    @property
+    def region_slices(self) -> dict[str, slice]:
+        """Where each CR's pixel vector lies in features()."""
+        return {r.name: r.pixels for r in self.classifier.regions}
+
+    @property
+    def normaliser(self):
+        """The PoseNormaliser of the descriptor box (warp + Laplacian, before blur)."""
+        return self.descriptor.normaliser
 
     def analyze_source(self, source, *, progress: Callable[[float, str], None] | None = None,
                        cancel: Callable[[], bool] | None = None) -> list[FrameResult]:

@@ -195,6 +195,8 @@ def fit_basis(C: np.ndarray, method: str, k: int, seed: int = 0) -> np.ndarray:
         # A not-quite-converged unmixing still spans the same whitened subspace; the
         # signatures are computed through the very M used for classification, so they agree.
         warnings.simplefilter("ignore", ConvergenceWarning)
+        # Near-duplicate frames (a held neutral) give tiny eigenvalues; only the top k are kept.
+        warnings.filterwarnings("ignore", "There are some small singular values", UserWarning)
         return ica.fit_transform(C)
 
 
