@@ -2,7 +2,9 @@
 DESIGN §5 giving one line on stderr, a non-zero exit and no traceback."""
 from __future__ import annotations
 
+import contextlib
 import csv
+import io
 import json
 import os
 import subprocess
@@ -12,15 +14,25 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from app.cli import main
 from model.frames import write_video
 from model.synth import make_calibration_session, make_performance
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def coart(*args, env=None) -> subprocess.CompletedProcess:
+def coart_subprocess(*args, env=None) -> subprocess.CompletedProcess:
     return subprocess.run([sys.executable, "-m", "app.cli", *map(str, args)], cwd=ROOT,
                           capture_output=True, text=True, env=env or os.environ.copy(), timeout=300)
+
+
+def coart(*args) -> subprocess.CompletedProcess:
+    """`coart ARGS` in this process (the same main() as the console script, without paying for
+    an interpreter start per call); stderr/stdout captured like a subprocess."""
+    err, out = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stderr(err), contextlib.redirect_stdout(out):
+        code = main([str(a) for a in args])
+    return subprocess.CompletedProcess(args, code, out.getvalue(), err.getvalue())
 
 
 def assert_one_line_error(out: subprocess.CompletedProcess, *needles: str) -> None:
@@ -138,16 +150,18 @@ def test_polygon_outside_the_frame(session, tmp_path):
                                 "--regions", bad), regions["regions"][0]["name"])
 
 
-def test_corrupt_project(tmp_path):
+def test_corrupt_project_from_the_console_script(tmp_path):
     project = tmp_path / "broken.coart"
     project.mkdir()
     (project / "project.json").write_text('{"format": "coart-pro')
-    assert_one_line_error(coart("train", project), "project.json")
+    before = (project / "project.json").read_bytes()
+    assert_one_line_error(coart_subprocess("train", project), "project.json")
+    assert (project / "project.json").read_bytes() == before
 
 
 def test_demo_without_display_points_to_headless_commands():
     env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY", "QT_QPA_PLATFORM")}
-    out = coart("--demo", env=env)
+    out = coart_subprocess("--demo", env=env)
     assert out.returncode != 0
     assert "no display" in out.stderr.lower()
     assert "coart bench" in out.stderr and "make test" in out.stderr
