@@ -28,6 +28,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
+import cv2
 import numpy as np
 
 from model.catalogue import MUSCLES, N_MUSCLES
@@ -74,10 +75,12 @@ DEFAULT_STABILISER = None  # measured: hysteresis lags onsets and lowers accurac
 class _RegionClassifier:
     """One CR's signatures sorted by muscle, and its temporal state for the stabilised path."""
 
-    def __init__(self, model: RegionModel, pixel_offset: int, k_offset: int, signature_offset: int):
+    def __init__(self, model: RegionModel, projection: np.ndarray | None, pixel_offset: int,
+                 k_offset: int, signature_offset: int):
         self.name = model.region
-        self.pixels = slice(pixel_offset, pixel_offset + model.n_pixels)
-        self.projection = None if model.uses_identity else np.ascontiguousarray(model.M)
+        self.projection = projection
+        n_inputs = model.n_pixels if projection is None else projection.shape[1]
+        self.pixels = slice(pixel_offset, pixel_offset + n_inputs)
         self.k = model.n_pixels if model.uses_identity else model.M.shape[0]
         self.coefficients = slice(k_offset, k_offset + self.k)
         self.similarity = slice(signature_offset, signature_offset + len(model.muscle))
@@ -126,14 +129,15 @@ class _AllRegions:
     """Classify every CR of a frame with a fixed number of numpy calls: one projection and one
     signature product per CR into preallocated buffers, the rest vectorised over all CRs."""
 
-    def __init__(self, ordered: list[RegionModel]):
-        pixel_offsets = np.cumsum([0] + [m.n_pixels for m in ordered])
+    def __init__(self, ordered: list[RegionModel], projections: list[np.ndarray | None]):
+        pixel_offsets = np.cumsum([0] + [m.n_pixels if p is None else p.shape[1]
+                                         for m, p in zip(ordered, projections)])
         k_sizes = [m.n_pixels if m.uses_identity else m.M.shape[0] for m in ordered]
         k_offsets = np.cumsum([0] + k_sizes)
         n_signatures = [len(m.muscle) for m in ordered]
         signature_offsets = np.cumsum([0] + n_signatures)
-        self.regions = [_RegionClassifier(m, int(p), int(k), int(s)) for m, p, k, s
-                        in zip(ordered, pixel_offsets, k_offsets, signature_offsets)]
+        self.regions = [_RegionClassifier(m, proj, int(p), int(k), int(s)) for m, proj, p, k, s
+                        in zip(ordered, projections, pixel_offsets, k_offsets, signature_offsets)]
         self.k_start, self.k_size = k_offsets[:-1], np.array(k_sizes)
         self.signature_start, self.n_signatures = signature_offsets[:-1], np.array(n_signatures)
         self.coefficients = np.empty(int(k_offsets[-1]), np.float32)
@@ -187,10 +191,20 @@ class Analyzer:
         self.tracker = LedTracker(led_params or LedParams())
         self.region_names = template.names()
         ordered = [models[n] for n in self.region_names]
-        # Indices into the descriptor *box* (not the frame), with the feather weight of each.
-        self.gather_index = self.descriptor.box_index(np.concatenate([m.pixel_index for m in ordered]))
-        self.gather_weight = np.concatenate([self.descriptor.pixel_weights(r) for r in template.regions])
-        self.classifier = _AllRegions(ordered)
+        # With a projection, the blur and the feather weights are linear maps in front of it and
+        # fold into it, so a frame needs neither: c = M·(w ∘ G*L) = M'·L on the CR's pixels
+        # dilated by the kernel. The implicit identity of "pixels" models cannot fold.
+        self._folded = not any(m.uses_identity for m in ordered)
+        if self._folded:
+            inputs = [_fold_descriptor(m, r, self.descriptor) for m, r in zip(ordered, template.regions)]
+            self.gather_index = np.concatenate([index for index, _ in inputs])
+            self.gather_weight = None
+            projections = [projection for _, projection in inputs]
+        else:
+            self.gather_index = self.descriptor.box_index(np.concatenate([m.pixel_index for m in ordered]))
+            self.gather_weight = np.concatenate([self.descriptor.pixel_weights(r) for r in template.regions])
+            projections = [None if m.uses_identity else np.ascontiguousarray(m.M) for m in ordered]
+        self.classifier = _AllRegions(ordered, projections)
         self.last_normalised: np.ndarray | None = None
         self._previous = {n: NEUTRAL_STATE for n in self.region_names}
 
@@ -246,6 +260,11 @@ class Analyzer:
     def features(self, img: np.ndarray, leds: np.ndarray) -> np.ndarray:
         """Descriptor pixels of every CR, concatenated in template order (see region_slices);
         also sets last_normalised."""
+        if self._folded:
+            normalised = self.descriptor.normaliser.normalise(img, leds)
+            self.last_normalised = normalised
+            x0, y0, x1, y1 = self.descriptor.box
+            return normalised[y0:y1, x0:x1].ravel()[self.gather_index]
         normalised, box = self.descriptor.compute(img, leds)
         self.last_normalised = normalised
         return box.ravel()[self.gather_index] * self.gather_weight
@@ -278,6 +297,33 @@ class Analyzer:
         if progress is not None:
             progress(1.0, "analysed")
         return results
+
+
+def _fold_descriptor(model: RegionModel, region, descriptor: Descriptor) -> tuple[np.ndarray, np.ndarray]:
+    """(box indices of the CR's pixels dilated by the blur kernel, M' = M·diag(w)·G on them).
+
+    The Gaussian is symmetric, so the adjoint of blurring is blurring: each row of M, weighted
+    and scattered into the box, is blurred with the same kernel. CR pixels lie at least the
+    kernel radius inside the box, so the training blur's border handling never reaches them.
+    """
+    x0, y0, x1, y1 = descriptor.box
+    shape = (y1 - y0, x1 - x0)
+    index = descriptor.box_index(model.pixel_index)
+    weighted = model.M * descriptor.pixel_weights(region)[None, :]
+    if descriptor.blur <= 0:
+        return index, np.ascontiguousarray(weighted)
+    ksize = descriptor.blur_ksize
+    mask = np.zeros(shape[0] * shape[1], np.uint8)
+    mask[index] = 1
+    support = np.flatnonzero(cv2.dilate(mask.reshape(shape), np.ones((ksize, ksize), np.uint8)))
+    folded = np.empty((len(weighted), support.size), np.float32)
+    for row, coefficients in enumerate(weighted):
+        image = np.zeros(shape[0] * shape[1], np.float32)
+        image[index] = coefficients
+        blurred = cv2.GaussianBlur(image.reshape(shape), (ksize, ksize), descriptor.blur,
+                                   borderType=cv2.BORDER_CONSTANT)
+        folded[row] = blurred.ravel()[support]
+    return support.astype(np.int64), folded
 
 
 def state_vector(states) -> np.ndarray:

@@ -265,8 +265,8 @@ class Descriptor:
         self.template = template
         w, h = template.frame_size
         # A 3-sigma kernel (OpenCV's default for float images is 4 sigma: a third more work).
-        self._blur_ksize = 2 * int(np.ceil(3 * self.blur)) + 1
-        margin = self._blur_ksize // 2 + 1
+        self.blur_ksize = 2 * int(np.ceil(3 * self.blur)) + 1
+        margin = self.blur_ksize // 2 + 1
         x0, y0, x1, y1 = template.union_bbox()
         self.box = (max(x0 - margin, 0), max(y0 - margin, 0), min(x1 + margin, w), min(y1 + margin, h))
         self.normaliser = PoseNormaliser(reference_leds, template.frame_size, self.laplacian_ksize,
@@ -292,7 +292,7 @@ class Descriptor:
         x0, y0, x1, y1 = self.box
         box = normalised[y0:y1, x0:x1]
         if self.blur > 0:
-            box = cv2.GaussianBlur(box, (self._blur_ksize, self._blur_ksize), self.blur,
+            box = cv2.GaussianBlur(box, (self.blur_ksize, self.blur_ksize), self.blur,
                                    borderType=cv2.BORDER_REPLICATE)
         return normalised, box
 
