@@ -152,3 +152,20 @@ def test_train_all_reports_progress_honours_cancel_and_names_untrainable_regions
 def test_analysis_refuses_a_different_laplacian_than_training(models):
     with pytest.raises(TrainingError, match="region L: trained with Laplacian 3.*analysing with Laplacian 5"):
         Analyzer(LEDS, TEMPLATE, models, laplacian_ksize=5)
+
+
+def test_folded_per_frame_path_matches_the_training_descriptor(models):
+    """The Analyzer folds blur and feather into M; it must classify exactly like the model does
+    on the descriptor that training computes."""
+    analyzer = Analyzer(LEDS, TEMPLATE, models, stabilise=None)
+    img = render({9: 0.7, 10: 0.4}, shift=(2.5, -1.5), gain=0.9)
+    result = analyzer.analyze_frame(img)
+    descriptor = analyzer.descriptor
+    _, box = descriptor.compute(img, analyzer.tracker.last_points)
+    for region in TEMPLATE.regions:
+        model = models[region.name]
+        x = box.ravel()[descriptor.box_index(model.pixel_index)] * descriptor.pixel_weights(region)
+        muscle, intensity, distance = model.classify(x)
+        state = result.regions[region.name]
+        assert (state.muscle, state.intensity) == (muscle, intensity)
+        assert state.distance == pytest.approx(distance, abs=2e-3)
