@@ -57,8 +57,9 @@ from .catalogue import GESTURES, MUSCLES, N_MUSCLES, muscles_of_gesture
 
 REFERENCE_SIZE = (320, 240)
 FACE_CENTRE = (160.0, 120.0)   # pose pivot, reference units
-# LED centres at the outer corners of the glasses frame, TL, TR, BL, BR (reference units).
-LED_CENTRES = np.array([[100.0, 74.0], [220.0, 74.0], [100.0, 106.0], [220.0, 106.0]])
+# LED centres at the outer corners of the glasses frame, TL, TR, BL, BR (reference units), kept
+# outside every default CR: they do not follow the lighting, the skin does.
+LED_CENTRES = np.array([[92.0, 74.0], [228.0, 74.0], [92.0, 106.0], [228.0, 106.0]])
 LED_RADIUS = 7.0               # ~0.2 % of the image each: inside the 0.13-0.8 % detection range
 LED_LEVEL = 250.0
 EYE_CENTRES = ((128.0, 90.0), (192.0, 90.0))   # viewer's left, right
@@ -295,13 +296,13 @@ class SyntheticActor:
 
     def _render_glasses(self, U, V):
         alpha = np.zeros_like(U)
-        for x0, x1 in ((100.0, 152.0), (168.0, 220.0)):
+        for x0, x1 in ((92.0, 152.0), (168.0, 228.0)):
             # rounded-rectangle rim: distance to the box boundary, corner radius 8
             cx, cy, hx, hy, r = (x0 + x1) / 2, 90.0, (x1 - x0) / 2 - 8, 16.0 - 8, 8.0
             qx, qy = np.abs(U - cx) - hx, np.abs(V - cy) - hy
             outside = np.hypot(np.maximum(qx, 0), np.maximum(qy, 0)) + np.minimum(np.maximum(qx, qy), 0) - r
             alpha = np.maximum(alpha, np.exp(-0.5 * (outside / 1.1) ** 2))
-        for stroke in ([(152, 84), (160, 81), (168, 84)], [(100, 80), (80, 83)], [(220, 80), (240, 83)]):
+        for stroke in ([(152, 84), (160, 81), (168, 84)], [(92, 80), (74, 83)], [(228, 80), (246, 83)]):
             alpha = np.maximum(alpha, _line(U, V, stroke, 1.1))
         alpha = np.clip(alpha * 0.9, 0, 1).astype(np.float32)
         return alpha, np.float32(38.0)
@@ -458,25 +459,26 @@ class _EyeCrop:
 
 def _frontalis_side(side):
     def build(U, V, rng):
-        brow_x = 160.0 + side * 34.0
-        dy = -4.5 * _gauss(U, V, brow_x, 64, 15, 7)
-        envelope = _gauss(U, V, 160.0 + side * 37.0, 42, 13, 10)
-        lines = V + 0.004 * (U - brow_x) ** 2 - 30.0
+        # the lateral part of the brow rises; both effects stay clear of the brow centre CR
+        outer_brow_x = 160.0 + side * 40.0
+        dy = -4.5 * _gauss(U, V, outer_brow_x, 64, 11, 5)
+        envelope = _gauss(U, V, 160.0 + side * 42.0, 42, 10, 10)
+        lines = V + 0.004 * (U - outer_brow_x) ** 2 - 30.0
         shade = envelope * (-16.0 * _creases(lines, 7.0, 0.9) + 5.0 * _creases(lines - 2.2, 7.0, 1.2))
         return np.zeros_like(U), dy, shade
     return build
 
 
 def _frontalis_medial(U, V, rng):
-    inner_brows = _gauss(U, V, 146, 63, 7, 6) + _gauss(U, V, 174, 63, 7, 6)
-    envelope = _gauss(U, V, 160, 46, 10, 9)
+    inner_brows = _gauss(U, V, 148, 63, 5, 5) + _gauss(U, V, 172, 63, 5, 5)
+    envelope = _gauss(U, V, 160, 46, 7, 9)
     lines = V - 0.012 * (U - 160) ** 2 - 30.0
     shade = envelope * (-16.0 * _creases(lines, 5.5, 0.8) + 5.0 * _creases(lines - 1.8, 5.5, 1.0))
     return np.zeros_like(U), -3.8 * inner_brows, shade
 
 
 def _corrugator(U, V, rng):
-    left, right = _gauss(U, V, 148, 66, 7, 5), _gauss(U, V, 172, 66, 7, 5)
+    left, right = _gauss(U, V, 149, 66, 5, 5), _gauss(U, V, 171, 66, 5, 5)
     band = np.exp(-0.5 * ((V - 70.0) / 7.0) ** 2)
     furrows = np.exp(-0.5 * ((U - 156.5) / 1.0) ** 2) + np.exp(-0.5 * ((U - 163.5) / 1.0) ** 2)
     shade = band * (-24.0 * furrows + 7.0 * np.exp(-0.5 * ((U - 160.0) / 2.2) ** 2))
@@ -486,7 +488,7 @@ def _corrugator(U, V, rng):
 def _orbicularis_oculi(side):
     def build(U, V, rng):
         cx, cy = EYE_CENTRES[0 if side < 0 else 1]
-        dy = (_squint_lower_lid_dy(U, V, cx, cy) - 2.0 * _gauss(U, V, cx, cy + 17, 13, 6)
+        dy = (_squint_lower_lid_dy(U, V, cx, cy) - 2.0 * _gauss(U, V, cx + side * 4, cy + 17, 10, 6)
               + SQUINT_UPPER_LID * _lid_lift(U, cx) * _upper_lid_weight(U, V, cx, cy))
         # crow's feet: three soft creases fanning out from the outer eye corner
         ox = cx + side * (EYE_HALF_WIDTH + 1.0)
@@ -494,7 +496,7 @@ def _orbicularis_oculi(side):
         r = np.hypot(outward, V - cy)
         theta = np.arctan2(V - cy, outward)
         ray_offset = np.min([np.abs(theta - a) for a in (-0.5, 0.0, 0.5)], axis=0)
-        radial = _smoothstep((r - 2.0) / 3.0) * (1.0 - _smoothstep((r - 12.0) / 5.0))
+        radial = _smoothstep((r - 2.0) / 3.0) * (1.0 - _smoothstep((r - 8.0) / 4.0))
         crows_feet = np.exp(-0.5 * (r * ray_offset / 0.8) ** 2) * radial * (outward > 0)
         bag = _line(U, V, _curve(cx - 12, cx + 12, lambda x: cy + 9.5 - 0.012 * (x - cx) ** 2), 1.2)
         shade = -22.0 * crows_feet - 10.0 * bag
@@ -525,7 +527,7 @@ def _zygomatic(side):
         cx, cy = MOUTH_CORNERS[0 if side < 0 else 1]
         corner = _gauss(U, V, cx, cy, 9, 8)
         cheek = _gauss(U, V, 160 + side * 38, 142, 13, 11)
-        fold = _line(U, V, [(160 + side * 14, 141), (160 + side * 28, 157), (160 + side * 35, 177)], 2.2)
+        fold = _line(U, V, [(160 + side * 22, 150), (160 + side * 28, 157), (160 + side * 35, 177)], 2.2)
         shade = (-16.0 * fold + 10.0 * _gauss(U, V, 160 + side * 38, 146, 10, 8)
                  - 12.0 * _gauss(U, V, cx + side * 4, cy - 4, 2.5, 2))
         return side * (4.0 * corner + cheek), -5.0 * corner - 3.0 * cheek, shade
@@ -537,7 +539,7 @@ def _risorius(side):
         cx, cy = MOUTH_CORNERS[0 if side < 0 else 1]
         dimple = -30.0 * _gauss(U, V, cx + side * 10, cy + 3, 2.2, 6) \
             + 6.0 * _gauss(U, V, cx + side * 13, cy + 3, 2.5, 6)
-        return side * 8.0 * _gauss(U, V, cx, cy, 11, 7), np.zeros_like(U), dimple
+        return side * 8.0 * _gauss(U, V, cx, cy, 9, 7), np.zeros_like(U), dimple
     return build
 
 
@@ -545,8 +547,8 @@ def _triangularis(side):
     def build(U, V, rng):
         cx, cy = MOUTH_CORNERS[0 if side < 0 else 1]
         corner = _gauss(U, V, cx, cy + 2, 9, 9)
-        marionette = _line(U, V, [(cx + side, cy + 5), (cx + side * 4, cy + 14), (cx + side * 6, cy + 24)], 2.2)
-        shade = -15.0 * marionette - 6.0 * _gauss(U, V, cx + side * 2, cy + 16, 6, 6)
+        marionette = _line(U, V, [(cx + side, cy + 5), (cx + side * 4, cy + 13), (cx + side * 5, cy + 20)], 2.2)
+        shade = -15.0 * marionette - 6.0 * _gauss(U, V, cx + side * 3, cy + 13, 5, 5)
         return side * 1.0 * corner, 5.5 * corner, shade
     return build
 
@@ -555,10 +557,9 @@ def _mentalis(U, V, rng):
     # the "peach stone" chin: a fine even dimpling over the chin boss, whose top bulges up
     dimpling = cv2.GaussianBlur(rng.standard_normal(U.shape).astype(np.float32), (0, 0), 1.2)
     dimpling /= dimpling.std()
-    boss = _gauss(U, V, 160, 211, 14, 9)
-    crease = _line(U, V, _curve(146, 174, lambda x: 193 + 0.012 * (x - 160) ** 2), 1.8)
-    shade = 9.0 * np.clip(boss * 1.6, 0, 1) * dimpling + 6.0 * _gauss(U, V, 160, 204, 10, 4) - 12.0 * crease
-    dy = -3.0 * _gauss(U, V, 160, 212, 16, 10) - 1.5 * _gauss(U, V, 160, 184, 12, 4)
+    boss = _gauss(U, V, 160, 214, 14, 7)
+    shade = 9.0 * np.clip(boss * 1.6, 0, 1) * dimpling + 6.0 * _gauss(U, V, 160, 207, 10, 4)
+    dy = -3.0 * _gauss(U, V, 160, 214, 16, 8)
     return np.zeros_like(U), dy, shade
 
 

@@ -171,3 +171,10 @@ def test_performance_runs_several_regions_with_one_muscle_each(actor):
     assert active_per_region.sum(axis=1).max() >= 3
     assert (truth > 0).any(axis=0).sum() >= 12        # most muscles get exercised
     assert np.abs(performance.leds - performance.leds[0]).max() > 3
+
+
+def test_leds_lie_outside_every_default_region(actor):
+    """LEDs keep their brightness when the lighting changes; inside a CR they would bias it."""
+    led_mask = actor.render(np.zeros(N_MUSCLES)) > 235
+    for name, mask in region_masks(actor).items():
+        assert not (mask & led_mask).any(), name
