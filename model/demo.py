@@ -30,7 +30,9 @@ from .errors import CancelledError, SourceError
 from .fileio import atomic_write_bytes, atomic_write_json
 from .synth import SyntheticActor, make_calibration_session, make_performance
 
-DEMO_VERSION = 1
+# Bump whenever synth.py's rendering, the sessions or the default template change, so caches
+# made by an older actor are regenerated.
+DEMO_VERSION = 2
 STAMP_NAME = "demo.json"
 FPS = 30.0
 CALIBRATION_SEED = 0
