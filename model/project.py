@@ -420,13 +420,12 @@ def _decode_document(doc: dict, manifest: Path) -> Project:
 
 
 def _upgrade_model_arrays(arrays: dict[str, np.ndarray], settings: dict) -> dict[str, np.ndarray]:
-    """Models saved before the descriptor was recorded in them (format-1 projects up to
-    training.py's Descriptor) were trained on the plain Laplacian of the project's kernel size,
-    without blur: record exactly that, so they keep analysing as they were trained."""
-    if "laplacian_ksize" in arrays or "blur" in arrays:
-        return arrays
-    return {**arrays, "laplacian_ksize": np.array(settings["laplacian_ksize"], np.int64),
-            "blur": np.array(0.0, np.float64)}
+    """Models saved before training.py recorded each part of its descriptor were trained
+    without that part (no blur, no feather weighting) on the project's Laplacian: record
+    exactly that, so they keep analysing as they were trained."""
+    as_trained = {"laplacian_ksize": np.array(settings["laplacian_ksize"], np.int64),
+                  "blur": np.array(0.0, np.float64), "feather_width": np.array(0.0, np.float64)}
+    return {**as_trained, **arrays}
 
 
 def _decode_leds(value) -> np.ndarray | None:

@@ -296,7 +296,7 @@ def test_golden_project_format_1_fixture_loads():
                                 "feather_width": 10}
     model = project.models["CR5"]
     assert model.method == "pca" and model.muscle.dtype == np.int16
-    assert (model.laplacian_ksize, model.blur) == (3, 0.0)  # recorded as it was trained
+    assert (model.laplacian_ksize, model.blur, model.feather_width) == (3, 0.0, 0.0)  # as trained
     assert project.video_path().is_file()
 
 
