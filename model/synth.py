@@ -60,7 +60,7 @@ FACE_CENTRE = (160.0, 120.0)   # pose pivot, reference units
 # LED centres at the outer corners of the glasses frame, TL, TR, BL, BR (reference units), kept
 # outside every default CR: they do not follow the lighting, the skin does.
 LED_CENTRES = np.array([[92.0, 74.0], [228.0, 74.0], [92.0, 106.0], [228.0, 106.0]])
-LED_RADIUS = 7.0               # ~0.2 % of the image each: inside the 0.13-0.8 % detection range
+LED_RADIUS = 7.5               # ~0.2 % of the image each: inside the 0.13-0.8 % detection range
 LED_LEVEL = 250.0
 EYE_CENTRES = ((128.0, 90.0), (192.0, 90.0))   # viewer's left, right
 EYE_HALF_WIDTH = 16.0
