@@ -48,6 +48,8 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("project")
     s.add_argument("--method", choices=("ica", "pca", "pixels"), default="ica")
     s.add_argument("--region", action="append", help="train only this CR (repeatable)")
+    s.add_argument("--retrain-damaged", action="store_true",
+                   help="open a project with damaged model files anyway and retrain those CRs")
 
     s = sub.add_parser("analyze", help="analyse a video into a states CSV")
     s.add_argument("project")

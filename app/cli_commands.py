@@ -33,8 +33,12 @@ def cmd_new(args, progress_for) -> int:
 def cmd_train(args, progress_for) -> int:
     from model.project import Project
 
-    project = Project.open(args.project)
-    project.train(method=args.method, regions=args.region, progress=progress_for("train"))
+    # A damaged file is refused (one line naming it) unless the user asks to retrain over it.
+    project = Project.open(args.project, strict=not args.retrain_damaged)
+    regions = args.region
+    if args.retrain_damaged and project.damaged_regions and regions:
+        regions = sorted(set(regions) | set(project.damaged_regions))
+    project.train(method=args.method, regions=regions, progress=progress_for("train"))
     project.save()
     for name, report in sorted(project.training_summary().items()):
         _say(f"{name}: {report}")

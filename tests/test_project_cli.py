@@ -40,3 +40,12 @@ def test_analyze_with_a_garbage_model_file_prints_one_line_naming_it(project, ca
     code, lines = run(capsys, "analyze", project, video, "--out", project.parent / "s.csv")
     assert code != 0 and len(lines) == 1
     assert str(model) in lines[0] and "CR5" in lines[0]
+
+
+def test_train_with_a_garbage_model_file_prints_one_line_naming_it(project, capsys):
+    model = next((project / "models").glob("CR5.*.npz"))
+    model.write_bytes(b"garbage")
+    code, lines = run(capsys, "train", project)
+    assert code != 0 and len(lines) == 1
+    assert str(model) in lines[0] and "Traceback" not in lines[0]
+    assert model.read_bytes() == b"garbage", "a refused train must not touch the project"
