@@ -193,6 +193,8 @@ class LiveThread(QThread):
         self._gui_waiting = False        # a resultReady is on its way to the GUI
         self._stop = threading.Event()
         self._paused = threading.Event()
+        self._taken = threading.Event()      # the GUI took the newest result
+        self._taken.set()
         self._recorder: TakeRecorder | None = None
         self.processed = 0
         self.skipped = 0
@@ -208,6 +210,7 @@ class LiveThread(QThread):
         with self._lock:
             result, self._result = self._result, None
             self._gui_waiting = False
+            self._taken.set()
         return result
 
     def set_paused(self, paused: bool) -> None:
@@ -250,7 +253,12 @@ class LiveThread(QThread):
                 self._wait_while_paused()
                 start, position = time.perf_counter(), 0   # resume from here, unhurried
             position += 1
-            if self.speed is not None and self.feed.paced:
+            if self.speed is None:
+                # As fast as possible, but no faster than the GUI shows: analysing frames
+                # nobody sees would only take the GIL and a core from the GUI thread.
+                if not self._wait_for_gui():
+                    return
+            elif self.feed.paced:
                 lateness = (time.perf_counter() - start) * self.feed.fps * self.speed - position
                 if lateness > 1.0:          # more than a frame behind: skip, do not queue
                     self.skipped += 1
@@ -259,6 +267,13 @@ class LiveThread(QThread):
                     return
             self._process(index, img)
         self.ended.emit()
+
+    def _wait_for_gui(self) -> bool:
+        """Until the GUI has taken the last result; False when asked to stop meanwhile."""
+        while not self._taken.wait(0.05):
+            if self._stop.is_set():
+                return False
+        return not self._stop.is_set()
 
     def _wait_while_paused(self) -> None:
         while self._paused.is_set() and not self._stop.wait(0.02):
@@ -280,6 +295,7 @@ class LiveThread(QThread):
                 self._recorder.append(state, [m for m, _ in pairs], status or "lost",
                                       img if self._recorder.keep_frames else None)
             self._result = result
+            self._taken.clear()
             notify, self._gui_waiting = not self._gui_waiting, True
         self.processed += 1
         if notify:
