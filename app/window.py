@@ -189,6 +189,7 @@ class MainWindow(QMainWindow):
         view.setEmptyLabel("Opened")
         view.setCleanIcon(app_actions.resource_icon("save"))  # marks the saved state
         self.history_dock.setWidget(view)
+        self.history_dock.setMinimumWidth(220)  # wide enough to read "Move vertex 3 of CR5"
         self.addDockWidget(Qt.DockWidgetArea.RightDockWidgetArea, self.history_dock)
         self.history_dock.hide()
 
