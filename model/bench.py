@@ -49,11 +49,12 @@ def _load_frames(video, n_frames: int, size) -> np.ndarray:
 
 
 def _time_stages(analyzer, frames: np.ndarray) -> tuple[dict[str, list[int]], list]:
-    """LED tracking, normalisation and classification timed separately on each frame, in the
-    order the Analyzer runs them; the gathered pixel vectors are kept for the scikit-learn path."""
+    """LED tracking, normalisation (the CRs' descriptor pixels) and classification of all CRs,
+    timed apart on each frame in the order the Analyzer runs them; the frames' LEDs are kept for
+    the scikit-learn path."""
     clock = time.perf_counter_ns
     times = {"led_tracking": [], "normalisation": [], "classification": []}
-    gathered = []
+    tracked = []
     analyzer.reset()
     for img in frames:
         t0 = clock()
@@ -61,17 +62,15 @@ def _time_stages(analyzer, frames: np.ndarray) -> tuple[dict[str, list[int]], li
         t1 = clock()
         if leds.points is None:
             continue
-        normalised = analyzer.normaliser.normalise(img, leds.points)
+        pixels = analyzer.features(img, leds.points)
         t2 = clock()
-        pixels = normalised.ravel()[analyzer.gather_index]
-        for c in analyzer.classifiers:
-            c.classify(pixels[c.slice], analyzer.stabiliser)
+        analyzer.classify_features(pixels)
         t3 = clock()
         times["led_tracking"].append(t1 - t0)
         times["normalisation"].append(t2 - t1)
         times["classification"].append(t3 - t2)
-        gathered.append(pixels)
-    return times, gathered
+        tracked.append((img, leds.points))
+    return times, tracked
 
 
 def _time_total(analyzer, frames: np.ndarray) -> tuple[list[int], list]:
@@ -86,24 +85,11 @@ def _time_total(analyzer, frames: np.ndarray) -> tuple[list[int], list]:
     return samples, results
 
 
-def _training_data(project) -> dict:
-    from model.training import collect_training_data
-    from model.warp import PoseNormaliser
-    normaliser = PoseNormaliser(project.led_reference, tuple(project.template.frame_size),
-                                int(project.settings["laplacian_ksize"]),
-                                roi=project.template.union_bbox())
-    source = project.training_source()
-    try:
-        return collect_training_data(source, project.template, project.labels, normaliser,
-                                     led_params=project.led_params)
-    finally:
-        source.close()
-
-
-def _sklearn_path(project, analyzer, gathered: list[np.ndarray], n_eval: int) -> dict:
+def _sklearn_path(project, tracked: list, n_eval: int) -> dict:
     """Per CR: FastICA fitted on the CR's training vectors (frames as samples, as a newcomer to
-    scikit-learn would, with the same number of components) and a 1-NN classifier on the
-    normalised training codes; per frame, per CR, FastICA.transform + KNeighborsClassifier.predict."""
+    scikit-learn would, with as many components as our model) and a 1-NN classifier on the
+    normalised training codes; per frame, per CR, FastICA.transform + KNeighborsClassifier.predict
+    on the same descriptor vectors our path classifies (their computation is not timed)."""
     import warnings
 
     from sklearn.decomposition import FastICA
@@ -111,23 +97,31 @@ def _sklearn_path(project, analyzer, gathered: list[np.ndarray], n_eval: int) ->
     from sklearn.neighbors import KNeighborsClassifier
     from sklearn.preprocessing import normalize
 
+    from model.training import Descriptor
+
     warnings.simplefilter("ignore", ConvergenceWarning)
-    data = _training_data(project)
+    data = project.training_data()
+    some = next(iter(data.values()))
+    descriptor = Descriptor(project.led_reference, project.template, some.laplacian_ksize,
+                            some.blur, some.feather_width)
     pipelines = []
-    for c in analyzer.classifiers:
-        d, model = data[c.name], project.models[c.name]
-        k = max(1, model.signatures.shape[1])
-        ica = FastICA(n_components=min(k, len(d.X)), random_state=0, max_iter=200).fit(d.X)
+    for region in project.template.regions:
+        d, model = data[region.name], project.models[region.name]
+        k = max(1, min(model.signatures.shape[1], len(d.X)))
+        ica = FastICA(n_components=k, random_state=0, max_iter=200).fit(d.X)
         codes = normalize(ica.transform(d.X))
         labels = d.muscle.astype(np.int64) * 1000 + np.round(d.intensity * 999).astype(np.int64)
         knn = KNeighborsClassifier(n_neighbors=1).fit(codes, labels)
-        pipelines.append((c.slice, ica, knn))
+        pipelines.append((descriptor.box_index(d.pixel_index), descriptor.pixel_weights(region), ica, knn))
     clock = time.perf_counter_ns
     samples = []
-    for pixels in gathered[:n_eval]:
+    for img, leds in tracked[:n_eval]:
+        _, box = descriptor.compute(img, leds)
+        flat = box.ravel()
+        vectors = [flat[index] * weights for index, weights, _, _ in pipelines]
         t0 = clock()
-        for sl, ica, knn in pipelines:
-            knn.predict(normalize(ica.transform(pixels[sl][None, :])))
+        for x, (_, _, ica, knn) in zip(vectors, pipelines):
+            knn.predict(normalize(ica.transform(x[None, :])))
         samples.append(clock() - t0)
     return {"classification": _stats(samples), "frames": len(samples)}
 
@@ -175,12 +169,12 @@ def run_bench(n_frames: int = 400, sklearn_frames: int = 100, progress: Progress
     try:
         analyzer = project.analyzer()
         say(0.1, "timing the stages")
-        stage_times, gathered = _time_stages(analyzer, frames)
+        stage_times, tracked = _time_stages(analyzer, frames)
         total_times, results = _time_total(analyzer, frames)
         say(0.3, "timing compositing")
         composite = _time_composite(project, results)
         say(0.4, "timing the scikit-learn path")
-        sk = _sklearn_path(project, analyzer, gathered, sklearn_frames)
+        sk = _sklearn_path(project, tracked, sklearn_frames)
         say(0.6, "timing training")
         train_s = _time_training(project_path, None)
     finally:

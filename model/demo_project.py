@@ -30,7 +30,11 @@ def demo_project_path() -> Path:
 
 
 def _stamp(paths: DemoPaths) -> dict:
-    return {"version": DEMO_PROJECT_VERSION, "train_video_bytes": paths.train_video.stat().st_size}
+    """Identifies the demo data the project was built from: a regenerated demo rebuilds it."""
+    from model.demo import STAMP_NAME as DEMO_STAMP
+    demo = json.loads((paths.folder / DEMO_STAMP).read_text(encoding="utf-8"))
+    return {"version": DEMO_PROJECT_VERSION, "demo": demo,
+            "train_video_bytes": paths.train_video.stat().st_size}
 
 
 def _is_complete(paths: DemoPaths) -> bool:

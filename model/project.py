@@ -337,14 +337,7 @@ class Project:
     def untrained_regions(self) -> list[str]:
         return [n for n in self.template.names() if n not in self.models]
 
-    def train(self, method: str | None = None, regions=None, *, progress: Progress = None,
-              cancel: Cancel = None) -> None:
-        """Train every CR (or those named in ``regions``) and keep the models."""
-        from model.training import train_all
-        from model.warp import PoseNormaliser
-        method = method or self.settings["method"]
-        if method not in METHODS:
-            raise TrainingError(f"unknown training method {method!r} (use {', '.join(METHODS)})")
+    def _check_trainable(self, regions) -> None:
         if self.labels is None:
             raise TrainingError("the project has no labels yet: label the calibration video first")
         if self.led_reference is None:
@@ -353,14 +346,41 @@ class Project:
         if unknown:
             raise TrainingError(f"unknown region(s) {', '.join(unknown)}; the template has "
                                 f"{', '.join(self.template.names())}")
+
+    def _training_normaliser(self):
+        from model.warp import PoseNormaliser
+        return PoseNormaliser(self.led_reference, tuple(self.template.frame_size),
+                              int(self.settings["laplacian_ksize"]), roi=self.template.union_bbox())
+
+    def training_data(self, regions=None, *, progress: Progress = None, cancel: Cancel = None):
+        """Per CR, the descriptor vectors and labels of its training frames
+        (model.training.TrainingData), e.g. for cross_validate()."""
+        from model.training import collect_training_data
+        self._check_trainable(regions)
         source = self.training_source()
         try:
             self.labels.check(len(source), self.template)
-            normaliser = PoseNormaliser(self.led_reference, tuple(self.template.frame_size),
-                                        int(self.settings["laplacian_ksize"]),
-                                        roi=self.template.union_bbox())
-            models = train_all(source, self.template, self.labels, normaliser, method, regions,
-                               led_params=self.led_params, progress=progress, cancel=cancel)
+            return collect_training_data(source, self.template, self.labels,
+                                         self._training_normaliser(), regions,
+                                         led_params=self.led_params, progress=progress,
+                                         cancel=cancel)
+        finally:
+            source.close()
+
+    def train(self, method: str | None = None, regions=None, *, progress: Progress = None,
+              cancel: Cancel = None) -> None:
+        """Train every CR (or those named in ``regions``) and keep the models."""
+        from model.training import train_all
+        method = method or self.settings["method"]
+        if method not in METHODS:
+            raise TrainingError(f"unknown training method {method!r} (use {', '.join(METHODS)})")
+        self._check_trainable(regions)
+        source = self.training_source()
+        try:
+            self.labels.check(len(source), self.template)
+            models = train_all(source, self.template, self.labels, self._training_normaliser(),
+                               method, regions, led_params=self.led_params, progress=progress,
+                               cancel=cancel)
         finally:
             source.close()
         self.models.update(models)
