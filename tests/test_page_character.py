@@ -38,8 +38,14 @@ class Answers(CharacterDialogs):
 
 
 class DiscardOnClose(Dialogs):
+    def __init__(self):
+        self.errors: list[str] = []
+
     def ask_save_changes(self, parent, name):
         return "discard"
+
+    def show_error(self, parent, title, message):
+        self.errors.append(f"{title}: {message}")
 
 
 @pytest.fixture(scope="module")
@@ -56,7 +62,8 @@ def window(qtbot, saved_project, tmp_path):
     project = Project.open(saved_project)
     project.save(tmp_path / "p.coart")
     answers = Answers()
-    win = MainWindow(AppSettings(autosave_interval_s=0), dialogs=DiscardOnClose(),
+    dialogs = DiscardOnClose()
+    win = MainWindow(AppSettings(autosave_interval_s=0), dialogs=dialogs,
                      page_factory=lambda key: CharacterPage(dialogs=answers)
                      if key == "character" else Page())
     qtbot.addWidget(win)
@@ -65,6 +72,7 @@ def window(qtbot, saved_project, tmp_path):
     win.set_project(project)
     win.show_page("character")
     win.answers = answers
+    win.errors = dialogs.errors
     return win
 
 
@@ -277,3 +285,16 @@ def test_characters_are_saved_with_the_project(qtbot, window):
     window.undo_stack.undo()
     assert page.library.names() == ["anna", "anna 2"] and window.is_dirty()
     assert library_for(project) is page.library
+
+
+def test_a_taken_or_bad_name_is_refused_before_anything_changes(qtbot, window):
+    page = page_of(window)
+    window.answers.names = ["anna", "anna 2", "anna", "a/b"]
+    page.new_blank()
+    page.new_blank()
+    steps = window.undo_stack.count()
+    qtbot.mouseClick(page.rename_button, Qt.MouseButton.LeftButton)     # anna 2 -> anna
+    qtbot.mouseClick(page.rename_button, Qt.MouseButton.LeftButton)     # anna 2 -> a/b
+    assert window.undo_stack.count() == steps and page.library.names() == ["anna", "anna 2"]
+    assert "already has a character 'anna'" in window.errors[0]
+    assert "plain folder name" in window.errors[1]

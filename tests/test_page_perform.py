@@ -41,6 +41,9 @@ class DiscardOnClose(Dialogs):
     def ask_save_changes(self, parent, name):
         return "discard"
 
+    def show_error(self, parent, title, message):
+        raise AssertionError(f"unexpected error box: {title}: {message}")
+
 
 @pytest.fixture(scope="session")
 def demo_project_path():

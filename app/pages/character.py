@@ -29,7 +29,7 @@ from PySide6.QtGui import QColor, QImage
 from PySide6.QtWidgets import (QApplication, QButtonGroup, QColorDialog, QComboBox,
                                QDoubleSpinBox, QFileDialog, QFormLayout, QGroupBox, QHBoxLayout,
                                QInputDialog, QLabel, QMenu, QPushButton, QSlider, QSpinBox,
-                               QSplitter, QStackedWidget, QToolButton, QVBoxLayout, QWidget)
+                               QSplitter, QStackedWidget, QVBoxLayout, QWidget)
 
 from app.pages.base import Page
 from app.pages.character_commands import (NEUTRAL_TARGET, AddCharacterCommand,
@@ -53,8 +53,7 @@ from widgets.state_grid import StateGrid
 IMAGE_FILTER = "Images (*.png *.jpg *.jpeg *.bmp *.tif *.tiff);;All files (*)"
 BUNDLED_SUFFIX = " (bundled)"
 BLANK_COLOUR = (255, 255, 255)
-CHECKED_BUTTON_STYLE = ("QPushButton:checked, QToolButton:checked { background: #3d6fb6; "
-                        "color: white; }")
+CHECKED_BUTTON_STYLE = "QPushButton:checked { background: #3d6fb6; color: white; }"
 ONIONS = (("neutral", "Neutral drawing", 40), ("actor", "Actor's training frame", 35),
           ("neighbour", "Neighbouring level", 25))
 
@@ -188,9 +187,7 @@ class CharacterPage(Page):
         self.character_combo = QComboBox()
         self.character_combo.setMinimumWidth(180)
         self.character_combo.activated.connect(self._on_character_chosen)
-        self.new_button = QToolButton()
-        self.new_button.setText("New")
-        self.new_button.setPopupMode(QToolButton.ToolButtonPopupMode.InstantPopup)
+        self.new_button = QPushButton("New")
         new_menu = QMenu(self.new_button)
         new_menu.addAction("From a neutral image…", self.new_from_image)
         new_menu.addAction("Blank", self.new_blank)
@@ -286,13 +283,12 @@ class CharacterPage(Page):
 
     def _build_brush_box(self) -> QGroupBox:
         box = QGroupBox("Brush")
-        self.tool_buttons: dict[str, QToolButton] = {}
+        self.tool_buttons: dict[str, QPushButton] = {}
         group = QButtonGroup(box)
         tools = QHBoxLayout()
         for tool, text in (("brush", "Brush (B)"), ("eraser", "Eraser (E)"),
                            ("picker", "Picker (I)")):
-            button = QToolButton()
-            button.setText(text)
+            button = QPushButton(text)
             button.setCheckable(True)
             button.clicked.connect(lambda _=False, t=tool: self.canvas.set_tool(t))
             group.addButton(button)
@@ -547,11 +543,7 @@ class CharacterPage(Page):
         self._canvas_source = (character, self.target, target_image(character, self.target))
 
     def _push(self, command) -> None:
-        try:
-            self.undo_stack.push(command)
-        except CoartError as err:
-            self.report_error(command.text(), err)
-            self.refresh()
+        self.undo_stack.push(command)
 
     @Slot(str, int, int)
     def _on_state_selected(self, region: str, muscle: int, level: int) -> None:
@@ -677,6 +669,11 @@ class CharacterPage(Page):
             self.refresh()
 
     def _add_character(self, character: Character, text: str) -> None:
+        try:
+            self.library.check_new_name(character.name)
+        except CoartError as err:
+            self.report_error(text, err)
+            return
         problems = character.fits(self.project.template)
         if problems:
             self.status_message.emit("Note: " + "; ".join(problems))
@@ -734,6 +731,11 @@ class CharacterPage(Page):
         new = self.dialogs.ask_text(self, "Rename character", "New name", old)
         if new is None or new == old:
             return
+        try:
+            self.library.check_new_name(new)
+        except CoartError as err:
+            self.report_error("Rename character", err)
+            return
         self.character_name = new
         self._push(RenameCharacterCommand(self.project, self.library, old, new))
 
@@ -743,6 +745,11 @@ class CharacterPage(Page):
             return None
         name = self._ask_new_name("Populate from training video", "actor")
         if name is None:
+            return None
+        try:
+            self.library.check_new_name(name)
+        except CoartError as err:
+            self.report_error("Populate", err)
             return None
         from model.populate import populate_character
         scratch = Path(tempfile.mkdtemp(prefix="coart-populate-"))

@@ -78,10 +78,19 @@ class CharacterLibrary:
                    if self._saved.get(n) != (id(ch), ch.revision)]
         return sorted(changed + sorted(self._gone & self._on_disk))
 
+    def check_new_name(self, name: str) -> None:
+        """CharacterError unless `name` can name a new character folder of this project.
+        Commands are checked before they are pushed: an error inside an undo command's redo
+        would leave a half-done step on the stack."""
+        if not name or "/" in name or "\\" in name or name.startswith("."):
+            raise CharacterError(f"character name {name!r} must be a plain folder name "
+                                 "(not empty, no slash, not starting with a dot)")
+        if name in self:
+            raise CharacterError(f"the project already has a character {name!r}")
+
     # -- edits (called by the commands) -----------------------------------------------------
     def add(self, character: Character) -> None:
-        if character.name in self:
-            raise CharacterError(f"the project already has a character {character.name!r}")
+        self.check_new_name(character.name)
         self._characters[character.name] = character
         self._gone.discard(character.name)
 
@@ -92,8 +101,7 @@ class CharacterLibrary:
         return character
 
     def rename(self, old: str, new: str) -> None:
-        if new in self:
-            raise CharacterError(f"the project already has a character {new!r}")
+        self.check_new_name(new)
         character = self.get(old)
         character.rename(new)          # checks the name; nothing changed if it raises
         del self._characters[old]

@@ -27,12 +27,13 @@ from pathlib import Path
 
 import numpy as np
 from PySide6.QtCore import QThread, Qt, Signal, Slot
-from PySide6.QtWidgets import (QCheckBox, QComboBox, QFileDialog, QGridLayout, QGroupBox,
+from PySide6.QtWidgets import (QApplication, QCheckBox, QComboBox, QFileDialog, QGroupBox,
                                QHBoxLayout, QLabel, QListWidget, QListWidgetItem, QMenu,
-                               QPushButton, QSpinBox, QSplitter, QToolButton, QVBoxLayout,
+                               QPushButton, QSpinBox, QSplitter, QVBoxLayout,
                                QWidget)
 
 from app.pages.base import Page
+from app.pages.character import CHECKED_BUTTON_STYLE
 from app.pages.character_commands import library_for
 from app.pages.perform_commands import AddTakeCommand, DeleteTakeCommand
 from app.workers import Worker, run_with_progress
@@ -213,6 +214,10 @@ class LiveThread(QThread):
             self._taken.set()
         return result
 
+    @property
+    def paused(self) -> bool:
+        return self._paused.is_set()
+
     def set_paused(self, paused: bool) -> None:
         if paused:
             self._paused.set()
@@ -361,8 +366,11 @@ class PerformPage(Page):
         self.last_result: LiveResult | None = None
         self._readout_time = 0.0
         self._busy_workers: set[Worker] = set()
-        self.output_window = OutputWindow(None, "CoArt output")
+        self._bar_levels: int | None = None     # levels the bars are divided into
+        self.output_window = OutputWindow(self, "CoArt output")
         self._build()
+        # A QThread still running when Python tears the page down would abort the process.
+        QApplication.instance().aboutToQuit.connect(self.stop)
 
     # -- construction -----------------------------------------------------------------------
     def _build(self) -> None:
@@ -433,6 +441,7 @@ class PerformPage(Page):
         layout = QVBoxLayout(self)
         layout.addLayout(top)
         layout.addWidget(panes, 1)
+        self.setStyleSheet(CHECKED_BUTTON_STYLE)
         self._on_source_kind()
         self._fill_screens()
 
@@ -444,9 +453,7 @@ class PerformPage(Page):
         self.replay_button.clicked.connect(self.replay_selected)
         self.delete_button = QPushButton("Delete")
         self.delete_button.clicked.connect(self.delete_selected)
-        self.export_button = QToolButton()
-        self.export_button.setText("Export")
-        self.export_button.setPopupMode(QToolButton.ToolButtonPopupMode.InstantPopup)
+        self.export_button = QPushButton("Export")
         menu = QMenu(self.export_button)
         for kind, text in EXPORTS:
             menu.addAction(text, lambda k=kind: self.export_selected(k))
@@ -470,6 +477,9 @@ class PerformPage(Page):
         self.stop()
         self.character_key = None
         self._bundled.clear()
+        if project is not None:
+            self._bar_levels = None
+            self.bars.set_regions([(r.name, r.muscles) for r in project.template.regions], 1)
         super().set_project(project, undo_stack)
 
     def needs(self) -> str | None:
@@ -486,11 +496,18 @@ class PerformPage(Page):
         self._fill_character_combo()
         self._fill_takes()
         character = self._current_character()
-        if character is not None:
+        if character is None:
+            return
+        levels = character.levels
+        if levels != self._bar_levels:
             self.bars.set_regions([(r.name, r.muscles) for r in self.project.template.regions],
-                                  character.levels)
-            if self.live is not None:
-                self._send_character(character)
+                                  levels)
+        self._bar_levels = levels
+        if self.live is not None:
+            self._send_character(character)
+        else:   # stopped: the character at rest, so the page shows what will perform
+            self.character_pane.set_image(character.neutral)
+            self.character_pane.set_caption(f"{character.name} — press Play")
 
     def _fill_character_combo(self) -> None:
         names = library_for(self.project).names()
@@ -625,6 +642,7 @@ class PerformPage(Page):
             self._update_play_button()
             return
         self.frames_shown = 0
+        self.character_pane.set_caption(character.name)
         self.live = LiveThread(feed, character.duplicate(character.name),
                                self.speed_combo.currentData())
         self._played_character = (id(character), character.revision)
@@ -648,7 +666,7 @@ class PerformPage(Page):
         self.readout.setText("stopped")
 
     def _update_play_button(self) -> None:
-        playing = self.live is not None and not self.live._paused.is_set()
+        playing = self.live is not None and not self.live.paused
         self.play_button.blockSignals(True)
         self.play_button.setChecked(playing)
         self.play_button.setText("❚❚ Pause" if playing else "▶ Play")
