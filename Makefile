@@ -4,7 +4,7 @@ VENV   ?= .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed-stamp
 
-.PHONY: demo test test-slow bench lint clean-venv
+.PHONY: demo test test-slow bench lint screenshots clean-venv
 
 # (Re)install only when the project's requirements change; fast when done.
 $(STAMP): pyproject.toml
@@ -30,3 +30,10 @@ lint: $(STAMP)
 
 clean-venv:
 	rm -rf $(VENV)
+
+# The README's pictures: each page of the demo project, rendered offscreen.
+screenshots: $(STAMP)
+	@mkdir -p docs/screenshots
+	@for page in capture regions labels train character perform; do \
+		QT_QPA_PLATFORM=offscreen $(VENV)/bin/coart --demo --page $$page \
+			--screenshot docs/screenshots/$$page.png || exit 1; done
