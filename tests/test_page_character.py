@@ -298,3 +298,15 @@ def test_a_taken_or_bad_name_is_refused_before_anything_changes(qtbot, window):
     assert window.undo_stack.count() == steps and page.library.names() == ["anna", "anna 2"]
     assert "already has a character 'anna'" in window.errors[0]
     assert "plain folder name" in window.errors[1]
+
+
+def test_onion_skins_show_the_neutral_the_actor_frame_and_the_neighbour(qtbot, window):
+    page = page_of(window)
+    choose(page, "pip (bundled)")
+    click_state(qtbot, page, SMILE_STATE)
+    canvas = page.canvas
+    qtbot.waitUntil(lambda: "actor" in canvas.onion_names(), timeout=10000)   # from a worker
+    assert {"neutral", "neighbour", "actor"} <= set(canvas.onion_names())
+    page.onion_sliders["actor"].setValue(80)
+    assert canvas.onion_opacity("actor") == pytest.approx(0.8)
+    assert canvas.onion_opacity("neutral") == pytest.approx(page.onion_sliders["neutral"].value() / 100)

@@ -239,3 +239,15 @@ def test_needs_names_untrained_regions(window):
     assert page.needs() is None
     del window.project.models["CR3"]
     assert page.needs() == "1 CR untrained"
+
+
+def test_output_window_shows_only_the_character(qtbot, window):
+    page = page_of(window)
+    play_fast(qtbot, page, 3)
+    qtbot.mouseClick(page.output_button, Qt.MouseButton.LeftButton)
+    assert page.output_window.isVisible()
+    start = page.frames_shown
+    qtbot.waitUntil(lambda: page.frames_shown > start + 2, timeout=5000)
+    np.testing.assert_array_equal(page.output_window.pane.image(), page.character_pane.image())
+    qtbot.mouseClick(page.output_button, Qt.MouseButton.LeftButton)
+    assert not page.output_window.isVisible()
