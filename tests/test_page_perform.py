@@ -147,6 +147,7 @@ def test_record_then_replay_with_another_character(qtbot, window):
     original = page.show_result
     page.show_result = lambda result: (shown.append(result), original(result))
     choose(page, "pip (bundled)")
+    qtbot.waitUntil(lambda: page.character_pane.caption() == "pip — press Play", timeout=5000)
     page.set_speed(None)
     page.takes_list.setCurrentRow(0)
     qtbot.mouseClick(page.replay_button, Qt.MouseButton.LeftButton)

@@ -361,6 +361,7 @@ class PerformPage(Page):
         self.character_key: str | None = None      # "project:NAME" / "bundled:NAME"
         self._played_character: tuple | None = None   # (id, revision) sent to the thread
         self._bundled: dict[str, Character] = {}
+        self._loading: set[str] = set()          # bundled characters being loaded
         self.frames_shown = 0
         self.last_latency_ms = 0.0
         self.last_result: LiveResult | None = None
@@ -531,11 +532,28 @@ class PerformPage(Page):
             if kind == "project":
                 return library_for(self.project).get(name)
             if name not in self._bundled:
-                self._bundled[name] = load_character(BUNDLED_DIR / name)
-            return self._bundled[name]
+                self._load_bundled(name)
+            return self._bundled.get(name)
         except CoartError as err:
             self.report_error(f"Cannot load character {name}", err)
             return None
+
+    def _load_bundled(self, name: str) -> None:
+        """Decode a bundled character's PNGs in a worker (~0.1 s: a visible hitch if done in
+        the GUI thread while playing); the page refreshes when it is there."""
+        if name in self._loading:
+            return
+        self._loading.add(name)
+
+        def loaded(character: Character) -> None:
+            self._bundled[name] = character
+            self.refresh()
+        worker = Worker(load_character, BUNDLED_DIR / name, callbacks=False)
+        worker.signals.returned.connect(loaded)
+        worker.signals.errored.connect(
+            lambda err: self.report_error(f"Cannot load character {name}", err))
+        worker.signals.finished.connect(lambda: self._loading.discard(name))
+        worker.start()
 
     def select_character(self, key: str) -> None:
         """Switch the character ("project:NAME" or "bundled:NAME"), also while playing."""
@@ -599,12 +617,8 @@ class PerformPage(Page):
             self.video_path = path
             self.file_button.setText(path.name)
 
-    def source_spec(self):
-        kind = self.source_combo.currentData()
-        if kind == "demo":
-            from model.demo import ensure_demo
-            return ensure_demo().performance_video
-        if kind == "file":
+    def _file_or_camera(self):
+        if self.source_combo.currentData() == "file":
             if self.video_path is None:
                 raise SourceError("choose a video file first")
             return self.video_path
@@ -625,10 +639,22 @@ class PerformPage(Page):
         self._update_play_button()
 
     def play(self) -> None:
-        """Start the live analysis of the chosen source."""
+        """Start the live analysis of the chosen source. The demo performance is rendered
+        first, in a worker, when the cache does not hold it yet."""
         self.stop()
+        if self.source_combo.currentData() == "demo":
+            from model.demo import DemoPaths, demo_folder, ensure_demo, is_complete
+            paths = DemoPaths.in_folder(demo_folder())
+            if is_complete(paths):
+                self._start(AnalysisFeed(self.project, paths.performance_video))
+            else:
+                self._run(Worker(ensure_demo), "Preparing the demo performance",
+                          lambda ready: self._start(AnalysisFeed(self.project,
+                                                                 ready.performance_video)))
+                self._update_play_button()
+            return
         try:
-            spec = self.source_spec()
+            spec = self._file_or_camera()
         except CoartError as err:
             self.report_error("Play", err)
             self._update_play_button()
@@ -638,7 +664,8 @@ class PerformPage(Page):
     def _start(self, feed) -> None:
         character = self._current_character()
         if character is None:
-            self.report_error("Play", CoartError("choose a character first"))
+            self.report_error("Play", CoartError("the character is still loading or could "
+                                                 "not be loaded: choose one and play again"))
             self._update_play_button()
             return
         self.frames_shown = 0
