@@ -32,6 +32,17 @@ NO_DISPLAY_MESSAGE = (
     "  Or run it under a virtual screen: xvfb-run make demo")
 
 
+def missing_display_libraries() -> list[str]:
+    """System libraries Qt's X11 plugin needs but cannot find (Qt would abort with a less direct
+    message); empty where another platform plugin is chosen or everything is there."""
+    if not sys.platform.startswith("linux") or not os.environ.get("DISPLAY"):
+        return []
+    if os.environ.get("QT_QPA_PLATFORM", "xcb") != "xcb":
+        return []
+    import ctypes.util
+    return [lib for lib in ("xcb-cursor", "xkbcommon-x11") if ctypes.util.find_library(lib) is None]
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="coart", description="CoArt Studio")
     sub = p.add_subparsers(dest="command")
@@ -101,6 +112,16 @@ def run_command(args) -> int:
 def run_gui(args, argv_rest: list[str]) -> int:
     if not has_display() and not args.screenshot:
         print(NO_DISPLAY_MESSAGE, file=sys.stderr)
+        return 1
+    if args.screenshot and not has_display():
+        os.environ["QT_QPA_PLATFORM"] = "offscreen"  # a picture needs no screen
+    missing = [] if args.screenshot else missing_display_libraries()
+    if missing:
+        packages = " ".join(f"lib{lib}0" for lib in missing)
+        print(f"coart: the display needs system libraries that are missing: "
+              f"{', '.join('lib' + m for m in missing)}\n  Debian/Ubuntu: sudo apt install {packages}"
+              f"\n  (the headless commands work without them: coart bench, coart analyze, make test)",
+              file=sys.stderr)
         return 1
     from app.main import run_gui as _run_gui  # Qt only from here on
     return _run_gui(project=getattr(args, "gui_project", None), demo=args.demo, page=args.page,
