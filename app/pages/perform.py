@@ -366,7 +366,6 @@ class PerformPage(Page):
         self.last_latency_ms = 0.0
         self.last_result: LiveResult | None = None
         self._readout_time = 0.0
-        self._busy_workers: set[Worker] = set()
         self._bar_levels: int | None = None     # levels the bars are divided into
         self.output_window = OutputWindow(self, "CoArt output")
         self._build()
@@ -761,8 +760,6 @@ class PerformPage(Page):
         worker.signals.returned.connect(on_done)
         worker.signals.errored.connect(lambda err: self.report_error(title, err))
         worker.signals.cancelled.connect(lambda: self.status_message.emit(f"{title}: cancelled"))
-        worker.signals.finished.connect(lambda: self._busy_workers.discard(worker))
-        self._busy_workers.add(worker)
         run_with_progress(worker, title, self)
         return worker
 
