@@ -252,3 +252,22 @@ def test_output_window_shows_only_the_character(qtbot, window):
     np.testing.assert_array_equal(page.output_window.pane.image(), page.character_pane.image())
     qtbot.mouseClick(page.output_button, Qt.MouseButton.LeftButton)
     assert not page.output_window.isVisible()
+
+
+def test_camera_path_keeps_only_the_newest_frame(qtbot, demo_project_path):
+    """A camera (driven by a video file, as frames.CameraSource allows) goes through the
+    grabber thread: the analysis takes the newest frame, frames arriving meanwhile drop."""
+    from app.pages.perform import AnalysisFeed
+    from model.demo import ensure_demo
+    from model.frames import CameraSource
+    project = Project.open(demo_project_path)
+    camera = CameraSource(str(ensure_demo().performance_video))
+    live = LiveThread(AnalysisFeed(project, camera), library_for(project).get("actor"), 1.0)
+    seen = []
+    live.resultReady.connect(lambda: seen.append(live.take_result()))
+    with qtbot.waitSignal(live.ended, timeout=20000):
+        live.start()
+    live.wait()
+    assert not live.feed.paced and seen and live.processed > 0
+    assert live.processed < 600       # the grabber outruns the analysis: the rest dropped
+    assert all(r.led_status != "lost" for r in seen if r is not None)
