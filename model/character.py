@@ -280,6 +280,13 @@ class Character:
         folder = Path(path) if path is not None else self.path
         if folder is None:
             raise CharacterError(f"character {self.name!r} has no folder to save to")
+        self.write_copy(folder)
+        self.path = folder
+
+    def write_copy(self, folder: str | Path) -> None:
+        """Write the character into `folder` (as save does) without making it the character's
+        folder: for recovery copies of a project with unsaved character edits."""
+        folder = Path(folder)
         try:
             atomic_write_bytes(folder / NEUTRAL_FILE, png_bytes(self.neutral))
             wanted = set()
@@ -293,7 +300,6 @@ class Character:
                     stale.unlink()
         except OSError as err:
             raise CharacterError(f"{folder}: cannot save character ({err})") from None
-        self.path = folder
 
     @classmethod
     def load(cls, path: str | Path) -> "Character":

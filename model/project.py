@@ -78,6 +78,7 @@ class Project:
         self._saved_changes = 0
         self._assets: dict[str, storage.AssetData] = {}   # media and extra assets by key
         self._encoded_models: dict[str, tuple[RegionModel, storage.AssetData]] = {}
+        self._copy_hooks: list[Callable[[Path], None]] = []
 
     # ---- creating and opening ------------------------------------------------------------------
     @classmethod
@@ -202,8 +203,22 @@ class Project:
         self._saved_changes = self.changes
 
     def save_copy(self, path, *, backups: int = 0) -> storage.SaveResult:
-        """Write a full copy elsewhere (recovery) without changing ``path`` or ``dirty``."""
-        return self._write(Path(path), backups=backups)[0]
+        """Write a full copy elsewhere (recovery) without changing ``path`` or ``dirty``,
+        including the unsaved sub-documents the copy hooks hold (characters being painted)."""
+        result = self._write(Path(path), backups=backups)[0]
+        for hook in self._copy_hooks:
+            try:
+                hook(Path(path))
+            except (CoartError, OSError) as err:
+                raise ProjectSaveError(f"{path}: copy incomplete ({err})") from err
+        return result
+
+    def add_copy_hook(self, hook: Callable[[Path], None]) -> None:
+        """Register ``hook(folder)``: after save_copy wrote the project to ``folder``, the hook
+        writes the in-memory edits it owns (e.g. characters under characters/) into it, so a
+        recovery copy holds everything the user has not saved yet."""
+        if hook not in self._copy_hooks:
+            self._copy_hooks.append(hook)
 
     def _write(self, target: Path, *, backups: int) -> tuple[storage.SaveResult, dict[str, str]]:
         document, assets = self._encode()

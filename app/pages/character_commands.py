@@ -36,6 +36,7 @@ def library_for(project) -> "CharacterLibrary":
     library = _libraries.get(project)
     if library is None:
         library = _libraries[project] = CharacterLibrary(project)
+        project.add_copy_hook(library.write_unsaved_into)
     return library
 
 
@@ -114,6 +115,18 @@ class CharacterLibrary:
         if self.project.path is None:
             raise CharacterError("save the project first: characters are stored in its folder")
         return Path(self.project.path) / CHARACTERS_DIR
+
+    def write_unsaved_into(self, project_copy: Path) -> None:
+        """Put the unsaved state of every character into a copy of the project (a recovery
+        copy, whose characters/ already holds the saved folders): changed ones written, renamed
+        or removed ones' folders dropped. Nothing here is marked saved."""
+        folder = Path(project_copy) / CHARACTERS_DIR
+        for name in self.unsaved():
+            character = self._characters.get(name)
+            if character is not None:
+                character.write_copy(folder / name)
+            elif (folder / name).is_dir():
+                shutil.rmtree(folder / name)
 
     def save(self) -> list[str]:
         """Write every changed character into the project's folder, then drop the folders of
