@@ -1,0 +1,120 @@
+"""Benchmark on the photographed face (tests/realface.py) through the real CLI, the way a hidden
+held-out benchmark drives the engine: `coart new/train/analyze` on mp4 files, then the states CSV
+is scored against the ground truth.
+
+    .venv/bin/python -m tests.bench_realface [--methods ica,pca,pixels] [--configs base,hard,mirror]
+
+Scores per configuration and method:
+- accuracy: over every CR and frame where the CR's true largest intensity > ACTIVE, the share
+  whose predicted muscle is the true one;
+- MAE: mean |predicted - true| intensity of the active muscles (true > ACTIVE; a muscle predicted
+  absent counts as 0);
+- neutral FP: over every CR and frame where the CR is truly neutral (all its muscles 0), the share
+  with some muscle predicted;
+- lost: frames whose LEDs were not found.
+"""
+from __future__ import annotations
+
+import argparse
+import contextlib
+import csv
+import io
+import tempfile
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from app.cli import main as coart_main
+from model.analysis import read_states_csv
+from tests.realface import REGION_MUSCLES, FaceRig, calibration, performance, write_bench_files
+
+ACTIVE = 0.25
+
+
+@dataclass(frozen=True)
+class Config:
+    name: str
+    rig: dict             # FaceRig keyword arguments
+    sway: float = 1.0
+    light_change: float = 1.0
+    noise_sigma: float = 2.5
+    seed: int = 1
+
+
+CONFIGS = {
+    "base": Config("base", {}),
+    "hard": Config("hard", {"response": 0.8}, sway=1.6, light_change=1.8, noise_sigma=5.0),
+    "mirror": Config("mirror", {"mirror": True, "zoom": 0.92, "shift": (4.0, -3.0)}, seed=7),
+}
+
+
+def coart(*args) -> None:
+    """`coart ARGS` in-process; raises with its stderr when it fails."""
+    err = io.StringIO()
+    with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
+        code = coart_main([str(a) for a in args])
+    if code != 0:
+        raise RuntimeError(f"coart {' '.join(map(str, args))} failed ({code}): {err.getvalue().strip()}")
+
+
+def score(states: np.ndarray, truth: np.ndarray, lost: np.ndarray | None = None) -> dict:
+    hits = active_total = false_pos = neutral_total = 0
+    for muscles in REGION_MUSCLES.values():
+        t, p = truth[:, muscles], states[:, muscles]
+        active = t.max(axis=1) > ACTIVE
+        hits += int(((p.argmax(axis=1) == t.argmax(axis=1)) & (p.max(axis=1) > 0))[active].sum())
+        active_total += int(active.sum())
+        neutral = t.max(axis=1) == 0
+        false_pos += int((p.max(axis=1) > 0)[neutral].sum())
+        neutral_total += int(neutral.sum())
+    active_muscles = truth > ACTIVE
+    return {"accuracy": hits / max(active_total, 1),
+            "mae": float(np.abs(states[active_muscles] - truth[active_muscles]).mean()),
+            "neutral_fp": false_pos / max(neutral_total, 1),
+            "lost": 0 if lost is None else int(lost.sum())}
+
+
+def lost_frames(csv_path: Path) -> np.ndarray:
+    with open(csv_path, newline="", encoding="utf-8") as f:
+        return np.array([row["led_status"] == "lost" for row in csv.DictReader(f)])
+
+
+def run_config(config: Config, methods: list[str], folder: Path) -> list[tuple[str, dict, float]]:
+    rig = FaceRig(**config.rig)
+    calib = calibration(rig, seed=config.seed - 1, sway=config.sway)
+    perf = performance(rig, seed=config.seed, sway=config.sway, light_change=config.light_change,
+                       noise_sigma=config.noise_sigma)
+    files = write_bench_files(folder / config.name, rig, calib, perf)
+    rows = []
+    for method in methods:
+        project = folder / config.name / f"{method}.coart"
+        out = folder / config.name / f"{method}.csv"
+        start = time.perf_counter()
+        coart("new", project, "--video", files["TRAIN.mp4"], "--labels", files["labels.json"],
+              "--regions", files["regions.json"], "--force")
+        coart("train", project, "--method", method)
+        coart("analyze", project, files["PERF.mp4"], "--out", out)
+        _, states = read_states_csv(out)
+        rows.append((method, score(states, perf.truth, lost_frames(out)), time.perf_counter() - start))
+    return rows
+
+
+def main(argv=None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--methods", default="ica,pca,pixels")
+    parser.add_argument("--configs", default=",".join(CONFIGS))
+    parser.add_argument("--keep", help="write the files into this folder instead of a temporary one")
+    args = parser.parse_args(argv)
+    print(f"{'config':8} {'method':7} {'accuracy':>8} {'MAE':>6} {'neutFP':>6} {'lost':>4} {'time s':>6}")
+    with tempfile.TemporaryDirectory() as tmp:
+        folder = Path(args.keep or tmp)
+        for name in args.configs.split(","):
+            for method, s, seconds in run_config(CONFIGS[name], args.methods.split(","), folder):
+                print(f"{name:8} {method:7} {s['accuracy']:8.3f} {s['mae']:6.3f} "
+                      f"{s['neutral_fp']:6.3f} {s['lost']:4d} {seconds:6.1f}", flush=True)
+
+
+if __name__ == "__main__":
+    main()
