@@ -135,6 +135,15 @@ def open_start_project(window: MainWindow, project: str | None, demo: bool) -> b
     return path is not None and window.open_project(path)
 
 
+def start_demo_performance(window: MainWindow) -> None:
+    """`make demo`: the Perform page playing the demo performance with the cartoon."""
+    from model.demo_project import BUNDLED_CHARACTER
+    window.show_page("perform")
+    perform = window.pages["perform"]
+    perform.select_character(f"project:{BUNDLED_CHARACTER}")
+    perform.play()
+
+
 def run_gui(project: str | None = None, demo: bool = False, page: str | None = None,
             screenshot: str | None = None) -> int:
     app = create_application()
@@ -167,6 +176,8 @@ def show_and_run(app: QApplication, window: MainWindow, project: str | None, dem
             print(f"coart: error: {err.args[0]}", file=sys.stderr)
             return EXIT_ERROR
     if not screenshot:
+        if demo and opened and not page:
+            start_demo_performance(window)
         return app.exec()
     if not opened and project:
         return EXIT_ERROR

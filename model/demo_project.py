@@ -17,8 +17,9 @@ from model.fileio import atomic_write_json
 
 PROJECT_NAME = "demo.coart"
 ACTOR_CHARACTER = "actor"
+BUNDLED_CHARACTER = "pip"
 STAMP_NAME = "demo_project.json"
-DEMO_PROJECT_VERSION = 1
+DEMO_PROJECT_VERSION = 2
 
 Progress = Callable[[float, str], None] | None
 Cancel = Callable[[], bool] | None
@@ -58,6 +59,7 @@ def ensure_demo_project(progress: Progress = None, cancel: Cancel = None) -> Pat
     target = paths.folder / PROJECT_NAME
     if _is_complete(paths):
         return target
+    from model.character import BUNDLED_DIR
     from model.populate import populate_character
     from model.project import Project
 
@@ -70,6 +72,8 @@ def ensure_demo_project(progress: Progress = None, cancel: Cancel = None) -> Pat
     if cancel is not None and cancel():
         raise CancelledError("demo project build cancelled")
     populate_character(project, ACTOR_CHARACTER, progress=_scaled(progress, 0.85, 0.98), cancel=cancel)
+    # The bundled cartoon travels with the demo, so the studio can play it straight away.
+    shutil.copytree(BUNDLED_DIR / BUNDLED_CHARACTER, partial / "characters" / BUNDLED_CHARACTER)
     project.save()
     (paths.folder / STAMP_NAME).unlink(missing_ok=True)
     shutil.rmtree(target, ignore_errors=True)
