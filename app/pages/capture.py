@@ -34,7 +34,7 @@ from app.commands import new_interaction_key
 from app.pages.base import Page
 from app.pages.capture_commands import (RecordCalibrationCommand, SeedLedsCommand,
                                         led_params_command, neutral_frame, project_seeds)
-from app.pages.capture_session import (Prompt, TrackResult, bright_blobs, calibration_script,
+from app.pages.capture_session import (COUNTDOWN_SECONDS, Prompt, TrackResult, bright_blobs, calibration_script,
                                        display_threshold, prompt_at, proposed_labels,
                                        script_length, seeds_by_frame, track_frames)
 from app.workers import Worker
@@ -346,6 +346,7 @@ class CapturePage(Page):
         self.frame_index = 0
         self.show_frame(0)
         self.needs_changed.emit()
+        self._auto_track()
         return True
 
     def _close_source(self) -> None:
@@ -572,6 +573,7 @@ class CapturePage(Page):
         if self.source is None or self.is_live():
             return
         self.cancel_tracking()
+        self.retrack_timer.stop()
         self._track_generation += 1
         generation = self._track_generation
         params, seeds = self._tracking_inputs()
@@ -632,17 +634,16 @@ class CapturePage(Page):
         self._live_index = None
 
     def _retrack_if_visible(self) -> None:
-        if self.isVisible():
-            self.start_tracking()
-        else:
-            self.track_summary.setText("not tracked yet")
+        self.track_summary.setText("not tracked yet")
+        self._auto_track()
 
     # ---- guided calibration session ------------------------------------------------------------
     def start_session(self, *, interval_ms: int | None = None,
                       gestures: tuple[str, ...] | None = None,
-                      step_seconds: dict[str, float] | None = None) -> None:
-        """Record from the open camera. `interval_ms` (default one frame period), `gestures`
-        and `step_seconds` shorten the session for rehearsals and tests."""
+                      step_seconds: dict[str, float] | None = None,
+                      countdown_seconds: float = COUNTDOWN_SECONDS) -> None:
+        """Record from the open camera. `interval_ms` (default one frame period), `gestures`,
+        `step_seconds` and `countdown_seconds` shorten the session for rehearsals and tests."""
         if not self.is_live() or self.project is None:
             self.report_error("Calibration session", CoartError(
                 "open a camera first: the session records the actor live"))
@@ -650,7 +651,8 @@ class CapturePage(Page):
         self.play_button.setChecked(False)
         fps = self.source.fps or 30.0
         extra = {} if gestures is None else {"gestures": gestures}
-        script = calibration_script(fps, self.reps_spin.value(), step_seconds=step_seconds, **extra)
+        script = calibration_script(fps, self.reps_spin.value(), step_seconds=step_seconds,
+                                    countdown_seconds=countdown_seconds, **extra)
         self._session_fps = fps
         self.session = CalibrationRun(self.source, script, interval_ms or round(1000 / fps), self)
         self.session.prompt_changed.connect(self._on_prompt)
@@ -749,8 +751,14 @@ class CapturePage(Page):
             return f"{n} frame{'s' * (n != 1)} lost"
         return None
 
-    def on_activated(self) -> None:
-        if self.track is None and self._track_worker is None and not self.is_live():
+    def showEvent(self, event) -> None:
+        super().showEvent(event)
+        self._auto_track()
+
+    def _auto_track(self) -> None:
+        """Track the whole source as soon as it is on screen, so the strip and needs() tell."""
+        if (self.isVisible() and self.source is not None and self.track is None
+                and self._track_worker is None and not self.is_live()):
             self.start_tracking()
 
 
