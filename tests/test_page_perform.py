@@ -114,7 +114,7 @@ def test_playing_the_demo_performance_updates_bars_and_composite(qtbot, window):
 def test_switching_the_character_while_it_plays(qtbot, window):
     page = page_of(window)
     play_fast(qtbot, page, 5)
-    choose(page, "pip (bundled)")
+    choose(page, "pip")
     pip = load_character(BUNDLED_DIR / "pip")
     qtbot.waitUntil(lambda: page.character_pane.image().shape == pip.neutral.shape, timeout=5000)
     assert page.live is not None
@@ -146,7 +146,7 @@ def test_record_then_replay_with_another_character(qtbot, window):
     shown = []
     original = page.show_result
     page.show_result = lambda result: (shown.append(result), original(result))
-    choose(page, "pip (bundled)")
+    choose(page, "pip")
     qtbot.waitUntil(lambda: page.character_pane.caption() == "pip — press Play", timeout=5000)
     page.set_speed(None)
     page.takes_list.setCurrentRow(0)
