@@ -33,7 +33,7 @@ from PySide6.QtWidgets import (QCheckBox, QFileDialog, QFormLayout, QGroupBox, Q
 from app.commands import new_interaction_key
 from app.pages.base import Page
 from app.pages.capture_commands import (RecordCalibrationCommand, SeedLedsCommand,
-                                        led_params_command, neutral_frame, project_seeds)
+                                        led_params_command, project_seeds)
 from app.pages.capture_session import (COUNTDOWN_SECONDS, Prompt, TrackResult, bright_blobs, calibration_script,
                                        display_threshold, prompt_at, proposed_labels,
                                        script_length, seeds_by_frame, track_frames)

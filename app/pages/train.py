@@ -47,7 +47,7 @@ REPORTS_KEY = "train_reports"
 METHOD_TITLES = {"ica": "ICA (paper)", "pca": "PCA", "pixels": "raw pixels"}
 # Share of a CR's progress bar for each stage: tracking (shared by all CRs), fitting, validating.
 TRACKING_SHARE, FITTING_SHARE = 0.3, 0.2
-COLUMNS = ("CR", "muscles", "model", "progress", "accuracy", "intensity error")
+COLUMNS = ("CR", "muscles", "model", "progress", "accuracy", "intensity err.")
 PROGRESS_COLUMN = 3
 
 
@@ -273,7 +273,7 @@ class TrainPage(Page):
         split = QSplitter(Qt.Orientation.Horizontal)
         split.addWidget(self.table)
         split.addWidget(report)
-        split.setSizes([560, 480])
+        split.setSizes([700, 520])
         layout = QVBoxLayout(self)
         layout.addLayout(top)
         layout.addWidget(split, 1)
@@ -407,7 +407,7 @@ class TrainPage(Page):
             model = self.project.models.get(region.name)
             report = report_for(self.project, region.name)
             if model is not None:
-                state = f"{model.method}, {model.signatures.shape[1]} comp., {len(model.muscle)} frames"
+                state = f"{model.method} · {model.signatures.shape[1]} comp."
             elif region.name in self.project.damaged_regions:
                 state = "damaged: retrain"
             else:
