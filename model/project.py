@@ -114,12 +114,7 @@ class Project:
         if leds is None:
             raise LedError(f"LEDs not found in neutral frame {neutral} of {video}")
         project = cls(template, labels, led_params=params, led_reference=leds)
-        if copy_video and video.is_file():
-            key = VIDEO_KEY + video.suffix.lower()
-            project._assets[key] = storage.FileAsset(video.resolve())
-            project._video_sources = [key]
-        else:
-            project._video_sources = [str(video.resolve())]
+        project.set_session_video(video, copy_video=copy_video)
         project.save(path)
         return project
 
@@ -344,6 +339,32 @@ class Project:
             raise SourceError(f"{self.path}: the session video {source} is damaged or missing "
                               "(see the problems reported when the project was opened)")
         return Path(source)
+
+    def set_session_video(self, video, *, copy_video: bool = True) -> None:
+        """Make ``video`` the calibration video (copied into media/ at the next save, or linked)."""
+        video = Path(video).resolve()
+        for key in self._video_sources:
+            self._assets.pop(key, None)
+        if copy_video and video.is_file():
+            key = VIDEO_KEY + (video.suffix.lower() or ".mp4")
+            self._assets[key] = storage.FileAsset(video)
+            self._video_sources = [key]
+        else:
+            self._video_sources = [str(video)]
+        self.mark_dirty()
+
+    def session_video_state(self) -> tuple:
+        """An opaque snapshot of which video is the session video, for undo."""
+        return (list(self._video_sources),
+                {k: self._assets[k] for k in self._video_sources if k in self._assets})
+
+    def restore_session_video(self, state: tuple) -> None:
+        sources, assets = state
+        for key in self._video_sources:
+            self._assets.pop(key, None)
+        self._assets.update(assets)
+        self._video_sources = list(sources)
+        self.mark_dirty()
 
     def training_source(self):
         from model.frames import open_source

@@ -408,7 +408,8 @@ def train_all(source, template: Template, labels: Labels, normaliser, method: st
 
 
 # ---- cross-validation ------------------------------------------------------------------------
-def cross_validate(data: TrainingData, method: str = "ica", seed: int = 0) -> dict:
+def cross_validate(data: TrainingData, method: str = "ica", seed: int = 0, *,
+                   cancel: Cancel = None) -> dict:
     """Leave one take out: train on the other takes, classify the held-out take's frames.
 
     Returns {"accuracy": state accuracy over all held-out frames, "intensity_mae": mean
@@ -423,6 +424,8 @@ def cross_validate(data: TrainingData, method: str = "ica", seed: int = 0) -> di
     errors: list[np.ndarray] = []
     folds = np.unique(data.take)
     for t in folds:
+        if cancel is not None and cancel():
+            raise CancelledError("cross-validation cancelled")
         test = data.take == t
         train = ~test
         if not test.any() or not (data.muscle[train] >= 0).any():

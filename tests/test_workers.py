@@ -2,7 +2,12 @@
 stops it and is reported as cancelled, errors arrive as errors."""
 from __future__ import annotations
 
+import json
+import os
+import subprocess
+import sys
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -13,6 +18,7 @@ from app.workers import ProgressDialog, Worker, run_with_progress
 from model.errors import CancelledError, TrainingError
 
 pytestmark = pytest.mark.gui
+ROOT = Path(__file__).resolve().parents[1]
 
 
 def long_numeric_job(seconds: float, *, progress=None, cancel=None) -> float:
@@ -60,18 +66,39 @@ class TickGapMeter:
         self.timer.stop()
 
 
-def test_event_loop_keeps_answering_while_worker_runs(qtbot):
-    meter = TickGapMeter()
-    worker = Worker(long_numeric_job, 0.8)
-    progress_seen = []
-    worker.signals.progress.connect(lambda f, t: progress_seen.append(f))
-    with qtbot.waitSignal(worker.signals.returned, timeout=10_000) as returned:
-        meter.start()
-        worker.start()
-    meter.stop()
-    assert returned.args[0] > 0
-    assert meter.ticks >= 30, f"only {meter.ticks} ticks in 0.8 s"
-    assert meter.max_gap_ms <= 100, f"event loop stalled {meter.max_gap_ms} ms"
+MEASURE_IN_A_FRESH_PROCESS = r"""
+import json, sys
+from PySide6.QtCore import QEventLoop, QTimer
+from PySide6.QtWidgets import QApplication
+from app.workers import Worker
+from tests.test_workers import TickGapMeter, long_numeric_job
+app = QApplication([])
+meter, loop, out = TickGapMeter(), QEventLoop(), {}
+worker = Worker(long_numeric_job, 0.8)
+worker.signals.progress.connect(lambda f, t: out.setdefault("progress", []).append(f))
+worker.signals.returned.connect(lambda value: out.update(value=value))
+worker.signals.finished.connect(loop.quit)
+QTimer.singleShot(10_000, loop.quit)
+meter.start()
+worker.start()
+loop.exec()
+meter.stop()
+print(json.dumps({**out, "ticks": meter.ticks, "max_gap_ms": meter.max_gap_ms}))
+"""
+
+
+def test_event_loop_keeps_answering_while_worker_runs():
+    # Measured in a fresh interpreter: in a long test session, garbage and threads other tests
+    # left behind make pauses of their own that say nothing about the worker.
+    out = subprocess.run([sys.executable, "-c", MEASURE_IN_A_FRESH_PROCESS], cwd=ROOT,
+                         capture_output=True, text=True, timeout=120,
+                         env={**os.environ, "QT_QPA_PLATFORM": "offscreen"})
+    assert out.returncode == 0, out.stderr
+    result = json.loads(out.stdout.strip().splitlines()[-1])
+    assert result["value"] > 0
+    assert result["ticks"] >= 30, f"only {result['ticks']} ticks in 0.8 s"
+    assert result["max_gap_ms"] <= 100, f"event loop stalled {result['max_gap_ms']} ms"
+    progress_seen = result["progress"]
     assert progress_seen and progress_seen[-1] == 1.0
     # throttled: a handful of updates, not one per step
     assert len(progress_seen) < 0.8 / 0.03 + 5

@@ -8,9 +8,6 @@
 - RecordCalibrationCommand: a recorded calibration session becomes the project's training
   video with its proposed labels and LED reference; the old models were trained on another
   video, so they go too (undo brings everything back).
-
-The project has no public setter for its session video yet, so RecordCalibrationCommand sets
-``Project._video_sources`` / ``_assets`` the way ``Project.create`` does (see the report).
 """
 from __future__ import annotations
 
@@ -21,10 +18,8 @@ from typing import Any, Hashable
 import numpy as np
 
 from app.commands import ProjectCommand, SetValueCommand
-from model import storage
 from model.labels import Labels
 from model.leds import LedParams
-from model.project import VIDEO_KEY
 
 SEEDS_KEY = "led_seeds"
 
@@ -80,17 +75,16 @@ class RecordCalibrationCommand(ProjectCommand):
 
     def _state(self) -> dict:
         p = self.project
-        sources = list(p._video_sources)
-        return {"sources": sources, "assets": {k: p._assets[k] for k in sources if k in p._assets},
+        return {"video": p.session_video_state(),
                 "labels": p.labels, "led_reference": p.led_reference, "models": dict(p.models),
                 "seeds": copy.deepcopy(p.extra.get(SEEDS_KEY))}
 
     def _restore(self, state: dict) -> None:
         p = self.project
-        for key in p._video_sources:
-            p._assets.pop(key, None)
-        p._assets.update(state["assets"])
-        p._video_sources = list(state["sources"])
+        if isinstance(state["video"], Path):
+            p.set_session_video(state["video"])
+        else:
+            p.restore_session_video(state["video"])
         p.labels = state["labels"]
         p.led_reference = state["led_reference"]
         p.models = dict(state["models"])
@@ -100,8 +94,7 @@ class RecordCalibrationCommand(ProjectCommand):
             p.extra[SEEDS_KEY] = copy.deepcopy(state["seeds"])
 
     def apply(self) -> None:
-        key = VIDEO_KEY + (self.video.suffix.lower() or ".mp4")
-        self._restore({"sources": [key], "assets": {key: storage.FileAsset(self.video)},
+        self._restore({"video": self.video,
                        "labels": self.labels, "led_reference": self.led_reference, "models": {},
                        "seeds": None})
 

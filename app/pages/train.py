@@ -141,10 +141,11 @@ def train_and_validate(inputs: TrainingInputs, method: str, regions: list[str] |
         on_region(name, TRACKING_SHARE, "fitting")
         outcome.models[name] = train_region(name, d.X, d.muscle, d.intensity, d.take, method,
                                             pixel_index=d.pixel_index,
-                                            laplacian_ksize=d.laplacian_ksize, blur=d.blur)
+                                            laplacian_ksize=d.laplacian_ksize, blur=d.blur,
+                                            feather_width=d.feather_width)
         _check(cancel)
         on_region(name, TRACKING_SHARE + FITTING_SHARE, "cross-validating")
-        report = cross_validate(d, method)
+        report = cross_validate(d, method, cancel=cancel)
         report.update(method=method, n_train=int(len(d.X)), lost=int(d.lost))
         outcome.reports[name] = json_safe(report)
         on_region(name, 1.0, "done")
