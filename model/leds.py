@@ -6,10 +6,16 @@ whose area lies in [area_min, area_max] (fractions of the image) and whose compa
 four of most similar area that also form a plausible quadrilateral (convex, not collinear, close
 to a parallelogram). With the automatic threshold a short ladder of levels between the image's
 peak (the LEDs are near-saturated) and its median is tried, brightest first, so a brighter face
-or a lighting gradient does not merge the LEDs with the skin.
+or a lighting gradient does not merge the LEDs with the skin. When no single level gives four,
+the candidates of all levels are pooled (each blob at the highest level where it passes), so
+each LED may be cut at its own level: an LED with a soft (Gaussian) profile is too small above
+a high level and merges with bright skin below a low one, and on a real face (a lit cheek beside
+one LED, a dark hairline beside another) no one level suits all four. Measured on the
+photographed-face benchmark (tests/bench_realface.py): frames lost 53 -> 0 of 500 with strong
+noise, 919 -> 0 of 2044 with slightly smaller LEDs.
 
 Tracking (`LedTracker`): each centroid is predicted from its velocity and only a small window
-around each prediction is examined, with the threshold of the last detection; each window must
+around each prediction is examined, with that LED's threshold of the last detection; each window must
 hold a blob whose area is close to the last frame's, that does not touch the window edge and is
 not elongated, and the four together must keep their order and shape. Otherwise the whole frame is searched again
 ("redetected"); failing that the frame is "lost" (points None) and the last good points are kept
@@ -32,6 +38,10 @@ from model.errors import LedError
 STATUSES = ("tracked", "redetected", "seeded", "lost")
 # Candidates beyond this many (the brightest are kept) would make the 4-subset search explode.
 MAX_CANDIDATES = 12
+# The lowest rung, as a fraction of the way from the peak down to the median. Pooling keeps each
+# blob at its highest passing rung, so a deep ladder cannot merge an LED that a higher rung found;
+# it finds LEDs over dark hair whose soft edge passes the area floor only at a lower level.
+LADDER_DEPTH = 0.75
 
 
 @dataclass
@@ -44,7 +54,7 @@ class LedParams:
     max_compactness: float = 20.0       # p²/a bound; a disc is 4π ≈ 12.6, a 3:1 ellipse ≈ 19
     area_ratio_max: float = 2.5         # largest / smallest area among the four
     max_shape_deviation: float = 0.6    # distance from a parallelogram, relative to the side length
-    auto_levels: int = 4                # rungs of the automatic threshold ladder
+    auto_levels: int = 6                # rungs of the automatic threshold ladder
     search_radius: float = 12.0         # px a centroid may stray from its prediction while tracked
     max_elongation: float = 2.5         # ratio of principal axes of a tracked blob (moments)
     max_area_change: float = 1.6        # tracked blob area vs the previous frame, either way
@@ -112,11 +122,12 @@ class LedResult:
 
 @dataclass
 class _Blobs:
-    """The four LEDs of a detection: centres (TL, TR, BL, BR), areas in px, threshold used."""
+    """The four LEDs of a detection: centres (TL, TR, BL, BR), areas in px, and the threshold
+    each was cut at (all equal unless the detection pooled the ladder's levels)."""
 
     points: np.ndarray
     areas: np.ndarray
-    threshold: int
+    thresholds: tuple[int, int, int, int]
 
 
 # ----------------------------------------------------------------------------- geometry
@@ -190,7 +201,7 @@ def automatic_thresholds(img: np.ndarray, levels: int) -> list[int]:
     span = peak - median
     if span < 8:
         return []
-    fractions = np.linspace(0.15, 0.6, levels) if levels > 1 else np.array([0.3])
+    fractions = np.linspace(0.15, LADDER_DEPTH, levels) if levels > 1 else np.array([0.3])
     return sorted({int(round(peak - f * span)) for f in fractions}, reverse=True)
 
 
@@ -233,7 +244,9 @@ def _candidates(img: np.ndarray, threshold: int, params: LedParams):
 
 def _best_four(centres: np.ndarray, areas: np.ndarray, brightness: np.ndarray, params: LedParams,
                prior: np.ndarray | None):
-    """The 4-subset of most similar area forming a plausible quad (closest to `prior` if given)."""
+    """Indices (TL, TR, BL, BR) of the 4-subset of most similar area forming a plausible quad
+    (closest to `prior` if given), or None."""
+    keep = np.arange(len(centres))
     if len(centres) > MAX_CANDIDATES:
         if prior is not None:
             nearest = np.linalg.norm(centres[:, None, :] - prior[None], axis=2).min(axis=1)
@@ -257,22 +270,45 @@ def _best_four(centres: np.ndarray, areas: np.ndarray, brightness: np.ndarray, p
             score += float(np.linalg.norm(quad - prior, axis=1).mean()) / (sum(_quad_sides(prior)) / 4)
         if score < best_score:
             best, best_score = quad_idx, score
-    if best is None:
-        return None
-    return centres[best], areas[best]
+    return None if best is None else keep[best]
 
 
 def _detect(img: np.ndarray, params: LedParams, prior: np.ndarray | None = None) -> _Blobs | None:
     img = _as_gray(img)
     levels = [params.threshold] if params.threshold is not None else automatic_thresholds(img, params.auto_levels)
+    per_level = []
     for threshold in levels:
         centres, areas, brightness = _candidates(img, threshold, params)
+        per_level.append((centres, areas, brightness, threshold))
         if len(centres) < 4:
             continue
         found = _best_four(centres, areas, brightness, params, prior)
         if found is not None:
-            return _Blobs(found[0], found[1], threshold)
-    return None
+            return _Blobs(centres[found], areas[found], (threshold,) * 4)
+    if len(per_level) < 2:
+        return None
+    centres, areas, brightness, thresholds = _pool_levels(per_level)
+    found = _best_four(centres, areas, brightness, params, prior) if len(centres) >= 4 else None
+    if found is None:
+        return None
+    return _Blobs(centres[found], areas[found], tuple(int(t) for t in thresholds[found]))
+
+
+def _pool_levels(per_level):
+    """Candidates of every level, each blob once: at the highest level where it passed (a blob
+    seen again at a lower level lies within its own radius of where it was seen first)."""
+    centres, areas, brightness, thresholds = [], [], [], []
+    for level_centres, level_areas, level_brightness, threshold in per_level:  # brightest first
+        for c, a, b in zip(level_centres.tolist(), level_areas.tolist(), level_brightness.tolist()):
+            if any(math.dist(c, seen) < math.sqrt(seen_area / math.pi)
+                   for seen, seen_area in zip(centres, areas)):
+                continue
+            centres.append(c)
+            areas.append(a)
+            brightness.append(b)
+            thresholds.append(threshold)
+    return (np.array(centres, float).reshape(-1, 2), np.array(areas, float), np.array(brightness),
+            np.array(thresholds, int))
 
 
 def detect_leds(img: np.ndarray, params: LedParams = LedParams()) -> np.ndarray | None:
@@ -306,7 +342,7 @@ def refine_seed(img: np.ndarray, clicks: np.ndarray, params: LedParams = LedPara
         snapped = _snap_clicks(img, clicks, threshold, params.seed_radius, params.area_max)
         if snapped is not None:
             order = order_quad(snapped[0])
-            return _Blobs(snapped[0][order], snapped[1][order], threshold)
+            return _Blobs(snapped[0][order], snapped[1][order], (threshold,) * 4)
     raise LedError(f"no bright blob within {params.seed_radius:g} px of the seed points "
                    f"{np.round(clicks, 1).tolist()}")
 
@@ -344,7 +380,7 @@ class LedTracker:
         self._seed = None if seed is None else np.asarray(seed, float)
         self._last: _Blobs | None = None
         self._velocity = np.zeros((4, 2))
-        self._lut, self._lut_threshold = None, None
+        self._luts: dict[int, np.ndarray] = {}
 
     @property
     def last_points(self) -> np.ndarray | None:
@@ -378,17 +414,18 @@ class LedTracker:
         """Examine only a window around each predicted centre (the hot path: plain floats)."""
         last, p = self._last, self.params
         h, w = img.shape
-        if self._lut_threshold != last.threshold:
-            self._lut, self._lut_threshold = _excess_lut(last.threshold), last.threshold
         points, areas = [], []
-        for (px, py), last_area in zip(prediction.tolist(), last.areas.tolist()):
+        for (px, py), last_area, threshold in zip(prediction.tolist(), last.areas.tolist(), last.thresholds):
             half = int(math.sqrt(last_area / math.pi) * 1.5 + p.search_radius) + 1
             cx, cy = int(round(px)), int(round(py))
             x0, y0 = max(cx - half, 0), max(cy - half, 0)
             x1, y1 = min(cx + half + 1, w), min(cy + half + 1, h)
             if x1 - x0 < 3 or y1 - y0 < 3:
                 return None
-            weights = cv2.LUT(img[y0:y1, x0:x1], self._lut)  # (I - t)+, so area = pixels above t
+            lut = self._luts.get(threshold)
+            if lut is None:
+                lut = self._luts[threshold] = _excess_lut(threshold)
+            weights = cv2.LUT(img[y0:y1, x0:x1], lut)  # (I - t)+, so area = pixels above t
             area = cv2.countNonZero(weights)
             # Consistency with the last frame, not the detection range: a seeded LED may lie outside it.
             if area == 0 or not 1 / p.max_area_change <= area / last_area <= p.max_area_change:
@@ -402,7 +439,7 @@ class LedTracker:
             areas.append(area)
         if not self._consistent(points):
             return None
-        return _Blobs(np.array(points), np.array(areas, float), last.threshold)
+        return _Blobs(np.array(points), np.array(areas, float), last.thresholds)
 
     def _consistent(self, points: list[tuple[float, float]]) -> bool:
         """Same TL, TR, BL, BR order, still a plausible quad, sides changed only a little.
