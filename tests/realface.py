@@ -62,11 +62,11 @@ EYE_HALF_WIDTH = 15.0
 
 # The nine CRs of resources/default_template.json (names and muscles), polygons fitted to this face.
 POLYGONS = {
-    "CR0": [[100, 54], [139, 54], [139, 84], [100, 84]],
-    "CR1": [[140, 56], [180, 56], [180, 92], [140, 92]],
-    "CR2": [[181, 58], [222, 58], [222, 88], [181, 88]],
-    "CR3": [[100, 85], [148, 85], [148, 112], [100, 112]],
-    "CR4": [[172, 89], [220, 89], [220, 116], [172, 116]],
+    "CR0": [[100, 54], [133, 54], [133, 81], [100, 81]],
+    "CR1": [[134, 56], [186, 56], [186, 85], [148, 90], [172, 94], [134, 90]],
+    "CR2": [[187, 58], [222, 58], [222, 85], [187, 85]],
+    "CR3": [[100, 82], [133, 82], [148, 91], [148, 112], [100, 112]],
+    "CR4": [[172, 95], [187, 86], [220, 86], [220, 116], [172, 116]],
     "CR5": [[98, 130], [141, 130], [144, 146], [160, 148], [160, 184], [104, 184]],
     "CR6": [[222, 132], [177, 132], [176, 148], [160, 148], [160, 184], [218, 184]],
     "CR7": [[148, 100], [172, 100], [178, 142], [142, 142]],
@@ -176,8 +176,8 @@ def _blink(X, Y, at, side, z, rng):
     """The upper lid slides down over the eye: a drop that rises smoothly from the brow to the
     lash line (slope < 1, so the skin never folds) and ends just below the lower lid."""
     eye = at("eye")
-    drop = 8.0 * z
-    top, lash, lower = eye[1] - 19 * z, eye[1] - 4 * z, eye[1] + 6 * z
+    drop = 7.0 * z
+    top, lash, lower = eye[1] - 14 * z, eye[1] - 2 * z, eye[1] + 6 * z
     profile = _smoothstep((Y - top) / (lash - top)) * (1.0 - _smoothstep((Y - lower) / (3.0 * z)))
     across = np.exp(-0.5 * ((X - eye[0]) / (EYE_HALF_WIDTH * 0.8 * z)) ** 4)
     closed_lash = _stroke(X, Y, (eye[0] - 13 * z, eye[1] + 4 * z), (eye[0] + 13 * z, eye[1] + 4 * z), 1.3 * z)
