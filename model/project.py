@@ -79,6 +79,7 @@ class Project:
         self._assets: dict[str, storage.AssetData] = {}   # media and extra assets by key
         self._encoded_models: dict[str, tuple[RegionModel, storage.AssetData]] = {}
         self._copy_hooks: list[Callable[[Path], None]] = []
+        self._released: dict[str, bytes] = {}   # assets no longer saved, kept for undo
 
     # ---- creating and opening ------------------------------------------------------------------
     @classmethod
@@ -295,10 +296,30 @@ class Project:
         self._assets[key] = data
         self.mark_dirty()
 
+    def release_asset(self, key: str) -> None:
+        """Stop saving ``key`` (a deleted take): its bytes stay in memory so an undo can
+        ``retain_asset`` it, and its file goes at the next save."""
+        data = self._assets.pop(key, None)
+        if data is None:
+            return
+        self._released[key] = self.read_asset_data(data)
+        self.mark_dirty()
+
+    def retain_asset(self, key: str) -> None:
+        """Undo release_asset."""
+        data = self._released.pop(key, None)
+        if data is not None:
+            self._assets[key] = data
+            self.mark_dirty()
+
     def read_asset(self, key: str) -> bytes:
         data = self._assets.get(key)
         if data is None:
             raise ProjectLoadError(f"{self.path}: no asset {key!r} in this project")
+        return self.read_asset_data(data)
+
+    @staticmethod
+    def read_asset_data(data: storage.AssetData) -> bytes:
         if isinstance(data, storage.FileAsset):
             try:
                 return data.path.read_bytes()

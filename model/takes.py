@@ -241,13 +241,15 @@ def delete_take(project, take_id: str) -> int:
         if isinstance(d, dict) and d.get("id") == take_id:
             del records[i]
             project.extra[EXTRA_KEY] = records
+            project.release_asset(TakeInfo.from_dict(d, f"take {take_id}").asset)
             project.mark_dirty()
             return i
     raise TakeError(f"{project.path or 'project'}: no take with id {take_id!r} to delete")
 
 
 def restore_take(project, info: TakeInfo, index: int) -> None:
-    """Put a deleted take's record back at `index` (its asset never left the project)."""
+    """Put a deleted take's record back at `index`, with its arrays."""
+    project.retain_asset(info.asset)
     project.read_asset(info.asset)  # ProjectLoadError if the arrays are really gone
     records = list(_records(project))
     records.insert(min(index, len(records)), info.to_dict())

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import json
+import shutil
 
 import numpy as np
 import pytest
@@ -119,3 +120,23 @@ def test_damaged_record_or_asset_names_the_take(project):
     project.extra["takes"][0]["frames"] = "many"
     with pytest.raises(CoartError, match=r"extra.takes\[0\]: malformed take record"):
         list_takes(project)
+
+
+def test_a_deleted_take_leaves_the_saved_project_and_undo_brings_it_back(saved_project, tmp_path):
+    shutil.copytree(saved_project, tmp_path / "p.coart")
+    project = Project.open(tmp_path / "p.coart")
+    take = recorded(project.template.names())
+    info = add_take(project, take)
+    project.save()
+    assert list((project.path / "takes").glob("*")), "the take's arrays are saved with the project"
+
+    index = delete_take(project, info.id)
+    project.save()
+    manifest = json.loads((project.path / "project.json").read_text())
+    assert not [a for a in manifest["assets"] if a.startswith("takes/")], \
+        "a deleted take is no longer part of the project (its file lives on only for the backups)"
+
+    restore_take(project, info, index)
+    project.save()
+    assert list((project.path / "takes").glob("*"))
+    assert np.array_equal(load_take(Project.open(project.path), info.id).states, take.states)
