@@ -47,6 +47,7 @@ CONFIGS = {
     "base": Config("base", {}),
     "hard": Config("hard", {"response": 0.8}, sway=1.6, light_change=1.8, noise_sigma=5.0),
     "mirror": Config("mirror", {"mirror": True, "zoom": 0.92, "shift": (4.0, -3.0)}, seed=7),
+    "subtle": Config("subtle", {"strength": 0.5, "response": 0.8}, noise_sigma=4.0, seed=3),
 }
 
 

@@ -10,18 +10,19 @@ What differs from the synthetic actor
   they lie on); the blink is a lid profile that slides the lid skin over the eye.
 - Lighting is multiplicative (a gain and a linear gradient of the gain across the frame), the LEDs
   are Gaussian blobs with a saturated core, the video goes through mp4 compression.
-- Optionally a non-linear muscle response (``response`` exponent: effect = intensity ** response),
-  which the engine's linear-in-time labelling of the positive phase cannot know about.
+- Optionally a non-linear muscle response (``response`` exponent: effect = strength * intensity **
+  response), which the engine's linear-in-time labelling of the positive phase cannot know about,
+  and subtler muscles (``strength`` < 1).
 
 Public API
 ----------
-``FaceRig(mirror=False, zoom=1.0, shift=(0, 0))``: the photo, its landmarks, the nine CR polygons
+``FaceRig(mirror=False, zoom=1.0, shift=(0, 0), response=1.0, strength=1.0)``: the photo, its landmarks, the nine CR polygons
 (default template names and muscles, fitted to this face) and the glasses' LED centres, optionally
 mirrored (left and right muscles swap sides with the face) or re-framed (a similarity about the
 frame centre) - the second configurations that check a fix is not tuned to one photo.
 ``rig.render(state, pose=Pose(), lighting=Light(), rng=None, noise_sigma=0.0) -> uint8 (240, 320)``.
 ``rig.regions() -> regions.json dict``; ``rig.leds(pose) -> (4, 2)`` TL, TR, BL, BR.
-``calibration(rig, seed, reps=6, sway=1.0, noise_sigma=1.5) -> Session(frames, labels, truth)``
+``calibration(rig, seed, reps=6, sway=1.0, noise_sigma=1.5) -> Session(frames, truth, labels, poses)``
 ``performance(rig, seed, n_frames=500, sway=1.0, light_change=1.0, noise_sigma=2.5) -> Session``
 (labels None): every CR runs its own random schedule, one muscle per CR at a time.
 ``write_bench_files(folder, ...)``: TRAIN.mp4, labels.json, regions.json, PERF.mp4, truth.npy.
@@ -251,7 +252,7 @@ class FaceRig:
     """The photo with its landmarks, CR polygons, LEDs and the 16 muscle fields."""
 
     def __init__(self, mirror: bool = False, zoom: float = 1.0, shift: tuple[float, float] = (0.0, 0.0),
-                 response: float = 1.0, seed: int = 0):
+                 response: float = 1.0, strength: float = 1.0, seed: int = 0):
         photo = cv2.imread(str(PHOTO), cv2.IMREAD_GRAYSCALE)
         if photo is None or (photo.shape[1], photo.shape[0]) != SIZE:
             raise FileNotFoundError(f"{PHOTO}: missing or not {SIZE[0]}x{SIZE[1]}")
@@ -267,11 +268,13 @@ class FaceRig:
         framing = cv2.getRotationMatrix2D(CENTRE, 0.0, zoom) + np.array([[0, 0, shift[0]], [0, 0, shift[1]]])
         self.photo = cv2.warpAffine(photo, framing, SIZE, flags=cv2.INTER_LINEAR,
                                     borderMode=cv2.BORDER_REFLECT).astype(np.float32)
-        move = lambda p: np.asarray(p) @ framing[:, :2].T + framing[:, 2]  # noqa: E731
+
+        def move(points):
+            return np.asarray(points) @ framing[:, :2].T + framing[:, 2]
         self.landmarks = {k: move(v) for k, v in landmarks.items()}
         self.polygons = {k: move(v) for k, v in polygons.items()}
         self.led_centres = move(leds)
-        self.zoom, self.response = float(zoom), float(response)
+        self.zoom, self.response, self.strength = float(zoom), float(response), float(strength)
         ys, xs = np.mgrid[0:SIZE[1], 0:SIZE[0]].astype(np.float32)
         self._grid = (xs, ys)
         rng = np.random.default_rng(seed)
@@ -304,7 +307,7 @@ class FaceRig:
 
     def expression(self, state) -> np.ndarray:
         """The photo under the muscles of `state` (16,), float32, before pose and lighting."""
-        effect = np.clip(np.asarray(state, np.float64), 0.0, 1.0) ** self.response
+        effect = self.strength * np.clip(np.asarray(state, np.float64), 0.0, 1.0) ** self.response
         xs, ys = self._grid
         dx, dy, shade = np.zeros_like(xs), np.zeros_like(xs), np.zeros_like(xs)
         for m in np.flatnonzero(effect > 0):
