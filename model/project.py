@@ -52,6 +52,7 @@ DEFAULT_SETTINGS: dict[str, Any] = {
 }
 VIDEO_KEY = "media/session"
 CHARACTERS_DIR = "characters"
+LED_SEEDS_KEY = "led_seeds"   # extra: {frame: [[x, y] x 4]} clicked on the Capture page
 
 Progress = Callable[[float, str], None] | None
 Cancel = Callable[[], bool] | None
@@ -404,6 +405,19 @@ class Project:
             raise TrainingError(f"unknown region(s) {', '.join(unknown)}; the template has "
                                 f"{', '.join(self.template.names())}")
 
+    def led_seeds(self) -> dict[int, np.ndarray]:
+        """Frames of the session video whose LEDs the technician clicked (Capture page), as
+        frame -> (4, 2); malformed entries are ignored (the seed is an aid, not a requirement)."""
+        seeds = {}
+        for frame, points in (self.extra.get(LED_SEEDS_KEY) or {}).items():
+            try:
+                pts = np.asarray(points, np.float64)
+                if pts.shape == (4, 2) and np.isfinite(pts).all():
+                    seeds[int(frame)] = pts
+            except (TypeError, ValueError):
+                continue
+        return seeds
+
     def _training_normaliser(self):
         from model.warp import PoseNormaliser
         return PoseNormaliser(self.led_reference, tuple(self.template.frame_size),
@@ -419,8 +433,8 @@ class Project:
             self.labels.check(len(source), self.template)
             return collect_training_data(source, self.template, self.labels,
                                          self._training_normaliser(), regions,
-                                         led_params=self.led_params, progress=progress,
-                                         cancel=cancel)
+                                         led_params=self.led_params, led_seeds=self.led_seeds(),
+                                         progress=progress, cancel=cancel)
         finally:
             source.close()
 
@@ -436,8 +450,8 @@ class Project:
         try:
             self.labels.check(len(source), self.template)
             models = train_all(source, self.template, self.labels, self._training_normaliser(),
-                               method, regions, led_params=self.led_params, progress=progress,
-                               cancel=cancel)
+                               method, regions, led_params=self.led_params,
+                               led_seeds=self.led_seeds(), progress=progress, cancel=cancel)
         finally:
             source.close()
         self.models.update(models)

@@ -20,8 +20,7 @@ import numpy as np
 from app.commands import ProjectCommand, SetValueCommand
 from model.labels import Labels
 from model.leds import LedParams
-
-SEEDS_KEY = "led_seeds"
+from model.project import LED_SEEDS_KEY as SEEDS_KEY
 
 
 def neutral_frame(project: Any) -> int:

@@ -63,6 +63,7 @@ class TrainingInputs:
     led_params: LedParams
     led_reference: np.ndarray
     laplacian_ksize: int
+    led_seeds: dict
 
     @classmethod
     def from_project(cls, project: Any) -> "TrainingInputs":
@@ -75,13 +76,14 @@ class TrainingInputs:
                    Labels.from_dict(project.labels.to_dict()),
                    LedParams.from_dict(project.led_params.to_dict()),
                    np.array(project.led_reference, np.float64),
-                   int(project.settings["laplacian_ksize"]))
+                   int(project.settings["laplacian_ksize"]), project.led_seeds())
 
     def fingerprint(self) -> str:
         return json.dumps({"video": str(self.video), "template": self.template.to_dict(),
                            "labels": self.labels.to_dict(), "leds": self.led_params.to_dict(),
                            "reference": self.led_reference.tolist(),
-                           "ksize": self.laplacian_ksize},
+                           "ksize": self.laplacian_ksize,
+                           "seeds": {str(f): p.tolist() for f, p in self.led_seeds.items()}},
                           sort_keys=True, default=lambda o: np.asarray(o).tolist())
 
 
@@ -126,7 +128,8 @@ def train_and_validate(inputs: TrainingInputs, method: str, regions: list[str] |
                 on_region(name, share * TRACKING_SHARE, "tracking LEDs")
 
         data = collect_training_data(source, inputs.template, inputs.labels, normaliser, names,
-                                     led_params=inputs.led_params, progress=tracking, cancel=cancel)
+                                     led_params=inputs.led_params, led_seeds=inputs.led_seeds,
+                                     progress=tracking, cancel=cancel)
     finally:
         source.close()
     outcome = TrainingOutcome(method, inputs)
