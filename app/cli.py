@@ -59,6 +59,8 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("project")
     s.add_argument("--method", choices=("ica", "pca", "pixels"), default="ica")
     s.add_argument("--region", action="append", help="train only this CR (repeatable)")
+    s.add_argument("--validate", action="store_true",
+                   help="also cross-validate each CR (leave one take out) and print its accuracy")
     s.add_argument("--retrain-damaged", action="store_true",
                    help="open a project with damaged model files anyway and retrain those CRs")
 

@@ -39,10 +39,19 @@ def cmd_train(args, progress_for) -> int:
     if args.retrain_damaged and project.damaged_regions and regions:
         regions = sorted(set(regions) | set(project.damaged_regions))
     project.train(method=args.method, regions=regions, progress=progress_for("train"))
+    reports = project.validate(regions, progress=progress_for("validate")) if args.validate else {}
     project.save()
-    for name, report in sorted(project.training_summary().items()):
-        _say(f"{name}: {report}")
+    for name, summary in sorted(project.training_summary().items()):
+        report = reports.get(name)
+        if report is not None:
+            summary += (f"; cross-validated accuracy {_figure(report['accuracy'])}, "
+                        f"intensity error {_figure(report['intensity_mae'])}")
+        _say(f"{name}: {summary}")
     return 0
+
+
+def _figure(value) -> str:
+    return "n/a" if value is None else f"{value:.3f}"
 
 
 def cmd_analyze(args, progress_for) -> int:

@@ -19,7 +19,7 @@ PROJECT_NAME = "demo.coart"
 ACTOR_CHARACTER = "actor"
 BUNDLED_CHARACTER = "pip"
 STAMP_NAME = "demo_project.json"
-DEMO_PROJECT_VERSION = 2
+DEMO_PROJECT_VERSION = 3
 
 Progress = Callable[[float, str], None] | None
 Cancel = Callable[[], bool] | None
@@ -67,7 +67,8 @@ def ensure_demo_project(progress: Progress = None, cancel: Cancel = None) -> Pat
     shutil.rmtree(partial, ignore_errors=True)
     project = Project.create(partial, paths.train_video, labels=paths.labels_json,
                              regions=paths.regions_json)
-    project.train(progress=_scaled(progress, 0.4, 0.85), cancel=cancel)
+    project.train(progress=_scaled(progress, 0.4, 0.7), cancel=cancel)
+    project.validate(progress=_scaled(progress, 0.7, 0.85), cancel=cancel)  # the Train page's reports
     project.save()
     if cancel is not None and cancel():
         raise CancelledError("demo project build cancelled")

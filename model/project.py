@@ -52,6 +52,7 @@ DEFAULT_SETTINGS: dict[str, Any] = {
 }
 VIDEO_KEY = "media/session"
 CHARACTERS_DIR = "characters"
+REPORTS_KEY = "train_reports"  # extra: {CR: cross-validation report}, see validation_report
 LED_SEEDS_KEY = "led_seeds"   # extra: {frame: [[x, y] x 4]} clicked on the Capture page
 
 Progress = Callable[[float, str], None] | None
@@ -457,6 +458,22 @@ class Project:
         self.models.update(models)
         self.damaged_regions = [n for n in self.damaged_regions if n not in models]
         self.mark_dirty()
+
+    def validate(self, regions=None, *, progress: Progress = None, cancel: Cancel = None) -> dict:
+        """Leave-one-take-out cross-validation of every trained CR (or those named), with each
+        model's own method; the reports are kept in the project (``extra["train_reports"]``)."""
+        from model.training import validation_report
+        names = [n for n in (regions or self.template.names()) if n in self.models]
+        data = self.training_data(names, progress=progress and (lambda f, t: progress(0.5 * f, t)),
+                                  cancel=cancel)
+        reports = dict(self.extra.get(REPORTS_KEY) or {})
+        for j, name in enumerate(names):
+            if progress is not None:
+                progress(0.5 + 0.5 * j / max(len(names), 1), f"cross-validating {name}")
+            reports[name] = validation_report(data[name], self.models[name].method, cancel=cancel)
+        self.extra[REPORTS_KEY] = reports
+        self.mark_dirty()
+        return {n: reports[n] for n in names}
 
     def training_summary(self) -> dict[str, str]:
         """One line per CR: how it is trained, or why it is not."""

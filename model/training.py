@@ -43,6 +43,7 @@ from threadpoolctl import threadpool_limits
 
 from model.catalogue import MUSCLES
 from model.errors import CancelledError, LedError, TrainingError
+from model.fileio import json_safe
 from model.labels import Labels, training_frames
 from model.leds import LedParams, LedResult, LedTracker
 from model.regions import Region, Template
@@ -461,3 +462,11 @@ def cross_validate(data: TrainingData, method: str = "ica", seed: int = 0, *,
             "intensity_mae": float(all_errors.mean()) if all_errors.size else float("nan"),
             "states": ["neutral" if s < 0 else MUSCLES[s].name for s in states],
             "confusion": confusion.tolist(), "n_folds": int(len(folds))}
+
+
+def validation_report(data: TrainingData, method: str = "ica", *, cancel: Cancel = None) -> dict:
+    """cross_validate() of one CR with what was trained on, as strict JSON (the Train page and
+    `coart train --validate` keep it in the project)."""
+    report = cross_validate(data, method, cancel=cancel)
+    report.update(method=method, n_train=int(len(data.X)), lost=int(data.lost))
+    return json_safe(report)

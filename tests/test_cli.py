@@ -166,3 +166,12 @@ def test_demo_without_display_points_to_headless_commands():
     assert "no display" in out.stderr.lower()
     assert "coart bench" in out.stderr and "make test" in out.stderr
     assert "Traceback" not in out.stderr
+
+
+def test_train_validate_prints_cross_validated_accuracy_per_cr(session, trained):
+    out = coart("train", trained, "--validate", "--region", "CR5")
+    assert out.returncode == 0, out.stderr
+    line = next(ln for ln in out.stderr.splitlines() if ln.startswith("CR5:"))
+    assert "cross-validated accuracy" in line
+    accuracy = float(line.split("cross-validated accuracy ")[1].split(",")[0])
+    assert 0.5 < accuracy <= 1.0

@@ -39,11 +39,12 @@ from model.frames import open_source
 from model.labels import Labels
 from model.leds import LedParams
 from model.regions import Template
-from model.training import METHODS, RegionModel, collect_training_data, cross_validate, train_region
+from model.project import REPORTS_KEY
+from model.training import (METHODS, RegionModel, collect_training_data, train_region,
+                            validation_report)
 from model.warp import PoseNormaliser
 from widgets.plots import ConfusionHeatmap, SignatureScatter, project_2d
 
-REPORTS_KEY = "train_reports"
 METHOD_TITLES = {"ica": "ICA (paper)", "pca": "PCA", "pixels": "raw pixels"}
 # Share of a CR's progress bar for each stage: tracking (shared by all CRs), fitting, validating.
 TRACKING_SHARE, FITTING_SHARE = 0.3, 0.2
@@ -96,17 +97,6 @@ class TrainingOutcome:
     failures: dict[str, str] = field(default_factory=dict)   # CR -> why it was not trained
 
 
-def json_safe(value: Any) -> Any:
-    """NaN -> None (the project manifest is strict JSON)."""
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    if isinstance(value, dict):
-        return {k: json_safe(v) for k, v in value.items()}
-    if isinstance(value, list):
-        return [json_safe(v) for v in value]
-    return value
-
-
 def train_and_validate(inputs: TrainingInputs, method: str, regions: list[str] | None, *,
                        on_region: Callable[[str, float, str], None],
                        progress: Callable[[float, str], None] | None = None,
@@ -148,9 +138,7 @@ def train_and_validate(inputs: TrainingInputs, method: str, regions: list[str] |
                                             feather_width=d.feather_width)
         _check(cancel)
         on_region(name, TRACKING_SHARE + FITTING_SHARE, "cross-validating")
-        report = cross_validate(d, method, cancel=cancel)
-        report.update(method=method, n_train=int(len(d.X)), lost=int(d.lost))
-        outcome.reports[name] = json_safe(report)
+        outcome.reports[name] = validation_report(d, method, cancel=cancel)
         on_region(name, 1.0, "done")
         if progress is not None:
             progress(TRACKING_SHARE + (1 - TRACKING_SHARE) * (j + 1) / len(names), f"{name} done")
