@@ -52,6 +52,18 @@ def atomic_write_json(path: str | os.PathLike, obj: Any) -> None:
     atomic_write_bytes(path, (json.dumps(obj, indent=1, sort_keys=False) + "\n").encode("utf-8"))
 
 
+def read_json(path: str | os.PathLike, error: type[Exception], what: str) -> Any:
+    """The parsed JSON of `path`; an unreadable or invalid file raises `error` naming the file
+    and `what` it should hold ("the labels", "the CR template")."""
+    path = Path(path)
+    try:
+        return json.loads(path.read_text(encoding="utf-8"))
+    except OSError as err:
+        raise error(f"{path}: cannot read {what} ({err.strerror or err})") from err
+    except (json.JSONDecodeError, UnicodeDecodeError) as err:
+        raise error(f"{path}: not valid JSON ({err})") from err
+
+
 def json_safe(value: Any) -> Any:
     """NaN and infinities -> None, recursively, so the value is strict JSON (the project
     manifest is)."""

@@ -8,7 +8,6 @@ with the same gesture and scope. Takes are the folds of leave-one-take-out cross
 """
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -16,7 +15,7 @@ import numpy as np
 
 from model.catalogue import GESTURES, PHASES, gesture_of_muscle, muscles_of_gesture
 from model.errors import LabelError
-from model.fileio import atomic_write_json
+from model.fileio import atomic_write_json, read_json
 from model.regions import Region, Template
 
 PHASE_ORDER = {p: i for i, p in enumerate(PHASES)}
@@ -76,14 +75,7 @@ class Labels:
 
     @classmethod
     def load(cls, path: str | Path) -> Labels:
-        path = Path(path)
-        try:
-            d = json.loads(path.read_text(encoding="utf-8"))
-        except OSError as err:
-            raise LabelError(f"{path}: cannot read the labels ({err.strerror or err})") from err
-        except (json.JSONDecodeError, UnicodeDecodeError) as err:
-            raise LabelError(f"{path}: not valid JSON ({err})") from err
-        return cls.from_dict(d, source=str(path))
+        return cls.from_dict(read_json(path, LabelError, "the labels"), source=str(path))
 
     def save(self, path: str | Path) -> None:
         atomic_write_json(path, self.to_dict())

@@ -7,7 +7,6 @@ so training, analysis and compositing see exactly the same pixels.
 """
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -17,7 +16,7 @@ import numpy as np
 import resources
 from model.catalogue import MUSCLES, N_MUSCLES
 from model.errors import RegionError
-from model.fileio import atomic_write_json
+from model.fileio import atomic_write_json, read_json
 
 DEFAULT_TEMPLATE_PATH = Path(resources.__file__).parent / "default_template.json"
 
@@ -160,14 +159,7 @@ class Template:
 
     @classmethod
     def load(cls, path: str | Path) -> Template:
-        path = Path(path)
-        try:
-            d = json.loads(path.read_text(encoding="utf-8"))
-        except OSError as err:
-            raise RegionError(f"{path}: cannot read the CR template ({err.strerror or err})") from err
-        except (json.JSONDecodeError, UnicodeDecodeError) as err:
-            raise RegionError(f"{path}: not valid JSON ({err})") from err
-        return cls.from_dict(d, source=str(path))
+        return cls.from_dict(read_json(path, RegionError, "the CR template"), source=str(path))
 
     def save(self, path: str | Path) -> None:
         self.validate()
