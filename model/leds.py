@@ -15,11 +15,15 @@ photographed-face benchmark (tests/bench_realface.py): frames lost 53 -> 0 of 50
 noise, 919 -> 0 of 2044 with slightly smaller LEDs.
 
 Tracking (`LedTracker`): each centroid is predicted from its velocity and only a small window
-around each prediction is examined, with that LED's threshold of the last detection; each window must
-hold a blob whose area is close to the last frame's, that does not touch the window edge and is
-not elongated, and the four together must keep their order and shape. Otherwise the whole frame is searched again
-("redetected"); failing that the frame is "lost" (points None) and the last good points are kept
-for the next prediction. A manual seed (four clicks) is refined to the nearest blob centroids.
+around each prediction is examined, with that LED's threshold of the last detection. When the
+window holds more than the LED above that threshold (bright skin, the rim of the glasses, a
+highlight) only the blob nearest the prediction counts; it must have an area close to the last
+frame's, not touch the window edge and not be elongated, and the four together must keep their
+order and shape. Otherwise the whole frame is searched again ("redetected"); failing that the
+frame is "lost" (points None) and the last good points are kept for the next prediction. On the
+photographed face (tests/bench_realface.py, mirror config) requiring the window to hold nothing
+else sent 424 of 500 frames to full detection; keeping the nearest blob tracks 499 of 500.
+A manual seed (four clicks) is refined to the nearest blob centroids.
 
 Centroids are sub-pixel: intensity-weighted moments of (I - threshold)+ over the blob.
 Points are float64 (4, 2) arrays of (x, y) ordered TL, TR, BL, BR.
@@ -427,11 +431,13 @@ class LedTracker:
                 lut = self._luts[threshold] = _excess_lut(threshold)
             weights = cv2.LUT(img[y0:y1, x0:x1], lut)  # (I - t)+, so area = pixels above t
             area = cv2.countNonZero(weights)
+            if area and not _lone_blob(weights, area):
+                # Something else above the threshold is in the window (bright skin, a rim, a
+                # highlight): keep only the blob nearest the prediction.
+                weights, area = _nearest_blob(weights, px - x0, py - y0)
             # Consistency with the last frame, not the detection range: a seeded LED may lie outside it.
             if area == 0 or not 1 / p.max_area_change <= area / last_area <= p.max_area_change:
                 return None
-            if cv2.countNonZero(weights[1:-1, 1:-1]) != area:
-                return None  # touches the window edge: a bar, the background, or a missed jump
             centre = _window_centroid(weights, p.max_elongation)
             if centre is None:
                 return None
@@ -458,6 +464,33 @@ class LedTracker:
         before = self._last_sides
         now = (math.dist(tl, tr), math.dist(bl, br), math.dist(tl, bl), math.dist(tr, br))
         return max(abs(a / b - 1) for a, b in zip(now, before)) <= self.params.max_shape_change
+
+
+# A single blob fills at least this share of its bounding box (a disc pi/4, an ellipse at the
+# largest tracked elongation turned 45 degrees about 0.54); less means more than one blob.
+MIN_LONE_BLOB_FILL = 0.5
+
+
+def _lone_blob(weights: np.ndarray, area: int) -> bool:
+    """Whether the pixels above the threshold can be one blob clear of the window edge (cheap:
+    their bounding box, which reaches the edge or is mostly empty otherwise)."""
+    x, y, bw, bh = cv2.boundingRect(weights)
+    h, w = weights.shape
+    inside = x > 0 and y > 0 and x + bw < w and y + bh < h
+    return inside and area >= MIN_LONE_BLOB_FILL * bw * bh
+
+
+def _nearest_blob(weights: np.ndarray, px: float, py: float) -> tuple[np.ndarray, int]:
+    """(weights of only the 8-connected blob whose centroid is nearest (px, py), its area);
+    area 0 when that blob touches the window edge (cut by it: a bar, the background, a missed jump)."""
+    _, labels, stats, centroids = cv2.connectedComponentsWithStats(
+        (weights > 0).view(np.uint8), connectivity=8, ltype=cv2.CV_16U)
+    label = 1 + int(np.argmin(np.hypot(centroids[1:, 0] - px, centroids[1:, 1] - py)))
+    x, y, bw, bh, area = stats[label].tolist()
+    h, w = weights.shape
+    if x == 0 or y == 0 or x + bw == w or y + bh == h:
+        return weights, 0
+    return np.where(labels == label, weights, 0).astype(np.uint8), area
 
 
 def _excess_lut(threshold: int) -> np.ndarray:

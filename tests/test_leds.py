@@ -127,6 +127,29 @@ def test_tracking_ignores_a_bar_crossing_an_led():
     assert result.status != "tracked"
 
 
+def test_tracking_ignores_bright_skin_reaching_into_a_window():
+    # A lit patch beside TR, apart from it but through its window's edge (a cheek, the rim of the
+    # glasses on a photographed face): tracking keeps the LED's own blob.
+    tracker = LedTracker()
+    tracker.update(scene(NEUTRAL_LEDS))
+    img = face_background(0)
+    cv2.rectangle(img, (224, 70), (240, 90), 255.0, -1)
+    moved = NEUTRAL_LEDS + [1.0, 0.5]
+    result = tracker.update(draw_leds(img, moved))
+    assert result.status == "tracked"
+    assert_leds(result.points, moved)
+
+
+def test_a_highlight_inside_a_window_does_not_pull_the_centre():
+    tracker = LedTracker()
+    tracker.update(scene(NEUTRAL_LEDS))
+    img = face_background(0)
+    cv2.rectangle(img, (127, 123), (129, 125), 255.0, -1)  # 3x3 px, 18 px right of BL
+    result = tracker.update(draw_leds(img, NEUTRAL_LEDS))
+    assert result.status == "tracked"
+    assert_leds(result.points, NEUTRAL_LEDS)
+
+
 def test_lost_frames_are_flagged_and_never_crash():
     tracker = LedTracker()
     frames = [scene(NEUTRAL_LEDS), np.zeros((240, 240 + 80), np.uint8),
