@@ -1,12 +1,15 @@
 """Per-frame analysis (DESIGN §1 steps 1-4) and the states CSV (DESIGN §4).
 
 Per frame: track the LEDs, pose- and Laplacian-normalise and blur only the box holding every CR
-(model.training.Descriptor, the same as in training), gather each CR's pixels by its pixel_index, project, normalise and find the nearest training signature
-per CR; the state vector has at most one non-zero intensity per CR.
+(model.training.Descriptor, the same as in training), gather each CR's pixels by its pixel_index,
+project, normalise and compare with every training signature; the CR's state comes from its
+nearest signatures (model.training.nearest_signatures_state: the nearest picks the muscle, a
+neutral majority of the NEIGHBOURS nearest makes the CR neutral, their inverse-distance weighted
+intensities give the intensity). The state vector has at most one non-zero intensity per CR.
 
 Everything that does not depend on the frame is precomputed in the constructor: one gather
-index for all CRs, each CR's projection, and its signatures sorted by muscle so the best match
-of every muscle comes from one `np.maximum.reduceat`.
+index for all CRs, each CR's projection, and one row per CR of signature labels, so the
+neighbour search runs on all CRs at once.
 
 A frame whose LEDs are lost still yields a result, flagged led_status "lost": it *holds the
 previous frame's states* (neutral before the first good frame), because a character that snaps
@@ -36,7 +39,7 @@ from model.errors import CancelledError, SourceError, TrainingError
 from model.fileio import atomic_write_bytes
 from model.leds import LedParams, LedTracker
 from model.regions import Template
-from model.training import EPS, Descriptor, RegionModel
+from model.training import EPS, Descriptor, RegionModel, nearest_signatures_state
 
 
 @dataclass(frozen=True)
@@ -69,21 +72,24 @@ class Stabiliser:
     smoothing: float = 0.0    # intensity ← s·previous + (1−s)·new, while the muscle stays
 
 
+PADDING = -2  # muscle label of the padding in _AllRegions' per-CR rows (-1 is neutral)
+
 DEFAULT_STABILISER = None  # measured: hysteresis lags onsets and lowers accuracy (report)
 
 
 class _RegionClassifier:
-    """One CR's signatures sorted by muscle, and its temporal state for the stabilised path."""
+    """One CR's signatures sorted by muscle (so the stabilised path finds the best match of every
+    muscle with one `np.maximum.reduceat`), and its temporal state for that path, which keeps
+    the single nearest signature's intensity."""
 
     def __init__(self, model: RegionModel, projection: np.ndarray | None, pixel_offset: int,
-                 k_offset: int, signature_offset: int):
+                 k_offset: int):
         self.name = model.region
         self.projection = projection
         n_inputs = model.n_pixels if projection is None else projection.shape[1]
         self.pixels = slice(pixel_offset, pixel_offset + n_inputs)
         self.k = model.n_pixels if model.uses_identity else model.M.shape[0]
         self.coefficients = slice(k_offset, k_offset + self.k)
-        self.similarity = slice(signature_offset, signature_offset + len(model.muscle))
         order = np.argsort(model.muscle, kind="stable")
         self.signatures = np.ascontiguousarray(model.signatures[order])
         self.intensity = model.intensity[order]
@@ -134,16 +140,20 @@ class _AllRegions:
                                          for m, p in zip(ordered, projections)])
         k_sizes = [m.n_pixels if m.uses_identity else m.M.shape[0] for m in ordered]
         k_offsets = np.cumsum([0] + k_sizes)
-        n_signatures = [len(m.muscle) for m in ordered]
-        signature_offsets = np.cumsum([0] + n_signatures)
-        self.regions = [_RegionClassifier(m, proj, int(p), int(k), int(s)) for m, proj, p, k, s
-                        in zip(ordered, projections, pixel_offsets, k_offsets, signature_offsets)]
+        self.regions = [_RegionClassifier(m, proj, int(p), int(k)) for m, proj, p, k
+                        in zip(ordered, projections, pixel_offsets, k_offsets)]
         self.k_start, self.k_size = k_offsets[:-1], np.array(k_sizes)
-        self.signature_start, self.n_signatures = signature_offsets[:-1], np.array(n_signatures)
         self.coefficients = np.empty(int(k_offsets[-1]), np.float32)
-        self.similarity = np.empty(int(signature_offsets[-1]), np.float32)
-        self.muscle = np.concatenate([r.muscle for r in self.regions])
-        self.intensity = np.concatenate([r.intensity for r in self.regions])
+        # The k-NN rule runs on all CRs at once: one row of similarities per CR, padded to the
+        # longest with similarity -inf and muscle PADDING, so padding never counts as a neighbour.
+        n_signatures = [len(m.muscle) for m in ordered]
+        shape = (len(ordered), max(n_signatures))
+        self.similarity = np.full(shape, -np.inf, np.float32)
+        self.muscle = np.full(shape, PADDING, np.int16)
+        self.intensity = np.zeros(shape, np.float32)
+        for row, r in enumerate(self.regions):
+            self.muscle[row, :len(r.muscle)] = r.muscle
+            self.intensity[row, :len(r.muscle)] = r.intensity
 
     def reset(self) -> None:
         for r in self.regions:
@@ -158,19 +168,16 @@ class _AllRegions:
                 np.matmul(r.projection, pixels[r.pixels], out=c[r.coefficients])
         norms = np.maximum(np.sqrt(np.add.reduceat(c * c, self.k_start)), EPS)
         unit = c / np.repeat(norms, self.k_size)
-        for r in self.regions:
-            np.matmul(r.signatures, unit[r.coefficients], out=self.similarity[r.similarity])
+        for row, r in enumerate(self.regions):
+            np.matmul(r.signatures, unit[r.coefficients], out=self.similarity[row, :len(r.muscle)])
         return self.similarity
 
     def classify(self, pixels: np.ndarray, stabiliser: Stabiliser | None) -> list[RegionState]:
         similarity = self.similarities(pixels)
         if stabiliser is not None:
-            return [r.classify_stabilised(similarity[r.similarity], stabiliser) for r in self.regions]
-        best = np.maximum.reduceat(similarity, self.signature_start)
-        hits = np.flatnonzero(similarity >= np.repeat(best, self.n_signatures))
-        nearest = hits[np.searchsorted(hits, self.signature_start)]  # first best of each CR
-        muscle = self.muscle[nearest]
-        intensity = np.where(muscle >= 0, self.intensity[nearest], 0.0)
+            return [r.classify_stabilised(similarity[row, :len(r.muscle)], stabiliser)
+                    for row, r in enumerate(self.regions)]
+        muscle, intensity, best = nearest_signatures_state(similarity, self.muscle, self.intensity)
         # Both vectors have unit length, so ‖K − s‖² = 2 − 2 K·s.
         distance = np.sqrt(np.maximum(2.0 - 2.0 * best, 0.0))
         return [RegionState(m, i, d) for m, i, d

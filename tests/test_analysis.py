@@ -167,5 +167,6 @@ def test_folded_per_frame_path_matches_the_training_descriptor(models):
         x = box.ravel()[descriptor.box_index(model.pixel_index)] * descriptor.pixel_weights(region)
         muscle, intensity, distance = model.classify(x)
         state = result.regions[region.name]
-        assert (state.muscle, state.intensity) == (muscle, intensity)
+        # The folded projection rounds differently; the weighted intensity follows it closely.
+        assert state.muscle == muscle and state.intensity == pytest.approx(intensity, abs=1e-4)
         assert state.distance == pytest.approx(distance, abs=2e-3)
