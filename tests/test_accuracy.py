@@ -3,7 +3,8 @@ performance (another seed, head sway, a lighting change part way, stronger camer
 
 Accuracy counts, for every CR, the frames where the CR is active (some muscle of it is non-zero
 in the truth): correct when the predicted muscle is the true one. MAE is over active muscles,
-a muscle predicted absent counting as intensity 0.
+a muscle predicted absent counting as intensity 0. Neutral false positives: the share of CR-frames
+truly neutral (no muscle of the CR non-zero) where some muscle is predicted.
 """
 import numpy as np
 import pytest
@@ -18,7 +19,7 @@ from model.warp import PoseNormaliser
 
 
 def score(results, truth, template):
-    hits = total = 0
+    hits = total = false_positives = neutral_total = 0
     for region in template.regions:
         muscles = np.array(region.muscles)
         t = truth[:, muscles]
@@ -27,9 +28,12 @@ def score(results, truth, template):
         predicted = np.array([r.regions[region.name].muscle for r in results])
         hits += int((predicted[active] == true_muscle[active]).sum())
         total += int(active.sum())
+        false_positives += int((predicted[~active] >= 0).sum())
+        neutral_total += int((~active).sum())
     states = np.stack([r.state for r in results])
     active_muscles = truth > 0
-    return hits / total, float(np.abs(states[active_muscles] - truth[active_muscles]).mean())
+    return (hits / total, float(np.abs(states[active_muscles] - truth[active_muscles]).mean()),
+            false_positives / neutral_total)
 
 
 @pytest.fixture(scope="module")
@@ -51,7 +55,9 @@ def test_held_out_performance_is_recognised(trained):
     assert len(results) == len(performance.frames)
     assert all(np.count_nonzero(r.state[list(reg.muscles)]) <= 1
                for r in results for reg in template.regions)
-    accuracy, mae = score(results, performance.truth, template)
-    print(f"held-out performance: active-CR accuracy {accuracy:.3f}, intensity MAE {mae:.3f}")
+    accuracy, mae, neutral_fp = score(results, performance.truth, template)
+    print(f"held-out performance: active-CR accuracy {accuracy:.3f}, intensity MAE {mae:.3f}, "
+          f"neutral false positives {neutral_fp:.3f}")
     assert accuracy >= 0.95
     assert mae <= 0.08
+    assert neutral_fp <= 0.01

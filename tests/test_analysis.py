@@ -9,7 +9,7 @@ from model.analysis import Analyzer, Stabiliser, read_states_csv, write_states_c
 from model.errors import CancelledError, SourceError, TrainingError
 from model.labels import Labels, Segment
 from model.regions import Region, Template
-from model.training import train_all
+from model.training import nearest_signatures_state, train_all
 from model.warp import PoseNormaliser
 
 W, H = 320, 240
@@ -170,3 +170,27 @@ def test_folded_per_frame_path_matches_the_training_descriptor(models):
         # The folded projection rounds differently; the weighted intensity follows it closely.
         assert state.muscle == muscle and state.intensity == pytest.approx(intensity, abs=1e-4)
         assert state.distance == pytest.approx(distance, abs=2e-3)
+
+
+def test_nearest_signatures_vote_neutral_and_average_the_intensity():
+    """Row 0: the nearest is muscle 9 at 0.1 but three of the five nearest are neutral -> neutral.
+    Row 1: the nearest is muscle 9; its intensity is the 1/(1 - similarity) weighted mean of the
+    muscle-9 signatures among the five nearest (not the far one at 1.0, not muscle 11's).
+    Row 2: fewer signatures than neighbours, padding (-inf, label -2) never counts."""
+    muscle = np.array([[-1, -1, -1, 9, 9, 9, 11],
+                       [-1, -1, 9, 9, 9, 11, 9],
+                       [-1, 9, -2, -2, -2, -2, -2]], np.int16)
+    intensity = np.array([[0, 0, 0, 0.1, 0.5, 0.6, 0.5],
+                          [0, 0, 0.4, 0.6, 0.2, 0.8, 1.0],
+                          [0, 0.3, 0, 0, 0, 0, 0]], np.float32)
+    similarity = np.array([[0.97, 0.96, 0.95, 0.98, 0.5, 0.4, 0.94],
+                           [0.5, 0.4, 0.99, 0.98, 0.96, 0.97, 0.1],
+                           [0.2, 0.9, -np.inf, -np.inf, -np.inf, -np.inf, -np.inf]], np.float32)
+    state_muscle, state_intensity, best = nearest_signatures_state(similarity, muscle, intensity)
+    assert state_muscle.tolist() == [-1, 9, 9]
+    weight = 1 / (1 - np.array([0.99, 0.98, 0.96]))
+    expected = float(weight @ np.array([0.4, 0.6, 0.2]) / weight.sum())
+    assert state_intensity[0] == 0
+    assert state_intensity[1] == pytest.approx(expected, abs=1e-4)
+    assert state_intensity[2] == pytest.approx(0.3)
+    assert best == pytest.approx([0.98, 0.99, 0.9])
