@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from hypothesis import given, settings, strategies as st
+from hypothesis import assume, given, settings, strategies as st
 
 from model import storage
 from model.errors import (LabelError, LedError, ProjectLoadError, ProjectSaveError, SourceError,
@@ -316,7 +316,10 @@ def fuzz_project_document(trained: Path, tmp_path: Path, n_examples: int) -> int
         shutil.rmtree(folder, ignore_errors=True)
         shutil.copytree(base, folder)
         manifest = json.loads((folder / "project.json").read_bytes())
-        mutated = json.loads(_mutated_json({"document": manifest["document"]}, data))
+        try:
+            mutated = json.loads(_mutated_json({"document": manifest["document"]}, data))
+        except ValueError:  # the 5000-digit "size" variant; raw manifests are storage's fuzz
+            assume(False)
         manifest["document"] = mutated.get("document", {})
         (folder / "project.json").write_text(json.dumps(manifest))
         ran.append(1)
