@@ -12,24 +12,25 @@ import os
 import platform
 import time
 from collections.abc import Callable
+from contextlib import contextmanager
 
 import numpy as np
 
 Progress = Callable[[float, str], None] | None
 
 
+@contextmanager
 def _one_core():
-    """Limit OpenCV and BLAS to one thread for the measurement; returns a restorer."""
+    """OpenCV and BLAS limited to one thread for the measurement."""
     import cv2
     from threadpoolctl import threadpool_limits
     before = cv2.getNumThreads()
     cv2.setNumThreads(1)
-    limits = threadpool_limits(1)
-
-    def restore():
+    try:
+        with threadpool_limits(1):
+            yield
+    finally:
         cv2.setNumThreads(before)
-        limits.unregister() if hasattr(limits, "unregister") else limits.restore_original_limits()
-    return restore
 
 
 def _stats(samples_ns: list[int]) -> dict:
@@ -145,11 +146,9 @@ def _time_composite(project, results) -> dict:
     return stats
 
 
-def _time_training(project_path, progress: Progress) -> float:
-    from model.project import Project
-    project = Project.open(project_path)
+def _time_training(project) -> float:
     t0 = time.perf_counter()
-    project.train(progress=progress)
+    project.train()
     return time.perf_counter() - t0
 
 
@@ -165,8 +164,7 @@ def run_bench(n_frames: int = 400, sklearn_frames: int = 100, progress: Progress
     project = Project.open(project_path)
     size = tuple(project.template.frame_size)
     frames = _load_frames(paths.performance_video, n_frames, size)
-    restore = _one_core()
-    try:
+    with _one_core():
         analyzer = project.analyzer()
         say(0.1, "timing the stages")
         stage_times, tracked = _time_stages(analyzer, frames)
@@ -176,17 +174,14 @@ def run_bench(n_frames: int = 400, sklearn_frames: int = 100, progress: Progress
         say(0.4, "timing the scikit-learn path")
         sk = _sklearn_path(project, tracked, sklearn_frames)
         say(0.6, "timing training")
-        train_s = _time_training(project_path, None)
-    finally:
-        restore()
+        train_s = _time_training(project)   # retrains in memory; the demo on disk is kept
     stages = {k: _stats(v) for k, v in stage_times.items()}
     total = _stats(total_times)
     sk_total = (stages["led_tracking"]["median_ms"] + stages["normalisation"]["median_ms"]
                 + sk["classification"]["median_ms"])
     say(1.0, "done")
-    calib = Project.open(project_path).training_source()
-    n_calib = len(calib)
-    calib.close()
+    with project.training_source() as calibration:
+        n_calib = len(calibration)
     return {
         "frames": int(len(frames)), "frame_size": list(size),
         "regions": len(project.template.regions), "threads": 1,
