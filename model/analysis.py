@@ -1,15 +1,17 @@
 """Per-frame analysis (DESIGN §1 steps 1-4) and the states CSV (DESIGN §4).
 
-Per frame: track the LEDs, pose- and Laplacian-normalise and blur only the box holding every CR
-(model.training.Descriptor, the same as in training), gather each CR's pixels by its pixel_index,
-project, normalise and compare with every training signature; the CR's state comes from its
+Per frame: track the LEDs, pose- and Laplacian-normalise only the box holding every CR
+(model.training.Descriptor, the same as in training), copy each CR's rectangle out of it, project
+it with the CR's projection folded with the descriptor's blur and feather (so the frame is not
+blurred), normalise and compare with every training signature; the CR's state comes from its
 nearest signatures (model.training.nearest_signatures_state: the nearest picks the muscle, a
 neutral majority of the NEIGHBOURS nearest makes the CR neutral, their inverse-distance weighted
 intensities give the intensity). The state vector has at most one non-zero intensity per CR.
 
-Everything that does not depend on the frame is precomputed in the constructor: one gather
-index for all CRs, each CR's projection, and one row per CR of signature labels, so the
-neighbour search runs on all CRs at once.
+Everything that does not depend on the frame is precomputed in the constructor: each CR's
+rectangle and folded projection, the signatures of all CRs stacked, and one row per CR of
+signature labels, so the neighbour search runs on all CRs at once. The full normalised frame
+(last_normalised, for display) is only built when read.
 
 A frame whose LEDs are lost still yields a result, flagged led_status "lost": it *holds the
 previous frame's states* (neutral before the first good frame), because a character that snaps
@@ -132,8 +134,14 @@ class _RegionClassifier:
 
 
 class _AllRegions:
-    """Classify every CR of a frame with a fixed number of numpy calls: one projection and one
-    signature product per CR into preallocated buffers, the rest vectorised over all CRs."""
+    """Classify every CR of a frame with a fixed number of numpy calls: one projection per CR,
+    the rest vectorised over all CRs.
+
+    When every CR has a projection, the coefficients are one (CRs, longest k) matrix, zero-padded,
+    and the signatures one (CRs, most signatures, longest k) stack, so normalising and comparing
+    take one call each (measured: 9 small matmuls cost more in call overhead than in arithmetic).
+    The implicit identity of "pixels" models has thousands of coefficients, too many to pad: then
+    each CR's coefficients and signature product are computed one by one."""
 
     def __init__(self, ordered: list[RegionModel], projections: list[np.ndarray | None]):
         pixel_offsets = np.cumsum([0] + [m.n_pixels if p is None else p.shape[1]
@@ -142,6 +150,7 @@ class _AllRegions:
         k_offsets = np.cumsum([0] + k_sizes)
         self.regions = [_RegionClassifier(m, proj, int(p), int(k)) for m, proj, p, k
                         in zip(ordered, projections, pixel_offsets, k_offsets)]
+        self.n_inputs = int(pixel_offsets[-1])
         self.k_start, self.k_size = k_offsets[:-1], np.array(k_sizes)
         self.coefficients = np.empty(int(k_offsets[-1]), np.float32)
         # The k-NN rule runs on all CRs at once: one row of similarities per CR, padded to the
@@ -154,12 +163,34 @@ class _AllRegions:
         for row, r in enumerate(self.regions):
             self.muscle[row, :len(r.muscle)] = r.muscle
             self.intensity[row, :len(r.muscle)] = r.intensity
+        self.stacked = all(r.projection is not None for r in self.regions)
+        if self.stacked:
+            self.coefficients = np.zeros((len(ordered), max(k_sizes)), np.float32)
+            self.signatures = np.zeros((*shape, max(k_sizes)), np.float32)
+            for row, r in enumerate(self.regions):
+                self.signatures[row, :len(r.muscle), :r.k] = r.signatures
+            # Padded signatures are zero: adding -inf there makes their similarity -inf.
+            self.padding = np.where(self.muscle == PADDING, -np.inf, 0).astype(np.float32)
 
     def reset(self) -> None:
         for r in self.regions:
             r.reset()
 
     def similarities(self, pixels: np.ndarray) -> np.ndarray:
+        """(CRs, most signatures) cosine similarity of each CR's coefficients to its signatures."""
+        if not self.stacked:
+            return self._similarities_one_by_one(pixels)
+        c = self.coefficients
+        for row, r in enumerate(self.regions):
+            # Measured: np.dot then assigning is faster than matmul or matmul(..., out=c[row, :k]).
+            c[row, :r.k] = np.dot(r.projection, pixels[r.pixels])
+        norms = np.sqrt(np.einsum("ij,ij->i", c, c))
+        unit = c / np.maximum(norms, EPS)[:, None]
+        np.matmul(self.signatures, unit[:, :, None], out=self.similarity[:, :, None])
+        self.similarity += self.padding
+        return self.similarity
+
+    def _similarities_one_by_one(self, pixels: np.ndarray) -> np.ndarray:
         c = self.coefficients
         for r in self.regions:
             if r.projection is None:
@@ -199,20 +230,29 @@ class Analyzer:
         self.region_names = template.names()
         ordered = [models[n] for n in self.region_names]
         # With a projection, the blur and the feather weights are linear maps in front of it and
-        # fold into it, so a frame needs neither: c = M·(w ∘ G*L) = M'·L on the CR's pixels
-        # dilated by the kernel. The implicit identity of "pixels" models cannot fold.
+        # fold into it, so a frame needs neither: c = M·(w ∘ G*L) = M'·L on the rectangle around
+        # the CR's pixels dilated by the kernel (M' is 0 outside the dilation). Copying each CR's
+        # rectangle out of the Laplacian box is measured faster than gathering its pixels, and
+        # the rectangles hold only 7 % more pixels. The implicit identity of "pixels" models
+        # cannot fold; they gather their pixels and weight them.
         self._folded = not any(m.uses_identity for m in ordered)
         if self._folded:
             inputs = [_fold_descriptor(m, r, self.descriptor) for m, r in zip(ordered, template.regions)]
-            self.gather_index = np.concatenate([index for index, _ in inputs])
-            self.gather_weight = None
             projections = [projection for _, projection in inputs]
         else:
             self.gather_index = self.descriptor.box_index(np.concatenate([m.pixel_index for m in ordered]))
             self.gather_weight = np.concatenate([self.descriptor.pixel_weights(r) for r in template.regions])
             projections = [None if m.uses_identity else np.ascontiguousarray(m.M) for m in ordered]
         self.classifier = _AllRegions(ordered, projections)
-        self.last_normalised: np.ndarray | None = None
+        if self._folded:
+            # (where in features(), where in the normaliser's box, its shape), for each CR.
+            row0, col0 = (s.start for s in self.normaliser.roi_in_box)
+            self._rectangles = [(r.pixels, (slice(rows.start + row0, rows.stop + row0),
+                                            slice(cols.start + col0, cols.stop + col0)),
+                                 (rows.stop - rows.start, cols.stop - cols.start))
+                                for ((rows, cols), _), r in zip(inputs, self.classifier.regions)]
+        self._last_normalised: np.ndarray | None = None
+        self._normalised_box: np.ndarray | None = None  # the folded path's, until last_normalised is read
         self._previous = {n: NEUTRAL_STATE for n in self.region_names}
 
     @staticmethod
@@ -265,16 +305,27 @@ class Analyzer:
 
     # The two stages of a tracked frame, public so that `coart bench` can time them apart.
     def features(self, img: np.ndarray, leds: np.ndarray) -> np.ndarray:
-        """Descriptor pixels of every CR, concatenated in template order (see region_slices);
-        also sets last_normalised."""
+        """Descriptor pixels of every CR, concatenated in template order (see region_slices):
+        with folded projections each CR's rectangle of the unblurred normalised box, else its
+        blurred, feathered pixels. Also sets last_normalised."""
         if self._folded:
-            normalised = self.descriptor.normaliser.normalise(img, leds)
-            self.last_normalised = normalised
-            x0, y0, x1, y1 = self.descriptor.box
-            return normalised[y0:y1, x0:x1].ravel()[self.gather_index]
+            box = self.normaliser.normalise_box(img, leds)
+            self._normalised_box, self._last_normalised = box, None
+            pixels = np.empty(self.classifier.n_inputs, np.float32)
+            for in_pixels, in_box, shape in self._rectangles:
+                pixels[in_pixels].reshape(shape)[...] = box[in_box]
+            return pixels
         normalised, box = self.descriptor.compute(img, leds)
-        self.last_normalised = normalised
+        self._normalised_box, self._last_normalised = None, normalised
         return box.ravel()[self.gather_index] * self.gather_weight
+
+    @property
+    def last_normalised(self) -> np.ndarray | None:
+        """The last tracked frame normalised (h, w) float32, 0 outside the descriptor box; None
+        before one. Built when first read: analysis itself only needs the box."""
+        if self._last_normalised is None and self._normalised_box is not None:
+            self._last_normalised = self.normaliser.full_frame(self._normalised_box)
+        return self._last_normalised
 
     def classify_features(self, pixels: np.ndarray) -> dict[str, RegionState]:
         """Each CR's state from features(); advances the stabiliser when one is set."""
@@ -306,8 +357,10 @@ class Analyzer:
         return results
 
 
-def _fold_descriptor(model: RegionModel, region, descriptor: Descriptor) -> tuple[np.ndarray, np.ndarray]:
-    """(box indices of the CR's pixels dilated by the blur kernel, M' = M·diag(w)·G on them).
+def _fold_descriptor(model: RegionModel, region, descriptor: Descriptor
+                     ) -> tuple[tuple[slice, slice], np.ndarray]:
+    """(the box rectangle around the CR's pixels dilated by the blur kernel, M' = M·diag(w)·G on
+    that rectangle, one raster-order row per coefficient, 0 outside the dilation).
 
     The Gaussian is symmetric, so the adjoint of blurring is blurring: each row of M, weighted
     and scattered into the box, is blurred with the same kernel. CR pixels lie at least the
@@ -316,21 +369,18 @@ def _fold_descriptor(model: RegionModel, region, descriptor: Descriptor) -> tupl
     x0, y0, x1, y1 = descriptor.box
     shape = (y1 - y0, x1 - x0)
     index = descriptor.box_index(model.pixel_index)
-    weighted = model.M * descriptor.pixel_weights(region)[None, :]
-    if descriptor.blur <= 0:
-        return index, np.ascontiguousarray(weighted)
-    ksize = descriptor.blur_ksize
-    mask = np.zeros(shape[0] * shape[1], np.uint8)
-    mask[index] = 1
-    support = np.flatnonzero(cv2.dilate(mask.reshape(shape), np.ones((ksize, ksize), np.uint8)))
-    folded = np.empty((len(weighted), support.size), np.float32)
-    for row, coefficients in enumerate(weighted):
-        image = np.zeros(shape[0] * shape[1], np.float32)
-        image[index] = coefficients
-        blurred = cv2.GaussianBlur(image.reshape(shape), (ksize, ksize), descriptor.blur,
-                                   borderType=cv2.BORDER_CONSTANT)
-        folded[row] = blurred.ravel()[support]
-    return support.astype(np.int64), folded
+    rows, cols = np.divmod(index, shape[1])
+    radius = descriptor.blur_ksize // 2 if descriptor.blur > 0 else 0
+    rectangle = (slice(max(int(rows.min()) - radius, 0), min(int(rows.max()) + radius + 1, shape[0])),
+                 slice(max(int(cols.min()) - radius, 0), min(int(cols.max()) + radius + 1, shape[1])))
+    weighted = np.zeros((len(model.M), shape[0] * shape[1]), np.float32)
+    weighted[:, index] = model.M * descriptor.pixel_weights(region)[None, :]
+    images = weighted.reshape(-1, *shape)
+    if descriptor.blur > 0:
+        ksize = descriptor.blur_ksize
+        images = np.stack([cv2.GaussianBlur(image, (ksize, ksize), descriptor.blur,
+                                            borderType=cv2.BORDER_CONSTANT) for image in images])
+    return rectangle, np.ascontiguousarray(images[:, rectangle[0], rectangle[1]].reshape(len(images), -1))
 
 
 def state_vector(states) -> np.ndarray:

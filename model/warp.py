@@ -100,7 +100,7 @@ class PoseNormaliser:
         x0, y0, x1, y1 = self.roi
         self.box = (max(x0 - margin, 0), max(y0 - margin, 0), min(x1 + margin, w), min(y1 + margin, h))
         bx0, by0, bx1, by1 = self.box
-        self._roi_in_box = (slice(y0 - by0, y1 - by0), slice(x0 - bx0, x1 - bx0))
+        self.roi_in_box = (slice(y0 - by0, y1 - by0), slice(x0 - bx0, x1 - bx0))
         # map = rows @ cols with rows = [1, y] @ K (K from the coefficients) and cols = [x; 1].
         ys = np.arange(by0, by1, dtype=np.float32)
         self._row_basis = np.stack([np.ones_like(ys), ys], axis=1)
@@ -158,17 +158,22 @@ class PoseNormaliser:
         map_y = rows[:, 2:4] @ self._col_basis
         return cv2.remap(source, map_x, map_y, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
 
-    def _full_frame(self, patch: np.ndarray) -> np.ndarray:
+    def full_frame(self, patch: np.ndarray) -> np.ndarray:
+        """The (h, w) frame of a box-sized patch: the roi's part of it, 0 elsewhere."""
         out = np.zeros((self.frame_size[1], self.frame_size[0]), np.float32)
         x0, y0, x1, y1 = self.roi
-        out[y0:y1, x0:x1] = patch[self._roi_in_box]
+        out[y0:y1, x0:x1] = patch[self.roi_in_box]
         return out
 
     def warp(self, img: np.ndarray, leds) -> np.ndarray:
         """Pose-normalised frame, float32 (h, w); outside the roi it is 0."""
-        return self._full_frame(self._warp_box(img, leds))
+        return self.full_frame(self._warp_box(img, leds))
 
     def normalise(self, img: np.ndarray, leds) -> np.ndarray:
         """Warp, then Laplacian (ksize `laplacian_ksize`); float32 (h, w), 0 outside the roi."""
-        laplacian = cv2.Laplacian(self._warp_box(img, leds), cv2.CV_32F, ksize=self.laplacian_ksize)
-        return self._full_frame(laplacian)
+        return self.full_frame(self.normalise_box(img, leds))
+
+    def normalise_box(self, img: np.ndarray, leds) -> np.ndarray:
+        """`normalise` of the box only (roi + kernel margin, `box`), float32; `roi_in_box` locates
+        the roi in it. Per-frame analysis reads the box and needs no full frame."""
+        return cv2.Laplacian(self._warp_box(img, leds), cv2.CV_32F, ksize=self.laplacian_ksize)
