@@ -229,15 +229,16 @@ class Analyzer:
         self.tracker = LedTracker(led_params or LedParams())
         self.region_names = template.names()
         ordered = [models[n] for n in self.region_names]
-        # With a projection, the blur and the feather weights are linear maps in front of it and
-        # fold into it, so a frame needs neither: c = M·(w ∘ G*L) = M'·L on the rectangle around
-        # the CR's pixels dilated by the kernel (M' is 0 outside the dilation). Copying each CR's
-        # rectangle out of the Laplacian box is measured faster than gathering its pixels, and
-        # the rectangles hold only 7 % more pixels. The implicit identity of "pixels" models
-        # cannot fold; they gather their pixels and weight them.
+        # With a projection, the Laplacian, the blur and the feather weights are linear maps in
+        # front of it and fold into it, so a frame needs none of them: c = M·(w ∘ G*(Λ W)) = M''·W
+        # on the rectangle of the warped box around the CR's pixels dilated by both kernels.
+        # Copying each CR's rectangle out of the box is measured faster than gathering its
+        # pixels, and the rectangles hold only ~10 % more pixels. The implicit identity of
+        # "pixels" models cannot fold; they gather their pixels and weight them.
         self._folded = not any(m.uses_identity for m in ordered)
         if self._folded:
-            inputs = [_fold_descriptor(m, r, self.descriptor) for m, r in zip(ordered, template.regions)]
+            inputs = [_fold_laplacian(*_fold_descriptor(m, r, self.descriptor), self.normaliser)
+                      for m, r in zip(ordered, template.regions)]
             projections = [projection for _, projection in inputs]
         else:
             self.gather_index = self.descriptor.box_index(np.concatenate([m.pixel_index for m in ordered]))
@@ -245,14 +246,11 @@ class Analyzer:
             projections = [None if m.uses_identity else np.ascontiguousarray(m.M) for m in ordered]
         self.classifier = _AllRegions(ordered, projections)
         if self._folded:
-            # (where in features(), where in the normaliser's box, its shape), for each CR.
-            row0, col0 = (s.start for s in self.normaliser.roi_in_box)
-            self._rectangles = [(r.pixels, (slice(rows.start + row0, rows.stop + row0),
-                                            slice(cols.start + col0, cols.stop + col0)),
-                                 (rows.stop - rows.start, cols.stop - cols.start))
+            # (where in features(), where in the warped box, its shape), for each CR.
+            self._rectangles = [(r.pixels, (rows, cols), (rows.stop - rows.start, cols.stop - cols.start))
                                 for ((rows, cols), _), r in zip(inputs, self.classifier.regions)]
         self._last_normalised: np.ndarray | None = None
-        self._normalised_box: np.ndarray | None = None  # the folded path's, until last_normalised is read
+        self._warped_box: np.ndarray | None = None  # the folded path's, until last_normalised is read
         self._previous = {n: NEUTRAL_STATE for n in self.region_names}
 
     @staticmethod
@@ -306,25 +304,26 @@ class Analyzer:
     # The two stages of a tracked frame, public so that `coart bench` can time them apart.
     def features(self, img: np.ndarray, leds: np.ndarray) -> np.ndarray:
         """Descriptor pixels of every CR, concatenated in template order (see region_slices):
-        with folded projections each CR's rectangle of the unblurred normalised box, else its
-        blurred, feathered pixels. Also sets last_normalised."""
+        with folded projections each CR's rectangle of the warped box (before the Laplacian),
+        else its blurred, feathered pixels. Also sets last_normalised."""
         if self._folded:
-            box = self.normaliser.normalise_box(img, leds)
-            self._normalised_box, self._last_normalised = box, None
+            box = self.normaliser.warp_box(img, leds)
+            self._warped_box, self._last_normalised = box, None
             pixels = np.empty(self.classifier.n_inputs, np.float32)
             for in_pixels, in_box, shape in self._rectangles:
                 pixels[in_pixels].reshape(shape)[...] = box[in_box]
             return pixels
         normalised, box = self.descriptor.compute(img, leds)
-        self._normalised_box, self._last_normalised = None, normalised
+        self._warped_box, self._last_normalised = None, normalised
         return box.ravel()[self.gather_index] * self.gather_weight
 
     @property
     def last_normalised(self) -> np.ndarray | None:
         """The last tracked frame normalised (h, w) float32, 0 outside the descriptor box; None
         before one. Built when first read: analysis itself only needs the box."""
-        if self._last_normalised is None and self._normalised_box is not None:
-            self._last_normalised = self.normaliser.full_frame(self._normalised_box)
+        if self._last_normalised is None and self._warped_box is not None:
+            normaliser = self.normaliser
+            self._last_normalised = normaliser.full_frame(normaliser.laplacian(self._warped_box))
         return self._last_normalised
 
     def classify_features(self, pixels: np.ndarray) -> dict[str, RegionState]:
@@ -381,6 +380,39 @@ def _fold_descriptor(model: RegionModel, region, descriptor: Descriptor
         images = np.stack([cv2.GaussianBlur(image, (ksize, ksize), descriptor.blur,
                                             borderType=cv2.BORDER_CONSTANT) for image in images])
     return rectangle, np.ascontiguousarray(images[:, rectangle[0], rectangle[1]].reshape(len(images), -1))
+
+
+def _fold_laplacian(rectangle: tuple[slice, slice], projection: np.ndarray, normaliser
+                    ) -> tuple[tuple[slice, slice], np.ndarray]:
+    """(the rectangle of the normaliser's warped box around `rectangle` (of the descriptor box)
+    dilated by the Laplacian's radius, M'' with M''·W = M'·Λ(W) on it).
+
+    Each tap of the kernel adds its weight times M' to the column of the pixel it reads. Where
+    the frame clips the box, OpenCV's Laplacian reflects at the border (reflect 101), so the
+    taps reflect too: the fold is exact there as well.
+    """
+    kernel = normaliser.laplacian_kernel()
+    radius = kernel.shape[0] // 2
+    bx0, by0, bx1, by1 = normaliser.box
+    height, width = by1 - by0, bx1 - bx0
+    row0, col0 = (s.start for s in normaliser.roi_in_box)
+    rows = np.arange(rectangle[0].start, rectangle[0].stop) + row0
+    cols = np.arange(rectangle[1].start, rectangle[1].stop) + col0
+    out_rows = slice(max(int(rows[0]) - radius, 0), min(int(rows[-1]) + radius + 1, height))
+    out_cols = slice(max(int(cols[0]) - radius, 0), min(int(cols[-1]) + radius + 1, width))
+    coefficients = projection.astype(np.float64).reshape(len(projection), len(rows), len(cols))
+    folded = np.zeros((len(projection), out_rows.stop - out_rows.start, out_cols.stop - out_cols.start))
+    for (dy, dx), weight in np.ndenumerate(kernel):
+        if weight != 0:
+            read_rows = _reflect_101(rows + dy - radius, height) - out_rows.start
+            read_cols = _reflect_101(cols + dx - radius, width) - out_cols.start
+            np.add.at(folded, (slice(None), read_rows[:, None], read_cols[None, :]), weight * coefficients)
+    return (out_rows, out_cols), folded.reshape(len(projection), -1).astype(np.float32)
+
+
+def _reflect_101(index: np.ndarray, size: int) -> np.ndarray:
+    """OpenCV's BORDER_REFLECT_101 of indices at most size - 1 outside [0, size)."""
+    return np.where(index < 0, -index, np.where(index >= size, 2 * (size - 1) - index, index))
 
 
 def state_vector(states) -> np.ndarray:

@@ -142,8 +142,9 @@ class PoseNormaliser:
         sy1 = min(max(math.ceil(max(ys)) + 2, sy0 + 1), h)
         return sx0, sy0, sx1, sy1
 
-    def _warp_box(self, img: np.ndarray, leds) -> np.ndarray:
-        """The warped pixels of the box (roi + kernel margin), float32."""
+    def warp_box(self, img: np.ndarray, leds) -> np.ndarray:
+        """The warped pixels of the box (roi + kernel margin, `box`), float32; `roi_in_box`
+        locates the roi in it."""
         img = self._check_frame(img)
         c = self.coefficients(leds).tolist()
         c1, c2, c3, c4, c5, c6, c7, c8 = c
@@ -167,13 +168,21 @@ class PoseNormaliser:
 
     def warp(self, img: np.ndarray, leds) -> np.ndarray:
         """Pose-normalised frame, float32 (h, w); outside the roi it is 0."""
-        return self.full_frame(self._warp_box(img, leds))
+        return self.full_frame(self.warp_box(img, leds))
 
     def normalise(self, img: np.ndarray, leds) -> np.ndarray:
         """Warp, then Laplacian (ksize `laplacian_ksize`); float32 (h, w), 0 outside the roi."""
-        return self.full_frame(self.normalise_box(img, leds))
+        return self.full_frame(self.laplacian(self.warp_box(img, leds)))
 
-    def normalise_box(self, img: np.ndarray, leds) -> np.ndarray:
-        """`normalise` of the box only (roi + kernel margin, `box`), float32; `roi_in_box` locates
-        the roi in it. Per-frame analysis reads the box and needs no full frame."""
-        return cv2.Laplacian(self._warp_box(img, leds), cv2.CV_32F, ksize=self.laplacian_ksize)
+    def laplacian(self, box: np.ndarray) -> np.ndarray:
+        """The Laplacian of a warped box (OpenCV's default border: reflect 101)."""
+        return cv2.Laplacian(box, cv2.CV_32F, ksize=self.laplacian_ksize)
+
+    def laplacian_kernel(self) -> np.ndarray:
+        """The Laplacian's correlation kernel, float64 (2r+1, 2r+1); ksize 1 is 3x3."""
+        radius = max(1, self.laplacian_ksize // 2)
+        delta = np.zeros((2 * radius + 1, 2 * radius + 1), np.float32)
+        delta[radius, radius] = 1
+        response = cv2.Laplacian(delta, cv2.CV_32F, ksize=self.laplacian_ksize,
+                                 borderType=cv2.BORDER_CONSTANT)
+        return response[::-1, ::-1].astype(np.float64)  # a delta's response is the kernel flipped

@@ -194,3 +194,19 @@ def test_nearest_signatures_vote_neutral_and_average_the_intensity():
     assert state_intensity[1] == pytest.approx(expected, abs=1e-4)
     assert state_intensity[2] == pytest.approx(0.3)
     assert best == pytest.approx([0.98, 0.99, 0.9])
+
+
+@pytest.mark.parametrize("ksize", [1, 3, 5])
+def test_folded_laplacian_is_exact_where_the_frame_clips_the_box(ksize):
+    """The fold reflects like OpenCV's Laplacian where the box has no margin (frame edges)."""
+    from model.analysis import _fold_laplacian
+    normaliser = PoseNormaliser(LEDS, (W, H), ksize, roi=(250, 190, 320, 240))  # clipped right, bottom
+    rng = np.random.default_rng(ksize)
+    rectangle = (slice(20, 50), slice(40, 70))  # of the roi, reaching its right and bottom edges
+    projection = rng.standard_normal((3, 30 * 30)).astype(np.float32)
+    warped = rng.uniform(0, 255, (normaliser.box[3] - normaliser.box[1],
+                                  normaliser.box[2] - normaliser.box[0])).astype(np.float32)
+    (rows, cols), folded = _fold_laplacian(rectangle, projection, normaliser)
+    laplacian = normaliser.laplacian(warped)[normaliser.roi_in_box][rectangle]
+    want = projection @ laplacian.ravel()
+    np.testing.assert_allclose(folded @ warped[rows, cols].ravel(), want, rtol=1e-5, atol=1e-5 * np.abs(want).max())
