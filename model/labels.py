@@ -23,6 +23,9 @@ PHASE_ORDER = {p: i for i, p in enumerate(PHASES)}
 NEUTRAL_MARGIN = 2
 # At most this many neutral frames per CR, spread evenly over the video.
 NEUTRAL_MAX = 120
+# Neutral frames taken from other CRs' gestures, per muscle frame of the CR: enough to teach
+# the CR its neighbours' spill-over, few enough that neutral does not outvote the muscles.
+FOREIGN_NEUTRAL_RATIO = 0.5
 
 
 @dataclass
@@ -215,16 +218,27 @@ def _segment_problems(i: int, s: Segment, n_frames: int, region_names: set[str])
 
 def training_frames(labels: Labels, region: Region, template: Template, *,
                     n_frames: int | None = None, include_apex: bool = False,
-                    neutral_max: int = NEUTRAL_MAX) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+                    neutral_max: int = NEUTRAL_MAX,
+                    foreign_ratio: float = FOREIGN_NEUTRAL_RATIO) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """The frames a CR is trained on, with their labels.
 
     Returns (frames int64, muscle int16 (-1 = neutral), intensity float32, take int16):
     - for each muscle of the region, the positive frames of its gesture's takes that hold for
       this region, the j-th of k getting intensity j/k (and, with include_apex, apex frames at 1.0);
-    - neutral frames: the labelled neutral frame plus frames at least NEUTRAL_MARGIN away from
-      every segment, evenly subsampled to at most `neutral_max`; intensity 0, muscle -1.
-    Take ids number this region's takes in time order; each neutral frame gets the id of the take
-    nearest in time so that every cross-validation fold also holds out some neutral frames.
+    - quiet neutral frames: the labelled neutral frame plus frames at least NEUTRAL_MARGIN away
+      from every segment, evenly subsampled to at most `neutral_max`;
+    - foreign neutral frames: frames of the apex and positive segments (the rise's second half)
+      that do NOT hold for this region (another CR's gesture, or a side the `regions` override
+      leaves out), at least NEUTRAL_MARGIN away from this region's own segments, evenly
+      subsampled to at most `foreign_ratio` times the region's muscle frames. Why: under the
+      single-active-muscle model (DESIGN §1) a CR is neutral while only its neighbour's muscle
+      works, and that neighbour's spill over the CR border is what quiet frames cannot teach.
+      Measured (real-face bench, ICA, neutral false positives): base 0.040 -> 0.032, mirror
+      0.028 -> 0.023, subtle 0.004 -> 0.002, accuracy unchanged; a ratio of 1.0 lowers the
+      synthetic held-out accuracy (faint frames voted neutral) for no further gain.
+    Neutral frames have intensity 0, muscle -1. Take ids number this region's takes in time
+    order; each neutral frame gets the id of the take nearest in time so that every
+    cross-validation fold also holds out some neutral frames.
     `n_frames` bounds the neutral search (default: just past the last segment).
     """
     own = labels.segments_for(region, template)
@@ -242,7 +256,10 @@ def training_frames(labels: Labels, region: Region, template: Template, *,
                 rows.append((frames, muscle, np.arange(1, len(frames) + 1) / len(frames), take_id))
             elif s.phase == "apex" and include_apex:
                 rows.append((frames, muscle, np.ones(len(frames)), take_id))
-    neutral = _neutral_frames(labels, n_frames, neutral_max)
+    n_muscle_frames = sum(len(r[0]) for r in rows)
+    foreign = _foreign_neutral_frames(labels, region, template, own,
+                                      int(round(foreign_ratio * n_muscle_frames)))
+    neutral = np.concatenate([_neutral_frames(labels, n_frames, neutral_max), foreign])
     if take_centres:
         centres = np.array(take_centres)
         neutral_take = np.abs(neutral[:, None] - centres[None, :]).argmin(axis=1)
@@ -275,3 +292,30 @@ def _neutral_frames(labels: Labels, n_frames: int | None, neutral_max: int) -> n
     if 0 <= labels.neutral_frame < total:
         chosen.add(labels.neutral_frame)
     return np.array(sorted(chosen), dtype=np.int64)
+
+
+def _foreign_neutral_frames(labels: Labels, region: Region, template: Template,
+                            own: list[Segment], limit: int) -> np.ndarray:
+    """Frames of positive/apex segments that do not hold for `region`, away from its own
+    segments (a one-sided label of the other side may overlap this side's take), at most
+    `limit`, spread evenly over time so that every foreign gesture is represented."""
+    foreign = [s for s in labels.segments
+               if s.gesture in GESTURES and s.phase in ("positive", "apex") and s.start <= s.end
+               and region.name not in labels.scope(s, template)]
+    if not foreign or limit <= 0:
+        return np.zeros(0, np.int64)
+    candidates = np.unique(np.concatenate([_spilling_frames(s) for s in foreign]))
+    for s in own:
+        near = (candidates >= s.start - NEUTRAL_MARGIN) & (candidates <= s.end + NEUTRAL_MARGIN)
+        candidates = candidates[~near]
+    if len(candidates) > limit:
+        candidates = candidates[np.linspace(0, len(candidates) - 1, limit).round().astype(int)]
+    return candidates.astype(np.int64)
+
+
+def _spilling_frames(segment: Segment) -> np.ndarray:
+    """The frames of a foreign segment whose muscle is at least half on: the apex, the second
+    half of a positive. Why: a rise's first frames look like the quiet face, already taught by
+    the quiet neutral frames, and crowd out this CR's own faint first frames in the vote."""
+    frames = segment.frames()
+    return frames[len(frames) // 2:] if segment.phase == "positive" else frames

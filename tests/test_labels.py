@@ -110,3 +110,32 @@ def test_override_restricts_training_to_the_named_side():
     labels = Labels(0, smile_take(20, regions=("CR6",)))
     assert not (training_frames(labels, TEMPLATE.region("CR5"), TEMPLATE, n_frames=80)[1] >= 0).any()
     assert (training_frames(labels, TEMPLATE.region("CR6"), TEMPLATE, n_frames=80)[1] == 10).sum() == 10
+
+
+def test_other_crs_gestures_give_balanced_neutral_frames_with_take_ids():
+    # CR5 trains on smile; a snarl (CR7 only) and a CR6-only frown are neutral for CR5.
+    snarl = [Segment("snarl", "positive", 60, 69), Segment("snarl", "apex", 70, 79)]
+    frown = [Segment("frown", "positive", 150, 159, ("CR6",)), Segment("frown", "apex", 160, 169, ("CR6",))]
+    labels = Labels(0, smile_take(20) + smile_take(100) + snarl + frown)
+    frames, muscle, intensity, take = training_frames(labels, TEMPLATE.region("CR5"), TEMPLATE,
+                                                      n_frames=200, neutral_max=0, foreign_ratio=0.5)
+    foreign = frames[(muscle == -1) & (frames > 0)]
+    assert len(foreign) == (muscle == 9).sum() // 2
+    spill = list(range(65, 80)) + list(range(155, 170))  # apex and the rise's second half
+    assert set(foreign.tolist()) <= set(spill) and foreign.min() < 100 < foreign.max()
+    assert np.all(intensity[muscle == -1] == 0)
+    assert set(take[np.isin(frames, foreign)].tolist()) == {0, 1}  # nearest own take
+    # The CR6-only frown is CR6's own: never one of its neutral frames.
+    cr6 = training_frames(labels, TEMPLATE.region("CR6"), TEMPLATE, n_frames=200, neutral_max=0)
+    assert not np.isin(cr6[0][cr6[1] == -1], np.arange(148, 172)).any()
+
+
+def test_foreign_frames_overlapping_own_segments_stay_out():
+    # One-sided smiles overlapping in time: CR5's own take masks the CR6-only take for CR5.
+    labels = Labels(0, smile_take(20, regions=("CR5",)) + smile_take(23, hold=30, regions=("CR6",)))
+    frames, muscle, *_ = training_frames(labels, TEMPLATE.region("CR5"), TEMPLATE, n_frames=100,
+                                         neutral_max=0, foreign_ratio=10.0)
+    foreign = frames[(muscle == -1) & (frames > 0)]
+    assert foreign.tolist() == list(range(42 + 2 + 1, 63))  # the CR6 apex past CR5's take
+    assert training_frames(labels, TEMPLATE.region("CR5"), TEMPLATE, n_frames=100, neutral_max=0,
+                           foreign_ratio=0.0)[0].tolist()[-1] == 0  # ratio 0: quiet frames only
