@@ -210,3 +210,23 @@ def test_folded_laplacian_is_exact_where_the_frame_clips_the_box(ksize):
     laplacian = normaliser.laplacian(warped)[normaliser.roi_in_box][rectangle]
     want = projection @ laplacian.ravel()
     np.testing.assert_allclose(folded @ warped[rows, cols].ravel(), want, rtol=1e-5, atol=1e-5 * np.abs(want).max())
+
+
+def test_pixels_models_gather_and_classify_like_the_training_descriptor():
+    """"pixels" models cannot fold (their identity is implicit): the Analyzer gathers and weights
+    their pixels and compares them one CR at a time, like model.classify does."""
+    frames, labels = calibration()
+    normaliser = PoseNormaliser(LEDS, (W, H), 3, roi=TEMPLATE.union_bbox())
+    models = train_all(frames, TEMPLATE, labels, normaliser, "pixels")
+    analyzer = Analyzer(LEDS, TEMPLATE, models, stabilise=None)
+    img = render({11: 0.8}, shift=(-2.0, 1.5))
+    result = analyzer.analyze_frame(img)
+    _, box = analyzer.descriptor.compute(img, analyzer.tracker.last_points)
+    for region in TEMPLATE.regions:
+        model = models[region.name]
+        x = box.ravel()[analyzer.descriptor.box_index(model.pixel_index)] * analyzer.descriptor.pixel_weights(region)
+        muscle, intensity, distance = model.classify(x)
+        state = result.regions[region.name]
+        assert state.muscle == muscle and state.intensity == pytest.approx(intensity, abs=1e-4)
+        assert state.distance == pytest.approx(distance, abs=1e-4)
+    assert result.regions["L"].muscle == 11 and analyzer.last_normalised.shape == (H, W)
