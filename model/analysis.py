@@ -1,9 +1,9 @@
 """Per-frame analysis (DESIGN §1 steps 1-4) and the states CSV (DESIGN §4).
 
-Per frame: track the LEDs, pose- and Laplacian-normalise only the box holding every CR
+Per frame: track the LEDs, pose-normalise (warp) only the box holding every CR
 (model.training.Descriptor, the same as in training), copy each CR's rectangle out of it, project
-it with the CR's projection folded with the descriptor's blur and feather (so the frame is not
-blurred), normalise and compare with every training signature; the CR's state comes from its
+it with the CR's projection folded with the descriptor's Laplacian, blur and feather (so the frame
+is neither filtered nor blurred), normalise and compare with every training signature; the CR's state comes from its
 nearest signatures (model.training.nearest_signatures_state: the nearest picks the muscle, a
 neutral majority of the NEIGHBOURS nearest makes the CR neutral, their inverse-distance weighted
 intensities give the intensity). The state vector has at most one non-zero intensity per CR.
