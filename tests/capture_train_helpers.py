@@ -6,10 +6,13 @@ from pathlib import Path
 
 import numpy as np
 
+from app.pages.base import Page
+from app.window import Dialogs, MainWindow
 from model.frames import write_video
 from model.labels import Labels
 from model.project import Project
 from model.regions import Template
+from model.settings import AppSettings
 from model.synth import SyntheticActor
 
 SMILE = (9, 10)
@@ -43,3 +46,23 @@ def make_smile_project(folder: Path, frames: np.ndarray, labels: dict, regions: 
     write_video(video, frames, 25.0)
     return Project.create(folder / "smile.coart", video, labels=Labels.from_dict(labels),
                           regions=Template.from_dict(regions))
+
+
+class DiscardOnClose(Dialogs):
+    """A window whose close discards unsaved changes without asking (the test is over)."""
+
+    def ask_save_changes(self, parent, name):
+        return "discard"
+
+
+def window_on_page(qtbot, project, key: str, page_class):
+    """A shown MainWindow holding `project` whose only real page is `page_class`, on that page."""
+    win = MainWindow(AppSettings(), dialogs=DiscardOnClose(),
+                     page_factory=lambda k: page_class() if k == key else Page())
+    qtbot.addWidget(win)
+    win.resize(1300, 800)
+    win.set_project(project)
+    win.show_page(key)
+    win.show()
+    qtbot.waitExposed(win)
+    return win

@@ -7,20 +7,12 @@ import pytest
 from PySide6.QtCore import QPoint, Qt
 from PySide6.QtWidgets import QStyle, QStyleOptionSlider
 
-from app.pages.base import Page
 from app.pages.capture import CapturePage
 from app.pages.capture_commands import SEEDS_KEY
-from app.window import Dialogs, MainWindow
 from model.frames import CameraSource
-from model.settings import AppSettings
 from model.synth import LED_CENTRES
-from tests.capture_train_helpers import make_smile_project, smile_session
+from tests.capture_train_helpers import window_on_page, make_smile_project, smile_session
 from widgets.common import LED_STATUS_COLOURS
-
-
-class DiscardOnClose(Dialogs):
-    def ask_save_changes(self, parent, name):
-        return "discard"
 
 
 @pytest.fixture(scope="module")
@@ -31,14 +23,7 @@ def session():
 @pytest.fixture
 def window(qtbot, tmp_path, session):
     project = make_smile_project(tmp_path, *session)
-    win = MainWindow(AppSettings(), dialogs=DiscardOnClose(),
-                     page_factory=lambda key: CapturePage() if key == "capture" else Page())
-    qtbot.addWidget(win)
-    win.resize(1300, 800)
-    win.set_project(project)
-    win.show_page("capture")
-    win.show()
-    qtbot.waitExposed(win)
+    win = window_on_page(qtbot, project, "capture", CapturePage)
     yield win
     win.pages["capture"].cancel_tracking()
 

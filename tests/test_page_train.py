@@ -8,18 +8,10 @@ import time
 import pytest
 from PySide6.QtCore import QTimer, Qt
 
-from app.pages.base import Page
 from app.pages.train import REPORTS_KEY, TrainPage
-from app.window import Dialogs, MainWindow
-from model.settings import AppSettings
-from tests.capture_train_helpers import SMILE_REGIONS, make_smile_project, smile_session
+from tests.capture_train_helpers import window_on_page, SMILE_REGIONS, make_smile_project, smile_session
 
 MAX_GAP_S = 0.1
-
-
-class DiscardOnClose(Dialogs):
-    def ask_save_changes(self, parent, name):
-        return "discard"
 
 
 @pytest.fixture(scope="module")
@@ -30,14 +22,7 @@ def session():
 @pytest.fixture
 def window(qtbot, tmp_path, session):
     project = make_smile_project(tmp_path, *session)
-    win = MainWindow(AppSettings(), dialogs=DiscardOnClose(),
-                     page_factory=lambda key: TrainPage() if key == "train" else Page())
-    qtbot.addWidget(win)
-    win.resize(1300, 800)
-    win.set_project(project)
-    win.show_page("train")
-    win.show()
-    qtbot.waitExposed(win)
+    win = window_on_page(qtbot, project, "train", TrainPage)
     yield win
     page = win.pages["train"]
     if page.worker is not None:
