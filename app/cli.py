@@ -111,7 +111,7 @@ def run_command(args) -> int:
     return handler(args, _progress_printer) or 0
 
 
-def run_gui(args, argv_rest: list[str]) -> int:
+def run_gui(args) -> int:
     if not has_display() and not args.screenshot:
         print(NO_DISPLAY_MESSAGE, file=sys.stderr)
         return 1
@@ -142,7 +142,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if args.command:
             return run_command(args)
-        return run_gui(args, argv)
+        return run_gui(args)
     except CoartError as err:
         print(f"coart: error: {err}", file=sys.stderr)
         return EXIT_BAD_INPUT

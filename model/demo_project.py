@@ -25,11 +25,6 @@ Progress = Callable[[float, str], None] | None
 Cancel = Callable[[], bool] | None
 
 
-def demo_project_path() -> Path:
-    from model.demo import demo_folder
-    return demo_folder() / PROJECT_NAME
-
-
 def _stamp(paths: DemoPaths) -> dict:
     """Identifies the demo data the project was built from: a regenerated demo rebuilds it."""
     from model.demo import STAMP_NAME as DEMO_STAMP
@@ -84,6 +79,3 @@ def ensure_demo_project(progress: Progress = None, cancel: Cancel = None) -> Pat
         progress(1.0, "demo project ready")
     return target
 
-
-def demo_performance_video() -> Path:
-    return ensure_demo().performance_video

@@ -20,7 +20,7 @@ Public API
 (default template names and muscles, fitted to this face) and the glasses' LED centres, optionally
 mirrored (left and right muscles swap sides with the face) or re-framed (a similarity about the
 frame centre) - the second configurations that check a fix is not tuned to one photo.
-``rig.render(state, pose=Pose(), lighting=Light(), rng=None, noise_sigma=0.0) -> uint8 (240, 320)``.
+``rig.render(state, pose=HeadPose(), lighting=Light(), rng=None, noise_sigma=0.0) -> uint8 (240, 320)``.
 ``rig.regions() -> regions.json dict``; ``rig.leds(pose) -> (4, 2)`` TL, TR, BL, BR.
 ``calibration(rig, seed, reps=6, sway=1.0, noise_sigma=1.5) -> Session(frames, truth, labels, poses)``
 ``performance(rig, seed, n_frames=500, sway=1.0, light_change=1.0, noise_sigma=2.5) -> Session``
@@ -38,6 +38,7 @@ import numpy as np
 
 from model.catalogue import GESTURES, N_MUSCLES, muscles_of_gesture
 from model.frames import write_video
+from model.synth import HeadPose
 
 PHOTO = Path(__file__).resolve().parent / "data" / "astronaut_face.png"
 SIZE = (320, 240)
@@ -78,14 +79,6 @@ REGION_MUSCLES = {"CR0": [0], "CR1": [1, 3], "CR2": [2], "CR3": [4, 6], "CR4": [
 MIRROR_REGION = {"CR0": "CR2", "CR2": "CR0", "CR3": "CR4", "CR4": "CR3", "CR5": "CR6", "CR6": "CR5"}
 # Glasses corners, TL, TR, BL, BR: beside the eyes, outside every CR polygon.
 LED_CENTRES = np.array([[86.0, 82.0], [234.0, 88.0], [86.0, 112.0], [234.0, 118.0]])
-
-
-@dataclass(frozen=True)
-class Pose:
-    roll_deg: float = 0.0
-    tx: float = 0.0
-    ty: float = 0.0
-    scale: float = 1.0
 
 
 @dataclass(frozen=True)
@@ -297,11 +290,11 @@ class FaceRig:
                             for name in POLYGONS]}
 
     @staticmethod
-    def _pose_matrix(pose: Pose) -> np.ndarray:
+    def _pose_matrix(pose: HeadPose) -> np.ndarray:
         return cv2.getRotationMatrix2D(CENTRE, -pose.roll_deg, pose.scale) + np.array(
             [[0.0, 0.0, pose.tx], [0.0, 0.0, pose.ty]])
 
-    def leds(self, pose: Pose = Pose()) -> np.ndarray:
+    def leds(self, pose: HeadPose = HeadPose()) -> np.ndarray:
         A = self._pose_matrix(pose)
         return self.led_centres @ A[:, :2].T + A[:, 2]
 
@@ -320,7 +313,7 @@ class FaceRig:
         face = cv2.remap(self.photo, xs - dx, ys - dy, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REFLECT)
         return face * (1.0 + shade)
 
-    def render(self, state, pose: Pose = Pose(), lighting: Light = Light(),
+    def render(self, state, pose: HeadPose = HeadPose(), lighting: Light = Light(),
                rng: np.random.Generator | None = None, noise_sigma: float = 0.0) -> np.ndarray:
         face = cv2.warpAffine(self.expression(state), self._pose_matrix(pose), SIZE,
                               flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REFLECT)
@@ -334,7 +327,7 @@ class FaceRig:
             frame += rng.normal(0.0, noise_sigma, frame.shape).astype(np.float32)
         return np.clip(frame + 0.5, 0, 255).astype(np.uint8)
 
-    def _lay_leds(self, frame: np.ndarray, pose: Pose) -> None:
+    def _lay_leds(self, frame: np.ndarray, pose: HeadPose) -> None:
         sigma = LED_SIGMA * pose.scale * self.zoom
         reach = int(np.ceil(3.5 * sigma))
         xs, ys = self._grid
@@ -358,9 +351,9 @@ def _wander(n: int, rng: np.random.Generator, amplitude: float) -> np.ndarray:
     return amplitude * wave / 3.0
 
 
-def _sway(n: int, rng: np.random.Generator, roll: float, shift: float, zoom: float) -> list[Pose]:
+def _sway(n: int, rng: np.random.Generator, roll: float, shift: float, zoom: float) -> list[HeadPose]:
     r, x, y, s = (_wander(n, rng, a) for a in (roll, shift, 0.6 * shift, zoom))
-    return [Pose(float(a), float(b), float(c), float(1.0 + d)) for a, b, c, d in zip(r, x, y, s)]
+    return [HeadPose(float(a), float(b), float(c), float(1.0 + d)) for a, b, c, d in zip(r, x, y, s)]
 
 
 def calibration(rig: FaceRig, seed: int = 0, reps: int = 6, sway: float = 1.0,
@@ -411,7 +404,7 @@ def performance(rig: FaceRig, seed: int = 1, n_frames: int = 500, sway: float = 
     lead_in = 10
     truth = sum(_region_events(rng, n_frames, ms, lead_in) for ms in REGION_MUSCLES.values())
     poses = _sway(n_frames, rng, 4.0 * sway, 6.0 * sway, 0.03 * sway)
-    poses[:lead_in] = [Pose()] * lead_in
+    poses[:lead_in] = [HeadPose()] * lead_in
     fade = _smoothstep((np.arange(n_frames) - n_frames // 2) / 40.0) * light_change
     lights = [Light(1.0 - 0.2 * k, 0.15 * k, -0.06 * k) for k in fade]
     frames = np.stack([rig.render(s, p, li, rng, noise_sigma) for s, p, li in zip(truth, poses, lights)])
