@@ -23,10 +23,9 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-import cv2
 import numpy as np
 
-from .errors import CancelledError, SourceError
+from .errors import CancelledError
 from .fileio import atomic_write_bytes, atomic_write_json
 from .synth import SyntheticActor, make_calibration_session, make_performance
 
@@ -122,29 +121,10 @@ def _check(cancel: Cancel) -> None:
         raise CancelledError("demo generation cancelled; it restarts next time")
 
 
-def _temporary_name(path: Path) -> Path:
-    # keeps the suffix: OpenCV picks the container from it
-    return path.with_name(f".{path.stem}.{os.getpid()}.partial{path.suffix}")
-
-
 def _write_video(path: Path, frames: np.ndarray, cancel: Cancel) -> None:
-    """Grayscale frames as an mp4v video (written as BGR), atomically renamed when complete."""
-    tmp = _temporary_name(path)
-    height, width = frames.shape[1:]
-    writer = cv2.VideoWriter(str(tmp), cv2.VideoWriter_fourcc(*"mp4v"), FPS, (width, height))
-    if not writer.isOpened():
-        raise SourceError(f"cannot write the demo video {path} (OpenCV has no mp4v writer)")
-    try:
-        for i, frame in enumerate(frames):
-            if i % 100 == 0:
-                _check(cancel)
-            writer.write(cv2.cvtColor(frame, cv2.COLOR_GRAY2BGR))
-    except BaseException:
-        writer.release()
-        tmp.unlink(missing_ok=True)
-        raise
-    writer.release()
-    os.replace(tmp, path)
+    """Grayscale frames as an mp4 through the project's one video writer (atomic, verified)."""
+    from model.frames import write_video
+    write_video(path, frames, FPS, cancel=cancel)
 
 
 def _write_npy(path: Path, array: np.ndarray) -> None:

@@ -1,7 +1,14 @@
-"""Small atomic file primitives shared by every writer in the engine.
+"""Small file primitives shared by every reader and writer in the engine.
 
-A file is written under a temporary name in the same folder, flushed and fsynced, then renamed
-over the target with os.replace, so a reader sees either the old bytes or the new, never half.
+Writing: a file is written under a temporary name in the same folder, flushed and fsynced, then
+renamed over the target with os.replace, so a reader sees either the old bytes or the new, never
+half (user-chosen outputs go through model.outputs, which also refuses dangerous targets).
+
+Reading untrusted files, with limits checked before the work: only regular files (a FIFO or a
+device would block or never end), a byte budget, JSON parsed with a bounded nesting depth and
+bounded number lengths (no RecursionError, no 5,000-digit integers), images whose pixel count is
+read from the header before decoding (no decompression bombs), and .npz members whose shape and
+size are read from their headers before any array is allocated.
 """
 from __future__ import annotations
 
@@ -9,8 +16,13 @@ import io
 import json
 import math
 import os
+import re
+import stat
 import tempfile
+import zipfile
+import zlib
 from pathlib import Path
+from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
@@ -52,16 +64,170 @@ def atomic_write_json(path: str | os.PathLike, obj: Any) -> None:
     atomic_write_bytes(path, (json.dumps(obj, indent=1, sort_keys=False) + "\n").encode("utf-8"))
 
 
-def read_json(path: str | os.PathLike, error: type[Exception], what: str) -> Any:
-    """The parsed JSON of `path`; an unreadable or invalid file raises `error` naming the file
-    and `what` it should hold ("the labels", "the CR template")."""
+# ---- limits on what is read ----------------------------------------------------------------
+MAX_JSON_BYTES = 64 * 1024 * 1024
+MAX_JSON_DEPTH = 64            # labels/regions/characters nest 4-5 levels deep
+MAX_NUMBER_CHARS = 40          # a frame index or a coordinate needs far fewer digits
+MAX_IMAGE_PIXELS = 40_000_000  # an 8K frame is 33 Mpx
+MAX_NPZ_BYTES = 4 * 1024 ** 3  # the arrays an .npz may expand to, when no shapes are expected
+
+
+class JsonLimitError(ValueError):
+    """JSON that is too large, nested too deeply, or holds a number too long or not finite."""
+
+
+class NpzError(ValueError):
+    """An .npz that is damaged, pickled, or larger / shaped other than expected."""
+
+
+def open_regular(path: str | os.PathLike, error: type[Exception], what: str) -> int:
+    """A read-only descriptor of `path`, which must be a regular file (followed through
+    symlinks). Opened non-blocking, so a FIFO is refused instead of hanging the reader."""
     path = Path(path)
+    flags = os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_CLOEXEC", 0) \
+        | getattr(os, "O_BINARY", 0)
     try:
-        return json.loads(path.read_text(encoding="utf-8"))
+        fd = os.open(path, flags)
     except OSError as err:
-        raise error(f"{path}: cannot read {what} ({err.strerror or err})") from err
+        raise error(f"{path}: cannot read {what} ({err.strerror or err})") from None
+    try:
+        mode = os.fstat(fd).st_mode
+    except OSError as err:
+        os.close(fd)
+        raise error(f"{path}: cannot read {what} ({err.strerror or err})") from None
+    if not stat.S_ISREG(mode):
+        os.close(fd)
+        kind = "a folder" if stat.S_ISDIR(mode) else "not a regular file (a pipe, device or socket)"
+        raise error(f"{path}: is {kind}; {what} must be a regular file")
+    return fd
+
+
+def check_regular_file(path: str | os.PathLike, error: type[Exception], what: str) -> Path:
+    """`path` when it is a regular file; `error` (one line) otherwise, without blocking."""
+    os.close(open_regular(path, error, what))
+    return Path(path)
+
+
+def read_regular_bytes(path: str | os.PathLike, error: type[Exception], what: str,
+                       max_bytes: int = MAX_JSON_BYTES) -> bytes:
+    """The bytes of a regular file of at most `max_bytes`; `error` naming it otherwise."""
+    fd = open_regular(path, error, what)
+    try:
+        size = os.fstat(fd).st_size
+        if size > max_bytes:
+            raise error(f"{path}: {size} bytes is too large for {what} (at most {max_bytes})")
+        chunks, total = [], 0
+        while True:
+            chunk = os.read(fd, 1 << 20)
+            if not chunk:
+                break
+            total += len(chunk)
+            if total > max_bytes:
+                raise error(f"{path}: too large for {what} (at most {max_bytes} bytes)")
+            chunks.append(chunk)
+        return b"".join(chunks)
+    except OSError as err:
+        raise error(f"{path}: cannot read {what} ({err.strerror or err})") from None
+    finally:
+        os.close(fd)
+
+
+_JSON_STRING = re.compile(r'"(?:[^"\\]|\\.)*"', re.S)
+_LONG_NUMBER = re.compile(r"[0-9.eE+\-]{%d,}" % (MAX_NUMBER_CHARS + 1))
+_OPENERS = np.zeros(128, np.int8)
+_OPENERS[[ord("["), ord("{")]] = 1
+_OPENERS[[ord("]"), ord("}")]] = -1
+
+
+def _check_json_shape(text: str, max_depth: int) -> None:
+    """Depth and number lengths from the text with its strings blanked: no recursion."""
+    bare = _JSON_STRING.sub('""', text)
+    if _LONG_NUMBER.search(bare):
+        raise JsonLimitError(f"a number longer than {MAX_NUMBER_CHARS} characters")
+    codes = np.frombuffer(bare.encode("ascii", "replace"), np.uint8)
+    if codes.size:
+        depth = np.cumsum(_OPENERS[codes & 127], dtype=np.int64)
+        if depth.max() > max_depth:
+            raise JsonLimitError(f"nested deeper than {max_depth} levels")
+
+
+def _limited_int(digits: str) -> int:
+    if len(digits) > MAX_NUMBER_CHARS:
+        raise JsonLimitError(f"a number longer than {MAX_NUMBER_CHARS} characters")
+    return int(digits)
+
+
+def _finite_float(text: str) -> float:
+    value = float(text)
+    if not math.isfinite(value):
+        raise JsonLimitError(f"the number {text[:20]} is not finite")
+    return value
+
+
+def _no_constant(name: str) -> Any:
+    raise JsonLimitError(f"{name} is not a JSON number")
+
+
+def parse_json(text: str | bytes, *, max_depth: int = MAX_JSON_DEPTH) -> Any:
+    """json.loads with limits: JsonLimitError (a ValueError) for a document nested deeper than
+    `max_depth`, a number longer than MAX_NUMBER_CHARS, NaN/Infinity or an overflowing float;
+    json.JSONDecodeError / UnicodeDecodeError for what is not JSON."""
+    if isinstance(text, bytes):
+        text = text.decode("utf-8")
+    _check_json_shape(text, max_depth)
+    try:
+        return json.loads(text, parse_int=_limited_int, parse_float=_finite_float,
+                          parse_constant=_no_constant)
+    except RecursionError:  # cannot happen after the depth check; kept as a last guard
+        raise JsonLimitError(f"nested deeper than {max_depth} levels") from None
+
+
+def read_json(path: str | os.PathLike, error: type[Exception], what: str, *,
+              max_bytes: int = MAX_JSON_BYTES, max_depth: int = MAX_JSON_DEPTH) -> Any:
+    """The parsed JSON of `path` (a regular file, within the limits); anything else raises
+    `error` with one line naming the file and `what` it should hold ("the labels")."""
+    path = Path(path)
+    data = read_regular_bytes(path, error, what, max_bytes)
+    try:
+        return parse_json(data, max_depth=max_depth)
+    except JsonLimitError as err:
+        raise error(f"{path}: refused as {what}: {err}") from None
     except (json.JSONDecodeError, UnicodeDecodeError) as err:
-        raise error(f"{path}: not valid JSON ({err})") from err
+        raise error(f"{path}: not valid JSON ({err})") from None
+
+
+def read_image(source: str | os.PathLike | bytes, error: type[Exception], what: str = "image", *,
+               mode: str | None = None, max_pixels: int = MAX_IMAGE_PIXELS) -> np.ndarray:
+    """An image file (or its bytes) as a uint8 array, converted to `mode` ("L", "RGB", "RGBA")
+    when given. Its size is read from the header first: more than `max_pixels` is refused before
+    anything is decoded. Non-regular files are refused (no FIFO hang)."""
+    from PIL import Image, UnidentifiedImageError
+    name = "image bytes" if isinstance(source, bytes) else str(source)
+    data = source if isinstance(source, bytes) else read_regular_bytes(source, error, what, 1 << 31)
+    try:
+        with Image.open(io.BytesIO(data)) as img:
+            w, h = img.size
+            if w * h > max_pixels or w <= 0 or h <= 0:
+                raise error(f"{name}: {what} is {w}x{h} pixels, more than the {max_pixels} "
+                            "allowed")
+            img.load()
+            if mode is not None and img.mode != mode:
+                img = img.convert(mode)
+            return np.asarray(img, np.uint8).copy()
+    except error:
+        raise
+    except (UnidentifiedImageError, OSError, ValueError, SyntaxError, Image.DecompressionBombError) as err:
+        raise error(f"{name}: cannot decode {what} ({type(err).__name__}: {str(err)[:120]})") from None
+
+
+def image_size(data: bytes) -> tuple[int, int] | None:
+    """(w, h) from an image's header without decoding it; None when Pillow does not know it."""
+    from PIL import Image
+    try:
+        with Image.open(io.BytesIO(data)) as img:
+            return img.size
+    except Exception:  # noqa: BLE001 - anything unidentified is simply "unknown"
+        return None
 
 
 def json_safe(value: Any) -> Any:
@@ -86,8 +252,43 @@ def npz_bytes(arrays: dict[str, np.ndarray]) -> bytes:
     return buf.getvalue()
 
 
-def load_npz(path_or_bytes: str | os.PathLike | bytes) -> dict[str, np.ndarray]:
-    """Load every array of an .npz without pickle (object arrays raise ValueError)."""
-    src = io.BytesIO(path_or_bytes) if isinstance(path_or_bytes, bytes) else path_or_bytes
-    with np.load(src, allow_pickle=False) as z:
-        return {k: z[k] for k in z.files}
+def load_npz(source: str | os.PathLike | bytes, *,
+             expected: Mapping[str, tuple[int | None, ...]] | None = None,
+             max_bytes: int = MAX_NPZ_BYTES) -> dict[str, np.ndarray]:
+    """Every array of an .npz, without pickle. Each member's header is read first: an object
+    dtype, a shape other than `expected[name]` (None = any length on that axis) or arrays
+    expanding to more than `max_bytes` in total raise NpzError before anything is allocated;
+    so do damaged zips. A missing file raises OSError."""
+    if not isinstance(source, bytes):
+        source = Path(source).read_bytes()
+    try:
+        with zipfile.ZipFile(io.BytesIO(source)) as archive:
+            _check_npz_headers(archive, expected or {}, max_bytes)
+        with np.load(io.BytesIO(source), allow_pickle=False) as z:
+            return {k: z[k] for k in z.files}
+    except NpzError:
+        raise
+    except (zipfile.BadZipFile, zlib.error, EOFError, KeyError, ValueError, OSError,
+            IndexError, TypeError, SyntaxError, NotImplementedError) as err:
+        raise NpzError(f"damaged .npz ({type(err).__name__}: {str(err)[:120]})") from None
+
+
+def _check_npz_headers(archive: zipfile.ZipFile, expected: Mapping[str, tuple], max_bytes: int) -> None:
+    total = 0
+    for info in archive.infolist():
+        name = info.filename[:-4] if info.filename.endswith(".npy") else info.filename
+        with archive.open(info) as member:
+            version = np.lib.format.read_magic(member)
+            reader = (np.lib.format.read_array_header_1_0 if version == (1, 0)
+                      else np.lib.format.read_array_header_2_0)
+            shape, _fortran, dtype = reader(member)
+        if dtype.hasobject:
+            raise NpzError(f"array {name!r} holds Python objects (pickle), which is refused")
+        want = expected.get(name)
+        if want is not None and (len(shape) != len(want)
+                                 or any(w is not None and w != s for w, s in zip(want, shape))):
+            shown = "(" + ", ".join("n" if w is None else str(w) for w in want) + ")"
+            raise NpzError(f"array {name!r} has shape {shape}, expected {shown}")
+        total += math.prod(shape) * dtype.itemsize
+        if total > max_bytes:
+            raise NpzError(f"its arrays expand to more than {max_bytes} bytes")

@@ -12,23 +12,26 @@ Anything that cannot be opened or read raises :class:`model.errors.SourceError` 
 """
 from __future__ import annotations
 
+import math
 import os
 import re
-import tempfile
 import threading
-from collections.abc import Iterable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 from pathlib import Path
 
 import cv2
 import numpy as np
 
-from model.errors import SourceError
+from model.errors import CancelledError, SourceError
+from model.fileio import MAX_IMAGE_PIXELS, check_regular_file, image_size, read_regular_bytes
 
 WORKING_SIZE = (320, 240)
 IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff")
 DEFAULT_FPS = 30.0
 # Reading forward by decoding is cheaper than a container seek for short hops.
 MAX_FORWARD_SKIP = 48
+MAX_FPS = 1000.0
+MAX_FRAME_SIDE = 16384
 
 
 def working_shape(native_size: tuple[int, int], working_size: tuple[int, int]) -> tuple[tuple[int, int], float]:
@@ -132,8 +135,8 @@ class ImageFolderSource(FrameSource):
             if not files:
                 raise SourceError(f"no images ({', '.join(IMAGE_SUFFIXES)}) in folder {path}")
             self._files = sorted(files, key=natural_key)
-        elif path.is_file():
-            self._files = [path]
+        elif path.exists():
+            self._files = [check_regular_file(path, SourceError, "an image")]
         else:
             raise SourceError(f"image folder {path} does not exist")
         first = self._load(self._files[0])
@@ -145,10 +148,16 @@ class ImageFolderSource(FrameSource):
     @staticmethod
     def _load(file: Path) -> np.ndarray:
         # imdecode from bytes: cv2.imread cannot open non-ASCII paths on every platform.
-        try:
-            data = np.fromfile(file, dtype=np.uint8)
-        except OSError as err:
-            raise SourceError(f"cannot read image {file}: {err.strerror}") from None
+        # Regular files only (a FIFO would block), and the pixel count is read from the header
+        # before decoding (a small PNG can claim gigapixels).
+        raw = read_regular_bytes(file, SourceError, "an image", 1 << 31)
+        size = image_size(raw)
+        if size is None and raw:
+            raise SourceError(f"cannot decode image {file}")
+        if size is not None and size[0] * size[1] > MAX_IMAGE_PIXELS:
+            raise SourceError(f"image {file} is {size[0]}x{size[1]} pixels, more than the "
+                              f"{MAX_IMAGE_PIXELS} allowed")
+        data = np.frombuffer(raw, np.uint8)
         img = cv2.imdecode(data, cv2.IMREAD_GRAYSCALE) if data.size else None
         if img is None:
             raise SourceError(f"cannot decode image {file}")
@@ -181,8 +190,9 @@ class VideoFileSource(FrameSource):
     def __init__(self, path: str | os.PathLike, working_size: tuple[int, int] = WORKING_SIZE):
         path = Path(path)
         self.name = str(path)
-        if not path.is_file():
+        if not path.exists():
             raise SourceError(f"video {path} does not exist")
+        check_regular_file(path, SourceError, "a video")   # a FIFO would hang the decoder
         self._path = path
         self._lock = threading.Lock()
         self._cap = _open_capture(str(path), f"video {path}")
@@ -190,6 +200,10 @@ class VideoFileSource(FrameSource):
         if not ok or first is None:
             self._cap.release()
             raise SourceError(f"video {path} has no readable frames")
+        if max(first.shape[:2]) > MAX_FRAME_SIDE or first.shape[0] * first.shape[1] > MAX_IMAGE_PIXELS:
+            self._cap.release()
+            raise SourceError(f"video {path}: frames of {first.shape[1]}x{first.shape[0]} are "
+                              f"larger than the {MAX_IMAGE_PIXELS} pixels allowed")
         self._next = 1  # index of the frame the capture decodes next
         reported = int(self._cap.get(cv2.CAP_PROP_FRAME_COUNT))
         self.count = reported if reported > 0 else self._count_by_decoding()
@@ -328,18 +342,61 @@ def _as_bgr(frame: np.ndarray) -> np.ndarray:
     raise SourceError(f"cannot write a frame of shape {frame.shape} to a video")
 
 
-def write_video(path: str | os.PathLike, frames: Iterable[np.ndarray], fps: float) -> None:
-    """Write gray (H, W) or RGB(A) frames as an mp4 ('mp4v'); atomic: a temp file renamed at the end."""
+def check_fps(fps: object, what: str = "fps") -> float:
+    """`fps` as a float when it is a finite rate in (0, MAX_FPS]; SourceError otherwise."""
+    try:
+        value = float(fps)
+    except (TypeError, ValueError):
+        raise SourceError(f"{what} must be a number of frames per second, got {fps!r}") from None
+    if not (math.isfinite(value) and 0 < value <= MAX_FPS):
+        raise SourceError(f"{what} must be a frame rate above 0 and at most {MAX_FPS:g}, got {fps!r}")
+    return value
+
+
+def count_video_frames(path: str | os.PathLike) -> int:
+    """Frames a video file really holds (decoded, not the container's claim); 0 if unreadable."""
+    cap = cv2.VideoCapture(str(path))
+    try:
+        if not cap.isOpened():
+            return 0
+        n = 0
+        while cap.grab():
+            n += 1
+        return n
+    finally:
+        cap.release()
+
+
+def write_video(path: str | os.PathLike, frames: Iterable[np.ndarray], fps: float, *,
+                cancel: Callable[[], bool] | None = None, verify: bool = True) -> int:
+    """THE video writer of the project: gray (H, W) or RGB(A) frames as an mp4 ('mp4v').
+
+    Written to a temporary name beside `path` (model.outputs.atomic_file), reopened and its
+    frames counted (a full disk makes OpenCV drop frames silently), then renamed over `path`.
+    On any error or cancel nothing is left and an earlier file at `path` is untouched.
+    Returns the number of frames written. Raises SourceError / OutputError, CancelledError."""
+    from model.outputs import OutputError, atomic_file
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    # The container is chosen by extension, so the temporary name keeps the suffix.
-    fd, tmp_name = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=path.suffix or ".mp4", dir=path.parent)
-    os.close(fd)
-    tmp = Path(tmp_name)
+    fps = check_fps(fps)
+    with atomic_file(path, make_parents=True) as tmp:
+        n = _write_frames(tmp, path, frames, fps, cancel)
+        if verify:
+            found = count_video_frames(tmp)
+            if found != n:
+                raise OutputError(f"{path}: the video could not be written completely ({found} of "
+                                  f"{n} frames readable back; is the disk full?); nothing was changed")
+    return n
+
+
+def _write_frames(tmp: Path, path: Path, frames: Iterable[np.ndarray], fps: float,
+                  cancel: Callable[[], bool] | None) -> int:
     writer = None
     size = None
+    n = 0
     try:
         for n, frame in enumerate(frames):
+            if cancel is not None and n % 16 == 0 and cancel():
+                raise CancelledError(f"writing {path} cancelled; nothing was written")
             bgr = _as_bgr(frame)
             if writer is None:
                 size = (bgr.shape[1], bgr.shape[0])
@@ -352,11 +409,7 @@ def write_video(path: str | os.PathLike, frames: Iterable[np.ndarray], fps: floa
             writer.write(bgr)
         if writer is None:
             raise SourceError(f"no frames to write to video {path}")
-        writer.release()
-        writer = None
-        os.replace(tmp, path)
+        return n + 1
     finally:
         if writer is not None:
             writer.release()
-        if tmp.exists():
-            tmp.unlink()
