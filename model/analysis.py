@@ -27,9 +27,9 @@ hold) without reducing neutral false positives; a project can turn it on with th
 from __future__ import annotations
 
 import csv
-import io
 import math
-from collections.abc import Callable
+import os
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -38,7 +38,6 @@ import numpy as np
 
 from model.catalogue import MUSCLES, N_MUSCLES
 from model.errors import CancelledError, SourceError, TrainingError
-from model.fileio import atomic_write_bytes
 from model.leds import LedParams, LedTracker
 from model.regions import Template
 from model.training import EPS, Descriptor, RegionModel, nearest_signatures_state
@@ -430,38 +429,119 @@ def state_vector(states) -> np.ndarray:
 MUSCLE_COLUMNS = [f"m{i}" for i in range(N_MUSCLES)]
 
 
-def write_states_csv(path: str | Path, results: list[FrameResult], template: Template) -> None:
-    """frame,m0..m15, then <CR>_state (e.g. "zygomatic_left@0.75"), <CR>_distance, led_status."""
+MAX_STATES_ROWS = 10_000_000        # 92 hours at 30 fps
+MAX_STATES_CSV_BYTES = 8 * 1024 ** 3
+_CSV_CHUNK_ROWS = 16384
+
+
+def states_csv_header(template: Template) -> list[str]:
     names = template.names()
-    buf = io.StringIO()
-    writer = csv.writer(buf, lineterminator="\n")
-    writer.writerow(["frame", *MUSCLE_COLUMNS, *(f"{n}_state" for n in names),
-                     *(f"{n}_distance" for n in names), "led_status"])
-    for r in results:
-        states = [r.regions.get(n, NEUTRAL_STATE) for n in names]
-        writer.writerow([r.index, *(f"{v:.4f}" for v in r.state), *(s.name() for s in states),
-                         *("" if math.isnan(s.distance) else f"{s.distance:.4f}" for s in states),
-                         r.led_status])
-    atomic_write_bytes(path, buf.getvalue().encode("utf-8"))
+    return ["frame", *MUSCLE_COLUMNS, *(f"{n}_state" for n in names),
+            *(f"{n}_distance" for n in names), "led_status"]
 
 
-def read_states_csv(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
-    """(frames int64 (n,), states float32 (n, 16)); SourceError naming the file and row."""
+def states_csv_row(r: FrameResult, names: list[str]) -> list:
+    states = [r.regions.get(n, NEUTRAL_STATE) for n in names]
+    return [r.index, *(f"{v:.4f}" for v in r.state), *(s.name() for s in states),
+            *("" if math.isnan(s.distance) else f"{s.distance:.4f}" for s in states),
+            r.led_status]
+
+
+def write_states_csv(path: str | Path, results: Iterable[FrameResult], template: Template) -> int:
+    """frame,m0..m15, then <CR>_state (e.g. "zygomatic_left@0.75"), <CR>_distance, led_status.
+
+    `results` may be a generator: rows are written as they come (bounded memory), into a
+    temporary file renamed over `path` at the end (model.outputs.atomic_file); on any error
+    nothing is left and an earlier file is untouched. Returns the number of rows."""
+    from model.outputs import atomic_file
+    names = template.names()
+    rows = 0
+    with atomic_file(path) as tmp:
+        with open(tmp, "w", encoding="utf-8", newline="") as f:
+            writer = csv.writer(f, lineterminator="\n")
+            writer.writerow(states_csv_header(template))
+            for r in results:
+                writer.writerow(states_csv_row(r, names))
+                rows += 1
+    return rows
+
+
+def read_states_csv(path: str | Path, *, max_rows: int = MAX_STATES_ROWS) -> tuple[np.ndarray, np.ndarray]:
+    """(frames int64 (n,), states float32 (n, 16)); SourceError naming the file and row.
+
+    Read line by line into numpy chunks (a million rows take ~70 MB, not Python lists of
+    floats); a regular file only, at most `max_rows` rows."""
+    from model.fileio import open_regular
     path = Path(path)
+    fd = open_regular(path, SourceError, "the states CSV")
     try:
-        text = path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as err:
-        raise SourceError(f"{path}: cannot read the states CSV ({err})") from err
-    rows = list(csv.reader(io.StringIO(text)))
-    if not rows or rows[0][:1 + N_MUSCLES] != ["frame", *MUSCLE_COLUMNS]:
+        if os.fstat(fd).st_size > MAX_STATES_CSV_BYTES:
+            raise SourceError(f"{path}: too large for a states CSV (at most {MAX_STATES_CSV_BYTES} bytes)")
+        with os.fdopen(fd, "r", encoding="utf-8", newline="") as f:
+            fd = None
+            return _read_states_rows(path, csv.reader(f), max_rows)
+    except (OSError, UnicodeDecodeError, csv.Error) as err:
+        raise SourceError(f"{path}: cannot read the states CSV ({str(err)[:160]})") from None
+    finally:
+        if fd is not None:
+            os.close(fd)
+
+
+def _read_states_rows(path: Path, reader, max_rows: int) -> tuple[np.ndarray, np.ndarray]:
+    header = next(reader, None)
+    if header is None or header[:1 + N_MUSCLES] != ["frame", *MUSCLE_COLUMNS]:
         raise SourceError(f"{path}: not a states CSV (the header must start frame,m0,...,m15)")
+    frame_chunks, state_chunks = [], []
     frames, states = [], []
-    for line, row in enumerate(rows[1:], start=2):
+    first_line = 2
+    n = 0
+    for line, row in enumerate(reader, start=2):
+        if len(row) < 1 + N_MUSCLES:
+            raise SourceError(f"{path}: row {line} is malformed (it has {len(row)} fields, needs "
+                              f"at least {1 + N_MUSCLES})")
+        frames.append(row[0])
+        states.append(row[1:1 + N_MUSCLES])
+        n += 1
+        if n > max_rows:
+            raise SourceError(f"{path}: more than {max_rows} rows; not read")
+        if len(frames) == _CSV_CHUNK_ROWS:
+            frame_chunks.append(_parse_frames(path, frames, first_line))
+            state_chunks.append(_parse_states(path, states, first_line))
+            frames, states, first_line = [], [], line + 1
+    if frames:
+        frame_chunks.append(_parse_frames(path, frames, first_line))
+        state_chunks.append(_parse_states(path, states, first_line))
+    if not frame_chunks:
+        return np.zeros(0, np.int64), np.zeros((0, N_MUSCLES), np.float32)
+    return np.concatenate(frame_chunks), np.concatenate(state_chunks)
+
+
+def _is_frame_number(cell: str) -> bool:
+    return cell.isascii() and cell.isdigit() and len(cell) <= 12
+
+
+def _parse_frames(path: Path, cells: list[str], first_line: int) -> np.ndarray:
+    for i, c in enumerate(cells):
+        if not _is_frame_number(c):
+            raise SourceError(f"{path}: row {first_line + i} is malformed (frame {c[:20]!r} is "
+                              "not a frame number)")
+    return np.array(cells).astype(np.int64)
+
+
+def _parse_states(path: Path, cells: list[list[str]], first_line: int) -> np.ndarray:
+    try:
+        values = np.array(cells).astype(np.float32)
+    except ValueError:
+        values = None
+    if values is not None:
+        bad = ~(np.isfinite(values) & (values >= 0) & (values <= 1))
+        if not bad.any():
+            return values
+        first = int(np.flatnonzero(bad.any(axis=1))[0])
+        raise SourceError(f"{path}: row {first_line + first} needs 16 intensities in [0, 1]")
+    for i, row in enumerate(cells):
         try:
-            frames.append(int(row[0]))
-            states.append([float(v) for v in row[1:1 + N_MUSCLES]])
-        except (ValueError, IndexError) as err:
-            raise SourceError(f"{path}: row {line} is malformed ({err})") from err
-        if len(states[-1]) != N_MUSCLES or not all(0.0 <= v <= 1.0 for v in states[-1]):
-            raise SourceError(f"{path}: row {line} needs 16 intensities in [0, 1]")
-    return np.array(frames, np.int64), np.array(states, np.float32).reshape(-1, N_MUSCLES)
+            [float(v) for v in row]
+        except ValueError as err:
+            raise SourceError(f"{path}: row {first_line + i} is malformed ({err})") from None
+    raise SourceError(f"{path}: malformed rows from line {first_line}")

@@ -6,19 +6,21 @@ pose-normalised version and the character next to each other.
 """
 from __future__ import annotations
 
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
 import cv2
 import numpy as np
-from PIL import Image
+from PIL import GifImagePlugin, Image
 
 from model.catalogue import MUSCLES
 from model.character import Character, level_centre, load_character
 from model.compositor import DEFAULT_FEATHER, Compositor
 from model.errors import CancelledError, CoartError
+from model.frames import check_fps, write_video
 from model.leds import LedTracker
+from model.outputs import FRAME_NAME, OutputError, atomic_file, atomic_frames_folder, check_output_target
 from model.warp import PoseNormaliser
 
 DEFAULT_FPS = 30.0
@@ -77,72 +79,67 @@ def side_by_side_frame(frame: np.ndarray, normalised: np.ndarray | None, charact
     return np.concatenate([rgb, np.full((h, rgb.shape[1], 1), 255, np.uint8)], axis=2)
 
 
-# ---- writers -------------------------------------------------------------------------------
+# ---- writers (each streams: one frame in memory at a time) ---------------------------------
 
-class _PngWriter:
-    def __init__(self, folder: Path, fps: float):
-        self.folder = folder
+def write_png_sequence(target: str | Path, frames: Iterable[np.ndarray], *, force: bool = False) -> int:
+    """RGBA frames as frame_00000.png ... in a new or empty folder (with `force`, one holding
+    only an earlier sequence is replaced); built in a temporary folder, renamed at the end."""
+    count = 0
+    with atomic_frames_folder(target, force=force) as folder:
+        for rgba in frames:
+            Image.fromarray(rgba, "RGBA").save(folder / FRAME_NAME.format(count), compress_level=3)
+            count += 1
+        if count == 0:
+            raise RenderError(f"{target}: no frames to write")
+        written = sum(1 for _ in folder.iterdir())
+        if written != count:
+            raise OutputError(f"{target}: {written} of {count} frames were written; nothing was changed")
+    return count
+
+
+def write_mp4(target: str | Path, frames: Iterable[np.ndarray], fps: float) -> int:
+    """RGBA frames flattened over the background, through the project's one video writer."""
+    return write_video(target, (flatten(rgba) for rgba in frames), fps)
+
+
+def write_gif(target: str | Path, frames: Iterable[np.ndarray], fps: float) -> int:
+    """RGBA frames as a looping GIF, written frame by frame (bounded memory at any length).
+
+    Every frame is quantised to the first frame's palette (stable colours, one global colour
+    table), so each frame is encoded and written as soon as it is made. Verified by reopening
+    and counting the frames before the rename."""
+    duration = max(20, round(1000.0 / fps))
+    count = 0
+    with atomic_file(target) as tmp:
+        with open(tmp, "wb") as f:
+            palette = size = None
+            for rgba in frames:
+                img = Image.fromarray(flatten(rgba), "RGB")
+                if palette is None:
+                    palette, size = img.quantize(colors=255), img.size
+                    header, _ = GifImagePlugin.getheader(palette.copy(),
+                                                         info={"loop": 0, "duration": duration})
+                    f.write(b"".join(header))
+                    indexed = palette
+                elif img.size != size:
+                    raise RenderError(f"{target}: frame {count} is {img.size[0]}x{img.size[1]}, "
+                                      f"earlier frames are {size[0]}x{size[1]}")
+                else:
+                    indexed = img.quantize(palette=palette)
+                f.write(b"".join(GifImagePlugin.getdata(indexed, duration=duration)))
+                count += 1
+            if count == 0:
+                raise RenderError(f"{target}: no frames to write")
+            f.write(b";")
         try:
-            folder.mkdir(parents=True, exist_ok=True)
-        except OSError as err:
-            raise RenderError(f"{folder}: cannot create the output folder ({err.strerror})") from None
-        self.count = 0
-
-    def write(self, rgba: np.ndarray) -> None:
-        path = self.folder / f"frame_{self.count:05d}.png"
-        try:
-            Image.fromarray(rgba, "RGBA").save(path, compress_level=3)
-        except OSError as err:
-            raise RenderError(f"{path}: cannot write ({err})") from None
-        self.count += 1
-
-    def close(self) -> None:
-        pass
-
-
-class _Mp4Writer:
-    def __init__(self, path: Path, fps: float):
-        self.path, self.fps, self.writer = path, fps, None
-
-    def write(self, rgba: np.ndarray) -> None:
-        bgr = cv2.cvtColor(flatten(rgba), cv2.COLOR_RGB2BGR)
-        if self.writer is None:
-            self.path.parent.mkdir(parents=True, exist_ok=True)
-            h, w = bgr.shape[:2]
-            self.writer = cv2.VideoWriter(str(self.path), cv2.VideoWriter_fourcc(*"mp4v"), self.fps, (w, h))
-            if not self.writer.isOpened():
-                raise RenderError(f"{self.path}: cannot open an mp4 writer here")
-        self.writer.write(bgr)
-
-    def close(self) -> None:
-        if self.writer is not None:
-            self.writer.release()
-
-
-class _GifWriter:
-    """Every frame quantised to the first frame's palette: stable colours, 1 byte per pixel."""
-
-    def __init__(self, path: Path, fps: float):
-        self.path, self.duration = path, max(20, round(1000.0 / fps))
-        self.frames: list[Image.Image] = []
-
-    def write(self, rgba: np.ndarray) -> None:
-        img = Image.fromarray(flatten(rgba), "RGB")
-        palette = self.frames[0] if self.frames else None
-        self.frames.append(img.quantize(colors=255) if palette is None else img.quantize(palette=palette))
-
-    def close(self) -> None:
-        if not self.frames:
-            return
-        try:
-            self.path.parent.mkdir(parents=True, exist_ok=True)
-            self.frames[0].save(self.path, save_all=True, append_images=self.frames[1:],
-                                duration=self.duration, loop=0, optimize=False)
-        except OSError as err:
-            raise RenderError(f"{self.path}: cannot write the GIF ({err})") from None
-
-
-_WRITERS = {"png": _PngWriter, "mp4": _Mp4Writer, "gif": _GifWriter}
+            with Image.open(tmp) as check:
+                found = check.n_frames
+        except (OSError, ValueError, SyntaxError):
+            found = 0
+        if found != count:
+            raise OutputError(f"{target}: the GIF could not be written completely ({found} of "
+                              f"{count} frames readable back); nothing was changed")
+    return count
 
 
 # ---- frame streams -------------------------------------------------------------------------
@@ -172,24 +169,34 @@ def _recorded_states(project, states: np.ndarray, source) -> Iterator[tuple[np.n
 
 def render_take(project, character: Character | str | Path, out: str | Path, *, video=None,
                 states: str | Path | np.ndarray | None = None, side_by_side: bool = False,
-                fps: float | None = None, feather: int = DEFAULT_FEATHER,
+                fps: float | None = None, feather: int = DEFAULT_FEATHER, force: bool = False,
                 progress: Progress = None, cancel: Cancel = None) -> RenderResult:
     """Render a performance with `character` (a Character, or a name/folder resolved through
     `project`) to `out` (.mp4, .gif or a folder of RGBA PNGs).
 
     The states are `states` (a states CSV path or an (n, 16) array) when given, else the
     analysis of `video` with the project's Analyzer. Side by side needs the video. `project`
-    may be None only for a states render without side by side of a Character or folder."""
+    may be None only for a states render without side by side of a Character or folder.
+    `out` is checked first (model.outputs.check_output_target: never an input, the session
+    video, a file inside a project, a symlink or a special file) and written atomically: on
+    error or cancel nothing is left and an earlier output is untouched. A PNG folder must be
+    new or empty; `force` replaces one holding only an earlier sequence."""
     from model.analysis import read_states_csv
     from model.frames import open_source
 
     kind = output_kind(out)
+    if fps is not None:
+        fps = check_fps(fps, "--fps")
     if states is None and video is None:
         raise RenderError("nothing to render: give a video to analyse or a states CSV")
     if side_by_side and video is None:
         raise RenderError("side by side needs the input video (input | normalised | character)")
     if project is None and (video is not None):
         raise RenderError("rendering from a video needs the project (its LEDs and trained CRs)")
+    inputs = [video, states if isinstance(states, (str, Path)) else None,
+              character if isinstance(character, Path) or (isinstance(character, str)
+                                                           and Path(character).exists()) else None]
+    target = check_output_target(out, inputs=inputs, project=project, folder=kind == "png", force=force)
     ch = character if isinstance(character, Character) else load_character(character, project)
     if project is not None:
         ch.check_fits(project.template)
@@ -197,27 +204,36 @@ def render_take(project, character: Character | str | Path, out: str | Path, *, 
     recorded = None
     if states is not None:
         recorded = read_states_csv(states)[1] if isinstance(states, (str, Path)) else np.asarray(states, np.float32)
+        if recorded.ndim != 2 or recorded.shape[1:] != (16,) or not len(recorded):
+            raise RenderError(f"states must be a non-empty (n, 16) array, got shape {recorded.shape}")
     source = None if video is None else open_source(video, working_size=tuple(project.template.frame_size))
+    size = ch.size
     try:
         total = len(recorded) if recorded is not None else len(source)
         rate = fps or (source.fps if source is not None and source.fps else DEFAULT_FPS)
+        rate = check_fps(rate, "the frame rate")
         stream = (_recorded_states(project, recorded, source if side_by_side else None)
                   if recorded is not None else _analysed_states(project, source))
-        writer = _WRITERS[kind](Path(out), rate)
-        count, size = 0, ch.size
-        try:
-            for img, state, normalised in stream:
+
+        def rendered() -> Iterator[np.ndarray]:
+            nonlocal size
+            for count, (img, state, normalised) in enumerate(stream, start=1):
                 if cancel is not None and cancel():
-                    raise CancelledError("render cancelled")
+                    raise CancelledError("render cancelled; nothing was written")
                 frame = compositor.composite(state)
                 if side_by_side:
                     frame = side_by_side_frame(img, normalised, frame)
-                writer.write(frame)
-                count, size = count + 1, (frame.shape[1], frame.shape[0])
+                size = (frame.shape[1], frame.shape[0])
+                yield frame
                 if progress is not None and count % 10 == 0:
                     progress(count / max(total, 1), f"frame {count}/{total}")
-        finally:
-            writer.close()
+
+        if kind == "png":
+            count = write_png_sequence(target, rendered(), force=force)
+        elif kind == "gif":
+            count = write_gif(target, rendered(), rate)
+        else:
+            count = write_mp4(target, rendered(), rate)
     finally:
         if source is not None:
             source.close()
