@@ -22,9 +22,11 @@ no way to drop an asset yet), so undoing a delete is exact.
 """
 from __future__ import annotations
 
+import json
 import math
 import time
 import uuid
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -33,13 +35,16 @@ import numpy as np
 from model.analysis import FrameResult, RegionState, write_states_csv
 from model.catalogue import MUSCLES, N_MUSCLES
 from model.errors import CoartError, ProjectLoadError
-from model.fileio import atomic_write_json, load_npz, npz_bytes
+from model.fileio import load_npz, npz_bytes
+from model.names import name_problem
 
 EXTRA_KEY = "takes"
 ASSET_PREFIX = "takes/"
 TAKE_FORMAT_VERSION = 1
 # LedResult.status values, stored as small integers per frame.
 LED_STATUSES = ("tracked", "redetected", "seeded", "lost")
+MAX_TAKE_FRAMES = 10_000_000      # 92 hours at 30 fps
+MAX_TAKE_BYTES = 2 * 1024 ** 3    # what a take's arrays may expand to when loaded
 
 
 class TakeError(CoartError):
@@ -65,6 +70,8 @@ class Take:
         self.regions = tuple(str(r) for r in self.regions)
         n = len(self.states)
         where = f"take {self.name!r}"
+        if (problem := name_problem("take", self.name)) is not None:
+            raise TakeError(problem)
         if self.states.ndim != 2 or self.states.shape[1] != N_MUSCLES:
             raise TakeError(f"{where}: states must be (n, {N_MUSCLES}), got {self.states.shape}")
         if not np.isfinite(self.states).all() or self.states.min(initial=0) < 0 \
@@ -93,10 +100,10 @@ class Take:
             out[name] = RegionState(m, float(self.states[i, m]) if m >= 0 else 0.0, math.nan)
         return out
 
-    def frame_results(self) -> list[FrameResult]:
-        """The take as analysis results (for model.analysis.write_states_csv)."""
-        return [FrameResult(i, self.states[i], LED_STATUSES[int(s)], self.region_states(i))
-                for i, s in enumerate(self.led_status.tolist())]
+    def frame_results(self) -> Iterator[FrameResult]:
+        """The take as analysis results, one at a time (for model.analysis.write_states_csv)."""
+        return (FrameResult(i, self.states[i], LED_STATUSES[int(s)], self.region_states(i))
+                for i, s in enumerate(self.led_status.tolist()))
 
 
 @dataclass(frozen=True)
@@ -135,8 +142,16 @@ class TakeInfo:
                        float(d.get("created", 0.0)))
         except (KeyError, TypeError, ValueError, AttributeError) as err:
             raise ProjectLoadError(f"{where}: malformed take record ({err})") from None
-        if not info.id.isalnum():
-            raise ProjectLoadError(f"{where}: take id {info.id!r} must be letters and digits")
+        if not (info.id.isascii() and info.id.isalnum() and len(info.id) <= 64):
+            raise ProjectLoadError(f"{where}: take id {info.id[:80]!r} must be letters and digits")
+        if (problem := name_problem("take", info.name)) is not None:
+            raise ProjectLoadError(f"{where}: {problem}")
+        if not 0 < info.frames <= MAX_TAKE_FRAMES or not (math.isfinite(info.fps) and info.fps > 0):
+            raise ProjectLoadError(f"{where}: malformed take record (frames {info.frames}, fps "
+                                   f"{info.fps}; frames must be 1..{MAX_TAKE_FRAMES}, fps positive)")
+        for region in info.regions:
+            if (problem := name_problem("region", region)) is not None:
+                raise ProjectLoadError(f"{where}: {problem}")
         return info
 
 
@@ -260,10 +275,16 @@ def restore_take(project, info: TakeInfo, index: int) -> None:
 def load_take(project, take_id: str) -> Take:
     info = take_info(project, take_id)
     where = f"{project.path or 'project'}: take {info.name!r} ({info.asset})"
+    n = info.frames
+    expected = {"states": (n, N_MUSCLES), "region_muscles": (n, len(info.regions)),
+                "led_status": (n,), "frames": (n, None, None)}
     try:
-        arrays = load_npz(project.read_asset(info.asset))
-    except (ValueError, OSError, EOFError) as err:
+        arrays = load_npz(project.read_asset(info.asset), expected=expected,
+                          max_bytes=MAX_TAKE_BYTES)
+    except ValueError as err:      # fileio.NpzError: damaged, pickled, or not the record's shape
         raise TakeError(f"{where}: damaged ({err})") from None
+    except OSError as err:
+        raise TakeError(f"{where}: cannot read ({err.strerror or err})") from None
     missing = {"states", "region_muscles", "led_status"} - set(arrays)
     if missing:
         raise TakeError(f"{where}: damaged (no {', '.join(sorted(missing))})")
@@ -282,28 +303,39 @@ def load_take(project, take_id: str) -> Take:
 # ---- export ----------------------------------------------------------------------------------
 
 def write_take_csv(take: Take, path: str | Path, template) -> None:
-    """The states CSV of DESIGN §4 (frame, m0..m15, per-CR state and distance, led_status)."""
-    try:
-        write_states_csv(path, take.frame_results(), template)
-    except OSError as err:
-        raise TakeError(f"{path}: cannot write ({err.strerror or err})") from None
+    """The states CSV of DESIGN §4 (frame, m0..m15, per-CR state and distance, led_status),
+    streamed into a temporary file renamed at the end (model.outputs)."""
+    write_states_csv(path, take.frame_results(), template)
+
+
+def _take_header(take: Take) -> dict:
+    return {"kind": "coart-take", "format_version": TAKE_FORMAT_VERSION, "name": take.name,
+            "fps": take.fps, "muscles": [m.name for m in MUSCLES], "regions": list(take.regions)}
+
+
+def _take_frames(take: Take) -> Iterator[dict]:
+    names = [m.name for m in MUSCLES]
+    for i, (state, status) in enumerate(zip(take.states.tolist(), take.led_status.tolist())):
+        regions = {r: (names[m] if m >= 0 else "neutral")
+                   for r, m in zip(take.regions, take.region_muscles[i].tolist())}
+        yield {"frame": i, "state": [round(v, 4) for v in state], "regions": regions,
+               "led_status": LED_STATUSES[status]}
 
 
 def take_json(take: Take) -> dict:
     """A take as JSON: per frame the 16 intensities, the per-CR state names and LED status."""
-    names = [m.name for m in MUSCLES]
-    frames = []
-    for i, (state, status) in enumerate(zip(take.states.tolist(), take.led_status.tolist())):
-        regions = {r: (names[m] if m >= 0 else "neutral")
-                   for r, m in zip(take.regions, take.region_muscles[i].tolist())}
-        frames.append({"frame": i, "state": [round(v, 4) for v in state], "regions": regions,
-                       "led_status": LED_STATUSES[status]})
-    return {"kind": "coart-take", "format_version": TAKE_FORMAT_VERSION, "name": take.name,
-            "fps": take.fps, "muscles": names, "regions": list(take.regions), "frames": frames}
+    return {**_take_header(take), "frames": list(_take_frames(take))}
+
+
+def _take_json_chunks(take: Take) -> Iterator[bytes]:
+    """take_json(take) as JSON text, one frame at a time (bounded memory for long takes)."""
+    head = json.dumps(_take_header(take), indent=1)
+    yield (head[:-2] + ',\n "frames": [').encode("utf-8")
+    for i, frame in enumerate(_take_frames(take)):
+        yield (("," if i else "") + "\n  " + json.dumps(frame)).encode("utf-8")
+    yield b"\n ]\n}\n"
 
 
 def write_take_json(take: Take, path: str | Path) -> None:
-    try:
-        atomic_write_json(path, take_json(take))
-    except OSError as err:
-        raise TakeError(f"{path}: cannot write ({err.strerror or err})") from None
+    from model.outputs import write_bytes_output
+    write_bytes_output(path, _take_json_chunks(take))

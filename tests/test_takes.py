@@ -46,7 +46,7 @@ def recorded(template_names, n=N, keep_frames=True, seed=0) -> Take:
                 state[m] = rng.uniform(0.1, 1.0)
         frame = rng.integers(0, 256, (24, 32), dtype=np.uint8) if keep_frames else None
         rec.append(state, muscles, LED_STATUSES[i % 4], frame)
-    return rec.take("take A")
+    return rec.take("take_A")
 
 
 def test_add_list_load_round_trip_through_save(project, tmp_path):
@@ -57,7 +57,7 @@ def test_add_list_load_round_trip_through_save(project, tmp_path):
     assert info.frames == N and info.has_frames and info.fps == 25.0
     project.save(tmp_path / "copy.coart")
     again = load_take(Project.open(tmp_path / "copy.coart"), info.id)
-    assert again.name == "take A" and again.regions == take.regions
+    assert again.name == "take_A" and again.regions == take.regions
     np.testing.assert_array_equal(again.states, take.states)
     np.testing.assert_array_equal(again.region_muscles, take.region_muscles)
     np.testing.assert_array_equal(again.led_status, take.led_status)
@@ -115,7 +115,7 @@ def test_bad_takes_are_clear_errors(project):
 def test_damaged_record_or_asset_names_the_take(project):
     info = add_take(project, recorded(project.template.names()))
     project.put_asset(info.asset, b"not an npz")
-    with pytest.raises(CoartError, match="take 'take A'"):
+    with pytest.raises(CoartError, match="take 'take_A'"):
         load_take(project, info.id)
     project.extra["takes"][0]["frames"] = "many"
     with pytest.raises(CoartError, match=r"extra.takes\[0\]: malformed take record"):

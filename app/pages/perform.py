@@ -317,7 +317,11 @@ def finish_take(recorder: TakeRecorder, name: str):
 
 def export_take(project, take: Take, character: Character, kind: str, out: Path, *,
                 progress=None, cancel=None) -> Path:
-    """Write a take as mp4 / PNG folder / GIF (rendered with `character`) or states CSV/JSON."""
+    """Write a take as mp4 / PNG folder / GIF (rendered with `character`) or states CSV/JSON.
+    The target is checked and written atomically by the model (model.outputs)."""
+    if kind in ("csv", "json"):
+        from model.outputs import check_output_target
+        out = check_output_target(out, project=project)
     if kind == "csv":
         write_take_csv(take, out, project.template)
     elif kind == "json":
@@ -752,7 +756,7 @@ class PerformPage(Page):
         recorder = self.live.stop_recording()
         if recorder is None or not len(recorder):
             return
-        name = f"take {len(list_takes(self.project)) + 1}"
+        name = f"take_{len(list_takes(self.project)) + 1}"
         self._run(Worker(finish_take, recorder, name, callbacks=False), f"Storing {name}",
                   lambda outcome: self.undo_stack.push(AddTakeCommand(self.project, *outcome)))
 
