@@ -16,6 +16,7 @@ import numpy as np
 from model.catalogue import GESTURES, PHASES, gesture_of_muscle, muscles_of_gesture
 from model.errors import LabelError
 from model.fileio import atomic_write_json, read_json
+from model.names import name_problem
 from model.regions import Region, Template
 
 PHASE_ORDER = {p: i for i, p in enumerate(PHASES)}
@@ -26,6 +27,10 @@ NEUTRAL_MAX = 120
 # Neutral frames taken from other CRs' gestures, per muscle frame of the CR: enough to teach
 # the CR its neighbours' spill-over, few enough that neutral does not outvote the muscles.
 FOREIGN_NEUTRAL_RATIO = 0.5
+# Input limits (checked while parsing, before any work): a calibration session is minutes long.
+MAX_SEGMENTS = 100_000
+MAX_FRAME = 500_000          # 4.6 hours at 30 fps; the Labels page draws every frame's slot
+MAX_SEGMENT_REGIONS = 64
 
 
 @dataclass
@@ -69,11 +74,14 @@ class Labels:
         if not isinstance(d, dict):
             raise LabelError(f"{source}: expected a JSON object with neutral_frame and segments")
         neutral = d.get("neutral_frame", 0)
-        if not _is_int(neutral):
-            raise LabelError(f"{source}: neutral_frame must be an integer, got {neutral!r}")
+        if not _is_int(neutral) or not 0 <= neutral <= MAX_FRAME:
+            raise LabelError(f"{source}: neutral_frame must be an integer frame 0..{MAX_FRAME}, "
+                             f"got {_short(neutral)}")
         raw = d.get("segments")
         if not isinstance(raw, list):
             raise LabelError(f"{source}: segments must be a list")
+        if len(raw) > MAX_SEGMENTS:
+            raise LabelError(f"{source}: {len(raw)} segments, more than the {MAX_SEGMENTS} allowed")
         return cls(neutral, [_segment_from_dict(s, i, source) for i, s in enumerate(raw)])
 
     @classmethod
@@ -132,6 +140,9 @@ class Labels:
             raise LabelError(f"{source}: {shown}{more}")
 
     def _overlap_problems(self, template: Template) -> list[str]:
+        """Segments of one gesture that overlap in a CR they both hold for: a sweep in start
+        order keeping, per CR, the segment reaching furthest so far (O(n log n), one problem per
+        overlapping segment, however many segments overlap)."""
         problems = []
         index = {id(s): i for i, s in enumerate(self.segments)}
         by_gesture: dict[str, list[Segment]] = {}
@@ -139,18 +150,20 @@ class Labels:
             if s.gesture in GESTURES and s.start <= s.end:
                 by_gesture.setdefault(s.gesture, []).append(s)
         for segs in by_gesture.values():
-            segs.sort(key=lambda s: s.start)
-            scopes = [self.scope(s, template) for s in segs]
-            for a in range(len(segs)):
-                for b in range(a + 1, len(segs)):
-                    if segs[b].start > segs[a].end:
-                        break
-                    shared = scopes[a] & scopes[b]
-                    if shared:
-                        sa, sb = segs[a], segs[b]
-                        problems.append(
-                            f"{sb.describe(index[id(sb)])}: overlaps {sa.describe(index[id(sa)])} "
-                            f"in {', '.join(sorted(shared))}")
+            segs.sort(key=lambda s: (s.start, s.end))
+            furthest: dict[str, Segment] = {}
+            for sb in segs:
+                clashes: dict[int, list[str]] = {}
+                for name in sorted(self.scope(sb, template)):
+                    sa = furthest.get(name)
+                    if sa is not None and sa.end >= sb.start:
+                        clashes.setdefault(id(sa), [sa]).append(name)
+                    if sa is None or sb.end > sa.end:
+                        furthest[name] = sb
+                for sa, *shared in clashes.values():
+                    problems.append(
+                        f"{sb.describe(index[id(sb)])}: overlaps {sa.describe(index[id(sa)])} "
+                        f"in {', '.join(shared)}")
         return problems
 
     def _order_problems(self) -> list[str]:
@@ -177,21 +190,32 @@ def _is_int(v: object) -> bool:
     return isinstance(v, int) and not isinstance(v, bool)
 
 
+def _short(v: object) -> str:
+    text = repr(v)
+    return text if len(text) <= 40 else text[:37] + "..."
+
+
 def _segment_from_dict(s: object, i: int, source: str) -> Segment:
     if not isinstance(s, dict):
         raise LabelError(f"{source}: segment {i} is not an object")
     for key in ("gesture", "phase"):
-        if not isinstance(s.get(key), str):
-            raise LabelError(f"{source}: segment {i}: {key} must be a string, got {s.get(key)!r}")
+        value = s.get(key)
+        if not isinstance(value, str) or len(value) > 64:
+            raise LabelError(f"{source}: segment {i}: {key} must be a gesture/phase name, got "
+                             f"{_short(value)}")
     for key in ("start", "end"):
-        if not _is_int(s.get(key)):
+        value = s.get(key)
+        if not _is_int(value) or not 0 <= value <= MAX_FRAME:
             raise LabelError(f"{source}: segment {i} ({s['gesture']} {s['phase']}): {key} must be "
-                             f"an integer frame, got {s.get(key)!r}")
+                             f"an integer frame 0..{MAX_FRAME}, got {_short(value)}")
     regions = s.get("regions")
-    if regions is not None and (not isinstance(regions, list)
+    if regions is not None and (not isinstance(regions, list) or len(regions) > MAX_SEGMENT_REGIONS
                                 or not all(isinstance(r, str) for r in regions)):
         raise LabelError(f"{source}: segment {i} ({s['gesture']} {s['phase']}): regions must be a "
-                         f"list of CR names, got {regions!r}")
+                         f"list of CR names (at most {MAX_SEGMENT_REGIONS}), got {_short(regions)}")
+    for name in regions or ():
+        if (problem := name_problem("region", name)) is not None:
+            raise LabelError(f"{source}: segment {i} ({s['gesture']} {s['phase']}): {problem}")
     return Segment(s["gesture"], s["phase"], s["start"], s["end"],
                    tuple(regions) if regions is not None else None)
 

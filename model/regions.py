@@ -16,9 +16,14 @@ import numpy as np
 import resources
 from model.catalogue import MUSCLES, N_MUSCLES
 from model.errors import RegionError
-from model.fileio import atomic_write_json, read_json
+from model.fileio import MAX_IMAGE_PIXELS, atomic_write_json, read_json
+from model.names import name_problem
 
 DEFAULT_TEMPLATE_PATH = Path(resources.__file__).parent / "default_template.json"
+# Input limits, checked while parsing: a template has at most one CR per muscle.
+MAX_REGIONS = 64
+MAX_VERTICES = 10_000
+MAX_FRAME_SIDE = 16384
 
 
 @dataclass
@@ -115,9 +120,19 @@ class Template:
         problems: list[str] = []
         if w <= 0 or h <= 0:
             problems.append(f"frame_size {w}x{h} is not a positive size")
+        elif max(w, h) > MAX_FRAME_SIDE or w * h > MAX_IMAGE_PIXELS:
+            problems.append(f"frame_size {w}x{h} is larger than allowed ({MAX_FRAME_SIDE} a side, "
+                            f"{MAX_IMAGE_PIXELS} pixels)")
+            return problems
+        if len(self.regions) > MAX_REGIONS:
+            return problems + [f"{len(self.regions)} regions, more than the {MAX_REGIONS} allowed"]
         seen_names: set[str] = set()
         owner: dict[int, str] = {}
         for r in self.regions:
+            where = f"region {r.name!r}"
+            if (problem := name_problem("region", r.name)) is not None:
+                problems.append(problem)
+                continue
             where = f"region {r.name}"
             if r.name in seen_names:
                 problems.append(f"{where}: the name is used by more than one region")
@@ -147,10 +162,15 @@ class Template:
         size = d.get("frame_size")
         if (not isinstance(size, list) or len(size) != 2
                 or not all(isinstance(v, int) and not isinstance(v, bool) for v in size)):
-            raise RegionError(f"{source}: frame_size must be [width, height] integers, got {size!r}")
+            raise RegionError(f"{source}: frame_size must be [width, height] integers, got {str(size)[:40]}")
         raw_regions = d.get("regions")
         if not isinstance(raw_regions, list):
             raise RegionError(f"{source}: regions must be a list")
+        if not raw_regions:
+            raise RegionError(f"{source}: the template has no regions (it needs at least one CR)")
+        if len(raw_regions) > MAX_REGIONS:
+            raise RegionError(f"{source}: {len(raw_regions)} regions, more than the {MAX_REGIONS} "
+                              "allowed")
         template = cls(tuple(size), [_region_from_dict(r, i, source) for i, r in enumerate(raw_regions)])
         problems = template.problems()
         if problems:
@@ -165,6 +185,17 @@ class Template:
         self.validate()
         atomic_write_json(path, self.to_dict())
 
+    def renamed(self, old: str, new: str) -> Template:
+        """A copy with region `old` named `new` (the GUI's rename goes through here, so it gets
+        the one name rule); RegionError when `new` is not a valid, free region name."""
+        if (problem := name_problem("region", new)) is not None:
+            raise RegionError(f"region {old}: {problem}")
+        if new != old and new in self.names():
+            raise RegionError(f"region {old}: the new name {new!r} is taken by another CR")
+        self.region(old)
+        return Template(self.frame_size, [Region(new if r.name == old else r.name, r.muscles,
+                                                 r.polygon.copy()) for r in self.regions])
+
 
 def _region_from_dict(r: object, i: int, source: str) -> Region:
     if not isinstance(r, dict):
@@ -172,11 +203,17 @@ def _region_from_dict(r: object, i: int, source: str) -> Region:
     name = r.get("name")
     if not isinstance(name, str) or not name:
         raise RegionError(f"{source}: region #{i} has no name (a non-empty string)")
+    if (problem := name_problem("region", name)) is not None:
+        raise RegionError(f"{source}: region #{i}: {problem}")
     muscles = r.get("muscles")
-    if not isinstance(muscles, list) or not all(isinstance(m, int) and not isinstance(m, bool)
-                                                for m in muscles):
-        raise RegionError(f"{source}: region {name}: muscles must be a list of catalogue ids")
+    if (not isinstance(muscles, list) or len(muscles) > N_MUSCLES
+            or not all(isinstance(m, int) and not isinstance(m, bool) for m in muscles)):
+        raise RegionError(f"{source}: region {name}: muscles must be a list of at most "
+                          f"{N_MUSCLES} catalogue ids")
     polygon = r.get("polygon")
+    if isinstance(polygon, list) and len(polygon) > MAX_VERTICES:
+        raise RegionError(f"{source}: region {name}: polygon has {len(polygon)} vertices, more "
+                          f"than the {MAX_VERTICES} allowed")
     if (not isinstance(polygon, list)
             or not all(isinstance(p, list) and len(p) == 2
                        and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in p)

@@ -11,7 +11,7 @@ from app.pages.regions import RegionsPage
 from app.window import MainWindow
 from model.catalogue import MUSCLES
 from model.errors import CoartError
-from model.regions import Template
+from model.regions import Region, Template
 from model.settings import AppSettings
 from tests.regions_labels_helpers import make_project
 
@@ -214,7 +214,7 @@ def test_save_and_load_a_template_round_trip(qtbot, page, project, tmp_path):
 
 def test_loading_a_template_for_another_frame_size_names_the_file(qtbot, page, tmp_path):
     path = tmp_path / "big.json"
-    Template((640, 480), []).save(path)
+    Template((640, 480), [Region("CR0", (9,), [[10, 10], [60, 10], [60, 60]])]).save(path)
     page.ask_template_to_load = lambda: path
     qtbot.mouseClick(page.load_button, LEFT)
     assert page.undo_stack.count() == 0

@@ -528,14 +528,12 @@ class RegionsPage(Page):
         new_name = self.name_edit.text().strip()
         if new_name == region.name:
             return
-        if not new_name or new_name in self.project.template.names():
+        try:   # the model's one name rule (model.names), also for the GUI
+            edited = self.project.template.renamed(region.name, new_name)
+        except RegionError as err:
             self.name_edit.setText(region.name)
-            why = "is empty" if not new_name else "is taken by another CR"
-            self.report_error("Rename CR", RegionError(f"region {region.name}: the new name "
-                                                       f"{new_name!r} {why}"))
+            self.report_error("Rename CR", err)
             return
-        edited = copy_template(self.project.template)
-        edited.region(region.name).name = new_name
         old_name, self._selected_name = region.name, new_name
         self._push(edited, f"Rename {old_name} to {new_name}", renames={old_name: new_name})
 
