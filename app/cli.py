@@ -6,6 +6,7 @@ line on stderr and a non-zero exit; tracebacks are for bugs.
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import sys
 
@@ -43,8 +44,40 @@ def missing_display_libraries() -> list[str]:
     return [lib for lib in ("xcb-cursor", "xkbcommon-x11") if ctypes.util.find_library(lib) is None]
 
 
+class OneLineParser(argparse.ArgumentParser):
+    """argparse whose usage errors are one line on stderr and exit status 2 (not the usage
+    block), like every other bad input."""
+
+    def error(self, message: str):
+        self.exit(EXIT_BAD_INPUT, f"coart: error: {self.prog}: {message} (see {self.prog} -h)\n")
+
+
+def fps_argument(text: str) -> float:
+    from model.frames import MAX_FPS
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number of frames per second") from None
+    if not (math.isfinite(value) and 0 < value <= MAX_FPS):
+        raise argparse.ArgumentTypeError(f"{text!r}: the frame rate must be above 0 and at most {MAX_FPS:g}")
+    return value
+
+
+MAX_BENCH_FRAMES = 100_000
+
+
+def frame_count_argument(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number of frames") from None
+    if not 1 <= value <= MAX_BENCH_FRAMES:
+        raise argparse.ArgumentTypeError(f"{text!r}: give 1 to {MAX_BENCH_FRAMES} frames")
+    return value
+
+
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="coart", description="CoArt Studio")
+    p = OneLineParser(prog="coart", description="CoArt Studio")
     sub = p.add_subparsers(dest="command")
 
     s = sub.add_parser("new", help="create a project from a calibration video")
@@ -80,11 +113,13 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--out", required=True)
     s.add_argument("--states", help="render this states CSV instead of analysing a video")
     s.add_argument("--side-by-side", action="store_true")
-    s.add_argument("--fps", type=float)
+    s.add_argument("--fps", type=fps_argument)
+    s.add_argument("--force", action="store_true",
+                   help="replace an earlier PNG sequence in the --out folder (only our frames)")
 
     s = sub.add_parser("bench", help="per-stage timings on the demo session")
     s.add_argument("--json", action="store_true")
-    s.add_argument("--frames", type=int, default=400)
+    s.add_argument("--frames", type=frame_count_argument, default=400)
 
     p.add_argument("--demo", action="store_true", help="open the GUI on the bundled demo")
     p.add_argument("--page", help="open on this page (capture, regions, labels, train, character, perform)")
@@ -103,6 +138,11 @@ def _progress_printer(label: str):
             if pct >= 100:
                 print(file=sys.stderr)
     return progress
+
+
+def one_line(err: BaseException) -> str:
+    """The error's message on one line (a message quoting a name with a newline stays one line)."""
+    return " ".join(str(err).split("\n")).replace("\r", " ")
 
 
 def run_command(args) -> int:
@@ -137,14 +177,24 @@ def main(argv: list[str] | None = None) -> int:
     gui_project = None
     if argv and not argv[0].startswith("-") and argv[0] not in SUBCOMMANDS:
         gui_project = argv.pop(0)
-    args = parser.parse_args(argv)
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as done:    # -h, or a usage error already printed on one line
+        return done.code if isinstance(done.code, int) else EXIT_BAD_INPUT
     args.gui_project = gui_project
     try:
         if args.command:
             return run_command(args)
         return run_gui(args)
     except CoartError as err:
-        print(f"coart: error: {err}", file=sys.stderr)
+        print(f"coart: error: {one_line(err)}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except OSError as err:   # the environment (permissions, a full disk) rather than a bug
+        where = f"{err.filename}: " if getattr(err, "filename", None) else ""
+        print(f"coart: error: {where}{err.strerror or err}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except MemoryError:
+        print("coart: error: out of memory (the input is too large for this machine)", file=sys.stderr)
         return EXIT_BAD_INPUT
     except KeyboardInterrupt:
         print("coart: interrupted", file=sys.stderr)

@@ -6,6 +6,7 @@ import sys
 from pathlib import Path
 
 from model.errors import CoartError
+from model.names import check_name
 
 
 def _say(text: str) -> None:
@@ -34,6 +35,8 @@ def cmd_train(args, progress_for) -> int:
     from model.project import Project
 
     # A damaged file is refused (one line naming it) unless the user asks to retrain over it.
+    for name in args.region or ():
+        check_name("region", name)
     project = Project.open(args.project, strict=not args.retrain_damaged)
     regions = args.region
     if args.retrain_damaged and project.damaged_regions and regions:
@@ -57,18 +60,32 @@ def _figure(value) -> str:
 def cmd_analyze(args, progress_for) -> int:
     from model.analysis import write_states_csv
     from model.frames import open_source
+    from model.outputs import check_output_target
     from model.project import Project
 
     project = Project.open(args.project)
+    # Refused before any work: an input, the session video, a file inside a project, a symlink...
+    target = check_output_target(args.out, inputs=[args.video], project=project)
     analyzer = project.analyzer()
     source = open_source(args.video, working_size=tuple(project.template.frame_size))
+    lost = 0
+
+    def results():
+        nonlocal lost
+        progress, total = progress_for("analyze"), len(source)
+        for i, img in enumerate(source):
+            result = analyzer.analyze_frame(img, i)
+            lost += result.led_status == "lost"
+            if i % 25 == 0:
+                progress(i / max(total, 1), f"frame {i}/{total}")
+            yield result
+        progress(1.0, "analysed")
+
     try:
-        results = analyzer.analyze_source(source, progress=progress_for("analyze"))
+        frames = write_states_csv(target, results(), project.template)   # rows streamed, atomic
     finally:
         source.close()
-    write_states_csv(args.out, results, project.template)
-    lost = sum(r.led_status == "lost" for r in results)
-    _say(f"wrote {args.out}: {len(results)} frames"
+    _say(f"wrote {args.out}: {frames} frames"
          + (f", {lost} with LEDs lost (flagged)" if lost else ""))
     return 0
 
@@ -77,6 +94,7 @@ def cmd_populate(args, progress_for) -> int:
     from model.populate import populate_character
     from model.project import Project
 
+    check_name("character", args.character)
     project = Project.open(args.project)
     character = populate_character(project, args.character, progress=progress_for("populate"))
     project.save()
@@ -94,9 +112,12 @@ def cmd_render(args, progress_for) -> int:
 
     if not args.video and not args.states:
         raise CoartError("render needs a VIDEO to analyse or --states STATES.csv")
+    if not Path(args.character).is_dir():
+        check_name("character", args.character)
     project = Project.open(args.project)
+    # render_take checks --out (model.outputs) before any work and writes it atomically.
     result = render_take(project, args.character, args.out, video=args.video, states=args.states,
-                         side_by_side=args.side_by_side, fps=args.fps,
+                         side_by_side=args.side_by_side, fps=args.fps, force=args.force,
                          progress=progress_for("render"))
     _say(f"wrote {result.out}: {result.frames} frames ({result.kind}, "
          f"{result.size[0]}x{result.size[1]}, {result.fps:g} fps)")

@@ -155,8 +155,13 @@ def _time_training(project) -> float:
 def run_bench(n_frames: int = 400, sklearn_frames: int = 100, progress: Progress = None) -> dict:
     from model.demo import ensure_demo
     from model.demo_project import ensure_demo_project
+    from model.errors import CoartError
     from model.project import Project
 
+    if not isinstance(n_frames, int) or isinstance(n_frames, bool) or n_frames < 1:
+        raise CoartError(f"bench needs at least one frame, got {n_frames!r}")
+    if not isinstance(sklearn_frames, int) or sklearn_frames < 1:
+        raise CoartError(f"bench needs at least one scikit-learn frame, got {sklearn_frames!r}")
     say = progress or (lambda f, t="": None)
     say(0.0, "preparing the demo project")
     project_path = ensure_demo_project()
