@@ -409,15 +409,7 @@ class Project:
     def led_seeds(self) -> dict[int, np.ndarray]:
         """Frames of the session video whose LEDs the technician clicked (Capture page), as
         frame -> (4, 2); malformed entries are ignored (the seed is an aid, not a requirement)."""
-        seeds = {}
-        for frame, points in (self.extra.get(LED_SEEDS_KEY) or {}).items():
-            try:
-                pts = np.asarray(points, np.float64)
-                if pts.shape == (4, 2) and np.isfinite(pts).all():
-                    seeds[int(frame)] = pts
-            except (TypeError, ValueError):
-                continue
-        return seeds
+        return parse_led_seeds(self.extra.get(LED_SEEDS_KEY))
 
     def _training_normaliser(self):
         from model.warp import PoseNormaliser
@@ -506,6 +498,28 @@ class Project:
 
 
 # ---- decoding (every check names the field; the caller adds the file) -------------------------
+
+MAX_SEED_FRAME = 10_000_000
+
+
+def parse_led_seeds(raw) -> dict[int, np.ndarray]:
+    """extra["led_seeds"] ({"frame": [[x, y] x4]}) as {frame: (4, 2) float64}; anything
+    malformed (not a mapping, a bad frame key, not four finite points) is skipped, never raised."""
+    seeds: dict[int, np.ndarray] = {}
+    if not isinstance(raw, dict):
+        return seeds
+    for frame, points in raw.items():
+        try:
+            text = str(frame)
+            if not (text.isascii() and text.isdigit() and len(text) <= 8):
+                continue
+            pts = np.asarray(points, np.float64)
+            if pts.shape == (4, 2) and np.isfinite(pts).all() and int(text) <= MAX_SEED_FRAME:
+                seeds[int(text)] = pts
+        except (TypeError, ValueError, OverflowError):
+            continue
+    return seeds
+
 
 def _decode_document(doc: dict, manifest: Path) -> Project:
     if doc.get("kind") != DOCUMENT_KIND:

@@ -121,8 +121,10 @@ class TrackResult:
 
 
 def seeds_by_frame(seeds: dict | None) -> dict[int, np.ndarray]:
-    """project.extra's {"frame": [[x, y] x4]} as {frame: (4, 2) array}."""
-    return {int(f): np.asarray(p, np.float64) for f, p in (seeds or {}).items()}
+    """project.extra's {"frame": [[x, y] x4]} as {frame: (4, 2) array}; malformed entries are
+    skipped (model.project.parse_led_seeds), so a damaged project cannot crash the page."""
+    from model.project import parse_led_seeds
+    return parse_led_seeds(seeds)
 
 
 def track_frames(frames, params: LedParams, seeds: dict[int, np.ndarray] | None = None,
