@@ -13,6 +13,9 @@ import sys
 from model.errors import CoartError
 
 EXIT_BAD_INPUT = 2
+# OpenCV's own warnings (e.g. "Failed to write frame" on a full disk) would add lines to the
+# one-line errors; our checks report those failures themselves.
+os.environ.setdefault("OPENCV_LOG_LEVEL", "OFF")
 SUBCOMMANDS = ("new", "train", "analyze", "populate", "render", "bench")
 
 
@@ -129,6 +132,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 def _progress_printer(label: str):
     last = [-1]
+    if not sys.stderr.isatty():       # a log or a pipe gets only the result line (or the error)
+        return lambda frac, text="": None
 
     def progress(frac: float, text: str = "") -> None:
         pct = int(frac * 100)

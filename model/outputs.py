@@ -45,7 +45,7 @@ class OutputError(CoartError):
 def _lstat(path: Path) -> os.stat_result | None:
     try:
         return os.lstat(path)
-    except FileNotFoundError:
+    except (FileNotFoundError, NotADirectoryError):
         return None
     except OSError as err:
         raise OutputError(f"{path}: cannot use as output ({err.strerror or err})") from None
@@ -88,19 +88,24 @@ def check_output_target(path: str | os.PathLike, *, inputs: Iterable = (), proje
             raise OutputError(f"{target}: is a symbolic link; refusing to write through it "
                               "(give the real path)")
         if folder and not stat.S_ISDIR(info.st_mode):
-            raise OutputError(f"{target}: exists and is not a folder (a PNG sequence needs a "
-                              "new or empty folder)")
+            what = "a file" if stat.S_ISREG(info.st_mode) else "a special file (pipe, device or socket)"
+            raise OutputError(f"{target}: exists and is {what}, not a folder (a PNG sequence "
+                              "needs a new or empty folder)")
         if not folder and stat.S_ISDIR(info.st_mode):
             raise OutputError(f"{target}: is a folder; give a file name for this output")
         if not folder and not stat.S_ISREG(info.st_mode):
             raise OutputError(f"{target}: is a special file (pipe, device or socket); refusing "
                               "to write to it")
     parent = target.parent
-    parent_info = _lstat(parent)
-    if parent_info is None:
-        raise OutputError(f"{target}: the folder {parent} does not exist")
+    if not os.path.lexists(parent):
+        missing = next(p for p in reversed([parent, *parent.parents]) if not os.path.lexists(p)) \
+            if not any(p.is_file() for p in parent.parents) else None
+        if missing is not None:
+            raise OutputError(f"{target}: the folder {parent} does not exist")
+        raise OutputError(f"{target}: {next(p for p in parent.parents if p.is_file())} is a file, "
+                          "not a folder")
     if not parent.is_dir():
-        raise OutputError(f"{target}: {parent} is not a folder")
+        raise OutputError(f"{target}: {parent} is a file, not a folder")
     if not os.access(parent, os.W_OK | os.X_OK):
         raise OutputError(f"{target}: cannot write into the folder {parent} (read-only or no "
                           "permission)")

@@ -43,12 +43,14 @@ class RenderResult:
 
 
 def output_kind(out: str | Path) -> str:
-    """"png" for a folder (existing, or a path without suffix / ending in a slash), else by suffix."""
+    """By suffix (.mp4, .gif); "png" for a folder: a path ending in a slash or without a
+    suffix, or an existing folder whose suffix is not a video's (so "x.gif/" is a folder and
+    an existing folder "x.gif" is refused as a GIF target, not silently filled with PNGs)."""
     text = str(out)
     p = Path(text)
-    if p.is_dir() or text.endswith(("/", "\\")) or p.suffix == "":
-        return "png"
     kind = p.suffix.lower().lstrip(".")
+    if text.endswith(("/", "\\")) or kind == "" or (kind not in ("mp4", "gif") and p.is_dir()):
+        return "png"
     if kind not in ("mp4", "gif"):
         raise RenderError(f"{out}: unknown output type {p.suffix!r}; use .mp4, .gif or a folder for PNGs")
     return kind
