@@ -216,18 +216,30 @@ def read_image(source: str | os.PathLike | bytes, error: type[Exception], what: 
             return np.asarray(img, np.uint8).copy()
     except error:
         raise
-    except (UnidentifiedImageError, OSError, ValueError, SyntaxError, Image.DecompressionBombError) as err:
+    except Image.DecompressionBombError:
+        raise error(f"{name}: {what} has more than the {max_pixels} pixels allowed") from None
+    except (UnidentifiedImageError, OSError, ValueError, SyntaxError) as err:
         raise error(f"{name}: cannot decode {what} ({type(err).__name__}: {str(err)[:120]})") from None
 
 
+TOO_MANY_PIXELS = (-1, -1)   # image_size's answer for a header beyond even Pillow's bomb limit
+
+
 def image_size(data: bytes) -> tuple[int, int] | None:
-    """(w, h) from an image's header without decoding it; None when Pillow does not know it."""
+    """(w, h) from an image's header without decoding it; TOO_MANY_PIXELS when Pillow refuses
+    it as a decompression bomb; None when Pillow does not know the format."""
     from PIL import Image
     try:
         with Image.open(io.BytesIO(data)) as img:
             return img.size
+    except Image.DecompressionBombError:
+        return TOO_MANY_PIXELS
     except Exception:  # noqa: BLE001 - anything unidentified is simply "unknown"
         return None
+
+
+def too_many_pixels(size: tuple[int, int] | None, max_pixels: int = MAX_IMAGE_PIXELS) -> bool:
+    return size is not None and (size == TOO_MANY_PIXELS or size[0] * size[1] > max_pixels)
 
 
 def json_safe(value: Any) -> Any:

@@ -23,7 +23,8 @@ import cv2
 import numpy as np
 
 from model.errors import CancelledError, SourceError
-from model.fileio import MAX_IMAGE_PIXELS, check_regular_file, image_size, read_regular_bytes
+from model.fileio import (MAX_IMAGE_PIXELS, TOO_MANY_PIXELS, check_regular_file, image_size,
+                          read_regular_bytes, too_many_pixels)
 
 WORKING_SIZE = (320, 240)
 IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff")
@@ -154,9 +155,10 @@ class ImageFolderSource(FrameSource):
         size = image_size(raw)
         if size is None and raw:
             raise SourceError(f"cannot decode image {file}")
-        if size is not None and size[0] * size[1] > MAX_IMAGE_PIXELS:
-            raise SourceError(f"image {file} is {size[0]}x{size[1]} pixels, more than the "
-                              f"{MAX_IMAGE_PIXELS} allowed")
+        if too_many_pixels(size):
+            shown = "" if size == TOO_MANY_PIXELS else f"{size[0]}x{size[1]} pixels, "
+            raise SourceError(f"image {file} is {shown}more than the {MAX_IMAGE_PIXELS} pixels "
+                              "allowed")
         data = np.frombuffer(raw, np.uint8)
         img = cv2.imdecode(data, cv2.IMREAD_GRAYSCALE) if data.size else None
         if img is None:
