@@ -27,9 +27,10 @@ hold) without reducing neutral false positives; a project can turn it on with th
 from __future__ import annotations
 
 import csv
+import itertools
 import math
 import os
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -479,12 +480,28 @@ def read_states_csv(path: str | Path, *, max_rows: int = MAX_STATES_ROWS) -> tup
             raise SourceError(f"{path}: too large for a states CSV (at most {MAX_STATES_CSV_BYTES} bytes)")
         with os.fdopen(fd, "r", encoding="utf-8", newline="") as f:
             fd = None
-            return _read_states_rows(path, csv.reader(f), max_rows)
+            return _read_states_rows(path, _leading_cells(f), max_rows)
     except (OSError, UnicodeDecodeError, csv.Error) as err:
         raise SourceError(f"{path}: cannot read the states CSV ({str(err)[:160]})") from None
     finally:
         if fd is not None:
             os.close(fd)
+
+
+MAX_CSV_LINE = 1 << 20
+
+
+def _leading_cells(lines) -> Iterator[list[str]]:
+    """The first 1 + 16 cells of each line: a plain split (what write_states_csv writes), the
+    csv module only for a line with quotes. Lines are read one at a time, at most 1 MiB each."""
+    for line in iter(lambda: lines.readline(MAX_CSV_LINE + 1), ""):
+        if len(line) > MAX_CSV_LINE:
+            raise csv.Error(f"a line longer than {MAX_CSV_LINE} characters")
+        line = line.rstrip("\r\n")
+        if '"' in line:
+            yield next(csv.reader([line]), [])[:1 + N_MUSCLES]
+        else:
+            yield line.split(",", 1 + N_MUSCLES)[:1 + N_MUSCLES]
 
 
 def _read_states_rows(path: Path, reader, max_rows: int) -> tuple[np.ndarray, np.ndarray]:
@@ -497,10 +514,12 @@ def _read_states_rows(path: Path, reader, max_rows: int) -> tuple[np.ndarray, np
     n = 0
     for line, row in enumerate(reader, start=2):
         if len(row) < 1 + N_MUSCLES:
+            if row == [""]:
+                raise SourceError(f"{path}: row {line} is empty")
             raise SourceError(f"{path}: row {line} is malformed (it has {len(row)} fields, needs "
                               f"at least {1 + N_MUSCLES})")
         frames.append(row[0])
-        states.append(row[1:1 + N_MUSCLES])
+        states.append(row[1:])
         n += 1
         if n > max_rows:
             raise SourceError(f"{path}: more than {max_rows} rows; not read")
@@ -521,16 +540,19 @@ def _is_frame_number(cell: str) -> bool:
 
 
 def _parse_frames(path: Path, cells: list[str], first_line: int) -> np.ndarray:
-    for i, c in enumerate(cells):
-        if not _is_frame_number(c):
-            raise SourceError(f"{path}: row {first_line + i} is malformed (frame {c[:20]!r} is "
-                              "not a frame number)")
-    return np.array(cells).astype(np.int64)
+    if not (all(map(str.isdigit, cells)) and "".join(cells).isascii()
+            and max(map(len, cells)) <= 12):
+        for i, c in enumerate(cells):
+            if not _is_frame_number(c):
+                raise SourceError(f"{path}: row {first_line + i} is malformed (frame {c[:20]!r} "
+                                  "is not a frame number)")
+    return np.fromiter(map(int, cells), np.int64, count=len(cells))
 
 
 def _parse_states(path: Path, cells: list[list[str]], first_line: int) -> np.ndarray:
     try:
-        values = np.array(cells).astype(np.float32)
+        values = np.fromiter(map(float, itertools.chain.from_iterable(cells)), np.float32,
+                             count=len(cells) * N_MUSCLES).reshape(len(cells), N_MUSCLES)
     except ValueError:
         values = None
     if values is not None:
