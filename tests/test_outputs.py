@@ -316,59 +316,67 @@ RENDER_SCRIPT = textwrap.dedent("""
 """)
 
 
-def kill_during_render(target: Path, frames: int, delay: float, sig=signal.SIGKILL) -> int:
+def kill_during_render(target: Path, frames: int, delay: float, sig=signal.SIGKILL) -> bool:
+    """Start a render of `frames` frames to `target`, signal it `delay` s after it started;
+    True when the signal came while it was still rendering."""
     proc = subprocess.Popen([sys.executable, "-c", RENDER_SCRIPT, str(target), str(frames)],
                             cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     proc.stdout.readline()
     try:
         proc.wait(timeout=delay)
+        return False
     except subprocess.TimeoutExpired:
         proc.send_signal(sig)
         proc.wait(timeout=60)
-    return proc.returncode
+        return True
+    finally:
+        proc.stdout.close()
+        proc.stderr.close()
 
 
 def check_after_kill(folder: Path, target: Path, before: str | None, frames: int) -> None:
+    """The target is the earlier output untouched, or the complete new one; nothing else is
+    visible (a killed writer's hidden temporary may remain until the next write)."""
     visible = [p for p in folder.iterdir() if not p.name.startswith(".")]
-    assert visible == [target] or visible == [], visible
+    assert visible == [target], visible
     if target.is_dir():
-        n = len(list(target.iterdir()))
-        assert n in (frames, 2), n     # the old sequence, or the complete new one
-    elif target.exists():
-        if digest(target) != before:
-            with Image.open(target) if target.suffix == ".gif" else open(target, "rb"):
-                pass
-            if target.suffix == ".mp4":
-                assert count_video_frames(target) == frames
-            else:
-                assert Image.open(target).n_frames == frames
+        assert len(list(target.iterdir())) in (2, frames)
+    elif digest(target) != before:
+        if target.suffix == ".mp4":
+            assert count_video_frames(target) == frames
+        else:
+            with Image.open(target) as gif:
+                assert gif.n_frames == frames
 
 
-def run_kill_trials(tmp_path: Path, trials: int, seed: int = 0) -> None:
+def run_kill_trials(tmp_path: Path, kills: int, seed: int = 0, frames: int = 120) -> int:
     rng = np.random.default_rng(seed)
-    for trial in range(trials):
+    killed = trial = 0
+    while killed < kills and trial < 2 * kills + 10:
         suffix = (".mp4", ".gif", "")[trial % 3]
         folder = tmp_path / f"t{trial}"
         folder.mkdir()
         target = folder / f"out{suffix}"
         render_take(None, "pip", target, states=take_states(2))
         before = None if target.is_dir() else digest(target)
-        frames = 40
-        kill_during_render(target, frames, float(rng.uniform(0.0, 1.5)),
-                           signal.SIGKILL if trial % 4 else signal.SIGINT)
+        sig = signal.SIGINT if trial % 4 == 3 else signal.SIGKILL
+        killed += kill_during_render(target, frames, float(rng.uniform(0.0, 2.0)), sig)
         check_after_kill(folder, target, before, frames)
         # The next render cleans the killed one's temporaries away.
         render_take(None, "pip", target, states=take_states(3), force=True)
         assert [p.name for p in folder.iterdir()] == [target.name]
+        trial += 1
+    return killed
 
 
 def test_kill_during_render_a_few_times(tmp_path):
-    run_kill_trials(tmp_path, 4)
+    assert run_kill_trials(tmp_path, 3) == 3
 
 
 @pytest.mark.slow
+@pytest.mark.timeout(7200)
 def test_kill_during_render_200_times(tmp_path):
-    run_kill_trials(tmp_path, 204, seed=1)
+    assert run_kill_trials(tmp_path, 200, seed=1) >= 200
 
 
 def test_ctrl_c_during_cli_render_exits_130_and_leaves_nothing(setup, tmp_path):
