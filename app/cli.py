@@ -52,7 +52,8 @@ class OneLineParser(argparse.ArgumentParser):
     block), like every other bad input."""
 
     def error(self, message: str):
-        self.exit(EXIT_BAD_INPUT, f"coart: error: {self.prog}: {message} (see {self.prog} -h)\n")
+        self.exit(EXIT_BAD_INPUT, f"coart: error: {self.prog}: {one_line(message)} "
+                                  f"(see {self.prog} -h)\n")
 
 
 def fps_argument(text: str) -> float:
@@ -146,8 +147,9 @@ def _progress_printer(label: str):
 
 
 def one_line(err: BaseException) -> str:
-    """The error's message on one line (a message quoting a name with a newline stays one line)."""
-    return " ".join(str(err).split("\n")).replace("\r", " ")
+    """The error's message on one line: line breaks inside it (a quoted name or path holding
+    one) are shown as \\n."""
+    return str(err).replace("\r", "\\r").replace("\n", "\\n")
 
 
 def run_command(args) -> int:
@@ -196,7 +198,7 @@ def main(argv: list[str] | None = None) -> int:
         return EXIT_BAD_INPUT
     except OSError as err:   # the environment (permissions, a full disk) rather than a bug
         where = f"{err.filename}: " if getattr(err, "filename", None) else ""
-        print(f"coart: error: {where}{err.strerror or err}", file=sys.stderr)
+        print(f"coart: error: {one_line(where + str(err.strerror or err))}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except MemoryError:
         print("coart: error: out of memory (the input is too large for this machine)", file=sys.stderr)

@@ -14,6 +14,7 @@ from hypothesis import HealthCheck, given, settings, strategies as st
 
 from model.errors import CoartError
 from model.labels import Labels
+from model.names import is_valid_name
 from model.regions import Template, load_default_template
 from tests.project_helpers import LABELS, write_tiny_session
 from tests.test_cli import coart
@@ -23,6 +24,8 @@ from tests.test_render import take_states, write_csv
 FAST, SLOW = 150, 10_000
 HOSTILE_TEXT = ["", " ", "\n", "../../../../escape/CR0", "/tmp/abs", "CR0", "CR5", "smile", "apex",
                 "positive", "x" * 70, "nul", ".hidden", "a\x00b", "é", "[", "{}"]
+# populate/train with a valid name would (rightly) write into the project: only invalid ones here.
+INVALID_NAMES = [t for t in HOSTILE_TEXT if not is_valid_name(t)]
 HOSTILE_NUMBERS = [0, 1, -1, 2 ** 31, 2 ** 63, 10 ** 7, 10 ** 40, 0.5, -0.0, 1e308, 320, 240]
 
 json_scalars = (st.none() | st.booleans() | st.sampled_from(HOSTILE_NUMBERS)
@@ -156,12 +159,12 @@ def argument_vectors(draw, root: Path):
     elif command == "analyze":
         argv += [draw(tokens), draw(tokens), "--out", draw(tokens)]
     elif command == "populate":
-        argv += [str(i / "p.coart"), "--character", draw(st.sampled_from(HOSTILE_TEXT))]
+        argv += [str(i / "p.coart"), "--character", draw(st.sampled_from(INVALID_NAMES))]
     elif command == "new":
         argv += [str(o / "n.coart"), "--video",
                  draw(tokens), "--labels", draw(tokens), "--regions", draw(tokens)]
     elif command == "train":
-        argv += [str(i / "p.coart"), "--region", draw(st.sampled_from(HOSTILE_TEXT))]
+        argv += [str(i / "p.coart"), "--region", draw(st.sampled_from(INVALID_NAMES))]
     else:
         argv += ["--frames", draw(st.sampled_from(["0", "-1", "x", "1e3", "10000001", ""]))]
     argv += draw(st.lists(tokens, max_size=2))
