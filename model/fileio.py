@@ -69,7 +69,7 @@ MAX_JSON_BYTES = 64 * 1024 * 1024
 MAX_JSON_DEPTH = 64            # labels/regions/characters nest 4-5 levels deep
 MAX_NUMBER_CHARS = 40          # a frame index or a coordinate needs far fewer digits
 MAX_IMAGE_PIXELS = 40_000_000  # an 8K frame is 33 Mpx
-MAX_NPZ_BYTES = 4 * 1024 ** 3  # the arrays an .npz may expand to, when no shapes are expected
+MAX_NPZ_BYTES = 1024 ** 3      # what an .npz may expand to by default (a trained model is tens of MB)
 
 
 class JsonLimitError(ValueError):
@@ -273,6 +273,8 @@ def load_npz(source: str | os.PathLike | bytes, *,
     so do damaged zips. A missing file raises OSError."""
     if not isinstance(source, bytes):
         source = Path(source).read_bytes()
+    if source.startswith(b"\x93NUMPY"):
+        _refuse_npy(source)
     try:
         with zipfile.ZipFile(io.BytesIO(source)) as archive:
             _check_npz_headers(archive, expected or {}, max_bytes)
@@ -283,6 +285,22 @@ def load_npz(source: str | os.PathLike | bytes, *,
     except (zipfile.BadZipFile, zlib.error, EOFError, KeyError, ValueError, OSError,
             IndexError, TypeError, SyntaxError, NotImplementedError) as err:
         raise NpzError(f"damaged .npz ({type(err).__name__}: {str(err)[:120]})") from None
+
+
+def _refuse_npy(source: bytes) -> None:
+    """A bare .npy where an .npz belongs: named for what it is (a pickled array, or the wrong
+    kind of file), never loaded."""
+    try:
+        member = io.BytesIO(source)
+        version = np.lib.format.read_magic(member)
+        reader = (np.lib.format.read_array_header_1_0 if version == (1, 0)
+                  else np.lib.format.read_array_header_2_0)
+        dtype = reader(member)[2]
+    except (ValueError, EOFError, SyntaxError, TypeError) as err:
+        raise NpzError(f"damaged .npy header ({type(err).__name__})") from None
+    if dtype.hasobject:
+        raise NpzError("holds Python objects (a pickled object array), which is refused")
+    raise NpzError("a single .npy array, not an .npz archive")
 
 
 def _check_npz_headers(archive: zipfile.ZipFile, expected: Mapping[str, tuple], max_bytes: int) -> None:

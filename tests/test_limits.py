@@ -195,6 +195,10 @@ def test_npz_members_are_checked_against_their_headers_before_loading():
         load_npz(huge, expected={"states": (10, 16)})
     with pytest.raises(NpzError, match="more than"):
         load_npz(huge, max_bytes=1 << 30)
+    with pytest.raises(NpzError, match="more than"):
+        load_npz(npz_claiming("M", (800_000_000,)))          # 3.2 GB: over the default limit
+    with pytest.raises(NpzError, match="pickle"):
+        load_npz(npz_claiming("x", (3,), dtype="|O"))
     with pytest.raises(NpzError, match="damaged"):
         load_npz(b"PK\x03\x04 garbage")
 

@@ -407,3 +407,26 @@ def test_states_csv_round_trip_streamed(tmp_path):
     frames, read = read_states_csv(tmp_path / "s.csv")
     assert n == 50 and (frames == np.arange(50)).all()
     np.testing.assert_allclose(read, states, atol=1e-4)
+
+
+def test_take_exports_are_checked_and_atomic(setup, tmp_path, pip):
+    from app.pages.perform import export_take
+    from model.project import Project
+    from model.takes import Take
+    project = Project.open(setup / "linked.coart")      # its session video is calib.mp4
+    take = Take("t1", take_states(5), tuple(project.template.names()),
+                np.full((5, len(project.template.names())), -1), np.zeros(5), 30.0)
+    real = tmp_path / "real.csv"
+    real.write_text("keep")
+    (tmp_path / "link.csv").symlink_to(real)
+    before = digest(setup / "calib.mp4")
+    for kind, target in (("csv", tmp_path / "link.csv"), ("json", setup / "linked.coart" / "t.json"),
+                         ("mp4", setup / "calib.mp4")):
+        with pytest.raises(OutputError):
+            export_take(project, take, pip, kind, target)
+    assert real.read_text() == "keep" and not (setup / "linked.coart" / "t.json").exists()
+    assert digest(setup / "calib.mp4") == before
+    export_take(project, take, pip, "json", tmp_path / "t.json")
+    assert __import__("json").loads((tmp_path / "t.json").read_text())["name"] == "t1"
+    export_take(project, take, pip, "csv", tmp_path / "t.csv")
+    assert read_states_csv(tmp_path / "t.csv")[1].shape == (5, 16)
