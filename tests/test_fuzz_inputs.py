@@ -109,6 +109,7 @@ def test_fuzzed_documents_fast(tmp_path):
 
 
 @pytest.mark.slow
+@pytest.mark.timeout(7200)
 def test_fuzzed_documents_10000(tmp_path):
     run_documents(tmp_path, SLOW)
 
