@@ -271,3 +271,49 @@ def test_camera_path_keeps_only_the_newest_frame(qtbot, demo_project_path):
     assert not live.feed.paced and seen and live.processed > 0
     assert live.processed < 600       # the grabber outruns the analysis: the rest dropped
     assert all(r.led_status != "lost" for r in seen if r is not None)
+
+
+class RecordErrors(DiscardOnClose):
+    def __init__(self):
+        self.errors = []
+
+    def show_error(self, parent, title, message):
+        self.errors.append((title, message))
+
+
+def test_export_to_a_refused_target_is_one_message_in_a_dialog(qtbot, demo_project_path, tmp_path):
+    """The model's output check (model.outputs) reaches the studio as its one-line message."""
+    shutil.copytree(demo_project_path, tmp_path / "demo.coart")
+    real = tmp_path / "real.csv"
+    real.write_text("keep")
+    dialogs = RecordErrors()
+
+    class ToSymlink(PerformDialogs):
+        def export_path(self, parent, kind, suggested):
+            link = tmp_path / f"link.{kind}"
+            if not link.is_symlink():
+                link.symlink_to(real)
+            return link
+
+    win = MainWindow(AppSettings(autosave_interval_s=0), dialogs=dialogs,
+                     page_factory=lambda key: PerformPage(dialogs=ToSymlink())
+                     if key == "perform" else Page())
+    qtbot.addWidget(win)
+    win.show()
+    win.set_project(Project.open(tmp_path / "demo.coart"))
+    win.show_page("perform")
+    page = page_of(win)
+    try:
+        play_fast(qtbot, page, 5)
+        record(qtbot, page)
+        page.stop()
+        for kind in ("csv", "gif"):
+            worker = page.export_selected(kind)
+            with qtbot.waitSignal(worker.signals.finished, timeout=20000):
+                pass
+        qtbot.waitUntil(lambda: len(dialogs.errors) == 2, timeout=5000)
+        for _title, message in dialogs.errors:
+            assert "symbolic link" in message and "\n" not in message.strip()
+        assert real.read_text() == "keep"
+    finally:
+        page.stop()
