@@ -200,6 +200,12 @@ def remove_stale_partials(target: Path) -> None:
         m = _PARTIAL_RE.fullmatch(entry.name)
         if not m or m["name"] != target.name or _pid_alive(int(m["pid"])):
             continue
+        if entry.name.endswith(".old") and not os.path.lexists(target):
+            try:   # killed between moving the old sequence aside and putting the new one in
+                os.rename(entry.path, target)
+                continue
+            except OSError:
+                pass
         _remove(Path(entry.path))
 
 

@@ -307,6 +307,16 @@ def test_a_killed_writers_partial_is_removed_by_the_next_write(tmp_path):
     assert listing(tmp_path) == ["s.csv"] and target.read_text() == "whole"
 
 
+def test_a_sequence_moved_aside_by_a_killed_writer_is_put_back(tmp_path, pip):
+    target = tmp_path / "frames"
+    render_take(None, pip, target, states=take_states(2))
+    dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"],
+                          capture_output=True, text=True).stdout.strip()
+    target.rename(tmp_path / f".frames.{dead}-abcd1234.old")
+    outputs.remove_stale_partials(target)
+    assert listing(tmp_path) == ["frames", "frames/frame_00000.png", "frames/frame_00001.png"]
+
+
 RENDER_SCRIPT = textwrap.dedent("""
     import sys, numpy as np
     from model.render import render_take
