@@ -95,13 +95,18 @@ def check_document(tmp: Path, kind: str, text: str) -> None:
         assert "\n" not in str(err), str(err)
 
 
-def run_documents(tmp: Path, n: int) -> None:
+def run_documents(tmp: Path, n: int) -> int:
+    runs = [0]
+
     @settings(max_examples=n, deadline=None, database=None,
               suppress_health_check=list(HealthCheck))
     @given(fuzzed_documents())
     def check(doc):
+        runs[0] += 1
         check_document(tmp, *doc)
     check()
+    print(f"{runs[0]} documents")
+    return runs[0]
 
 
 def test_fuzzed_documents_fast(tmp_path):
@@ -111,7 +116,7 @@ def test_fuzzed_documents_fast(tmp_path):
 @pytest.mark.slow
 @pytest.mark.timeout(7200)
 def test_fuzzed_documents_10000(tmp_path):
-    run_documents(tmp_path, SLOW)
+    assert run_documents(tmp_path, SLOW) >= SLOW
 
 
 # ---- CLI argument vectors --------------------------------------------------------------------
@@ -172,19 +177,24 @@ def argument_vectors(draw, root: Path):
     return argv
 
 
-def run_argument_vectors(root: Path, n: int) -> None:
+def run_argument_vectors(root: Path, n: int) -> int:
+    """Runs `n` argument vectors (fewer only if hypothesis exhausts them); returns how many."""
     before = snapshot(root / "outside")
+    runs = [0]
 
     @settings(max_examples=n, deadline=None, database=None,
               suppress_health_check=list(HealthCheck))
     @given(argument_vectors(root))
     def check(argv):
+        runs[0] += 1
         one_line_or_success(coart(*argv))
         after = snapshot(root / "outside")
         assert after == before, argv
         stray = [p for p in root.iterdir() if p.name not in ("outside", "out")]
         assert not stray, (argv, stray)
     check()
+    print(f"{runs[0]} argument vectors")
+    return runs[0]
 
 
 @pytest.mark.timeout(1800)
@@ -195,4 +205,4 @@ def test_fuzzed_argument_vectors_fast(sandbox):
 @pytest.mark.slow
 @pytest.mark.timeout(36000)
 def test_fuzzed_argument_vectors_10000(sandbox):
-    run_argument_vectors(sandbox, SLOW)
+    assert run_argument_vectors(sandbox, SLOW) >= SLOW
