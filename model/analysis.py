@@ -478,9 +478,11 @@ def read_states_csv(path: str | Path, *, max_rows: int = MAX_STATES_ROWS) -> tup
     try:
         if os.fstat(fd).st_size > MAX_STATES_CSV_BYTES:
             raise SourceError(f"{path}: too large for a states CSV (at most {MAX_STATES_CSV_BYTES} bytes)")
+        capacity = min(_count_lines(fd), max_rows + 1)
+        os.lseek(fd, 0, os.SEEK_SET)
         with os.fdopen(fd, "r", encoding="utf-8", newline="") as f:
             fd = None
-            return _read_states_rows(path, _leading_cells(f), max_rows)
+            return _read_states_rows(path, _leading_cells(f), max_rows, capacity)
     except (OSError, UnicodeDecodeError, csv.Error) as err:
         raise SourceError(f"{path}: cannot read the states CSV ({str(err)[:160]})") from None
     finally:
@@ -504,35 +506,49 @@ def _leading_cells(lines) -> Iterator[list[str]]:
             yield line.split(",", 1 + N_MUSCLES)[:1 + N_MUSCLES]
 
 
-def _read_states_rows(path: Path, reader, max_rows: int) -> tuple[np.ndarray, np.ndarray]:
+def _count_lines(fd: int) -> int:
+    """Line breaks in the file (read in 1 MiB blocks), so the arrays are allocated once."""
+    n = 0
+    while block := os.read(fd, 1 << 20):
+        n += block.count(b"\n")
+    return n + 1
+
+
+def _read_states_rows(path: Path, reader, max_rows: int, capacity: int
+                      ) -> tuple[np.ndarray, np.ndarray]:
     header = next(reader, None)
     if header is None or header[:1 + N_MUSCLES] != ["frame", *MUSCLE_COLUMNS]:
         raise SourceError(f"{path}: not a states CSV (the header must start frame,m0,...,m15)")
-    frame_chunks, state_chunks = [], []
+    all_frames = np.zeros(capacity, np.int64)
+    all_states = np.zeros((capacity, N_MUSCLES), np.float32)
     frames, states = [], []
     first_line = 2
     n = 0
+
+    def flush() -> None:
+        start = first_line - 2
+        all_frames[start:start + len(frames)] = _parse_frames(path, frames, first_line)
+        all_states[start:start + len(frames)] = _parse_states(path, states, first_line)
+
     for line, row in enumerate(reader, start=2):
         if len(row) < 1 + N_MUSCLES:
             if row == [""]:
                 raise SourceError(f"{path}: row {line} is empty")
             raise SourceError(f"{path}: row {line} is malformed (it has {len(row)} fields, needs "
                               f"at least {1 + N_MUSCLES})")
-        frames.append(row[0])
-        states.append(row[1:])
         n += 1
         if n > max_rows:
             raise SourceError(f"{path}: more than {max_rows} rows; not read")
+        if n > capacity:   # the file grew while it was read
+            raise SourceError(f"{path}: changed while it was read")
+        frames.append(row[0])
+        states.append(row[1:])
         if len(frames) == _CSV_CHUNK_ROWS:
-            frame_chunks.append(_parse_frames(path, frames, first_line))
-            state_chunks.append(_parse_states(path, states, first_line))
+            flush()
             frames, states, first_line = [], [], line + 1
     if frames:
-        frame_chunks.append(_parse_frames(path, frames, first_line))
-        state_chunks.append(_parse_states(path, states, first_line))
-    if not frame_chunks:
-        return np.zeros(0, np.int64), np.zeros((0, N_MUSCLES), np.float32)
-    return np.concatenate(frame_chunks), np.concatenate(state_chunks)
+        flush()
+    return all_frames[:n], all_states[:n]
 
 
 def _is_frame_number(cell: str) -> bool:
