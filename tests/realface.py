@@ -245,7 +245,13 @@ class FaceRig:
     """The photo with its landmarks, CR polygons, LEDs and the 16 muscle fields."""
 
     def __init__(self, mirror: bool = False, zoom: float = 1.0, shift: tuple[float, float] = (0.0, 0.0),
-                 response: float = 1.0, strength: float = 1.0, seed: int = 0):
+                 response: float = 1.0, strength: float = 1.0, seed: int = 0,
+                 led_sigma: float = LED_SIGMA, led_gain: float = 1.5,
+                 bright_skin: tuple[int, float, float, float, float] | None = None):
+        """`led_sigma`, `led_gain`: the LED blob (alpha = min(1, gain * gaussian)); a lower gain
+        gives a smaller saturated core and softer edges. `bright_skin` = (LED index, dx, dy,
+        brightness, sigma): a glowing patch of skin (a lit cheek, a sweaty highlight) next to
+        that LED, in the photo, so it moves with the face."""
         photo = cv2.imread(str(PHOTO), cv2.IMREAD_GRAYSCALE)
         if photo is None or (photo.shape[1], photo.shape[0]) != SIZE:
             raise FileNotFoundError(f"{PHOTO}: missing or not {SIZE[0]}x{SIZE[1]}")
@@ -268,7 +274,13 @@ class FaceRig:
         self.polygons = {k: move(v) for k, v in polygons.items()}
         self.led_centres = move(leds)
         self.zoom, self.response, self.strength = float(zoom), float(response), float(strength)
+        self.led_sigma, self.led_gain = float(led_sigma), float(led_gain)
         ys, xs = np.mgrid[0:SIZE[1], 0:SIZE[0]].astype(np.float32)
+        if bright_skin is not None:
+            led, dx, dy, brightness, spread = bright_skin
+            cx, cy = self.led_centres[led] + (dx, dy)
+            glow = brightness * _gauss(xs, ys, (cx, cy), spread)
+            self.photo = np.minimum(self.photo + glow, 250.0).astype(np.float32)
         self._grid = (xs, ys)
         rng = np.random.default_rng(seed)
         self._fields = [self._build(m, xs, ys, rng) for m in range(N_MUSCLES)]
@@ -314,30 +326,34 @@ class FaceRig:
         return face * (1.0 + shade)
 
     def render(self, state, pose: HeadPose = HeadPose(), lighting: Light = Light(),
-               rng: np.random.Generator | None = None, noise_sigma: float = 0.0) -> np.ndarray:
+               rng: np.random.Generator | None = None, noise_sigma: float = 0.0,
+               hidden: tuple[int, ...] = ()) -> np.ndarray:
+        """`hidden`: indices of LEDs not drawn (occluded, switched off)."""
         face = cv2.warpAffine(self.expression(state), self._pose_matrix(pose), SIZE,
                               flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REFLECT)
         xs, ys = self._grid
         gain = lighting.gain * (1.0 + lighting.gradient_x * (xs - CENTRE[0]) / CENTRE[0]
                                 + lighting.gradient_y * (ys - CENTRE[1]) / CENTRE[1])
         frame = face * gain
-        self._lay_leds(frame, pose)
+        self._lay_leds(frame, pose, hidden)
         frame = cv2.GaussianBlur(frame, (0, 0), 0.5)   # camera optics
         if rng is not None and noise_sigma > 0:
             frame += rng.normal(0.0, noise_sigma, frame.shape).astype(np.float32)
         return np.clip(frame + 0.5, 0, 255).astype(np.uint8)
 
-    def _lay_leds(self, frame: np.ndarray, pose: HeadPose) -> None:
-        sigma = LED_SIGMA * pose.scale * self.zoom
+    def _lay_leds(self, frame: np.ndarray, pose: HeadPose, hidden: tuple[int, ...] = ()) -> None:
+        sigma = self.led_sigma * pose.scale * self.zoom
         reach = int(np.ceil(3.5 * sigma))
         xs, ys = self._grid
-        for x, y in self.leds(pose):
+        for k, (x, y) in enumerate(self.leds(pose)):
+            if k in hidden:
+                continue
             x0, x1 = max(int(x) - reach, 0), min(int(x) + reach + 1, SIZE[0])
             y0, y1 = max(int(y) - reach, 0), min(int(y) + reach + 1, SIZE[1])
             if x0 >= x1 or y0 >= y1:
                 continue
             g = np.exp(-0.5 * ((xs[y0:y1, x0:x1] - x) ** 2 + (ys[y0:y1, x0:x1] - y) ** 2) / sigma ** 2)
-            alpha = np.minimum(1.5 * g, 1.0)
+            alpha = np.minimum(self.led_gain * g, 1.0)
             frame[y0:y1, x0:x1] += alpha * (LED_LEVEL - frame[y0:y1, x0:x1])
 
 
@@ -357,9 +373,11 @@ def _sway(n: int, rng: np.random.Generator, roll: float, shift: float, zoom: flo
 
 
 def calibration(rig: FaceRig, seed: int = 0, reps: int = 6, sway: float = 1.0,
-                noise_sigma: float = 1.5) -> Session:
+                noise_sigma: float = 1.5, hidden_at_start: tuple[int, int] | None = None) -> Session:
     """Nine gestures x `reps` takes; positive = rise (frame j of k at j/k), apex = hold at 1,
-    negative = fall; neutral gaps between takes; frame 0 neutral at the identity pose."""
+    negative = fall; neutral gaps between takes; frame 0 neutral at the identity pose.
+    `hidden_at_start` = (LED index, frames): that LED is occluded on the first frames (the
+    neutral frame among them), so the project must be created from seeds."""
     rng = np.random.default_rng(seed)
     rows = [np.zeros((12, N_MUSCLES), np.float32)]
     segments, start = [], 12
@@ -379,7 +397,12 @@ def calibration(rig: FaceRig, seed: int = 0, reps: int = 6, sway: float = 1.0,
             start += gap
     truth = np.concatenate(rows)
     poses = _sway(len(truth), rng, 1.5 * sway, 2.0 * sway, 0.01 * sway)
-    frames = np.stack([rig.render(s, p, Light(), rng, noise_sigma) for s, p in zip(truth, poses)])
+    hide = [()] * len(truth)
+    if hidden_at_start is not None:
+        led, count = hidden_at_start
+        hide[:count] = [(led,)] * count
+    frames = np.stack([rig.render(s, p, Light(), rng, noise_sigma, h)
+                       for s, p, h in zip(truth, poses, hide)])
     return Session(frames, truth, {"neutral_frame": 0, "segments": segments}, poses)
 
 
@@ -397,9 +420,11 @@ def _region_events(rng: np.random.Generator, n: int, muscles: list[int], lead_in
 
 
 def performance(rig: FaceRig, seed: int = 1, n_frames: int = 500, sway: float = 1.0,
-                light_change: float = 1.0, noise_sigma: float = 2.5) -> Session:
+                light_change: float = 1.0, noise_sigma: float = 2.5,
+                dark: tuple[int, int] | None = None) -> Session:
     """Random gestures in every CR at once (one muscle per CR), head sway of a few degrees and
-    pixels, and from the middle on a fade to a dimmer, side-lit gain."""
+    pixels, and from the middle on a fade to a dimmer, side-lit gain. `dark` = (start, stop):
+    every LED is off on those frames (a blackout)."""
     rng = np.random.default_rng(seed)
     lead_in = 10
     truth = sum(_region_events(rng, n_frames, ms, lead_in) for ms in REGION_MUSCLES.values())
@@ -407,7 +432,11 @@ def performance(rig: FaceRig, seed: int = 1, n_frames: int = 500, sway: float = 
     poses[:lead_in] = [HeadPose()] * lead_in
     fade = _smoothstep((np.arange(n_frames) - n_frames // 2) / 40.0) * light_change
     lights = [Light(1.0 - 0.2 * k, 0.15 * k, -0.06 * k) for k in fade]
-    frames = np.stack([rig.render(s, p, li, rng, noise_sigma) for s, p, li in zip(truth, poses, lights)])
+    off = np.zeros(n_frames, bool)
+    if dark is not None:
+        off[dark[0]:dark[1]] = True
+    frames = np.stack([rig.render(s, p, li, rng, noise_sigma, (0, 1, 2, 3) if o else ())
+                       for s, p, li, o in zip(truth, poses, lights, off)])
     return Session(frames, truth.astype(np.float32), None, poses)
 
 
