@@ -32,7 +32,7 @@ from __future__ import annotations
 
 import itertools
 import math
-from dataclasses import asdict, dataclass, fields
+from dataclasses import asdict, dataclass, fields, replace
 
 import cv2
 import numpy as np
@@ -64,6 +64,13 @@ class LedParams:
     max_area_change: float = 1.6        # tracked blob area vs the previous frame, either way
     max_shape_change: float = 0.2       # relative change of the quad's sides between frames
     seed_radius: float = 25.0           # px from a click to the blob it selects
+    find_area_factor: float = 0.25      # area floor x this when nothing passes the paper's floor
+    # Learned from the session's reference LEDs (found or seeded on the neutral frame, see
+    # learn_bounds): the level that cuts every LED's core and the core's area there. When set,
+    # a lost track is re-acquired with one threshold of the frame at that level.
+    reference_level: int | None = None
+    reference_area: float | None = None
+    area_tolerance: float = 3.0         # re-acquired core area within reference_area x/÷ this
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -89,19 +96,29 @@ class LedParams:
         if not 0 < self.area_min < self.area_max < 1:
             raise LedError(f"LED parameters need 0 < area_min < area_max < 1, "
                            f"got {self.area_min} and {self.area_max}")
+        if self.reference_level is not None and not 1 <= self.reference_level <= 254:
+            raise LedError(f"LED parameter reference_level must be within 1..254, "
+                           f"got {self.reference_level}")
+        if self.reference_area is not None and not self.reference_area > 0:
+            raise LedError(f"LED parameter reference_area must be positive, got {self.reference_area}")
+        if not 0 < self.find_area_factor <= 1:
+            raise LedError(f"LED parameter find_area_factor must be within (0, 1], "
+                           f"got {self.find_area_factor}")
         if self.auto_levels < 1:
             raise LedError(f"LED parameter auto_levels must be at least 1, got {self.auto_levels}")
         for name in ("max_compactness", "area_ratio_max", "max_shape_deviation", "search_radius",
-                     "max_elongation", "max_area_change", "max_shape_change", "seed_radius"):
+                     "max_elongation", "max_area_change", "max_shape_change", "seed_radius",
+                     "area_tolerance"):
             if not getattr(self, name) > 0:
                 raise LedError(f"LED parameter {name} must be positive, got {getattr(self, name)}")
 
 
-_INT_PARAMS = {"threshold", "auto_levels"}
+_INT_PARAMS = {"threshold", "auto_levels", "reference_level"}
+_OPTIONAL_PARAMS = {"threshold", "reference_level", "reference_area"}
 
 
 def _checked_param(name: str, value):
-    if name == "threshold" and value is None:
+    if name in _OPTIONAL_PARAMS and value is None:
         return None
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise LedError(f"LED parameter {name} must be a number, got {type(value).__name__} {value!r}")
@@ -132,6 +149,9 @@ class _Blobs:
     points: np.ndarray
     areas: np.ndarray
     thresholds: tuple[int, int, int, int]
+    # The level each centre is measured at (the lowest where the blob stayed isolated, see
+    # measure_blob); None = the finding thresholds.
+    soft: tuple[int, int, int, int] | None = None
 
 
 # ----------------------------------------------------------------------------- geometry
@@ -278,7 +298,16 @@ def _best_four(centres: np.ndarray, areas: np.ndarray, brightness: np.ndarray, p
 
 
 def _detect(img: np.ndarray, params: LedParams, prior: np.ndarray | None = None) -> _Blobs | None:
+    """Find the four LEDs (the paper's area window, then a lower floor: an LED whose soft edge
+    merges with the skin before its core passes the floor), then measure each on its soft blob."""
     img = _as_gray(img)
+    found = _find(img, params, prior)
+    if found is None and params.find_area_factor < 1:
+        found = _find(img, replace(params, area_min=params.area_min * params.find_area_factor), prior)
+    return None if found is None else measure_blobs(img, found)
+
+
+def _find(img: np.ndarray, params: LedParams, prior: np.ndarray | None) -> _Blobs | None:
     levels = [params.threshold] if params.threshold is not None else automatic_thresholds(img, params.auto_levels)
     per_level = []
     for threshold in levels:
@@ -296,6 +325,164 @@ def _detect(img: np.ndarray, params: LedParams, prior: np.ndarray | None = None)
     if found is None:
         return None
     return _Blobs(centres[found], areas[found], tuple(int(t) for t in thresholds[found]))
+
+
+# ----------------------------------------------------------------------------- measuring
+
+# Levels tried below the finding level, and the margin kept above the window's border.
+MEASURE_STEPS = 6
+MEASURE_BORDER_MARGIN = 3
+# A blob that stays one blob fills at least this share of its bounding box (see MIN_LONE_BLOB_FILL).
+MEASURE_MIN_FILL = 0.5
+
+
+def measure_blobs(img: np.ndarray, blobs: _Blobs) -> _Blobs:
+    """Each found blob measured on its whole soft profile (`measure_blob`); the finding areas and
+    thresholds are kept (tracking finds the blob as it was found, then measures it soft)."""
+    points, levels = [], []
+    for (x, y), area, level in zip(blobs.points.tolist(), blobs.areas.tolist(), blobs.thresholds):
+        cx, cy, _, t = measure_blob(img, x, y, int(level), area)
+        points.append((cx, cy))
+        levels.append(int(t))
+    return _Blobs(np.array(points, float), blobs.areas, blobs.thresholds, tuple(levels))
+
+
+def measure_blob(img: np.ndarray, x: float, y: float, level: int, area: float
+                 ) -> tuple[float, float, float, int]:
+    """(x, y, area, level) of the blob found at (x, y) above `level`, measured at the lowest level
+    where it is still one isolated blob: clear of the window border (so of the skin around it)
+    and still filling its bounding box (not merged with a neighbour). The centre is the
+    intensity-weighted centroid of (I - level)+ over the blob. Finding a blob at a high level
+    sees only its saturated core, whose edge is noise; the soft skirt around it carries the
+    position (measured on the photographed face: the core alone jitters about three times more).
+    """
+    h, w = img.shape
+    half = int(3.0 * math.sqrt(max(area, 1.0) / math.pi)) + 6
+    cx, cy = int(round(x)), int(round(y))
+    x0, y0, x1, y1 = max(cx - half, 0), max(cy - half, 0), min(cx + half + 1, w), min(cy + half + 1, h)
+    patch = img[y0:y1, x0:x1]
+    border = max(int(patch[0].max()), int(patch[-1].max()), int(patch[:, 0].max()), int(patch[:, -1].max()))
+    floor = border + MEASURE_BORDER_MARGIN
+    best = None
+    if floor < level:
+        steps = np.linspace(level, floor, MEASURE_STEPS + 1)[1:]
+        px, py = min(max(cx - x0, 0), x1 - x0 - 1), min(max(cy - y0, 0), y1 - y0 - 1)
+        for t in (int(round(v)) for v in steps):
+            blob = _blob_at(patch, t, px, py)
+            if blob is None:
+                break
+            best = (t, blob)
+    if best is None:
+        blob = _blob_at(patch, level, min(max(cx - x0, 0), x1 - x0 - 1), min(max(cy - y0, 0), y1 - y0 - 1),
+                        check=False)
+        if blob is None:  # nothing above the level at the centre: keep what was found
+            return x, y, area, level
+        best = (level, blob)
+    t, mask = best
+    weights = np.where(mask, patch.astype(np.float32) - t, 0.0).astype(np.float32)
+    m = cv2.moments(weights)
+    if m["m00"] <= 0:
+        return x, y, area, level
+    return x0 + m["m10"] / m["m00"], y0 + m["m01"] / m["m00"], float(mask.sum()), t
+
+
+def _blob_at(patch: np.ndarray, level: int, px: int, py: int, check: bool = True):
+    """Mask of the component above `level` at (or brightest next to) (px, py); None when there is
+    none or (with `check`) when it is not an isolated, box-filling blob."""
+    binary = (patch > level).view(np.uint8)
+    _, labels, stats, _ = cv2.connectedComponentsWithStats(binary, connectivity=8, ltype=cv2.CV_16U)
+    label = int(labels[py, px])
+    if label == 0:
+        y0, y1, x0, x1 = max(py - 2, 0), py + 3, max(px - 2, 0), px + 3
+        near = labels[y0:y1, x0:x1]
+        if not near.any():
+            return None
+        label = int(np.bincount(near[near > 0]).argmax())
+    x, y, bw, bh, area = stats[label].tolist()
+    if check:
+        h, w = patch.shape
+        if x == 0 or y == 0 or x + bw == w or y + bh == h or area < MEASURE_MIN_FILL * bw * bh:
+            return None
+    return labels == label
+
+
+# ----------------------------------------------------------------------------- learned bounds
+
+@dataclass(frozen=True)
+class LedBounds:
+    """What the session's reference LEDs look like: the level that cuts every core, and the
+    range of core areas at that level (scale changes with the head's distance)."""
+
+    level: int
+    area_min: float
+    area_max: float
+
+    @classmethod
+    def of(cls, params: LedParams) -> LedBounds | None:
+        if params.reference_level is None or params.reference_area is None:
+            return None
+        return cls(int(params.reference_level), params.reference_area / params.area_tolerance,
+                   params.reference_area * params.area_tolerance)
+
+
+def learn_bounds(img: np.ndarray, points: np.ndarray, params: LedParams = LedParams(),
+                 visible=None) -> LedParams:
+    """`params` with reference_level and reference_area learned from the reference LEDs at
+    `points` of `img` (those flagged `visible`; all by default): the level a quarter of the
+    way from the dimmest LED's peak down to its surroundings, and the median core area there.
+    Unchanged when no LED is bright above its surroundings."""
+    img = _as_gray(img)
+    points = np.asarray(points, float)
+    visible = np.ones(len(points), bool) if visible is None else np.asarray(visible, bool)
+    h, w = img.shape
+    peaks, grounds = [], []
+    for (x, y) in points[visible].tolist():
+        cx, cy = int(round(x)), int(round(y))
+        if not (0 <= cx < w and 0 <= cy < h):
+            continue
+        core = img[max(cy - 2, 0):cy + 3, max(cx - 2, 0):cx + 3]
+        ring = img[max(cy - 14, 0):cy + 15, max(cx - 14, 0):cx + 15]
+        peaks.append(int(core.max()))
+        grounds.append(float(np.median(ring)))
+    if not peaks:
+        return params
+    peak, ground = min(peaks), max(grounds)
+    if peak - ground < 16:
+        return params
+    level = int(round(peak - 0.25 * (peak - ground)))
+    areas = []
+    for (x, y) in points[visible].tolist():
+        cx, cy = int(round(x)), int(round(y))
+        x0, y0 = max(cx - 20, 0), max(cy - 20, 0)
+        mask = _blob_at(img[y0:cy + 21, x0:cx + 21], level, cx - x0, cy - y0, check=False)
+        if mask is not None:
+            areas.append(float(mask.sum()))
+    if not areas:
+        return params
+    return replace(params, reference_level=min(level, 254), reference_area=float(np.median(areas)))
+
+
+def _acquire(img: np.ndarray, bounds: LedBounds, params: LedParams, prior: np.ndarray | None
+             ) -> _Blobs | None:
+    """Re-acquire the four LEDs with one threshold at the learned level (the cheap path after a
+    lost frame: on a blackout the count of bright pixels ends it before any labelling)."""
+    _, binary = cv2.threshold(img, bounds.level, 255, cv2.THRESH_BINARY)
+    if cv2.countNonZero(binary) < 4 * bounds.area_min:
+        return None
+    n, _, stats, centroids = cv2.connectedComponentsWithStats(binary, connectivity=8, ltype=cv2.CV_16U)
+    areas = stats[1:, cv2.CC_STAT_AREA].astype(float)
+    bw, bh = stats[1:, cv2.CC_STAT_WIDTH], stats[1:, cv2.CC_STAT_HEIGHT]
+    ok = ((areas >= bounds.area_min) & (areas <= bounds.area_max)
+          & (areas >= MEASURE_MIN_FILL * bw * bh)
+          & (np.maximum(bw, bh) <= params.max_elongation * np.minimum(bw, bh)))
+    index = np.flatnonzero(ok)
+    if len(index) < 4:
+        return None
+    centres, kept = centroids[1:][index], areas[index]
+    found = _best_four(centres, kept, kept, params, prior)
+    if found is None:
+        return None
+    return measure_blobs(img, _Blobs(centres[found], kept[found], (bounds.level,) * 4))
 
 
 def _pool_levels(per_level):
@@ -346,9 +533,38 @@ def refine_seed(img: np.ndarray, clicks: np.ndarray, params: LedParams = LedPara
         snapped = _snap_clicks(img, clicks, threshold, params.seed_radius, params.area_max)
         if snapped is not None:
             order = order_quad(snapped[0])
-            return _Blobs(snapped[0][order], snapped[1][order], (threshold,) * 4)
+            return measure_blobs(img, _Blobs(snapped[0][order], snapped[1][order], (threshold,) * 4))
     raise LedError(f"no bright blob within {params.seed_radius:g} px of the seed points "
                    f"{np.round(clicks, 1).tolist()}")
+
+
+def reference_from_clicks(img: np.ndarray, clicks, params: LedParams = LedParams()
+                          ) -> tuple[np.ndarray, np.ndarray]:
+    """The reference LEDs from four clicks on the neutral frame, TL TR BL BR as clicked:
+    (points (4, 2), found (4,) bool). Each click snaps to the measured centre of the bright blob
+    nearest it (within `seed_radius`, no larger than `area_max`) if there is one; a click with no
+    blob near it (an LED hidden on that frame) is kept as clicked."""
+    img = _as_gray(img)
+    clicks = np.asarray(clicks, float)
+    if clicks.shape != (4, 2) or not np.all(np.isfinite(clicks)):
+        raise LedError(f"a seed needs four (x, y) points, got {clicks.shape}")
+    levels = [params.threshold] if params.threshold is not None else automatic_thresholds(img, params.auto_levels)
+    points, found = clicks.copy(), np.zeros(4, bool)
+    for threshold in levels:  # brightest first: each click keeps the first blob it snaps to
+        _, binary = cv2.threshold(img, threshold, 255, cv2.THRESH_BINARY)
+        _, labels, stats, centroids = cv2.connectedComponentsWithStats(binary, connectivity=8)
+        small = np.flatnonzero(stats[1:, cv2.CC_STAT_AREA] <= params.area_max * img.size) + 1
+        for k in np.flatnonzero(~found):
+            if not len(small):
+                break
+            distance = np.hypot(*(centroids[small] - clicks[k]).T)
+            label = small[int(distance.argmin())]
+            if distance.min() <= params.seed_radius:
+                x, y = centroids[label]
+                cx, cy, _, _ = measure_blob(img, float(x), float(y), int(threshold),
+                                            float(stats[label, cv2.CC_STAT_AREA]))
+                points[k], found[k] = (cx, cy), True
+    return points, found
 
 
 def _snap_clicks(img: np.ndarray, clicks: np.ndarray, threshold: int, radius: float, area_max: float):
@@ -372,19 +588,37 @@ def _snap_clicks(img: np.ndarray, clicks: np.ndarray, threshold: int, radius: fl
 
 # ----------------------------------------------------------------------------- tracking
 
+# While lost with learned bounds, every this many frames the full ladder runs too (in case the
+# light changed what an LED looks like); the frames between cost one threshold each.
+FULL_SEARCH_EVERY = 15
+
+
 class LedTracker:
-    """Frame-to-frame LED tracking with prediction, fallback to full detection, and seeding."""
+    """Frame-to-frame LED tracking with prediction, fallback to re-acquisition, and seeding.
+
+    Re-acquisition uses the bounds learned from the session's reference LEDs (LedParams'
+    reference_level/area, or else learned from the first detection): one threshold of the
+    frame, so a lost stretch costs little and the LEDs are found again on the first frame where
+    all four are visible.
+    """
 
     def __init__(self, params: LedParams = LedParams(), seed: np.ndarray | None = None):
         self.params = params
+        self._bounds = LedBounds.of(params)
         self.reset(seed)
 
     def reset(self, seed: np.ndarray | None = None) -> None:
-        """Forget the track; with `seed` (four clicks) the next frame snaps to those blobs."""
+        """Forget the track; with `seed` (four clicks) the next frame snaps to those blobs.
+        The learned bounds are kept (they describe the session, not the track)."""
         self._seed = None if seed is None else np.asarray(seed, float)
         self._last: _Blobs | None = None
         self._velocity = np.zeros((4, 2))
         self._luts: dict[int, np.ndarray] = {}
+        self._lost_run = 0
+
+    @property
+    def bounds(self) -> LedBounds | None:
+        return self._bounds
 
     @property
     def last_points(self) -> np.ndarray | None:
@@ -395,20 +629,33 @@ class LedTracker:
         img = _as_gray(img)
         if self._seed is not None:
             seed, self._seed = self._seed, None  # a seed that fails is not retried forever
-            return self._accept(refine_seed(img, seed, self.params), "seeded", moved=False)
+            return self._accept(refine_seed(img, seed, self.params), "seeded", moved=False, img=img)
         if self._last is not None:
             prediction = self._last.points + self._velocity
             blobs = self._track(img, prediction)
             if blobs is not None:
                 return self._accept(blobs, "tracked", moved=True)
-        prior = None if self._last is None else self._last.points + self._velocity
-        blobs = _detect(img, self.params, prior)
+        blobs = self.reacquire(img)
         if blobs is not None:
-            return self._accept(blobs, "redetected", moved=self._last is not None)
+            return self._accept(blobs, "redetected", moved=self._last is not None and self._lost_run == 0,
+                                img=img)
         self._velocity[:] = 0.0
+        self._lost_run += 1
         return LedResult(None, "lost")
 
-    def _accept(self, blobs: _Blobs, status: str, moved: bool) -> LedResult:
+    def reacquire(self, img: np.ndarray) -> _Blobs | None:
+        """The four LEDs found again (learned bounds, the full ladder now and then), or None."""
+        prior = None if self._last is None else self._last.points + self._velocity
+        if self._bounds is not None:
+            blobs = _acquire(img, self._bounds, self.params, prior)
+            if blobs is not None or self._lost_run % FULL_SEARCH_EVERY != FULL_SEARCH_EVERY - 1:
+                return blobs
+        return _detect(img, self.params, prior)
+
+    def _accept(self, blobs: _Blobs, status: str, moved: bool, img: np.ndarray | None = None) -> LedResult:
+        if self._bounds is None and img is not None:
+            self._bounds = LedBounds.of(learn_bounds(img, blobs.points, self.params))
+        self._lost_run = 0
         self._velocity = blobs.points - self._last.points if moved else np.zeros((4, 2))
         self._last = blobs
         self._last_sides = _quad_sides(blobs.points)
@@ -419,7 +666,9 @@ class LedTracker:
         last, p = self._last, self.params
         h, w = img.shape
         points, areas = [], []
-        for (px, py), last_area, threshold in zip(prediction.tolist(), last.areas.tolist(), last.thresholds):
+        soft = last.soft or last.thresholds
+        for (px, py), last_area, threshold, soft_level in zip(prediction.tolist(), last.areas.tolist(),
+                                                               last.thresholds, soft):
             half = int(math.sqrt(last_area / math.pi) * 1.5 + p.search_radius) + 1
             cx, cy = int(round(px)), int(round(py))
             x0, y0 = max(cx - half, 0), max(cy - half, 0)
@@ -429,9 +678,11 @@ class LedTracker:
             lut = self._luts.get(threshold)
             if lut is None:
                 lut = self._luts[threshold] = _excess_lut(threshold)
-            weights = cv2.LUT(img[y0:y1, x0:x1], lut)  # (I - t)+, so area = pixels above t
+            window = img[y0:y1, x0:x1]
+            weights = cv2.LUT(window, lut)  # (I - t)+, so area = pixels above t
             area = cv2.countNonZero(weights)
-            if area and not _lone_blob(weights, area):
+            lone = bool(area) and _lone_blob(weights, area)
+            if area and not lone:
                 # Something else above the threshold is in the window (bright skin, a rim, a
                 # highlight): keep only the blob nearest the prediction.
                 weights, area = _nearest_blob(weights, px - x0, py - y0)
@@ -441,11 +692,26 @@ class LedTracker:
             centre = _window_centroid(weights, p.max_elongation)
             if centre is None:
                 return None
+            if lone and soft_level < threshold:
+                centre = self._soft_centre(window, soft_level) or centre
             points.append((x0 + centre[0], y0 + centre[1]))
             areas.append(area)
         if not self._consistent(points):
             return None
-        return _Blobs(np.array(points), np.array(areas, float), last.thresholds)
+        return _Blobs(np.array(points), np.array(areas, float), last.thresholds, last.soft)
+
+    def _soft_centre(self, window: np.ndarray, level: int) -> tuple[float, float] | None:
+        """Centre of (I - level)+ over the window when, at that level, it still holds one blob
+        clear of the window edge (else None: the skin around it came up, keep the core's)."""
+        lut = self._luts.get(level)
+        if lut is None:
+            lut = self._luts[level] = _excess_lut(level)
+        weights = cv2.LUT(window, lut)
+        area = cv2.countNonZero(weights)
+        if not area or not _lone_blob(weights, area):
+            return None
+        m = cv2.moments(weights)
+        return m["m10"] / m["m00"], m["m01"] / m["m00"]
 
     def _consistent(self, points: list[tuple[float, float]]) -> bool:
         """Same TL, TR, BL, BR order, still a plausible quad, sides changed only a little.

@@ -224,8 +224,9 @@ def test_order_quad_recovers_tl_tr_bl_br_of_any_rolled_quad(roll, aspect, tilt, 
 
 def test_a_seed_tracks_leds_too_small_for_full_detection():
     small = scene(NEUTRAL_LEDS, sigma=3.0)
-    assert detect_leds(small) is None  # below the 0.13 % area bound
-    tracker = LedTracker(seed=NEUTRAL_LEDS + 4.0)
+    paper_floor = LedParams(find_area_factor=1.0)  # no lower floor: only the paper's window
+    assert detect_leds(small, paper_floor) is None  # below the 0.13 % area bound
+    tracker = LedTracker(paper_floor, seed=NEUTRAL_LEDS + 4.0)
     assert tracker.update(small).status == "seeded"
     result = tracker.update(scene(NEUTRAL_LEDS + [1.0, 0.5], sigma=3.0))
     assert result.status == "tracked"
