@@ -13,9 +13,15 @@ rectangle and folded projection, the signatures of all CRs stacked, and one row 
 signature labels, so the neighbour search runs on all CRs at once. The full normalised frame
 (last_normalised, for display) is only built when read.
 
-A frame whose LEDs are lost still yields a result, flagged led_status "lost": it *holds the
-previous frame's states* (neutral before the first good frame), because a character that snaps
-to neutral for a dropped frame flickers, while a held pose is invisible. Its distances are NaN.
+Registration goes through model.registration (the project's registrar, with the technician's
+seeds where they apply). A frame that cannot be registered still yields a result, flagged
+led_status "lost", with NaN distances: never a confident state. Offline (`analyze_source`,
+`iter_analysis`) a gap of at most `max_gap` lost frames between two registered frames is
+analysed on interpolated points and flagged "interpolated"; a longer gap *holds the previous
+frame's states* (neutral before the first registered frame) and stays "lost", because a
+character that snaps to neutral for a dropped frame flickers, while a held pose is invisible.
+Live (`analyze_frame`) the character holds for `hold_frames` and then eases to neutral over
+`ease_frames` (the project's "lost_hold_s"/"lost_ease_s" at the video's rate).
 
 Temporal stabilisation (optional, `Stabiliser`): a CR only changes muscle when the new muscle
 has won for `hold_frames` consecutive frames, or beats the current one by `margin` in cosine
@@ -29,7 +35,7 @@ from __future__ import annotations
 import csv
 import io
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -39,8 +45,10 @@ import numpy as np
 from model.catalogue import MUSCLES, N_MUSCLES
 from model.errors import CancelledError, SourceError, TrainingError
 from model.fileio import atomic_write_bytes
-from model.leds import LedParams, LedTracker
+from model.leds import LedParams
 from model.regions import Template
+from model.registration import (DEFAULT_MAX_GAP, FrameRegistration, LedRegistrar, Registrar,
+                                fill_gaps_stream, max_gap_of, registrar_for)
 from model.training import EPS, Descriptor, RegionModel, nearest_signatures_state
 
 
@@ -63,8 +71,10 @@ NEUTRAL_STATE = RegionState(-1, 0.0, math.nan)
 class FrameResult:
     index: int
     state: np.ndarray                 # float32 (16,)
-    led_status: str                   # LedResult.status
+    led_status: str                   # model.registration.STATUSES
     regions: dict[str, RegionState]
+    points: np.ndarray | None = None  # the registration (4, 2) in the frame; None when lost
+    confidence: float = 1.0           # of the registration; 0 when lost
 
 
 @dataclass(frozen=True)
@@ -77,6 +87,9 @@ class Stabiliser:
 PADDING = -2  # muscle label of the padding in _AllRegions' per-CR rows (-1 is neutral)
 
 DEFAULT_STABILISER = None  # measured: hysteresis lags onsets and lowers accuracy (report)
+DEFAULT_LOST_HOLD_S = 0.5    # live: a lost frame holds the last state this long ...
+DEFAULT_LOST_EASE_S = 0.5    # ... then eases to neutral over this long
+DEFAULT_FPS = 30.0
 
 
 class _RegionClassifier:
@@ -221,15 +234,23 @@ class _AllRegions:
 class Analyzer:
     def __init__(self, reference_leds, template: Template, models: dict[str, RegionModel],
                  led_params: LedParams | None = None, laplacian_ksize: int | None = None,
-                 stabilise: Stabiliser | None = DEFAULT_STABILISER):
+                 stabilise: Stabiliser | None = DEFAULT_STABILISER, *,
+                 registrar: Registrar | None = None, max_gap: int = DEFAULT_MAX_GAP,
+                 hold_frames: int = round(DEFAULT_LOST_HOLD_S * DEFAULT_FPS),
+                 ease_frames: int = round(DEFAULT_LOST_EASE_S * DEFAULT_FPS)):
         """`laplacian_ksize` defaults to the one the models were trained with; a different
-        one raises TrainingError (the CRs must be retrained)."""
+        one raises TrainingError (the CRs must be retrained). `registrar` defaults to LED
+        tracking with `led_params`; `max_gap` is the offline interpolation limit, `hold_frames`
+        and `ease_frames` the live behaviour on lost frames (module docstring)."""
         self.template = template
         self.stabiliser = stabilise
         self.frame_size = template.frame_size
         ksize, blur, feather = self._check_models(template, models, laplacian_ksize)
         self.descriptor = Descriptor(reference_leds, template, ksize, blur, feather)
-        self.tracker = LedTracker(led_params or LedParams())
+        self.registrar = registrar or LedRegistrar(led_params or LedParams())
+        self.max_gap = int(max_gap)
+        self.hold_frames, self.ease_frames = int(hold_frames), int(ease_frames)
+        self._lost_run = 0
         self.region_names = template.names()
         ordered = [models[n] for n in self.region_names]
         # With a projection, the Laplacian, the blur and the feather weights are linear maps in
@@ -280,29 +301,79 @@ class Analyzer:
         return wanted
 
     @classmethod
-    def from_project(cls, project) -> Analyzer:
+    def from_project(cls, project, *, fps: float = DEFAULT_FPS, session: bool = False) -> Analyzer:
+        """The project's analyzer; `session`: the video is the session video (the technician's
+        seeds apply), `fps`: its frame rate (the live hold and ease are settings in seconds)."""
         stabilise = Stabiliser() if project.settings.get("stabilisation", False) else DEFAULT_STABILISER
         ksize = project.settings.get("laplacian_ksize")
+        hold = _seconds(project.settings.get("lost_hold_s"), DEFAULT_LOST_HOLD_S)
+        ease = _seconds(project.settings.get("lost_ease_s"), DEFAULT_LOST_EASE_S)
         return cls(project.led_reference, project.template, project.models, project.led_params,
-                   int(ksize) if ksize is not None else None, stabilise)
+                   int(ksize) if ksize is not None else None, stabilise,
+                   registrar=registrar_for(project, seeds=session), max_gap=max_gap_of(project),
+                   hold_frames=round(hold * fps), ease_frames=round(ease * fps))
+
+    @property
+    def tracker(self):
+        """The LED tracker of an LED registrar (None for another method)."""
+        return getattr(self.registrar, "tracker", None)
+
+    @property
+    def last_points(self) -> np.ndarray | None:
+        """The registrar's most recent good points (kept through lost frames)."""
+        return self.registrar.last_points
 
     def reset(self) -> None:
-        """Forget the tracker and the temporal state, e.g. before a new video."""
-        self.tracker.reset()
+        """Forget the registration and the temporal state, e.g. before a new video."""
+        self.registrar.reset()
         self.classifier.reset()
         self._previous = {n: NEUTRAL_STATE for n in self.region_names}
+        self._lost_run = 0
 
-    def analyze_frame(self, img: np.ndarray, index: int = 0) -> FrameResult:
+    def _check_frame(self, img: np.ndarray, index: int) -> None:
         if img.shape[:2] != (self.frame_size[1], self.frame_size[0]):
             raise SourceError(f"frame {index} is {img.shape[1]}x{img.shape[0]}, the CR template "
                               f"expects {self.frame_size[0]}x{self.frame_size[1]}")
-        leds = self.tracker.update(img)
-        if leds.points is None:
-            states = {n: RegionState(s.muscle, s.intensity, math.nan) for n, s in self._previous.items()}
-        else:
-            states = self.classify_features(self.features(img, leds.points))
-            self._previous = states
-        return FrameResult(index, state_vector(states.values()), leds.status, states)
+
+    def analyze_frame(self, img: np.ndarray, index: int = 0) -> FrameResult:
+        """One frame, live: a lost frame holds the last state, then eases it to neutral."""
+        self._check_frame(img, index)
+        return self.analyze_registered(img, index, self.registrar.update(img, index), ease=True)
+
+    def analyze_registered(self, img: np.ndarray, index: int, reg: FrameRegistration, *,
+                           ease: bool = False) -> FrameResult:
+        """One frame whose registration is known (lost: held, and eased when `ease`)."""
+        if reg.points is None:
+            self._lost_run += 1
+            fade = 1.0
+            if ease and self._lost_run > self.hold_frames:
+                fade = max(0.0, 1.0 - (self._lost_run - self.hold_frames) / max(self.ease_frames, 1))
+            states = {n: (RegionState(s.muscle, s.intensity * fade, math.nan) if fade > 0
+                          else NEUTRAL_STATE) for n, s in self._previous.items()}
+            return FrameResult(index, state_vector(states.values()), reg.status, states, None, 0.0)
+        self._lost_run = 0
+        states = self.classify_features(self.features(img, reg.points))
+        self._previous = states
+        return FrameResult(index, state_vector(states.values()), reg.status, states, reg.points,
+                           reg.confidence)
+
+    def iter_analysis(self, frames: Iterable[np.ndarray], *, max_gap: int | None = None,
+                      cancel: Callable[[], bool] | None = None
+                      ) -> Iterator[tuple[np.ndarray, FrameResult]]:
+        """(frame, result) for every frame, in order, offline: gaps of at most `max_gap` (the
+        analyzer's by default) lost frames are analysed on interpolated points; results come
+        at most that many frames late."""
+        gap = self.max_gap if max_gap is None else max_gap
+
+        def registered():
+            for i, img in enumerate(frames):
+                if cancel is not None and cancel():
+                    raise CancelledError("analysis cancelled")
+                self._check_frame(img, i)
+                yield (i, img), self.registrar.update(img, i)
+
+        for (i, img), reg in fill_gaps_stream(registered(), gap):
+            yield img, self.analyze_registered(img, i, reg)
 
     # The two stages of a tracked frame, public so that `coart bench` can time them apart.
     def features(self, img: np.ndarray, leds: np.ndarray) -> np.ndarray:
@@ -345,13 +416,12 @@ class Analyzer:
 
     def analyze_source(self, source, *, progress: Callable[[float, str], None] | None = None,
                        cancel: Callable[[], bool] | None = None) -> list[FrameResult]:
-        """Analyse every frame of a FrameSource (or an (N, H, W) array) in order."""
+        """Analyse every frame of a FrameSource (or an (N, H, W) array) in order, offline
+        (short gaps interpolated, see iter_analysis)."""
         total = len(source)
         results = []
-        for i, img in enumerate(source):
-            if cancel is not None and cancel():
-                raise CancelledError("analysis cancelled")
-            results.append(self.analyze_frame(img, i))
+        for i, (_, result) in enumerate(self.iter_analysis(iter(source), cancel=cancel)):
+            results.append(result)
             if progress is not None and i % 25 == 0:
                 progress(i / max(total, 1), f"frame {i}/{total}")
         if progress is not None:
@@ -416,6 +486,12 @@ def _fold_laplacian(rectangle: tuple[slice, slice], projection: np.ndarray, norm
 def _reflect_101(index: np.ndarray, size: int) -> np.ndarray:
     """OpenCV's BORDER_REFLECT_101 of indices at most size - 1 outside [0, size)."""
     return np.where(index < 0, -index, np.where(index >= size, 2 * (size - 1) - index, index))
+
+
+def _seconds(value, default: float) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        return default
+    return max(float(value), 0.0)
 
 
 def state_vector(states) -> np.ndarray:

@@ -11,16 +11,26 @@ caller because every caller builds its registrar with `registrar_for(project)`.
     reg = registrar_for(project)             # the project's method, parameters and seeds
     r = reg.update(img, frame_index)         # live, frame by frame
     track = track_video(project)             # offline, the whole session video
+    track = fill_gaps(track, max_gap=10)     # offline: short gaps interpolated
+
+A frame that cannot be registered is `lost` (points None), before the first lock as after it.
+Offline, a gap of at most `max_gap` lost frames between two registered frames is filled with
+points interpolated linearly between them and flagged `interpolated` (`fill_gaps` for a Track,
+`fill_gaps_stream` for a stream, which delays frames by at most `max_gap`); a longer gap, or
+one at either end of the video, stays `lost`. Live, nothing can wait for the next frame: the
+Analyzer holds the last state and then eases it to neutral (model.analysis).
 """
 from __future__ import annotations
 
-from collections.abc import Callable, Iterable
+import os
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Protocol
 
 import numpy as np
 
-from model.errors import CancelledError, LedError
+from model.errors import CancelledError, CoartError, LedError
 from model.leds import LedParams, LedTracker
 
 STATUSES = ("tracked", "redetected", "seeded", "interpolated", "lost")
@@ -43,6 +53,8 @@ class FrameRegistration:
 
 
 LOST = FrameRegistration(None, "lost", 0.0)
+DEFAULT_MAX_GAP = 10          # frames; the project setting "max_interpolated_gap"
+INTERPOLATED_CONFIDENCE = 0.5
 
 
 class Registrar(Protocol):
@@ -64,6 +76,9 @@ class LedRegistrar:
     method = "leds"
 
     def __init__(self, params: LedParams | None = None, seeds: dict[int, np.ndarray] | None = None):
+        """`params` carry the bounds learned from the session's reference LEDs when the project
+        has them (model.leds.learn_bounds); otherwise the tracker learns them from its first
+        detection."""
         self.params = params or LedParams()
         self.seeds = {int(f): np.asarray(p, np.float64) for f, p in (seeds or {}).items()}
         self.tracker = LedTracker(self.params)
@@ -90,12 +105,33 @@ class LedRegistrar:
         return FrameRegistration(result.points, result.status, 1.0)
 
 
-def registrar_for(project) -> Registrar:
-    """The project's registration: its method, parameters and the technician's seeds."""
+def registrar_for(project, *, seeds: bool = True) -> Registrar:
+    """The project's registration: its method, parameters and the technician's seeds (frames of
+    the session video; `seeds=False` for another video, e.g. a performance)."""
     method = project.settings.get("registration", DEFAULT_METHOD)
     if method == "leds":
-        return LedRegistrar(project.led_params, project.led_seeds())
+        return LedRegistrar(project.led_params, project.led_seeds() if seeds else None)
     raise LedError(f"registration method {method!r} is not available (use {', '.join(METHODS)})")
+
+
+def is_session_video(project, video) -> bool:
+    """Whether `video` (a path, or a source with a `name`) is the project's session video,
+    whose frames the technician's seeds refer to: the same file, or a copy of it (the project
+    keeps a copy in media/; same size and same first megabyte)."""
+    name = getattr(video, "name", video)
+    if not isinstance(name, (str, os.PathLike)):
+        return False
+    try:
+        session = Path(project.video_path(0)).resolve()
+        other = Path(name).resolve()
+        if session == other:
+            return True
+        if not (session.is_file() and other.is_file()) or session.stat().st_size != other.stat().st_size:
+            return False
+        with open(session, "rb") as a, open(other, "rb") as b:
+            return a.read(1 << 20) == b.read(1 << 20)
+    except (CoartError, OSError):
+        return False
 
 
 @dataclass
@@ -118,6 +154,58 @@ class Track:
 
     def lost(self) -> int:
         return self.statuses.count("lost")
+
+
+def max_gap_of(project) -> int:
+    """The project's longest gap of lost frames that offline registration interpolates."""
+    value = project.settings.get("max_interpolated_gap", DEFAULT_MAX_GAP)
+    return max(int(value), 0) if isinstance(value, (int, float)) and not isinstance(value, bool) else DEFAULT_MAX_GAP
+
+
+def _interpolated(before: np.ndarray, after: np.ndarray, k: int, n: int) -> FrameRegistration:
+    """The k-th (1-based) of n lost frames between two registered ones, points linear in time."""
+    t = k / (n + 1)
+    return FrameRegistration((1 - t) * before + t * after, "interpolated", INTERPOLATED_CONFIDENCE)
+
+
+def fill_gaps(track: Track, max_gap: int = DEFAULT_MAX_GAP) -> Track:
+    """A copy of `track` whose gaps of at most `max_gap` lost frames between two registered
+    frames are interpolated; longer gaps and gaps at either end stay lost."""
+    filled = [track[i] for i in range(len(track))]
+    out = list(fill_gaps_stream(enumerate(filled), max_gap))
+    statuses = [r.status for _, r in out]
+    points = np.array([np.full((4, 2), np.nan) if r.points is None else r.points for _, r in out],
+                      np.float64).reshape(-1, 4, 2)
+    return Track(statuses, points, np.array([r.confidence for _, r in out], np.float32))
+
+
+def fill_gaps_stream(items: Iterable[tuple[object, FrameRegistration]], max_gap: int = DEFAULT_MAX_GAP
+                     ) -> Iterator[tuple[object, FrameRegistration]]:
+    """(item, registration) pairs in order, with short gaps interpolated (see fill_gaps).
+
+    Streams: lost frames after a registered one are held back until the gap closes (then
+    interpolated) or grows past `max_gap` (then released as lost), so at most `max_gap` items
+    wait. `item` is anything the caller carries along (the frame, its index)."""
+    pending: list[tuple[object, FrameRegistration]] = []
+    before: np.ndarray | None = None
+    for item, reg in items:
+        if reg.points is None:
+            if before is None or max_gap <= 0:
+                yield item, reg
+                continue
+            pending.append((item, reg))
+            if len(pending) > max_gap:
+                yield from pending
+                pending, before = [], None
+            continue
+        if pending:
+            n = len(pending)
+            for k, (held, _) in enumerate(pending, start=1):
+                yield held, _interpolated(before, reg.points, k, n)
+            pending = []
+        before = reg.points
+        yield item, reg
+    yield from pending
 
 
 def track_frames(registrar: Registrar, frames: Iterable[np.ndarray], *, count: int | None = None,
@@ -143,16 +231,22 @@ def track_frames(registrar: Registrar, frames: Iterable[np.ndarray], *, count: i
 
 
 def track_video(project, source=None, *, stop: int | None = None, progress: Progress = None,
-                cancel: Cancel = None) -> Track:
-    """Register the session video (or `source`) from frame 0 up to `stop` (exclusive)."""
+                cancel: Cancel = None, seeds: bool = True, max_gap: int | None = 0) -> Track:
+    """Register the session video (or `source`) from frame 0 up to `stop` (exclusive).
+
+    The technician's seeds (frames of the session video) apply unless `seeds` is False (a
+    source that is another video). `max_gap`: interpolate gaps up to that many frames (None: the project's setting;
+    0, the default: none, every unregistered frame stays lost)."""
     own = source is None
     if own:
         source = project.training_source()
     try:
         n = len(source) if stop is None else min(stop, len(source))
-        return track_frames(registrar_for(project), iter(source), count=n, progress=progress,
-                            cancel=cancel)
+        registrar = registrar_for(project, seeds=seeds)
+        track = track_frames(registrar, iter(source), count=n, progress=progress, cancel=cancel)
     finally:
         if own:
             source.close()
+    gap = max_gap_of(project) if max_gap is None else max_gap
+    return fill_gaps(track, gap) if gap > 0 else track
 

@@ -18,7 +18,7 @@ from model.catalogue import MUSCLES
 from model.character import Character, level_centre, load_character
 from model.compositor import DEFAULT_FEATHER, Compositor
 from model.errors import CancelledError, CoartError
-from model.leds import LedTracker
+from model.registration import is_session_video, registrar_for
 from model.warp import PoseNormaliser
 
 DEFAULT_FPS = 30.0
@@ -150,11 +150,13 @@ _WRITERS = {"png": _PngWriter, "mp4": _Mp4Writer, "gif": _GifWriter}
 def _analysed_states(project, source) -> Iterator[tuple[np.ndarray, np.ndarray, np.ndarray | None]]:
     """(frame, state, pose-normalised frame or None) per frame of a video, analysed live."""
     analyzer = project.analyzer()
+    if is_session_video(project, source):  # the technician's seeds are frames of this video
+        analyzer.registrar = registrar_for(project)
     display = PoseNormaliser(project.led_reference, tuple(project.template.frame_size))
-    for i, img in enumerate(source):
-        result = analyzer.analyze_frame(img, i)
-        leds = analyzer.tracker.last_points
-        yield img, result.state, (display.warp(img, leds) if result.led_status != "lost" and leds is not None else None)
+    # Offline, as `coart analyze` does: short gaps interpolated, the frames' own registration.
+    for img, result in analyzer.iter_analysis(iter(source)):
+        points = result.points
+        yield img, result.state, (display.warp(img, points) if points is not None else None)
 
 
 def _recorded_states(project, states: np.ndarray, source) -> Iterator[tuple[np.ndarray | None, np.ndarray, np.ndarray | None]]:
@@ -163,10 +165,11 @@ def _recorded_states(project, states: np.ndarray, source) -> Iterator[tuple[np.n
         for s in states:
             yield None, s, None
         return
-    tracker = LedTracker(project.led_params)
+    # The technician's seeds are frames of the session video: only there do they apply.
+    registrar = registrar_for(project, seeds=is_session_video(project, source))
     display = PoseNormaliser(project.led_reference, tuple(project.template.frame_size))
-    for s, img in zip(states, source):
-        result = tracker.update(img)
+    for i, (s, img) in enumerate(zip(states, source)):
+        result = registrar.update(img, i)
         yield img, s, (display.warp(img, result.points) if result.points is not None else None)
 
 

@@ -42,10 +42,11 @@ from sklearn.exceptions import ConvergenceWarning
 from threadpoolctl import threadpool_limits
 
 from model.catalogue import MUSCLES
-from model.errors import CancelledError, LedError, TrainingError
+from model.errors import CancelledError, TrainingError
 from model.fileio import json_safe
 from model.labels import Labels, training_frames
-from model.leds import LedParams, LedResult, LedTracker
+from model.leds import LedParams
+from model.registration import LedRegistrar
 from model.regions import Region, Template
 from model.warp import PoseNormaliser
 
@@ -363,9 +364,13 @@ def collect_training_data(source, template: Template, labels: Labels, normaliser
                           regions: Iterable[str] | None = None, *, led_params=None,
                           include_apex: bool = False, blur: float = DESCRIPTOR_BLUR,
                           feather_width: float = FEATHER_WIDTH, led_seeds=None,
+                          registrar=None,
                           progress: Progress = None, cancel: Cancel = None) -> dict[str, TrainingData]:
-    """Track the LEDs through the calibration video once (sequentially, so the tracker can
-    predict), compute the descriptor of only the frames some CR needs, gather each CR's vectors.
+    """Register the calibration video once (sequentially, so the tracker can predict), compute
+    the descriptor of only the frames some CR needs, gather each CR's vectors.
+
+    `registrar` (model.registration, e.g. `registrar_for(project)`) defaults to LED tracking
+    with `led_params` and the technician's `led_seeds` (frame -> four clicks).
 
     `normaliser` supplies the reference LEDs and the Laplacian size; the descriptor box is
     always the union of the CR boxes (+ blur margin), exactly as in analysis.
@@ -387,13 +392,13 @@ def collect_training_data(source, template: Template, labels: Labels, normaliser
             rows_of_frame.setdefault(f, []).append((name, row))
     X = {name: np.zeros((len(p[0]), p[4].size), np.float32) for name, p in plan.items()}
     found = {name: np.zeros(len(p[0]), bool) for name, p in plan.items()}
-    tracker = LedTracker(led_params or LedParams())
-    seeds = {int(f): np.asarray(p, np.float64) for f, p in (led_seeds or {}).items()}
+    if registrar is None:
+        registrar = LedRegistrar(led_params or LedParams(), led_seeds)
     last = max(rows_of_frame, default=-1)
     for i, img in enumerate(_frames_of(source, last + 1)):
         if cancel is not None and cancel():
             raise CancelledError("training cancelled")
-        result = _track(tracker, img, seeds.get(i))
+        result = _track(registrar, img, i)
         needed = rows_of_frame.get(i)
         if needed and result.points is not None:
             box = descriptor.compute(img, result.points)[1].ravel()
@@ -412,16 +417,10 @@ def collect_training_data(source, template: Template, labels: Labels, normaliser
     return data
 
 
-def _track(tracker: LedTracker, img: np.ndarray, seed: np.ndarray | None) -> LedResult:
-    """One frame's LEDs; a frame the technician seeded by hand restarts the track from the
-    clicks (a seed with no blob near it counts as a lost frame)."""
-    if seed is None:
-        return tracker.update(img)
-    tracker.reset(seed)
-    try:
-        return tracker.update(img)
-    except LedError:
-        return LedResult(None, "lost")
+def _track(registrar, img: np.ndarray, frame: int):
+    """One frame's registration (model.registration.FrameRegistration: points None when lost);
+    a frame the technician seeded by hand restarts the track from the clicks."""
+    return registrar.update(img, frame)
 
 
 def _frames_of(source, count: int) -> Iterable[np.ndarray]:
