@@ -12,7 +12,7 @@ import sys
 from model.errors import CoartError
 
 EXIT_BAD_INPUT = 2
-SUBCOMMANDS = ("new", "train", "analyze", "populate", "render", "bench")
+SUBCOMMANDS = ("new", "train", "analyze", "populate", "render", "track", "bench")
 
 
 def has_display() -> bool:
@@ -54,6 +54,9 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--regions")
     s.add_argument("--link-video", action="store_true", help="reference the video instead of copying it")
     s.add_argument("--force", action="store_true", help="replace an existing project folder")
+    s.add_argument("--seed-leds", metavar='"x,y x,y x,y x,y"',
+                   help="the four LEDs clicked on the neutral frame (TL TR BL BR, video pixels), "
+                        "when they are not found there (e.g. one is hidden)")
 
     s = sub.add_parser("train", help="train every CR of a project")
     s.add_argument("project")
@@ -81,6 +84,11 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--states", help="render this states CSV instead of analysing a video")
     s.add_argument("--side-by-side", action="store_true")
     s.add_argument("--fps", type=float)
+
+    s = sub.add_parser("track", help="registration status of every frame of a video")
+    s.add_argument("project")
+    s.add_argument("video")
+    s.add_argument("--out", required=True, help="CSV: frame,status,confidence,x0,y0,...,x3,y3")
 
     s = sub.add_parser("bench", help="per-stage timings on the demo session")
     s.add_argument("--json", action="store_true")

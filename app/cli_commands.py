@@ -23,10 +23,12 @@ def cmd_new(args, progress_for) -> int:
     labels = Labels.load(args.labels) if args.labels else None
     regions = Template.load(args.regions) if args.regions else None
     project = Project.create(target, args.video, labels=labels, regions=regions,
-                             copy_video=not args.link_video, overwrite=args.force)
+                             copy_video=not args.link_video, overwrite=args.force,
+                             led_seeds=args.seed_leds)
     n = len(project.template.regions)
     _say(f"created {target}: {n} CRs, "
-         f"{'labels loaded' if project.labels else 'no labels yet (add them before training)'}")
+         f"{'labels loaded' if project.labels else 'no labels yet (add them before training)'}"
+         + (", LEDs seeded by hand" if args.seed_leds else ""))
     return 0
 
 
@@ -59,8 +61,12 @@ def cmd_analyze(args, progress_for) -> int:
     from model.frames import open_source
     from model.project import Project
 
+    from model.registration import is_session_video, registrar_for
+
     project = Project.open(args.project)
     analyzer = project.analyzer()
+    if is_session_video(project, args.video):  # the technician's seeds are frames of this video
+        analyzer.registrar = registrar_for(project)
     source = open_source(args.video, working_size=tuple(project.template.frame_size))
     try:
         results = analyzer.analyze_source(source, progress=progress_for("analyze"))
@@ -68,9 +74,51 @@ def cmd_analyze(args, progress_for) -> int:
         source.close()
     write_states_csv(args.out, results, project.template)
     lost = sum(r.led_status == "lost" for r in results)
+    filled = sum(r.led_status == "interpolated" for r in results)
     _say(f"wrote {args.out}: {len(results)} frames"
-         + (f", {lost} with LEDs lost (flagged)" if lost else ""))
+         + (f", {lost} with LEDs lost (flagged)" if lost else "")
+         + (f", {filled} interpolated across short gaps" if filled else ""))
     return 0
+
+
+def cmd_track(args, progress_for) -> int:
+    import numpy as np
+
+    from model.fileio import atomic_write_bytes
+    from model.frames import open_source
+    from model.project import Project
+    from model.registration import is_session_video, track_video
+
+    project = Project.open(args.project)
+    _refuse_output(Path(args.out), project, [Path(args.video)])
+    source = open_source(args.video, working_size=tuple(project.template.frame_size))
+    try:
+        track = track_video(project, source, seeds=is_session_video(project, args.video),
+                            max_gap=None, progress=progress_for("track"))
+    finally:
+        source.close()
+    lines = ["frame,status,confidence," + ",".join(f"x{k},y{k}" for k in range(4))]
+    for i in range(len(track)):
+        pts = track.points[i].ravel()
+        coords = ",".join("" if not np.isfinite(v) else f"{v:.3f}" for v in pts)
+        lines.append(f"{i},{track.statuses[i]},{track.confidence[i]:.2f},{coords}")
+    atomic_write_bytes(args.out, ("\n".join(lines) + "\n").encode("utf-8"))
+    counts = {s: track.statuses.count(s) for s in dict.fromkeys(track.statuses)}
+    _say(f"wrote {args.out}: {len(track)} frames, "
+         + ", ".join(f"{n} {s}" for s, n in counts.items()))
+    return 0
+
+
+def _refuse_output(out: Path, project, inputs: list[Path]) -> None:
+    """An output that is an input, a file inside the project, a symlink or a special file."""
+    if out.is_symlink() or (out.exists() and not out.is_file()):
+        raise CoartError(f"{out}: refusing to write over a symlink or a special file")
+    resolved = out.resolve()
+    for source in inputs:
+        if source.exists() and resolved == source.resolve():
+            raise CoartError(f"{out}: is an input; choose another output name")
+    if project.path is not None and Path(project.path).resolve() in resolved.parents:
+        raise CoartError(f"{out}: is inside the project {project.path}; write it elsewhere")
 
 
 def cmd_populate(args, progress_for) -> int:

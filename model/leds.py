@@ -304,7 +304,26 @@ def _detect(img: np.ndarray, params: LedParams, prior: np.ndarray | None = None)
     found = _find(img, params, prior)
     if found is None and params.find_area_factor < 1:
         found = _find(img, replace(params, area_min=params.area_min * params.find_area_factor), prior)
+        if found is not None and not _led_like(img, found.points):
+            found = None
     return None if found is None else measure_blobs(img, found)
+
+
+# Below the paper's floor small bright spots of skin pass too; four LEDs are equally bright
+# (within this many grey levels at their peaks) and none is cut by the image edge.
+PEAK_SPREAD = 12
+EDGE_MARGIN = 3
+
+
+def _led_like(img: np.ndarray, points: np.ndarray) -> bool:
+    h, w = img.shape
+    peaks = []
+    for x, y in points.tolist():
+        if not (EDGE_MARGIN <= x < w - EDGE_MARGIN and EDGE_MARGIN <= y < h - EDGE_MARGIN):
+            return False
+        cx, cy = int(round(x)), int(round(y))
+        peaks.append(int(img[max(cy - 2, 0):cy + 3, max(cx - 2, 0):cx + 3].max()))
+    return max(peaks) - min(peaks) <= PEAK_SPREAD
 
 
 def _find(img: np.ndarray, params: LedParams, prior: np.ndarray | None) -> _Blobs | None:
@@ -460,6 +479,17 @@ def learn_bounds(img: np.ndarray, points: np.ndarray, params: LedParams = LedPar
     if not areas:
         return params
     return replace(params, reference_level=min(level, 254), reference_area=float(np.median(areas)))
+
+
+def _as_bright_as(img: np.ndarray, points: np.ndarray, bounds: LedBounds) -> bool:
+    """Whether every point has a pixel above the learned level within 2 px."""
+    h, w = img.shape
+    for x, y in points.tolist():
+        cx, cy = int(round(x)), int(round(y))
+        near = img[max(cy - 2, 0):min(cy + 3, h), max(cx - 2, 0):min(cx + 3, w)]
+        if near.size == 0 or int(near.max()) <= bounds.level:
+            return False
+    return True
 
 
 def _acquire(img: np.ndarray, bounds: LedBounds, params: LedParams, prior: np.ndarray | None
@@ -646,11 +676,15 @@ class LedTracker:
     def reacquire(self, img: np.ndarray) -> _Blobs | None:
         """The four LEDs found again (learned bounds, the full ladder now and then), or None."""
         prior = None if self._last is None else self._last.points + self._velocity
-        if self._bounds is not None:
-            blobs = _acquire(img, self._bounds, self.params, prior)
-            if blobs is not None or self._lost_run % FULL_SEARCH_EVERY != FULL_SEARCH_EVERY - 1:
-                return blobs
-        return _detect(img, self.params, prior)
+        if self._bounds is None:
+            return _detect(img, self.params, prior)
+        blobs = _acquire(img, self._bounds, self.params, prior)
+        if blobs is not None or self._lost_run % FULL_SEARCH_EVERY != FULL_SEARCH_EVERY - 1:
+            return blobs
+        # The ladder may find four bright spots of skin where there are no LEDs (a blackout):
+        # what it finds must be as bright as the session's LEDs.
+        blobs = _detect(img, self.params, prior)
+        return blobs if blobs is not None and _as_bright_as(img, blobs.points, self._bounds) else None
 
     def _accept(self, blobs: _Blobs, status: str, moved: bool, img: np.ndarray | None = None) -> LedResult:
         if self._bounds is None and img is not None:

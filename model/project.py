@@ -39,7 +39,7 @@ from model.errors import (CoartError, LabelError, LedError, ProjectLoadError, Pr
                           SourceError, TrainingError)
 from model.fileio import npz_bytes
 from model.labels import Labels
-from model.leds import LedParams, detect_leds
+from model.leds import LedParams, detect_leds, learn_bounds, reference_from_clicks
 from model.regions import Template, load_default_template
 from model.training import METHODS, RegionModel
 
@@ -89,13 +89,19 @@ class Project:
     # ---- creating and opening ------------------------------------------------------------------
     @classmethod
     def create(cls, path, video, labels=None, regions=None, copy_video: bool = True, *,
-               overwrite: bool = False, led_params: LedParams | None = None) -> "Project":
+               overwrite: bool = False, led_params: LedParams | None = None,
+               led_seeds=None, require_leds: bool = True) -> "Project":
         """A new project from a calibration video, saved to ``path``.
 
         ``labels``/``regions`` are objects or paths to labels.json / regions.json (default
-        template when None). The LEDs are detected on the neutral frame to set the pose
-        reference (LedError if they cannot be found). A video file is copied into media/
-        (``copy_video``); an image folder is always referenced by its absolute path.
+        template when None). The LEDs of the neutral frame set the pose reference and teach
+        the tracker what this session's LEDs look like (LedParams' learned bounds): detected,
+        or from ``led_seeds``, the technician's four clicks (TL TR BL BR, pixels of the neutral
+        frame; kept as that frame's seed, as the Capture page does). When they are not found,
+        LedError names the nearest frame where four were (unless ``require_leds`` is False:
+        then the project has no reference yet and the Capture page asks for the clicks). A
+        video file is copied into media/ (``copy_video``); an image folder is always referenced
+        by its absolute path.
         """
         from model.frames import open_source
         path = Path(path)
@@ -114,12 +120,21 @@ class Project:
                 raise LabelError(f"neutral frame {neutral} is past the end of {video} "
                                  f"({n_frames} frames)")
             params = led_params or LedParams()
-            leds = detect_leds(source.read(neutral), params)
+            neutral_img = source.read(neutral)
+            if led_seeds is not None:
+                led_seeds = parse_led_seeds(led_seeds)
+                leds, params = _reference_from_seeds(neutral_img, led_seeds, params)
+            else:
+                leds = detect_leds(neutral_img, params)
+                if leds is not None:
+                    params = learn_bounds(neutral_img, leds, params)
+                elif require_leds:
+                    raise LedError(_leds_not_found(source, neutral, video, params))
         finally:
             source.close()
-        if leds is None:
-            raise LedError(f"LEDs not found in neutral frame {neutral} of {video}")
         project = cls(template, labels, led_params=params, led_reference=leds)
+        if led_seeds is not None:
+            project.extra[LED_SEEDS_KEY] = {str(neutral): led_seeds.tolist()}
         project.set_session_video(video, copy_video=copy_video)
         project.save(path)
         return project
@@ -506,6 +521,58 @@ class Project:
         if self.led_reference is None:
             raise LedError("the project has no LED reference (LEDs of the neutral frame)")
         return Analyzer.from_project(self)
+
+
+# ---- the LED reference ------------------------------------------------------------------------
+
+# How far `create` looks for a frame with four LEDs to suggest when the neutral frame has none.
+NEAREST_LEDS_SEARCH = 300
+
+
+def _reference_from_seeds(img: np.ndarray, seeds, params: LedParams) -> tuple[np.ndarray, LedParams]:
+    """The reference LEDs from four clicks on the neutral frame (each snapped to its blob when
+    one is there; a hidden LED stays where it was clicked) and the bounds learned from the
+    LEDs that were visible."""
+    clicks = parse_led_seeds(seeds)
+    points, found = reference_from_clicks(img, clicks, params)
+    return points, learn_bounds(img, points, params, visible=found) if found.any() else params
+
+
+def parse_led_seeds(seeds) -> np.ndarray:
+    """Four (x, y) clicks, TL TR BL BR: an array-like or the text "x,y x,y x,y x,y"."""
+    if isinstance(seeds, str):
+        try:
+            seeds = [[float(v) for v in pair.split(",")] for pair in seeds.replace(";", " ").split()]
+        except ValueError:
+            raise LedError(f"LED seeds {seeds!r}: expected four x,y pairs, e.g. "
+                           f"\"86,82 234,88 86,112 234,118\" (TL TR BL BR)") from None
+    try:
+        points = np.asarray(seeds, np.float64)
+    except (TypeError, ValueError):
+        points = np.zeros(0)
+    if points.shape != (4, 2) or not np.isfinite(points).all():
+        raise LedError(f"LED seeds need four x,y pairs (TL TR BL BR), got {np.asarray(seeds, dtype=object).tolist()!r}")
+    return points
+
+
+def _leds_not_found(source, neutral: int, video, params: LedParams) -> str:
+    """The message when the neutral frame's LEDs are not found: the nearest frame (within
+    NEAREST_LEDS_SEARCH) where four were, and how to seed them."""
+    nearest = None
+    stop = min(len(source), neutral + NEAREST_LEDS_SEARCH + 1)
+    start = max(0, neutral - NEAREST_LEDS_SEARCH)
+    for i in range(start, stop):  # in order: a video decodes onwards without seeking
+        if i == neutral:
+            continue
+        if detect_leds(source.read(i), params) is not None and (nearest is None or abs(i - neutral) < abs(nearest - neutral)):
+            nearest = i
+        if nearest is not None and i > neutral and i - neutral >= abs(nearest - neutral):
+            break
+    where = (f"; four LEDs were found in frame {nearest}" if nearest is not None
+             else f"; none were found within {NEAREST_LEDS_SEARCH} frames of it")
+    return (f"LEDs not found in neutral frame {neutral} of {video}{where}; click them: "
+            f"--seed-leds \"x,y x,y x,y x,y\" (TL TR BL BR, pixels of frame {neutral}), "
+            f"or New Project in the studio and Seed LEDs on the Capture page")
 
 
 # ---- decoding (every check names the field; the caller adds the file) -------------------------
