@@ -74,6 +74,57 @@ def _time_stages(analyzer, frames: np.ndarray) -> tuple[dict[str, list[int]], li
     return times, tracked
 
 
+def _without_leds(img: np.ndarray, points: np.ndarray, which=range(4)) -> np.ndarray:
+    """The frame with the LEDs `which` painted over by the skin around them (switched off)."""
+    import cv2
+    out = img.copy()
+    for k in which:
+        x, y = (int(round(v)) for v in points[k])
+        ring = img[max(y - 16, 0):y + 17, max(x - 16, 0):x + 17]
+        cv2.circle(out, (x, y), 13, int(np.percentile(ring, 25)), -1)
+    return out
+
+
+def _time_registration(analyzer, tracked: list) -> dict:
+    """Per frame: a tracked frame (the registrar following its prediction), a failed
+    re-acquisition with every LED off and with one of the four off (the frame is lost either
+    way; the learned-bounds path, not the occasional full search), and the registrar's whole
+    update through a blackout (which includes that full search every FULL_SEARCH_EVERY frames)."""
+    from model.registration import LedRegistrar
+    clock = time.perf_counter_ns
+    times = {"tracked_frame": [], "reacquire_failed_dark": [], "reacquire_failed_one_off": [],
+             "lost_frame_update": []}
+    registrar = analyzer.registrar
+    if not isinstance(registrar, LedRegistrar):
+        return {}
+    tracker = registrar.tracker
+    registrar.reset()
+    for i, (img, _) in enumerate(tracked):
+        t0 = clock()
+        r = registrar.update(img, i)
+        if r.status == "tracked":
+            times["tracked_frame"].append(clock() - t0)
+    if tracker.bounds is None:
+        return {k: _stats(v) for k, v in times.items() if v}
+    dark = [_without_leds(img, pts) for img, pts in tracked]
+    one_off = [_without_leds(img, pts, [1]) for img, pts in tracked]
+    for key, frames in (("reacquire_failed_dark", dark), ("reacquire_failed_one_off", one_off)):
+        for img in frames:
+            tracker.reset()
+            t0 = clock()
+            found = tracker.reacquire(img)
+            if found is None:
+                times[key].append(clock() - t0)
+    registrar.reset()
+    registrar.update(tracked[0][0], 0)
+    for i, img in enumerate(dark, start=1):
+        t0 = clock()
+        r = registrar.update(img, i)
+        if r.status == "lost":
+            times["lost_frame_update"].append(clock() - t0)
+    return {k: _stats(v) for k, v in times.items() if v}
+
+
 def _time_total(analyzer, frames: np.ndarray) -> tuple[list[int], list]:
     clock = time.perf_counter_ns
     analyzer.reset()
@@ -169,6 +220,7 @@ def run_bench(n_frames: int = 400, sklearn_frames: int = 100, progress: Progress
         say(0.1, "timing the stages")
         stage_times, tracked = _time_stages(analyzer, frames)
         total_times, results = _time_total(analyzer, frames)
+        registration = _time_registration(analyzer, tracked)
         say(0.3, "timing compositing")
         composite = _time_composite(project, results)
         say(0.4, "timing the scikit-learn path")
@@ -185,7 +237,7 @@ def run_bench(n_frames: int = 400, sklearn_frames: int = 100, progress: Progress
     return {
         "frames": int(len(frames)), "frame_size": list(size),
         "regions": len(project.template.regions), "threads": 1,
-        "stages": stages, "total": total,
+        "stages": stages, "total": total, "registration": registration,
         "composite": composite,
         "analysis_plus_composite_median_ms": total["median_ms"] + composite["median_ms"],
         "sklearn": {"classification": sk["classification"], "frames": sk["frames"],
@@ -200,11 +252,18 @@ def run_bench(n_frames: int = 400, sklearn_frames: int = 100, progress: Progress
     }
 
 
+REGISTRATION_LABELS = {"tracked_frame": "tracked frame", "reacquire_failed_dark": "re-acquire, all off",
+                       "reacquire_failed_one_off": "re-acquire, one off",
+                       "lost_frame_update": "lost frame (update)"}
+
+
 def format_report(r: dict) -> str:
     s = r["stages"]
     lines = [f"coart bench — demo performance, {r['frames']} frames, {r['frame_size'][0]}x"
              f"{r['frame_size'][1]}, {r['regions']} CRs, {r['threads']} thread (medians, ms/frame)",
              f"  LED tracking          {s['led_tracking']['median_ms']:8.3f}",
+             *(f"    {REGISTRATION_LABELS.get(name, name):20}{v['median_ms']:8.3f}"
+               for name, v in r.get("registration", {}).items()),
              f"  normalisation         {s['normalisation']['median_ms']:8.3f}",
              f"  classification (all)  {s['classification']['median_ms']:8.3f}",
              f"  total analysis        {r['total']['median_ms']:8.3f}",
