@@ -322,7 +322,8 @@ class MainWindow(QMainWindow):
         if target is None:
             return
         from model.project import Project
-        worker = Worker(Project.create, target, video, callbacks=False)
+        # Always created: when the neutral frame's LEDs are not found, Capture asks for them.
+        worker = Worker(Project.create, target, video, callbacks=False, require_leds=False)
         worker.signals.returned.connect(lambda project: self._on_created(project, target))
         worker.signals.errored.connect(lambda err: self.show_exception("Cannot create project", err))
         run_with_progress(worker, f"Creating {target.name}", self)
@@ -330,6 +331,9 @@ class MainWindow(QMainWindow):
     def _on_created(self, project: Any, path: Path) -> None:
         self.set_project(project)
         self._remember_recent(path)
+        if getattr(project, "led_reference", None) is None and "capture" in self.pages:
+            self.show_page("capture")
+            self.pages["capture"].ask_for_leds()
 
     def save(self) -> bool:
         if self.project is None:

@@ -386,10 +386,14 @@ def measure_blob(img: np.ndarray, x: float, y: float, level: int, area: float
     if floor < level:
         steps = np.linspace(level, floor, MEASURE_STEPS + 1)[1:]
         px, py = min(max(cx - x0, 0), x1 - x0 - 1), min(max(cy - y0, 0), y1 - y0 - 1)
+        limit = _soft_shift_max(area)
         for t in (int(round(v)) for v in steps):
             blob = _blob_at(patch, t, px, py)
             if blob is None:
                 break
+            ys, xs = np.nonzero(blob)
+            if math.hypot(x0 + xs.mean() - x, y0 + ys.mean() - y) > limit:
+                break  # merged with a neighbour on one side
             best = (t, blob)
     if best is None:
         blob = _blob_at(patch, level, min(max(cx - x0, 0), x1 - x0 - 1), min(max(cy - y0, 0), y1 - y0 - 1),
@@ -594,7 +598,19 @@ def reference_from_clicks(img: np.ndarray, clicks, params: LedParams = LedParams
                 cx, cy, _, _ = measure_blob(img, float(x), float(y), int(threshold),
                                             float(stats[label, cv2.CC_STAT_AREA]))
                 points[k], found[k] = (cx, cy), True
+    # A click on a hidden LED may have snapped to a spot of skin: the LEDs are the brightest.
+    peaks = np.array([_peak(img, p) for p in points])
+    if found.any():
+        dim = found & (peaks < peaks[found].max() - 2 * PEAK_SPREAD)
+        points[dim], found[dim] = clicks[dim], False
     return points, found
+
+
+def _peak(img: np.ndarray, point) -> int:
+    h, w = img.shape
+    cx, cy = int(round(point[0])), int(round(point[1]))
+    near = img[max(cy - 2, 0):min(cy + 3, h), max(cx - 2, 0):min(cx + 3, w)]
+    return int(near.max()) if near.size else 0
 
 
 def _snap_clicks(img: np.ndarray, clicks: np.ndarray, threshold: int, radius: float, area_max: float):
@@ -727,7 +743,9 @@ class LedTracker:
             if centre is None:
                 return None
             if lone and soft_level < threshold:
-                centre = self._soft_centre(window, soft_level) or centre
+                soft_centre = self._soft_centre(window, soft_level)
+                if soft_centre is not None and math.dist(soft_centre, centre) <= _soft_shift_max(last_area):
+                    centre = soft_centre
             points.append((x0 + centre[0], y0 + centre[1]))
             areas.append(area)
         if not self._consistent(points):
@@ -764,6 +782,12 @@ class LedTracker:
         before = self._last_sides
         now = (math.dist(tl, tr), math.dist(bl, br), math.dist(tl, bl), math.dist(tr, br))
         return max(abs(a / b - 1) for a, b in zip(now, before)) <= self.params.max_shape_change
+
+
+def _soft_shift_max(core_area: float) -> float:
+    """How far the soft centre may lie from the core's: an LED is round, so both agree; a blob
+    that merged with a neighbour (a second light, a highlight) pulls the soft one away."""
+    return max(1.0, 0.2 * math.sqrt(core_area / math.pi))
 
 
 # A single blob fills at least this share of its bounding box (a disc pi/4, an ellipse at the

@@ -118,7 +118,7 @@ def is_session_video(project, video) -> bool:
     """Whether `video` (a path, or a source with a `name`) is the project's session video,
     whose frames the technician's seeds refer to: the same file, or a copy of it (the project
     keeps a copy in media/; same size and same first megabyte)."""
-    name = getattr(video, "name", video)
+    name = video if isinstance(video, (str, os.PathLike)) else getattr(video, "name", None)
     if not isinstance(name, (str, os.PathLike)):
         return False
     try:

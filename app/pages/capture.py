@@ -33,14 +33,14 @@ from PySide6.QtWidgets import (QCheckBox, QFileDialog, QFormLayout, QGroupBox, Q
 from app.commands import new_interaction_key
 from app.pages.base import Page
 from app.pages.capture_commands import (RecordCalibrationCommand, SeedLedsCommand,
-                                        led_params_command, project_seeds)
+                                        led_params_command, neutral_frame, project_seeds)
 from app.pages.capture_session import (COUNTDOWN_SECONDS, Prompt, TrackResult, bright_blobs, calibration_script,
                                        display_threshold, prompt_at, proposed_labels,
                                        script_length, seeds_by_frame, track_frames)
 from app.workers import Worker
 from model.errors import CoartError, SourceError
 from model.frames import FrameSource, open_source, write_video
-from model.leds import LedParams, LedTracker, detect_leds, refine_seed
+from model.leds import LedParams, LedTracker, detect_leds, reference_from_clicks
 from widgets.image_view import ImageView
 from widgets.led_overlay import LedOverlay
 from widgets.status_strip import StatusStrip
@@ -155,7 +155,13 @@ class CapturePage(Page):
         self.countdown_label = QLabel()
         self.countdown_label.setAlignment(Qt.AlignmentFlag.AlignCenter)
         self.countdown_label.setStyleSheet("font-size: 20pt;")
-        for w in (self.prompt_label, self.countdown_label):
+        # New Project when the neutral frame's LEDs were not found: what to click.
+        self.leds_prompt = QLabel()
+        self.leds_prompt.setObjectName("ledsPrompt")
+        self.leds_prompt.setWordWrap(True)
+        self.leds_prompt.setStyleSheet("font-size: 13pt; font-weight: bold; padding: 6px; "
+                                       "background: #fff3c4; color: #5a4500;")
+        for w in (self.prompt_label, self.countdown_label, self.leds_prompt):
             w.hide()
 
         self.play_button = QPushButton("Play")
@@ -182,6 +188,7 @@ class CapturePage(Page):
 
         centre = QVBoxLayout()
         centre.addWidget(self._source_bar())
+        centre.addWidget(self.leds_prompt)
         centre.addWidget(self.prompt_label)
         centre.addWidget(self.countdown_label)
         centre.addWidget(self.view, 1)
@@ -489,12 +496,20 @@ class CapturePage(Page):
         if self.frame is None:
             return
         try:
-            points = refine_seed(self.frame, clicks, self._params()).points
+            # Each click snaps to its LED; one with no blob near it (hidden) stays as clicked.
+            points, found = reference_from_clicks(self.frame, clicks, self._params())
         except CoartError as err:
             self.report_error("Seeding failed", err)
             self._draw_frame()
             return
+        if not found.any():
+            self.report_error("Seeding failed", CoartError(
+                "no bright blob near any of the four clicks: click on the LEDs themselves"))
+            self._draw_frame()
+            return
         if self.showing_project_video and self.undo_stack is not None:
+            if self.project is not None and self.frame_index == neutral_frame(self.project):
+                self.leds_prompt.hide()
             self.undo_stack.push(SeedLedsCommand(self.project, self.frame_index, points))
         else:  # another video or a camera: only this view's tracker starts from the seed
             self._view_seeds[self.frame_index] = points
@@ -709,8 +724,22 @@ class CapturePage(Page):
                                                            " Seed the LEDs of the neutral frame."))
         self.show_project_video()
 
+    def ask_for_leds(self) -> None:
+        """The neutral frame's LEDs were not found: show that frame and wait for four clicks."""
+        if self.project is None:
+            return
+        neutral = neutral_frame(self.project)
+        if self.source is not None and self.showing_project_video:
+            self.scrubber.setValue(neutral)
+        self.leds_prompt.setText(
+            f"The LEDs were not found on the neutral frame ({neutral}). Click the four LEDs: "
+            "top-left, top-right, bottom-left, bottom-right (a hidden one where it should be).")
+        self.leds_prompt.show()
+        self.overlay.startSeeding()
+
     # ---- Page interface ------------------------------------------------------------------------
     def set_project(self, project: Any, undo_stack) -> None:
+        self.leds_prompt.hide()
         self._close_source()
         self._project_video = None
         self.track = None
