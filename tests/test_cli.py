@@ -175,3 +175,79 @@ def test_train_validate_prints_cross_validated_accuracy_per_cr(session, trained)
     assert "cross-validated accuracy" in line
     accuracy = float(line.split("cross-validated accuracy ")[1].split(",")[0])
     assert 0.5 < accuracy <= 1.0
+
+
+# ---- registration (issue 9): --seed-leds, coart track ------------------------------------------
+
+@pytest.fixture(scope="module")
+def hidden_led_session(tmp_path_factory):
+    """The synthetic actor's calibration with the top-right LED hidden on its first 4 frames
+    (the neutral frame among them), and a performance whose LEDs are all off on frames 20-39."""
+    folder = tmp_path_factory.mktemp("seeds")
+    s = make_calibration_session(seed=0, reps=2)
+    leds = s.leds[0]
+    frames = s.frames.copy()
+    for i in range(4):
+        frames[i] = _cover(frames[i], s.leds[i][[1]])
+    write_video(folder / "calib.mp4", frames, 30.0)
+    (folder / "labels.json").write_text(json.dumps(s.labels))
+    (folder / "regions.json").write_text(json.dumps(s.regions))
+    perf = make_performance(seed=5, n_frames=60)
+    dark = perf.frames.copy()
+    for i in range(20, 40):
+        dark[i] = _cover(dark[i], perf.leds[i])
+    write_video(folder / "perf.mp4", dark, 30.0)
+    return folder, leds
+
+
+def _cover(img: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """`img` with the LEDs at `points` painted over by the skin around them."""
+    import cv2
+    out = img.copy()
+    for x, y in np.asarray(points, float).reshape(-1, 2):
+        x, y = int(round(x)), int(round(y))
+        ring = img[max(y - 18, 0):y + 19, max(x - 18, 0):x + 19]
+        cv2.circle(out, (x, y), 14, int(np.percentile(ring, 20)), -1)
+    return out
+
+
+def test_new_without_seeds_names_the_nearest_frame_and_the_option(hidden_led_session, tmp_path):
+    folder, _ = hidden_led_session
+    out = coart("new", tmp_path / "p.coart", "--video", folder / "calib.mp4",
+                "--labels", folder / "labels.json")
+    assert_one_line_error(out, "neutral frame 0", "found in frame 4", "--seed-leds")
+    assert not (tmp_path / "p.coart").exists()
+
+
+def test_new_with_seed_leds_creates_the_project_and_track_reports_every_frame(hidden_led_session,
+                                                                            tmp_path):
+    from model.project import Project
+    folder, leds = hidden_led_session
+    project = tmp_path / "p.coart"
+    clicks = " ".join(f"{x + 1.5:.1f},{y - 1.0:.1f}" for x, y in leds)
+    out = coart("new", project, "--video", folder / "calib.mp4", "--labels", folder / "labels.json",
+                "--regions", folder / "regions.json", "--seed-leds", clicks)
+    assert out.returncode == 0, out.stderr
+    opened = Project.open(project)
+    np.testing.assert_allclose(opened.led_reference[[0, 2, 3]], leds[[0, 2, 3]], atol=0.5)
+    assert list(opened.led_seeds()) == [0]
+    status = tmp_path / "status.csv"
+    out = coart("track", project, folder / "calib.mp4", "--out", status)
+    assert out.returncode == 0, out.stderr
+    rows = list(csv.DictReader(status.open()))
+    assert list(rows[0]) == ["frame", "status", "confidence"] + [f"{a}{k}" for k in range(4) for a in "xy"]
+    assert [r["status"] for r in rows[:4]] == ["lost"] * 4       # the hidden LED
+    assert rows[0]["x0"] == "" and all(r["status"] != "lost" for r in rows[4:])
+    perf_status = tmp_path / "perf_status.csv"
+    assert coart("track", project, folder / "perf.mp4", "--out", perf_status).returncode == 0
+    statuses = [r["status"] for r in csv.DictReader(perf_status.open())]
+    assert [i for i, s in enumerate(statuses) if s == "lost"] == list(range(20, 40))
+
+
+def test_bad_seed_leds_and_a_track_output_inside_the_project(hidden_led_session, trained, tmp_path):
+    folder, _ = hidden_led_session
+    out = coart("new", tmp_path / "p.coart", "--video", folder / "calib.mp4", "--seed-leds", "1,2 3,4")
+    assert_one_line_error(out, "four x,y")
+    assert not (tmp_path / "p.coart").exists()
+    out = coart("track", trained, folder / "perf.mp4", "--out", trained / "status.csv")
+    assert_one_line_error(out, "inside the project")
