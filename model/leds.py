@@ -444,7 +444,9 @@ class LedBounds:
     def of(cls, params: LedParams) -> LedBounds | None:
         if params.reference_level is None or params.reference_area is None:
             return None
-        return cls(int(params.reference_level), params.reference_area / params.area_tolerance,
+        # A fixed threshold is the technician's choice of level: it wins over the learned one.
+        level = params.threshold if params.threshold is not None else params.reference_level
+        return cls(int(level), params.reference_area / params.area_tolerance,
                    params.reference_area * params.area_tolerance)
 
 
