@@ -302,6 +302,8 @@ def _detect(img: np.ndarray, params: LedParams, prior: np.ndarray | None = None)
     merges with the skin before its core passes the floor), then measure each on its soft blob."""
     img = _as_gray(img)
     found = _find(img, params, prior)
+    if found is not None and not _led_like(img, found.points):
+        found = None  # a spot of bright skin stood in for an LED
     if found is None and params.find_area_factor < 1:
         found = _find(img, replace(params, area_min=params.area_min * params.find_area_factor), prior)
         if found is not None and not _led_like(img, found.points):
@@ -309,9 +311,10 @@ def _detect(img: np.ndarray, params: LedParams, prior: np.ndarray | None = None)
     return None if found is None else measure_blobs(img, found)
 
 
-# Below the paper's floor small bright spots of skin pass too; four LEDs are equally bright
-# (within this many grey levels at their peaks) and none is cut by the image edge.
-PEAK_SPREAD = 12
+# Spots of bright skin (a lit cheek) can pass for an LED, more so below the paper's floor; four
+# LEDs are equally bright (within this many grey levels at their peaks: they saturate) and none
+# is cut by the image edge.
+PEAK_SPREAD = 6
 EDGE_MARGIN = 3
 
 
@@ -358,12 +361,55 @@ MEASURE_MIN_FILL = 0.5
 def measure_blobs(img: np.ndarray, blobs: _Blobs) -> _Blobs:
     """Each found blob measured on its whole soft profile (`measure_blob`); the finding areas and
     thresholds are kept (tracking finds the blob as it was found, then measures it soft)."""
-    points, levels = [], []
+    points, areas, thresholds, levels = [], [], [], []
     for (x, y), area, level in zip(blobs.points.tolist(), blobs.areas.tolist(), blobs.thresholds):
-        cx, cy, _, t = measure_blob(img, x, y, int(level), area)
+        x, y, area, level = round_core(img, x, y, int(level), area)
+        cx, cy, _, t = measure_blob(img, x, y, level, area)
         points.append((cx, cy))
+        areas.append(area)
+        thresholds.append(level)
         levels.append(int(t))
-    return _Blobs(np.array(points, float), blobs.areas, blobs.thresholds, tuple(levels))
+    return _Blobs(np.array(points, float), np.array(areas, float), tuple(thresholds), tuple(levels))
+
+
+# An LED's core is round: principal axes within this ratio. A longer one shares its level with
+# bright skin beside it.
+ROUND_MAX = 1.3
+
+
+def round_core(img: np.ndarray, x: float, y: float, level: int, area: float
+               ) -> tuple[float, float, float, int]:
+    """(x, y, area, level) of the LED found at (x, y) above `level`: itself when its blob is
+    round, else the round core above a higher level (skin as bright as the LED's skirt merged
+    with it at the finding level and would pull its centre: the LED's core is brighter)."""
+    h, w = img.shape
+    half = int(2.0 * math.sqrt(max(area, 1.0) / math.pi)) + 4
+    cx, cy = int(round(x)), int(round(y))
+    x0, y0, x1, y1 = max(cx - half, 0), max(cy - half, 0), min(cx + half + 1, w), min(cy + half + 1, h)
+    patch = img[y0:y1, x0:x1]
+    px, py = min(max(cx - x0, 0), x1 - x0 - 1), min(max(cy - y0, 0), y1 - y0 - 1)
+    blob = _blob_at(patch, level, px, py, check=False)
+    if blob is None or _axis_ratio(blob) <= ROUND_MAX:
+        return x, y, area, level
+    peak = int(patch[blob].max())
+    for t in (int(round(v)) for v in np.linspace(level, peak, 7)[1:-1]):
+        bright = np.where(blob, patch, 0)
+        by, bx = np.unravel_index(int(np.argmax(bright)), bright.shape)  # the core's brightest pixel
+        core = _blob_at(patch, t, int(bx), int(by), check=False)
+        if core is not None and core.sum() >= 4 and _axis_ratio(core) <= ROUND_MAX:
+            ys, xs = np.nonzero(core)
+            return x0 + float(xs.mean()), y0 + float(ys.mean()), float(core.sum()), t
+    return x, y, area, level
+
+
+def _axis_ratio(mask: np.ndarray) -> float:
+    m = cv2.moments(mask.view(np.uint8) if mask.dtype == bool else mask, binaryImage=True)
+    if m["m00"] <= 0:
+        return math.inf
+    cxx, cyy, cxy = m["mu20"] / m["m00"], m["mu02"] / m["m00"], m["mu11"] / m["m00"]
+    spread = math.sqrt((cxx - cyy) ** 2 + 4 * cxy * cxy)
+    major, minor = (cxx + cyy + spread) / 2, (cxx + cyy - spread) / 2
+    return math.inf if minor <= 0 else math.sqrt(major / minor)
 
 
 def measure_blob(img: np.ndarray, x: float, y: float, level: int, area: float

@@ -57,7 +57,7 @@ CONFIGS = {
     "mirror": Config("mirror", {"mirror": True, "zoom": 0.92, "shift": (4.0, -3.0)}, seed=7),
     "subtle": Config("subtle", {"strength": 0.5, "response": 0.8}, noise_sigma=4.0, seed=3),
     "floor": Config("floor", {"led_sigma": 5.0, "led_gain": 1.3}, seed=5),
-    "skin": Config("skin", {"bright_skin": (1, 2.0, 8.0, 140.0, 7.0)}, seed=9),
+    "skin": Config("skin", {"bright_skin": (2, 6.0, 0.0, 60.0, 6.0)}, seed=9),
     "occluded": Config("occluded", {}, hidden_at_start=(1, 6), seed=11),
     "blackout": Config("blackout", {"led_sigma": 5.0, "led_gain": 1.3}, dark=(200, 240), seed=13),
 }
