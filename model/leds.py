@@ -14,18 +14,39 @@ one LED, a dark hairline beside another) no one level suits all four. Measured o
 photographed-face benchmark (tests/bench_realface.py): frames lost 53 -> 0 of 500 with strong
 noise, 919 -> 0 of 2044 with slightly smaller LEDs.
 
-Tracking (`LedTracker`): each centroid is predicted from its velocity and only a small window
-around each prediction is examined, with that LED's threshold of the last detection. When the
-window holds more than the LED above that threshold (bright skin, the rim of the glasses, a
-highlight) only the blob nearest the prediction counts; it must have an area close to the last
-frame's, not touch the window edge and not be elongated, and the four together must keep their
-order and shape. Otherwise the whole frame is searched again ("redetected"); failing that the
-frame is "lost" (points None) and the last good points are kept for the next prediction. On the
-photographed face (tests/bench_realface.py, mirror config) requiring the window to hold nothing
-else sent 424 of 500 frames to full detection; keeping the nearest blob tracks 499 of 500.
-A manual seed (four clicks) is refined to the nearest blob centroids.
+Finding is not measuring (`measure_blob`): a blob found at a high level is only its saturated
+core, whose noisy edge makes the centre jitter; each found LED is measured on its whole soft
+blob, intensity-weighted, one step above the lowest level where it is still isolated (clear of
+the skin around it, filling its box, its centroid not pulled to one side). A core that shares
+the finding level with bright skin beside it is first cut at the higher level where it is
+round (`round_core`). When the paper's area floor (0.13 %) finds nothing, the floor is lowered
+(`find_area_factor`): soft LEDs near the floor show only a small core above the levels where
+they stay apart from the cheek. Whatever found them, the four must be equally bright at their
+peaks (LEDs saturate; a lit cheek does not quite) and clear of the image edge.
 
-Centroids are sub-pixel: intensity-weighted moments of (I - threshold)+ over the blob.
+Learned bounds (`learn_bounds`, `LedBounds`): the session's reference LEDs (found or seeded on
+the neutral frame) give the level that cuts every core and the core area there, stored in
+LedParams (reference_level, reference_area). A lost track is re-acquired with one threshold of
+the frame at that level and the components of the learned size (`_acquire`, ~0.1 ms; a
+blackout ends at the count of bright pixels), so re-acquisition is immediate on the first frame
+where the four are visible; the full ladder runs only every FULL_SEARCH_EVERY lost frames and
+must then be as bright as the session's LEDs. Without learned bounds (an old project) the
+tracker learns them from its first detection.
+
+Tracking (`LedTracker`): each centroid is predicted from its velocity and only a small window
+around each prediction is examined, with that LED's finding threshold. When the window holds
+more than the LED above that threshold (bright skin, the rim of the glasses, a highlight) only
+the blob nearest the prediction counts; it must have an area close to the last frame's, not
+touch the window edge and not be elongated, and the four together must keep their order and
+shape. The centre is then measured at the LED's soft level when the window holds only it there
+(and the soft centre agrees with the core's). Otherwise the frame is re-acquired
+("redetected"); failing that it is "lost" (points None) and the last good points are kept for
+the next prediction. On the photographed face (tests/bench_realface.py, mirror config)
+requiring the window to hold nothing else sent 424 of 500 frames to full detection; keeping the
+nearest blob tracks 499 of 500. A manual seed (four clicks) is refined to the nearest blob
+centroids (`refine_seed`; `reference_from_clicks` snaps them one by one and keeps a click on
+a hidden LED where it is).
+
 Points are float64 (4, 2) arrays of (x, y) ordered TL, TR, BL, BR.
 """
 from __future__ import annotations
@@ -567,7 +588,9 @@ def _acquire(img: np.ndarray, bounds: LedBounds, params: LedParams, prior: np.nd
     if len(index) < 4:
         return None
     centres, kept = centroids[1:][index], areas[index]
-    found = _best_four(centres, kept, kept, params, prior)
+    # More candidates than the 4-subset search takes: those nearest the learned size first.
+    likeness = -np.abs(np.log(kept / math.sqrt(bounds.area_min * bounds.area_max)))
+    found = _best_four(centres, kept, likeness, params, prior)
     if found is None:
         return None
     return measure_blobs(img, _Blobs(centres[found], kept[found], (bounds.level,) * 4))
