@@ -10,7 +10,7 @@ Scores per configuration and method:
 - MAE: mean |predicted - true| intensity of the active muscles (true > ACTIVE; a muscle predicted
   absent counts as 0);
 - neutral FP: over every CR and frame where the CR is truly neutral (all its muscles 0), the share
-  with some muscle predicted;
+  with some muscle predicted (these three over the frames where the LEDs are visible);
 - lost: frames flagged `lost`; lost_vis: of those, frames where the LEDs were visible;
   dark: frames of the blackout (if any) that were flagged `lost`, of how many.
 
@@ -74,22 +74,25 @@ def coart(*args) -> None:
 
 def score(states: np.ndarray, truth: np.ndarray, lost: np.ndarray | None = None,
           dark: tuple[int, int] | None = None) -> dict:
+    """The figures of the module docstring; with a blackout (`dark`), accuracy, MAE and neutral
+    FP are over the frames where the LEDs are visible (the dark ones are scored by `dark_lost`)."""
+    lost = np.zeros(len(truth), bool) if lost is None else lost
+    visible = np.ones(len(truth), bool)
+    if dark is not None:
+        visible[dark[0]:dark[1]] = False
+    states, seen = states[visible], truth[visible]
     hits = active_total = false_pos = neutral_total = 0
     for muscles in REGION_MUSCLES.values():
-        t, p = truth[:, muscles], states[:, muscles]
+        t, p = seen[:, muscles], states[:, muscles]
         active = t.max(axis=1) > ACTIVE
         hits += int(((p.argmax(axis=1) == t.argmax(axis=1)) & (p.max(axis=1) > 0))[active].sum())
         active_total += int(active.sum())
         neutral = t.max(axis=1) == 0
         false_pos += int((p.max(axis=1) > 0)[neutral].sum())
         neutral_total += int(neutral.sum())
-    active_muscles = truth > ACTIVE
-    lost = np.zeros(len(truth), bool) if lost is None else lost
-    visible = np.ones(len(truth), bool)
-    if dark is not None:
-        visible[dark[0]:dark[1]] = False
+    active_muscles = seen > ACTIVE
     return {"accuracy": hits / max(active_total, 1),
-            "mae": float(np.abs(states[active_muscles] - truth[active_muscles]).mean()),
+            "mae": float(np.abs(states[active_muscles] - seen[active_muscles]).mean()),
             "neutral_fp": false_pos / max(neutral_total, 1),
             "lost": int(lost.sum()), "lost_visible": int((lost & visible).sum()),
             "dark_lost": int((lost & ~visible).sum()), "dark": int((~visible).sum())}
