@@ -29,8 +29,8 @@ the neutral frame) give the level that cuts every core and the core area there, 
 LedParams (reference_level, reference_area). A lost track is re-acquired with one threshold of
 the frame at that level and the components of the learned size (`_acquire`, ~0.1 ms; a
 blackout ends at the count of bright pixels), so re-acquisition is immediate on the first frame
-where the four are visible; the full ladder runs only every FULL_SEARCH_EVERY lost frames and
-must then be as bright as the session's LEDs. Without learned bounds (an old project) the
+where the four are visible; the paper's ladder runs only every FULL_SEARCH_EVERY lost frames
+(in case the LEDs dimmed), and its four must be equally bright. Without learned bounds (an old project) the
 tracker learns them from its first detection.
 
 Tracking (`LedTracker`): each centroid is predicted from its velocity and only a small window
@@ -560,17 +560,6 @@ def learn_bounds(img: np.ndarray, points: np.ndarray, params: LedParams = LedPar
     return replace(params, reference_level=min(level, 254), reference_area=float(np.median(areas)))
 
 
-def _as_bright_as(img: np.ndarray, points: np.ndarray, bounds: LedBounds) -> bool:
-    """Whether every point has a pixel above the learned level within 2 px."""
-    h, w = img.shape
-    for x, y in points.tolist():
-        cx, cy = int(round(x)), int(round(y))
-        near = img[max(cy - 2, 0):min(cy + 3, h), max(cx - 2, 0):min(cx + 3, w)]
-        if near.size == 0 or int(near.max()) <= bounds.level:
-            return False
-    return True
-
-
 def _acquire(img: np.ndarray, bounds: LedBounds, params: LedParams, prior: np.ndarray | None
              ) -> _Blobs | None:
     """Re-acquire the four LEDs with one threshold at the learned level (the cheap path after a
@@ -591,8 +580,8 @@ def _acquire(img: np.ndarray, bounds: LedBounds, params: LedParams, prior: np.nd
     # More candidates than the 4-subset search takes: those nearest the learned size first.
     likeness = -np.abs(np.log(kept / math.sqrt(bounds.area_min * bounds.area_max)))
     found = _best_four(centres, kept, likeness, params, prior)
-    if found is None:
-        return None
+    if found is None or not _led_like(img, centres[found]):
+        return None  # with an LED hidden, a spot of skin may complete a quad: it is dimmer
     return measure_blobs(img, _Blobs(centres[found], kept[found], (bounds.level,) * 4))
 
 
@@ -713,7 +702,18 @@ def _snap_clicks(img: np.ndarray, clicks: np.ndarray, threshold: int, radius: fl
 
 # While lost with learned bounds, every this many frames the full ladder runs too (in case the
 # light changed what an LED looks like); the frames between cost one threshold each.
-FULL_SEARCH_EVERY = 15
+FULL_SEARCH_EVERY = 30
+# A re-acquired quad is the glasses seen nearer or further (sides x/÷ this at most) and, side by
+# side, scaled alike within this ratio (roll and a turn of the head foreshorten a little).
+MAX_SCALE_CHANGE = 1.6
+MAX_SIDE_DISTORTION = 1.35
+MAX_ROLL_CHANGE_DEG = 30.0   # ... and rolled by at most this much
+
+
+def _top_angle(points: np.ndarray) -> float:
+    """Direction of the mean of the top and bottom edges of an ordered quad (the head's roll)."""
+    tl, tr, bl, br = np.asarray(points, float).tolist()
+    return math.atan2(tr[1] - tl[1] + br[1] - bl[1], tr[0] - tl[0] + br[0] - bl[0])
 
 
 class LedTracker:
@@ -728,6 +728,7 @@ class LedTracker:
     def __init__(self, params: LedParams = LedParams(), seed: np.ndarray | None = None):
         self.params = params
         self._bounds = LedBounds.of(params)
+        self._sides: list[float] | None = None   # of the first accepted quad: the glasses' shape
         self.reset(seed)
 
     def reset(self, seed: np.ndarray | None = None) -> None:
@@ -770,18 +771,36 @@ class LedTracker:
         """The four LEDs found again (learned bounds, the full ladder now and then), or None."""
         prior = None if self._last is None else self._last.points + self._velocity
         if self._bounds is None:
-            return _detect(img, self.params, prior)
-        blobs = _acquire(img, self._bounds, self.params, prior)
+            return self._plausible(_detect(img, self.params, prior))
+        blobs = self._plausible(_acquire(img, self._bounds, self.params, prior))
         if blobs is not None or self._lost_run % FULL_SEARCH_EVERY != FULL_SEARCH_EVERY - 1:
             return blobs
-        # The ladder may find four bright spots of skin where there are no LEDs (a blackout):
-        # what it finds must be as bright as the session's LEDs.
-        blobs = _detect(img, self.params, prior)
-        return blobs if blobs is not None and _as_bright_as(img, blobs.points, self._bounds) else None
+        # Now and then the paper's ladder (the LEDs may have dimmed below the learned level);
+        # its four must be equally bright, as LEDs are, not four spots of skin in a blackout.
+        found = _find(img, self.params, prior)
+        if found is None or not _led_like(img, found.points):
+            return None
+        return self._plausible(measure_blobs(img, found))
+
+    def _plausible(self, blobs: _Blobs | None) -> _Blobs | None:
+        """`blobs` unless their quad is not the glasses' shape (the first accepted quad's) up to a
+        scale: with an LED hidden, a highlight elsewhere (the teeth) may complete some quad."""
+        if blobs is None or self._sides is None:
+            return blobs
+        ratios = [now / max(before, 1e-6) for now, before in zip(_quad_sides(blobs.points), self._sides)]
+        if min(ratios) < 1 / MAX_SCALE_CHANGE or max(ratios) > MAX_SCALE_CHANGE \
+                or max(ratios) > MAX_SIDE_DISTORTION * min(ratios):
+            return None
+        turn = abs(_top_angle(blobs.points) - self._angle)
+        if min(turn, 2 * math.pi - turn) > math.radians(MAX_ROLL_CHANGE_DEG):
+            return None
+        return blobs
 
     def _accept(self, blobs: _Blobs, status: str, moved: bool, img: np.ndarray | None = None) -> LedResult:
         if self._bounds is None and img is not None:
             self._bounds = LedBounds.of(learn_bounds(img, blobs.points, self.params))
+        if self._sides is None:
+            self._sides, self._angle = _quad_sides(blobs.points), _top_angle(blobs.points)
         self._lost_run = 0
         self._velocity = blobs.points - self._last.points if moved else np.zeros((4, 2))
         self._last = blobs

@@ -267,3 +267,16 @@ def test_live_analysis_holds_then_eases_to_neutral(models):  # noqa: F811
     assert lost[-1].regions["L"].muscle == -1
     back = analyzer.analyze_frame(render_face({11: 1.0}), 9)
     assert back.led_status != "lost" and back.state[11] > 0
+
+
+def test_a_reacquired_quad_must_have_the_glasses_shape():
+    """Two LEDs hidden and two highlights (the teeth) that with the other two make a fine
+    parallelogram, but not the glasses' one: lost, not registered there."""
+    from tests.led_scenes import draw_leds, face_background
+    tracker = LedTracker()
+    assert tracker.update(frame(0)).status == "redetected"
+    spots = np.array([NEUTRAL_LEDS[0], [150.0, 160.0], NEUTRAL_LEDS[2], [150.0, 205.0]])
+    fake = draw_leds(face_background(0), spots, SIGMA)
+    assert detect_leds(fake) is not None          # alone it is four LEDs ...
+    assert tracker.update(fake).status == "lost"  # ... but not this session's glasses
+    assert tracker.update(frame(2)).status in ("tracked", "redetected")
