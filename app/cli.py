@@ -54,6 +54,8 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--regions")
     s.add_argument("--link-video", action="store_true", help="reference the video instead of copying it")
     s.add_argument("--force", action="store_true", help="replace an existing project folder")
+    s.add_argument("--registration", choices=("leds", "markerless"), default="leds",
+                   help="how frames are registered: the glasses' four LEDs, or the face alone")
 
     s = sub.add_parser("train", help="train every CR of a project")
     s.add_argument("project")

@@ -23,7 +23,8 @@ def cmd_new(args, progress_for) -> int:
     labels = Labels.load(args.labels) if args.labels else None
     regions = Template.load(args.regions) if args.regions else None
     project = Project.create(target, args.video, labels=labels, regions=regions,
-                             copy_video=not args.link_video, overwrite=args.force)
+                             copy_video=not args.link_video, overwrite=args.force,
+                             registration=args.registration)
     n = len(project.template.regions)
     _say(f"created {target}: {n} CRs, "
          f"{'labels loaded' if project.labels else 'no labels yet (add them before training)'}")

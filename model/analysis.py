@@ -39,8 +39,9 @@ import numpy as np
 from model.catalogue import MUSCLES, N_MUSCLES
 from model.errors import CancelledError, SourceError, TrainingError
 from model.fileio import atomic_write_bytes
-from model.leds import LedParams, LedTracker
+from model.leds import LedParams
 from model.regions import Template
+from model.registration import LedRegistrar, registrar_for
 from model.training import EPS, Descriptor, RegionModel, nearest_signatures_state
 
 
@@ -221,7 +222,7 @@ class _AllRegions:
 class Analyzer:
     def __init__(self, reference_leds, template: Template, models: dict[str, RegionModel],
                  led_params: LedParams | None = None, laplacian_ksize: int | None = None,
-                 stabilise: Stabiliser | None = DEFAULT_STABILISER):
+                 stabilise: Stabiliser | None = DEFAULT_STABILISER, registrar=None):
         """`laplacian_ksize` defaults to the one the models were trained with; a different
         one raises TrainingError (the CRs must be retrained)."""
         self.template = template
@@ -229,7 +230,8 @@ class Analyzer:
         self.frame_size = template.frame_size
         ksize, blur, feather = self._check_models(template, models, laplacian_ksize)
         self.descriptor = Descriptor(reference_leds, template, ksize, blur, feather)
-        self.tracker = LedTracker(led_params or LedParams())
+        # How frames are registered (model.registration): the project's registrar, else the LEDs.
+        self.tracker = registrar or LedRegistrar(led_params or LedParams())
         self.region_names = template.names()
         ordered = [models[n] for n in self.region_names]
         # With a projection, the Laplacian, the blur and the feather weights are linear maps in
@@ -284,7 +286,7 @@ class Analyzer:
         stabilise = Stabiliser() if project.settings.get("stabilisation", False) else DEFAULT_STABILISER
         ksize = project.settings.get("laplacian_ksize")
         return cls(project.led_reference, project.template, project.models, project.led_params,
-                   int(ksize) if ksize is not None else None, stabilise)
+                   int(ksize) if ksize is not None else None, stabilise, registrar_for(project))
 
     def reset(self) -> None:
         """Forget the tracker and the temporal state, e.g. before a new video."""

@@ -41,6 +41,7 @@ from model.fileio import npz_bytes
 from model.labels import Labels
 from model.leds import LedParams, detect_leds
 from model.regions import Template, load_default_template
+from model.registration import METHODS as REGISTRATIONS, registrar_for
 from model.training import METHODS, RegionModel
 
 DOCUMENT_KIND = "coart-studio-project"
@@ -49,6 +50,7 @@ DEFAULT_SETTINGS: dict[str, Any] = {
     "method": "ica",           # basis used by train(): ica | pca | pixels
     "stabilisation": False,    # temporal stabilisation of CR states (off: measured, analysis.py)
     "feather_width": 10,       # px over which a sample's mask falls from 1 to 0 (compositing)
+    "registration": "leds",    # how frames are registered: leds | markerless (model.registration)
 }
 VIDEO_KEY = "media/session"
 CHARACTERS_DIR = "characters"
@@ -86,15 +88,20 @@ class Project:
     # ---- creating and opening ------------------------------------------------------------------
     @classmethod
     def create(cls, path, video, labels=None, regions=None, copy_video: bool = True, *,
-               overwrite: bool = False, led_params: LedParams | None = None) -> "Project":
+               overwrite: bool = False, led_params: LedParams | None = None,
+               registration: str = "leds") -> "Project":
         """A new project from a calibration video, saved to ``path``.
 
         ``labels``/``regions`` are objects or paths to labels.json / regions.json (default
         template when None). The LEDs are detected on the neutral frame to set the pose
-        reference (LedError if they cannot be found). A video file is copied into media/
-        (``copy_video``); an image folder is always referenced by its absolute path.
+        reference (LedError if they cannot be found); with ``registration="markerless"`` the
+        face's box on the neutral frame does (model.markerless; NoFaceError without a face).
+        A video file is copied into media/ (``copy_video``); an image folder is always
+        referenced by its absolute path.
         """
         from model.frames import open_source
+        if registration not in REGISTRATIONS:
+            raise CoartError(f"unknown registration {registration!r} (use {', '.join(REGISTRATIONS)})")
         path = Path(path)
         if path.exists() and not overwrite:
             raise ProjectSaveError(f"{path}: already exists; choose another name or overwrite it")
@@ -111,12 +118,20 @@ class Project:
                 raise LabelError(f"neutral frame {neutral} is past the end of {video} "
                                  f"({n_frames} frames)")
             params = led_params or LedParams()
-            leds = detect_leds(source.read(neutral), params)
+            if registration == "markerless":
+                from model.markerless import EXTRA_KEY, neutral_reference
+                leds, face = neutral_reference(source.read(neutral), template, frame=neutral,
+                                               where=f"neutral frame {neutral} of {video}")
+            else:
+                leds = detect_leds(source.read(neutral), params)
         finally:
             source.close()
         if leds is None:
             raise LedError(f"LEDs not found in neutral frame {neutral} of {video}")
-        project = cls(template, labels, led_params=params, led_reference=leds)
+        project = cls(template, labels, led_params=params, led_reference=leds,
+                      settings={"registration": registration})
+        if registration == "markerless":
+            project.extra[EXTRA_KEY] = face
         project.set_session_video(video, copy_video=copy_video)
         project.save(path)
         return project
@@ -435,6 +450,7 @@ class Project:
             return collect_training_data(source, self.template, self.labels,
                                          self._training_normaliser(), regions,
                                          led_params=self.led_params, led_seeds=self.led_seeds(),
+                                         registrar=registrar_for(self),
                                          progress=progress, cancel=cancel)
         finally:
             source.close()
@@ -452,7 +468,8 @@ class Project:
             self.labels.check(len(source), self.template)
             models = train_all(source, self.template, self.labels, self._training_normaliser(),
                                method, regions, led_params=self.led_params,
-                               led_seeds=self.led_seeds(), progress=progress, cancel=cancel)
+                               led_seeds=self.led_seeds(), registrar=registrar_for(self),
+                               progress=progress, cancel=cancel)
         finally:
             source.close()
         self.models.update(models)
@@ -559,6 +576,8 @@ def _decode_settings(value) -> dict:
     width = settings["feather_width"]
     if type(width) not in (int, float) or not 0 <= width <= 1000:
         raise ProjectLoadError(f"settings: feather_width must be a number 0..1000, got {width!r}")
+    if settings["registration"] not in REGISTRATIONS:
+        raise ProjectLoadError(f"settings: registration must be one of {', '.join(REGISTRATIONS)}")
     return settings
 
 

@@ -95,6 +95,9 @@ def registrar_for(project) -> Registrar:
     method = project.settings.get("registration", DEFAULT_METHOD)
     if method == "leds":
         return LedRegistrar(project.led_params, project.led_seeds())
+    if method == "markerless":
+        from model.markerless import markerless_registrar
+        return markerless_registrar(project)
     raise LedError(f"registration method {method!r} is not available (use {', '.join(METHODS)})")
 
 

@@ -42,11 +42,12 @@ from sklearn.exceptions import ConvergenceWarning
 from threadpoolctl import threadpool_limits
 
 from model.catalogue import MUSCLES
-from model.errors import CancelledError, LedError, TrainingError
+from model.errors import CancelledError, TrainingError
 from model.fileio import json_safe
 from model.labels import Labels, training_frames
-from model.leds import LedParams, LedResult, LedTracker
+from model.leds import LedParams
 from model.regions import Region, Template
+from model.registration import LedRegistrar
 from model.warp import PoseNormaliser
 
 METHODS = ("ica", "pca", "pixels")
@@ -362,7 +363,7 @@ class TrainingData:
 def collect_training_data(source, template: Template, labels: Labels, normaliser,
                           regions: Iterable[str] | None = None, *, led_params=None,
                           include_apex: bool = False, blur: float = DESCRIPTOR_BLUR,
-                          feather_width: float = FEATHER_WIDTH, led_seeds=None,
+                          feather_width: float = FEATHER_WIDTH, led_seeds=None, registrar=None,
                           progress: Progress = None, cancel: Cancel = None) -> dict[str, TrainingData]:
     """Track the LEDs through the calibration video once (sequentially, so the tracker can
     predict), compute the descriptor of only the frames some CR needs, gather each CR's vectors.
@@ -387,13 +388,13 @@ def collect_training_data(source, template: Template, labels: Labels, normaliser
             rows_of_frame.setdefault(f, []).append((name, row))
     X = {name: np.zeros((len(p[0]), p[4].size), np.float32) for name, p in plan.items()}
     found = {name: np.zeros(len(p[0]), bool) for name, p in plan.items()}
-    tracker = LedTracker(led_params or LedParams())
-    seeds = {int(f): np.asarray(p, np.float64) for f, p in (led_seeds or {}).items()}
+    # `registrar` (model.registration) decides how frames are registered; else the LEDs.
+    registrar = registrar or LedRegistrar(led_params or LedParams(), led_seeds)
     last = max(rows_of_frame, default=-1)
     for i, img in enumerate(_frames_of(source, last + 1)):
         if cancel is not None and cancel():
             raise CancelledError("training cancelled")
-        result = _track(tracker, img, seeds.get(i))
+        result = registrar.update(img, i)
         needed = rows_of_frame.get(i)
         if needed and result.points is not None:
             box = descriptor.compute(img, result.points)[1].ravel()
@@ -410,18 +411,6 @@ def collect_training_data(source, template: Template, labels: Labels, normaliser
                                   laplacian_ksize=descriptor.laplacian_ksize, blur=descriptor.blur,
                                   feather_width=descriptor.feather_width)
     return data
-
-
-def _track(tracker: LedTracker, img: np.ndarray, seed: np.ndarray | None) -> LedResult:
-    """One frame's LEDs; a frame the technician seeded by hand restarts the track from the
-    clicks (a seed with no blob near it counts as a lost frame)."""
-    if seed is None:
-        return tracker.update(img)
-    tracker.reset(seed)
-    try:
-        return tracker.update(img)
-    except LedError:
-        return LedResult(None, "lost")
 
 
 def _frames_of(source, count: int) -> Iterable[np.ndarray]:
@@ -442,13 +431,14 @@ def _select_regions(template: Template, regions: Iterable[str] | None) -> list[R
 
 def train_all(source, template: Template, labels: Labels, normaliser, method: str = "ica",
               regions: Iterable[str] | None = None, *, led_params=None, include_apex: bool = False,
-              blur: float = DESCRIPTOR_BLUR, seed: int = 0, led_seeds=None,
+              blur: float = DESCRIPTOR_BLUR, seed: int = 0, led_seeds=None, registrar=None,
               progress: Progress = None, cancel: Cancel = None) -> dict[str, RegionModel]:
     """Train every (or the selected) CR; LED tracking is done once and shared by all CRs.
     `led_seeds` maps frame -> four clicked LED positions (the Capture page's manual seeds)."""
     data = collect_training_data(source, template, labels, normaliser, regions,
                                  led_params=led_params, include_apex=include_apex, blur=blur,
-                                 led_seeds=led_seeds, progress=progress, cancel=cancel)
+                                 led_seeds=led_seeds, registrar=registrar, progress=progress,
+                                 cancel=cancel)
     models = {}
     for j, (name, d) in enumerate(data.items()):
         if cancel is not None and cancel():

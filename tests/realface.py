@@ -245,7 +245,7 @@ class FaceRig:
     """The photo with its landmarks, CR polygons, LEDs and the 16 muscle fields."""
 
     def __init__(self, mirror: bool = False, zoom: float = 1.0, shift: tuple[float, float] = (0.0, 0.0),
-                 response: float = 1.0, strength: float = 1.0, seed: int = 0):
+                 response: float = 1.0, strength: float = 1.0, seed: int = 0, glasses: bool = True):
         photo = cv2.imread(str(PHOTO), cv2.IMREAD_GRAYSCALE)
         if photo is None or (photo.shape[1], photo.shape[0]) != SIZE:
             raise FileNotFoundError(f"{PHOTO}: missing or not {SIZE[0]}x{SIZE[1]}")
@@ -268,6 +268,7 @@ class FaceRig:
         self.polygons = {k: move(v) for k, v in polygons.items()}
         self.led_centres = move(leds)
         self.zoom, self.response, self.strength = float(zoom), float(response), float(strength)
+        self.draw_leds = glasses   # False: no LED glasses (markerless registration)
         ys, xs = np.mgrid[0:SIZE[1], 0:SIZE[0]].astype(np.float32)
         self._grid = (xs, ys)
         rng = np.random.default_rng(seed)
@@ -321,7 +322,8 @@ class FaceRig:
         gain = lighting.gain * (1.0 + lighting.gradient_x * (xs - CENTRE[0]) / CENTRE[0]
                                 + lighting.gradient_y * (ys - CENTRE[1]) / CENTRE[1])
         frame = face * gain
-        self._lay_leds(frame, pose)
+        if self.draw_leds:
+            self._lay_leds(frame, pose)
         frame = cv2.GaussianBlur(frame, (0, 0), 0.5)   # camera optics
         if rng is not None and noise_sigma > 0:
             frame += rng.normal(0.0, noise_sigma, frame.shape).astype(np.float32)
