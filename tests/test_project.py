@@ -293,7 +293,7 @@ def test_golden_project_format_1_fixture_loads():
     assert project.template.names() == ["CR5", "CR6"]
     assert project.labels.segments[0].gesture == "smile"
     assert project.settings == {"laplacian_ksize": 3, "method": "ica", "stabilisation": True,
-                                "feather_width": 10}
+                                "feather_width": 10, "registration": "leds"}
     model = project.models["CR5"]
     assert model.method == "pca" and model.muscle.dtype == np.int16
     assert (model.laplacian_ksize, model.blur, model.feather_width) == (3, 0.0, 0.0)  # as trained
