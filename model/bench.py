@@ -13,6 +13,7 @@ import platform
 import time
 from collections.abc import Callable
 from contextlib import contextmanager
+from pathlib import Path
 
 import numpy as np
 
@@ -146,6 +147,37 @@ def _time_composite(project, results) -> dict:
     return stats
 
 
+FACE_PHOTO = Path(__file__).resolve().parents[1] / "resources" / "face_photo.png"
+
+
+def _time_markerless(n_frames: int) -> dict:
+    """The markerless registration per frame on a photographed face without glasses
+    (resources/face_photo.png: NASA's public-domain portrait of Eileen Collins, as in
+    tests/data) swaying by a few degrees, pixels and per cent, with camera noise: the demo's
+    synthetic actor has no hair line or textured outline to register on."""
+    import cv2
+
+    from model.markerless import FaceReference, MarkerlessRegistrar
+    photo = cv2.imread(str(FACE_PHOTO), cv2.IMREAD_GRAYSCALE)
+    rng = np.random.default_rng(0)
+    h, w = photo.shape
+    t = np.arange(n_frames) / 60.0
+    frames = []
+    for s in t:
+        pose = cv2.getRotationMatrix2D((w / 2, h / 2), 3.0 * np.sin(2 * s), 1.0 + 0.02 * np.sin(s))
+        pose[:, 2] += (5.0 * np.sin(1.3 * s), 3.0 * np.sin(0.7 * s))
+        frame = cv2.warpAffine(photo, pose, (w, h), borderMode=cv2.BORDER_REFLECT).astype(np.float32)
+        frames.append(np.clip(frame + rng.normal(0, 2.0, frame.shape), 0, 255).astype(np.uint8))
+    registrar = MarkerlessRegistrar(FaceReference.from_neutral(photo))
+    clock = time.perf_counter_ns
+    samples, lost = [], 0
+    for img in frames:
+        t0 = clock()
+        lost += registrar.update(img).status == "lost"
+        samples.append(clock() - t0)
+    return {**_stats(samples), "frames": n_frames, "lost_frames": int(lost)}
+
+
 def _time_training(project) -> float:
     t0 = time.perf_counter()
     project.train()
@@ -173,6 +205,8 @@ def run_bench(n_frames: int = 400, sklearn_frames: int = 100, progress: Progress
         composite = _time_composite(project, results)
         say(0.4, "timing the scikit-learn path")
         sk = _sklearn_path(project, tracked, sklearn_frames)
+        say(0.5, "timing the markerless registration")
+        markerless = _time_markerless(n_frames)
         say(0.6, "timing training")
         train_s = _time_training(project)   # retrains in memory; the demo on disk is kept
     stages = {k: _stats(v) for k, v in stage_times.items()}
@@ -186,6 +220,7 @@ def run_bench(n_frames: int = 400, sklearn_frames: int = 100, progress: Progress
         "frames": int(len(frames)), "frame_size": list(size),
         "regions": len(project.template.regions), "threads": 1,
         "stages": stages, "total": total,
+        "registration": {"leds": stages["led_tracking"], "markerless": markerless},
         "composite": composite,
         "analysis_plus_composite_median_ms": total["median_ms"] + composite["median_ms"],
         "sklearn": {"classification": sk["classification"], "frames": sk["frames"],
@@ -205,6 +240,8 @@ def format_report(r: dict) -> str:
     lines = [f"coart bench — demo performance, {r['frames']} frames, {r['frame_size'][0]}x"
              f"{r['frame_size'][1]}, {r['regions']} CRs, {r['threads']} thread (medians, ms/frame)",
              f"  LED tracking          {s['led_tracking']['median_ms']:8.3f}",
+             f"  markerless registr.   {r['registration']['markerless']['median_ms']:8.3f}"
+             f"  (photographed face, {r['registration']['markerless']['lost_frames']} lost)",
              f"  normalisation         {s['normalisation']['median_ms']:8.3f}",
              f"  classification (all)  {s['classification']['median_ms']:8.3f}",
              f"  total analysis        {r['total']['median_ms']:8.3f}",

@@ -54,6 +54,12 @@ EXPRESSION_ZONES = ((0.10, 0.05, 0.90, 0.55),    # forehead lines, brows, eyes
                     (0.12, 0.50, 0.88, 1.15))    # nose, cheeks, mouth, chin
 
 
+FEATURE_SMOOTHING = 1.5   # px (Gaussian sigma) before corners are picked
+FEATURE_QUALITY = 0.03    # weakest corner kept, relative to the strongest
+CORNER_BLOCK = 7
+NOISE_CORNERS = 0.3       # x noise sigma²: about 3 x the strongest corner of smoothed pure noise
+
+
 class NoFaceError(CoartError):
     """No face where the markerless registration needs one (the neutral frame)."""
 
@@ -179,8 +185,7 @@ class FaceReference:
                        else np.asarray(reference_points, np.float64).reshape(4, 2).copy())
         self.image = lighting_invariant(neutral, self.params.highpass)
         mask = rigid_mask(self.frame_size, self.face, template, self.params.mask_margin)
-        found = cv2.goodFeaturesToTrack(neutral, self.params.max_features, 0.01,
-                                        self.params.feature_spacing, mask=mask, blockSize=7)
+        found = _rigid_corners(neutral, mask, self.params)
         self.features = (np.zeros((0, 2), np.float32) if found is None
                          else found.reshape(-1, 2).astype(np.float32))
 
@@ -199,6 +204,22 @@ class FaceReference:
         if len(self.features) < 2 * self.params.min_inliers:
             raise NoFaceError(f"too few rigid feature points ({len(self.features)}) on the face in "
                               f"{where}: the hair line and the face outline must be visible")
+
+
+def _rigid_corners(neutral: np.ndarray, mask: np.ndarray, params: MarkerlessParams):
+    """Corners of the smoothed neutral frame under `mask`, stronger than any that camera noise
+    makes on a flat background (those do not follow the head): the noise level is estimated from
+    the frame's median |Laplacian| (white noise of sigma s gives 3.0 s), and pure noise smoothed
+    like this has corner strengths below ~0.1 s²."""
+    smooth = cv2.GaussianBlur(neutral.astype(np.float32), (0, 0), FEATURE_SMOOTHING)
+    strength = cv2.cornerMinEigenVal(smooth, CORNER_BLOCK)
+    inside = strength[mask > 0]
+    if inside.size == 0 or inside.max() <= 0:
+        return None
+    noise = float(np.median(np.abs(cv2.Laplacian(neutral.astype(np.float32), cv2.CV_32F)))) / 3.0
+    quality = min(max(FEATURE_QUALITY, NOISE_CORNERS * noise ** 2 / float(inside.max())), 0.5)
+    return cv2.goodFeaturesToTrack(smooth, params.max_features, quality, params.feature_spacing,
+                                   mask=mask, blockSize=CORNER_BLOCK)
 
 
 # ----------------------------------------------------------------------------- the registrar

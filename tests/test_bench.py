@@ -12,5 +12,7 @@ def test_bench_reports_every_stage_and_the_scikit_learn_path():
     assert report["speedup_vs_sklearn"]["classification"] > 1
     assert report["training"]["calibration_frames"] > 1000 and report["training"]["seconds"] > 0
     assert report["frames"] == 30 and report["regions"] == 9 and report["lost_frames"] == 0
+    assert report["registration"]["markerless"]["median_ms"] > 0
+    assert report["registration"]["markerless"]["lost_frames"] == 0
     text = format_report(report)
-    assert "total analysis" in text and "scikit-learn" in text
+    assert "total analysis" in text and "scikit-learn" in text and "markerless" in text
