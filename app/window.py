@@ -29,6 +29,10 @@ PROJECT_SUFFIX = ".coart"
 LABELS_FILTER = "Labels (*.json)"
 TEMPLATE_FILTER = "CR templates (*.json)"
 VIDEO_FILTER = "Videos (*.mp4 *.avi *.mov *.mkv);;All files (*)"
+REGISTRATION_CHOICES = {   # model.registration's methods, as the New Project dialog offers them
+    "LED glasses (the four IR LEDs)": "leds",
+    "No glasses (markerless: the face alone, any webcam)": "markerless",
+}
 
 
 class Dialogs:
@@ -63,6 +67,14 @@ class Dialogs:
     def open_file(self, parent: QWidget, title: str, file_filter: str) -> Path | None:
         path, _ = QFileDialog.getOpenFileName(parent, title, "", file_filter)
         return Path(path) if path else None
+
+    def choose_registration(self, parent: QWidget) -> str | None:
+        """How a new project registers its frames: "leds", "markerless" or None (cancelled)."""
+        from PySide6.QtWidgets import QInputDialog
+        labels = list(REGISTRATION_CHOICES)
+        item, ok = QInputDialog.getItem(parent, "New project", "Register the face with:", labels,
+                                        0, False)
+        return REGISTRATION_CHOICES[item] if ok else None
 
     def save_file(self, parent: QWidget, title: str, file_filter: str) -> Path | None:
         path, _ = QFileDialog.getSaveFileName(parent, title, "", file_filter)
@@ -318,11 +330,14 @@ class MainWindow(QMainWindow):
         video = self.dialogs.open_file(self, "Calibration video for the new project", VIDEO_FILTER)
         if video is None:
             return
+        registration = self.dialogs.choose_registration(self)
+        if registration is None:
+            return
         target = self.dialogs.save_project_path(self, str(video.with_suffix(PROJECT_SUFFIX)))
         if target is None:
             return
         from model.project import Project
-        worker = Worker(Project.create, target, video, callbacks=False)
+        worker = Worker(Project.create, target, video, registration=registration, callbacks=False)
         worker.signals.returned.connect(lambda project: self._on_created(project, target))
         worker.signals.errored.connect(lambda err: self.show_exception("Cannot create project", err))
         run_with_progress(worker, f"Creating {target.name}", self)

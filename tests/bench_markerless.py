@@ -5,7 +5,7 @@ on mp4 files, the states CSV scored against the ground truth (tests/bench_realfa
 The two methods see the same performances (same seeds, sway, lighting, noise); the markerless
 videos are rendered without the glasses' LED blobs.
 
-    .venv/bin/python -m tests.bench_markerless [--configs steady,base,hard,mirror,subtle]
+    .venv/bin/python -m tests.bench_markerless [--configs steady,base,hard,mirror,subtle,sway]
                                                [--registrations leds,markerless]
 
 Besides the scores it prints the registration error of the markerless track against the rig's
@@ -29,7 +29,8 @@ from tests.bench_realface import CONFIGS as LED_CONFIGS
 from tests.bench_realface import Config, coart, lost_frames, score
 from tests.realface import FaceRig, calibration, performance, write_bench_files
 
-CONFIGS = {"steady": Config("steady", {}, light_change=0.0), **LED_CONFIGS}
+CONFIGS = {"steady": Config("steady", {}, light_change=0.0), **LED_CONFIGS,
+           "sway": Config("sway", {}, sway=2.5, seed=11)}   # roll ~10 degrees, shifts ~15 px
 
 
 def registration_error(project_path: Path, video: Path, poses) -> tuple[float, float]:

@@ -211,3 +211,38 @@ def test_cli_new_markerless_creates_the_project(session_files, tmp_path, capsys)
                        "--regions", str(folder / "regions.json"), "--registration", "markerless"])
     assert code == 0, capsys.readouterr().err
     assert Project.open(tmp_path / "p.coart").settings["registration"] == "markerless"
+
+
+def test_new_project_in_the_studio_offers_markerless_registration(qtbot, session_files, tmp_path):
+    from app.window import Dialogs, MainWindow
+    from model.settings import AppSettings
+
+    folder, _ = session_files
+    target = tmp_path / "studio.coart"
+
+    class Answers(Dialogs):
+        asked_registration = 0
+
+        def open_file(self, parent, title, file_filter):
+            return folder / "calib.mp4"
+
+        def choose_registration(self, parent):
+            self.asked_registration += 1
+            return "markerless"
+
+        def save_project_path(self, parent, start):
+            return target
+
+        def ask_save_changes(self, parent, name):
+            return "discard"
+
+        def show_error(self, parent, title, message):
+            raise AssertionError(f"{title}: {message}")
+
+    win = MainWindow(AppSettings(), dialogs=Answers())
+    qtbot.addWidget(win)
+    win.new_project()
+    qtbot.waitUntil(lambda: win.project is not None, timeout=20000)
+    assert win.dialogs.asked_registration == 1
+    assert win.project.settings["registration"] == "markerless"
+    assert Project.open(target).settings["registration"] == "markerless"
