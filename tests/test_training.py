@@ -94,14 +94,14 @@ def test_leave_one_take_out_report():
 
 
 def test_a_hand_seeded_frame_restarts_tracking_from_the_clicks():
-    from model.leds import LedTracker
-    from model.training import _track
+    # training registers through model.registration's LedRegistrar, which honours the seeds
+    from model.registration import LedRegistrar
     from model.synth import SyntheticActor
     actor = SyntheticActor(seed=0)
     img = actor.render(np.zeros(16, np.float32))
     clicks = actor.led_positions() + np.array([2.5, -2.0])   # a few pixels off, as clicks are
-    result = _track(LedTracker(), img, clicks)
+    result = LedRegistrar(seeds={0: clicks}).update(img, 0)
     assert result.status == "seeded"
     assert np.abs(result.points - actor.led_positions()).max() < 0.6
     nowhere = np.array([[5.0, 5.0], [15.0, 5.0], [5.0, 15.0], [15.0, 15.0]])
-    assert _track(LedTracker(), img, nowhere).status == "lost"
+    assert LedRegistrar(seeds={0: nowhere}).update(img, 0).status == "lost"
