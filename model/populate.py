@@ -16,7 +16,7 @@ import numpy as np
 from model.character import DEFAULT_LEVELS, Character, level_centre
 from model.errors import CancelledError, CharacterError, LabelError, LedError
 from model.labels import training_frames
-from model.leds import LedTracker
+from model.registration import registrar_for
 from model.warp import PoseNormaliser
 
 # Frames tried per state, nearest label first, in case the nearest lost its LEDs.
@@ -67,7 +67,7 @@ def populate_character(project, name: str, *, levels: int = DEFAULT_LEVELS, path
         n_frames = len(source)
         plan = plan_samples(project, n_frames, levels)
         wanted = {project.labels.neutral_frame} | {f for frames in plan.values() for f in frames}
-        warped = _warp_frames(source, wanted, normaliser, project.led_params, progress, cancel)
+        warped = _warp_frames(source, wanted, normaliser, registrar_for(project), progress, cancel)
     finally:
         source.close()
     neutral = warped.get(project.labels.neutral_frame)
@@ -102,11 +102,10 @@ def _project_folder(project, name: str) -> Path:
     return Path(project.path) / "characters" / name
 
 
-def _warp_frames(source, wanted: set[int], normaliser: PoseNormaliser, led_params,
+def _warp_frames(source, wanted: set[int], normaliser: PoseNormaliser, tracker,
                  progress, cancel) -> dict[int, np.ndarray]:
-    """Track the LEDs sequentially through the video (as training does) and keep the
-    pose-normalised wanted frames whose LEDs were found."""
-    tracker = LedTracker(led_params)
+    """Register the frames sequentially through the video (`tracker`: the project's registrar,
+    as training does) and keep the pose-normalised wanted frames that were registered."""
     last = max(wanted)
     warped = {}
     for i, img in enumerate(source):
@@ -114,7 +113,7 @@ def _warp_frames(source, wanted: set[int], normaliser: PoseNormaliser, led_param
             break
         if cancel is not None and cancel():
             raise CancelledError("populating the character cancelled")
-        result = tracker.update(img)
+        result = tracker.update(img, i)
         if i in wanted and result.points is not None:
             warped[i] = normaliser.warp(img, result.points)
         if progress is not None and i % 50 == 0:
