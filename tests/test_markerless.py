@@ -246,3 +246,25 @@ def test_new_project_in_the_studio_offers_markerless_registration(qtbot, session
     assert win.dialogs.asked_registration == 1
     assert win.project.settings["registration"] == "markerless"
     assert Project.open(target).settings["registration"] == "markerless"
+
+
+@pytest.mark.timeout(180)
+def test_cli_markerless_new_train_analyze_recognises_a_performance_without_glasses(rig, tmp_path):
+    """Training and analysis register through the project's registrar: the glasses-free face
+    through `coart new --registration markerless`, `train`, `analyze`, scored like the LEDs."""
+    from model.analysis import read_states_csv
+    from tests.bench_realface import coart, lost_frames, score
+    from tests.realface import calibration, performance, write_bench_files
+
+    calib = calibration(rig, seed=0, reps=3)
+    perf = performance(rig, seed=1, n_frames=240)
+    files = write_bench_files(tmp_path, rig, calib, perf)
+    project, out = tmp_path / "face.coart", tmp_path / "states.csv"
+    coart("new", project, "--video", files["TRAIN.mp4"], "--labels", files["labels.json"],
+          "--regions", files["regions.json"], "--registration", "markerless")
+    coart("train", project)
+    coart("analyze", project, files["PERF.mp4"], "--out", out)
+    _, states = read_states_csv(out)
+    figures = score(states, perf.truth, lost_frames(out))
+    assert figures["lost"] == 0
+    assert figures["accuracy"] >= 0.95 and figures["mae"] <= 0.08, figures
