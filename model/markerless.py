@@ -28,7 +28,13 @@ does not drift):
     reg = MarkerlessRegistrar(reference)
     r = reg.update(img)            # FrameRegistration(points (4, 2) | None, status, confidence)
 
-Cost (median per frame, one core, 320x240, `coart bench`): well under 1 ms while tracking.
+Measured (one core, 320x240, median per frame): 0.6 ms while tracking (`coart bench`: the
+lighting-invariant image 0.16, Lucas-Kanade forward and back 0.34, RANSAC 0.05); a lost frame
+costs a few ms more (the wider search) and, every `detect_every` lost frames, a face detection
+(~20 ms). Registration error on the photographed face (tests/bench_markerless.py: sway, light
+change, noise, mp4): median 0.08 px, worst 0.4 px on the face box's corners, so no direct (ECC)
+refinement is run; per-CR accuracy and intensity error match the LED method's. No learned
+landmark model is used: none that ships its weights is installed, and this needs none.
 """
 from __future__ import annotations
 
@@ -288,10 +294,10 @@ class MarkerlessRegistrar:
         face = find_face(img, min_size=max(24, self.reference.face[2] // 2))
         if face is None:
             return None
-        (x0, y0, w0, _), (x, y, w, _) = self.reference.face, face
+        (x0, y0, w0, h0), (x, y, w, h) = self.reference.face, face
         scale = w / w0
         # The neutral face's centre maps onto the detected one's.
-        cx0, cy0, cx, cy = x0 + w0 / 2, y0 + w0 / 2, x + w / 2, y + w / 2
+        cx0, cy0, cx, cy = x0 + w0 / 2, y0 + h0 / 2, x + w / 2, y + h / 2
         return _similarity(scale, 0.0, cx - scale * cx0, cy - scale * cy0)
 
     def _fit(self, image: np.ndarray, guess: np.ndarray, levels: int) -> _Fit | None:
