@@ -57,6 +57,8 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--seed-leds", metavar='"x,y x,y x,y x,y"',
                    help="the four LEDs clicked on the neutral frame (TL TR BL BR, video pixels), "
                         "when they are not found there (e.g. one is hidden)")
+    s.add_argument("--registration", choices=("leds", "markerless"), default="leds",
+                   help="how frames are registered: the glasses' four LEDs, or the face alone")
 
     s = sub.add_parser("train", help="train every CR of a project")
     s.add_argument("project")

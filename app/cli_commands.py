@@ -24,7 +24,7 @@ def cmd_new(args, progress_for) -> int:
     regions = Template.load(args.regions) if args.regions else None
     project = Project.create(target, args.video, labels=labels, regions=regions,
                              copy_video=not args.link_video, overwrite=args.force,
-                             led_seeds=args.seed_leds)
+                             led_seeds=args.seed_leds, registration=args.registration)
     n = len(project.template.regions)
     _say(f"created {target}: {n} CRs, "
          f"{'labels loaded' if project.labels else 'no labels yet (add them before training)'}"

@@ -41,6 +41,7 @@ from model.fileio import npz_bytes
 from model.labels import Labels
 from model.leds import LedParams, detect_leds, learn_bounds, reference_from_clicks
 from model.regions import Template, load_default_template
+from model.registration import METHODS as REGISTRATIONS, registrar_for
 from model.training import METHODS, RegionModel
 
 DOCUMENT_KIND = "coart-studio-project"
@@ -52,6 +53,7 @@ DEFAULT_SETTINGS: dict[str, Any] = {
     "max_interpolated_gap": 10,  # offline: longest gap of lost frames interpolated (registration)
     "lost_hold_s": 0.5,        # live: a lost frame holds the last state this long, then ...
     "lost_ease_s": 0.5,        # ... eases to neutral over this long (analysis)
+    "registration": "leds",    # how frames are registered: leds | markerless (model.registration)
 }
 VIDEO_KEY = "media/session"
 CHARACTERS_DIR = "characters"
@@ -90,7 +92,8 @@ class Project:
     @classmethod
     def create(cls, path, video, labels=None, regions=None, copy_video: bool = True, *,
                overwrite: bool = False, led_params: LedParams | None = None,
-               led_seeds=None, require_leds: bool = True) -> "Project":
+               led_seeds=None, require_leds: bool = True,
+               registration: str = "leds") -> "Project":
         """A new project from a calibration video, saved to ``path``.
 
         ``labels``/``regions`` are objects or paths to labels.json / regions.json (default
@@ -101,9 +104,12 @@ class Project:
         LedError names the nearest frame where four were (unless ``require_leds`` is False:
         then the project has no reference yet and the Capture page asks for the clicks). A
         video file is copied into media/ (``copy_video``); an image folder is always referenced
-        by its absolute path.
+        by its absolute path. With ``registration="markerless"`` the face's box on the neutral
+        frame sets the reference instead (model.markerless; NoFaceError without a face).
         """
         from model.frames import open_source
+        if registration not in REGISTRATIONS:
+            raise CoartError(f"unknown registration {registration!r} (use {', '.join(REGISTRATIONS)})")
         path = Path(path)
         if path.exists() and not overwrite:
             raise ProjectSaveError(f"{path}: already exists; choose another name or overwrite it")
@@ -121,7 +127,12 @@ class Project:
                                  f"({n_frames} frames)")
             params = led_params or LedParams()
             neutral_img = source.read(neutral)
-            if led_seeds is not None:
+            face = None
+            if registration == "markerless":
+                from model.markerless import neutral_reference
+                leds, face = neutral_reference(neutral_img, template, frame=neutral,
+                                               where=f"neutral frame {neutral} of {video}")
+            elif led_seeds is not None:
                 led_seeds = parse_led_seeds(led_seeds)
                 leds, params = _reference_from_seeds(neutral_img, led_seeds, params)
             else:
@@ -132,9 +143,13 @@ class Project:
                     raise LedError(_leds_not_found(source, neutral, video, params))
         finally:
             source.close()
-        project = cls(template, labels, led_params=params, led_reference=leds)
+        project = cls(template, labels, led_params=params, led_reference=leds,
+                      settings={"registration": registration})
         if led_seeds is not None:
             project.extra[LED_SEEDS_KEY] = {str(neutral): led_seeds.tolist()}
+        if face is not None:
+            from model.markerless import EXTRA_KEY
+            project.extra[EXTRA_KEY] = face
         project.set_session_video(video, copy_video=copy_video)
         project.save(path)
         return project
@@ -453,6 +468,7 @@ class Project:
             return collect_training_data(source, self.template, self.labels,
                                          self._training_normaliser(), regions,
                                          led_params=self.led_params, led_seeds=self.led_seeds(),
+                                         registrar=registrar_for(self),
                                          progress=progress, cancel=cancel)
         finally:
             source.close()
@@ -470,7 +486,8 @@ class Project:
             self.labels.check(len(source), self.template)
             models = train_all(source, self.template, self.labels, self._training_normaliser(),
                                method, regions, led_params=self.led_params,
-                               led_seeds=self.led_seeds(), progress=progress, cancel=cancel)
+                               led_seeds=self.led_seeds(), registrar=registrar_for(self),
+                               progress=progress, cancel=cancel)
         finally:
             source.close()
         self.models.update(models)
@@ -629,6 +646,8 @@ def _decode_settings(value) -> dict:
     width = settings["feather_width"]
     if type(width) not in (int, float) or not 0 <= width <= 1000:
         raise ProjectLoadError(f"settings: feather_width must be a number 0..1000, got {width!r}")
+    if settings["registration"] not in REGISTRATIONS:
+        raise ProjectLoadError(f"settings: registration must be one of {', '.join(REGISTRATIONS)}")
     return settings
 
 

@@ -111,6 +111,9 @@ def registrar_for(project, *, seeds: bool = True) -> Registrar:
     method = project.settings.get("registration", DEFAULT_METHOD)
     if method == "leds":
         return LedRegistrar(project.led_params, project.led_seeds() if seeds else None)
+    if method == "markerless":
+        from model.markerless import markerless_registrar
+        return markerless_registrar(project)
     raise LedError(f"registration method {method!r} is not available (use {', '.join(METHODS)})")
 
 

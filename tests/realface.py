@@ -247,11 +247,13 @@ class FaceRig:
     def __init__(self, mirror: bool = False, zoom: float = 1.0, shift: tuple[float, float] = (0.0, 0.0),
                  response: float = 1.0, strength: float = 1.0, seed: int = 0,
                  led_sigma: float = LED_SIGMA, led_gain: float = 1.5,
-                 bright_skin: tuple[int, float, float, float, float] | None = None):
+                 bright_skin: tuple[int, float, float, float, float] | None = None,
+                 glasses: bool = True):
         """`led_sigma`, `led_gain`: the LED blob (alpha = min(1, gain * gaussian)); a lower gain
         gives a smaller saturated core and softer edges. `bright_skin` = (LED index, dx, dy,
         brightness, sigma): a glowing patch of skin (a lit cheek, a sweaty highlight) next to
-        that LED, in the photo, so it moves with the face."""
+        that LED, in the photo, so it moves with the face. `glasses=False`: no LEDs at all
+        (markerless registration)."""
         photo = cv2.imread(str(PHOTO), cv2.IMREAD_GRAYSCALE)
         if photo is None or (photo.shape[1], photo.shape[0]) != SIZE:
             raise FileNotFoundError(f"{PHOTO}: missing or not {SIZE[0]}x{SIZE[1]}")
@@ -275,6 +277,7 @@ class FaceRig:
         self.led_centres = move(leds)
         self.zoom, self.response, self.strength = float(zoom), float(response), float(strength)
         self.led_sigma, self.led_gain = float(led_sigma), float(led_gain)
+        self.draw_leds = glasses   # False: no LED glasses (markerless registration)
         ys, xs = np.mgrid[0:SIZE[1], 0:SIZE[0]].astype(np.float32)
         if bright_skin is not None:
             led, dx, dy, brightness, spread = bright_skin
@@ -335,7 +338,8 @@ class FaceRig:
         gain = lighting.gain * (1.0 + lighting.gradient_x * (xs - CENTRE[0]) / CENTRE[0]
                                 + lighting.gradient_y * (ys - CENTRE[1]) / CENTRE[1])
         frame = face * gain
-        self._lay_leds(frame, pose, hidden)
+        if self.draw_leds:
+            self._lay_leds(frame, pose, hidden)
         frame = cv2.GaussianBlur(frame, (0, 0), 0.5)   # camera optics
         if rng is not None and noise_sigma > 0:
             frame += rng.normal(0.0, noise_sigma, frame.shape).astype(np.float32)

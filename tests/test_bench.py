@@ -15,5 +15,8 @@ def test_bench_reports_every_stage_and_the_scikit_learn_path():
     for case in ("tracked_frame", "reacquire_failed_dark", "reacquire_failed_one_off",
                  "lost_frame_update"):  # the failed-detection cost (issue 9)
         assert report["registration"][case]["median_ms"] > 0
+    assert report["registration"]["markerless"]["median_ms"] > 0
+    assert report["registration"]["markerless"]["lost_frames"] == 0
     text = format_report(report)
     assert "total analysis" in text and "scikit-learn" in text and "re-acquire, all off" in text
+    assert "markerless" in text

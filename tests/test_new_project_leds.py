@@ -25,6 +25,9 @@ class NewProjectDialogs(DiscardOnClose):
     def save_project_path(self, parent, start):
         return self.target
 
+    def choose_registration(self, parent):
+        return "leds"
+
     def show_error(self, parent, title, message):
         self.errors.append(f"{title}: {message}")
 

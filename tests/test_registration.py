@@ -225,11 +225,10 @@ def test_render_registers_the_session_video_through_the_seeds(seeds_only_project
 
 
 def test_training_registers_through_the_seeds(seeds_only_project):
-    from model.training import _track
     project, _ = seeds_only_project
     registrar = registrar_for(project)
     with project.training_source() as source:
-        statuses = [_track(registrar, img, i).status for i, img in enumerate(source)]
+        statuses = [registrar.update(img, i).status for i, img in enumerate(source)]
     assert statuses[0] == "seeded" and "lost" not in statuses
 
 
