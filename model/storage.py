@@ -3,11 +3,14 @@
 A project is a folder ``NAME.coart/``::
 
     project.json          the manifest (written last, atomically)
-    media/ models/ takes/     assets, under content-addressed names
-    characters/NAME/      sub-document folders with their own manifest, written by their own
-                          module (model/character.py); storage copies them on save-as and
-                          otherwise leaves them alone
+    media/ models/ takes/ characters/   assets, under content-addressed names
     backups/project.N.json               the previous manifests (newest N highest, 3 kept)
+    .coart-lock           the writers' advisory lock (model/lock.py)
+
+Characters are assets like any other (``characters/pip/samples/CR0_frontalis_left_1.<hash>.png``),
+so they are saved in the same transaction as the rest of the project; model/project.py adds a
+derived ``character.json`` per folder after the commit so an artist's tools can open it, and
+this module's clean-up never removes a ``character.json``.
 
 The manifest is ``{"format": "coart-project", "format_version": V, "document": {...},
 "assets": {KEY: {"path": REL, "size": BYTES, "sha256": HEX}}}``. ``document`` is whatever JSON
@@ -24,7 +27,17 @@ Why a save can be interrupted anywhere without harm:
 4. only then is the old manifest kept as a backup and are files no manifest references
    (neither the current one nor a kept backup) removed.
 Any OSError before step 4 removes what this save created and raises ProjectSaveError; the
-previous project stays byte-identical. Steps after the commit are best-effort (the save has
+previous project stays byte-identical. A referenced file that is already in place is re-hashed
+(cached by size/mtime/inode) and rewritten when damaged, so saving repairs a damaged asset whose
+fresh content has the same name (a deterministic retrain, a relinked video).
+
+One writer at a time: a save holds the folder's lock (model/lock.py) and, given
+``expect_manifest`` (the sha256 of the manifest the document was read from), refuses when
+another writer committed in between (ProjectConflictError) instead of overwriting its work.
+
+Links are never followed: a symbolic link or a special file anywhere among the project's own
+files makes a save refuse with one line (nothing written) and makes a load report the asset
+behind it as damaged; the clean-up walks without following links and only unlinks regular files. Steps after the commit are best-effort (the save has
 succeeded) and report what they could not do in ``SaveResult.warnings``.
 
 Loading never writes and never runs code: JSON for metadata, ``allow_pickle=False`` for
@@ -42,12 +55,14 @@ import json
 import os
 import re
 import secrets
+import stat
 from dataclasses import dataclass, field
 from pathlib import Path, PurePosixPath
 from typing import Callable, Mapping
 
 import numpy as np
 
+from model import lock
 from model.errors import ProjectLoadError, ProjectSaveError
 from model.fileio import fsync_dir, load_npz
 
@@ -55,8 +70,8 @@ FORMAT = "coart-project"
 FORMAT_VERSION = 1
 MANIFEST = "project.json"
 BACKUP_DIR = "backups"
-ASSET_DIRS = ("media", "models", "takes")
-SUBDOCUMENT_DIRS = ("characters",)
+ASSET_DIRS = ("media", "models", "takes", "characters")
+CHARACTER_MANIFEST = "character.json"   # derived per character folder; clean-up leaves it
 DEFAULT_BACKUPS = 3
 MAX_MANIFEST_BYTES = 64 * 1024 * 1024  # a manifest is metadata; anything larger is not ours
 CHUNK = 1 << 20
@@ -70,6 +85,11 @@ _os_write = os.write
 MIGRATIONS: dict[int, Callable[[dict], dict]] = {}
 
 _TEMP_RE = re.compile(r"^\..+\.tmp$")
+ANY_MANIFEST = object()   # save_project(expect_manifest=...): do not check what is on disk
+
+
+class ProjectConflictError(ProjectSaveError):
+    """Another writer saved the project after this document was read from it."""
 _KEY_RE = re.compile(r"^(%s)(/[A-Za-z0-9_][A-Za-z0-9_.\-]*)+$" % "|".join(ASSET_DIRS))
 _HEX64 = re.compile(r"^[0-9a-f]{64}$")
 
@@ -103,6 +123,7 @@ class SaveResult:
     assets: dict[str, AssetRef]
     changed: bool                       # False when the manifest on disk was already identical
     warnings: list[str] = field(default_factory=list)
+    manifest_sha: str | None = None     # sha256 of the manifest now on disk
 
 
 @dataclass
@@ -113,6 +134,7 @@ class LoadedProject:
     problems: list[str]                  # one line per damaged/missing asset
     damaged: set[str]                    # keys of those assets
     loaded_version: int                  # format version found on disk (before migration)
+    manifest_sha: str | None = None      # sha256 of the manifest bytes read
 
     def asset_path(self, key: str) -> Path:
         return self.folder / self.assets[key].path
@@ -174,11 +196,14 @@ def list_backups(folder: str | os.PathLike) -> list[Path]:
 
 def save_project(folder: str | os.PathLike, document: dict, assets: Mapping[str, AssetData],
                  *, backups: int = DEFAULT_BACKUPS,
-                 carry: Mapping[str, Path] | None = None) -> SaveResult:
+                 carry: Mapping[str, Path] | None = None,
+                 expect_manifest=ANY_MANIFEST) -> SaveResult:
     """Atomically make ``folder`` hold ``document`` and exactly ``assets``; see module doc.
 
-    ``carry`` maps a sub-document folder (``characters/bob``) to the folder it is copied from
-    when the target lacks it (save-as); the copy is part of the transaction.
+    ``carry`` maps a sub-document folder to the folder it is copied from when the target
+    lacks it (save-as); the copy is part of the transaction. ``expect_manifest``: the sha256
+    of the manifest this document was read from (None: there must be none yet); another
+    manifest on disk raises ProjectConflictError.
     """
     folder = Path(folder)
     for key in assets:
@@ -186,15 +211,46 @@ def save_project(folder: str | os.PathLike, document: dict, assets: Mapping[str,
             raise ProjectSaveError(f"{folder}: asset name {key!r} is not a safe relative name "
                                    f"under one of {', '.join(ASSET_DIRS)}")
     _refuse_foreign_folder(folder)
+    created_folder = not folder.exists()
     txn = _SaveTransaction(folder)
+    try:
+        txn.mkdirs(folder)
+    except OSError as err:
+        raise ProjectSaveError(_describe_os_error(err, folder)) from err
+    try:
+        lock.acquire(folder, "saving")
+    except BaseException:
+        txn.rollback()
+        raise
+    try:
+        return _save_locked(folder, txn, document, assets, backups, carry, expect_manifest)
+    finally:
+        if created_folder and not (folder / MANIFEST).exists():
+            _unlink_quietly(folder / lock.LOCK_FILE)  # so the empty folder can go
+            lock.release(folder)
+            txn.rollback()
+        else:
+            lock.release(folder)
+
+
+def _save_locked(folder, txn, document, assets, backups, carry, expect_manifest) -> SaveResult:
+    refuse_links(folder)
+    old_manifest = _read_existing_manifest(folder)
+    if expect_manifest is not ANY_MANIFEST:
+        found = None if old_manifest is None else sha256_bytes(old_manifest)
+        if found != expect_manifest:
+            raise ProjectConflictError(
+                f"{folder / MANIFEST}: changed on disk by another program since this project "
+                "was opened (e.g. a script trained it); not overwriting its work — reopen the "
+                "project, or save this version under another name")
     try:
         refs = {key: txn.put_asset(key, data) for key, data in sorted(assets.items())}
         for rel, source in sorted((carry or {}).items()):
             txn.copy_folder(source, folder / rel)
         manifest_bytes = encode_manifest(document, refs)
-        old_manifest = _read_existing_manifest(folder)
         if old_manifest == manifest_bytes:  # the project on disk is this document already
-            return SaveResult(folder, refs, changed=False)  # (any asset rewritten was missing)
+            return SaveResult(folder, refs, changed=False,  # (any asset rewritten was missing)
+                              manifest_sha=sha256_bytes(manifest_bytes))
         txn.write_atomically(folder / MANIFEST, [manifest_bytes], new_file=False)
         txn.manifest_replaced = True
         problems = verify_folder(folder)
@@ -210,7 +266,47 @@ def save_project(folder: str | os.PathLike, document: dict, assets: Mapping[str,
         txn.rollback()
         raise
     warnings = _after_commit(folder, old_manifest, backups)
-    return SaveResult(folder, refs, changed=True, warnings=warnings)
+    return SaveResult(folder, refs, changed=True, warnings=warnings,
+                      manifest_sha=sha256_bytes(manifest_bytes))
+
+
+def refuse_links(folder: Path) -> None:
+    """ProjectSaveError when the manifest, the backups or any asset folder of ``folder`` is or
+    holds a symbolic link or a special file: CoArt never writes or deletes through a link."""
+    for entry in [MANIFEST, BACKUP_DIR, *ASSET_DIRS]:
+        top = folder / entry
+        problem = _not_plain(top, allow_dir=entry != MANIFEST)
+        if problem:
+            raise ProjectSaveError(_link_message(top, problem))
+        if not top.is_dir():
+            continue
+        for root, dirs, files in os.walk(top, followlinks=False):
+            for name in dirs + files:
+                path = Path(root) / name
+                problem = _not_plain(path, allow_dir=True)
+                if problem:
+                    raise ProjectSaveError(_link_message(path, problem))
+
+
+def _not_plain(path: Path, *, allow_dir: bool) -> str | None:
+    """Why ``path`` is not a plain file (or folder), None if it is or does not exist."""
+    try:
+        mode = os.lstat(path).st_mode
+    except FileNotFoundError:
+        return None
+    except OSError as err:
+        return f"cannot be examined ({err.strerror})"
+    if stat.S_ISLNK(mode):
+        return "is a symbolic link"
+    if stat.S_ISREG(mode) or (allow_dir and stat.S_ISDIR(mode)):
+        return None
+    return "is not a regular file"
+
+
+def _link_message(path: Path, problem: str) -> str:
+    return (f"{path}: {problem}; CoArt does not follow links or write through special files "
+            "inside a project, so this folder is treated as damaged and nothing was saved "
+            "(replace it with a real folder or file)")
 
 
 def encode_manifest(document: dict, refs: Mapping[str, AssetRef]) -> bytes:
@@ -260,14 +356,20 @@ class _SaveTransaction:
         sha, size = self._digest(data)
         rel = _content_name(key, sha)
         target = self.folder / rel
-        if not (target.is_file() and target.stat().st_size == size):
-            self.mkdirs(target.parent)
-            if isinstance(data, FileAsset) and data.sha256:
-                self.link_or_copy(data.path, target)  # an asset of a project: never edited
-            elif isinstance(data, FileAsset):
-                self.write_atomically(target, _file_chunks(data.path))  # the user's own file
-            else:
-                self.write_atomically(target, [data])
+        state = _file_state(target, sha)
+        if state == "intact":
+            return AssetRef(key, rel, size, sha)
+        # a damaged file under the content name is the old manifest's damaged asset too:
+        # replacing it repairs both, so it is not this save's to remove on failure
+        fresh = state == "missing"
+        self.mkdirs(target.parent)
+        if isinstance(data, FileAsset) and data.sha256 and fresh:
+            self.link_or_copy(data.path, target)  # an asset of a project: never edited
+        elif isinstance(data, FileAsset):
+            self.write_atomically(target, _file_chunks(data.path), new_file=fresh)
+        else:
+            self.write_atomically(target, [data], new_file=fresh)
+        _verified.pop(str(target), None)
         return AssetRef(key, rel, size, sha)
 
     def link_or_copy(self, source: Path, target: Path) -> None:
@@ -336,6 +438,32 @@ class _SaveTransaction:
                 pass
 
 
+# path -> (size, mtime_ns, inode, sha256) of files hashed by this process, so that re-verifying
+# an unchanged large video on every save costs a stat, not a read.
+_verified: dict[str, tuple[int, int, int, str]] = {}
+
+
+def _file_state(path: Path, sha: str) -> str:
+    """"intact" (a regular file with sha256 ``sha``), "damaged" or "missing"."""
+    try:
+        st = os.lstat(path)
+    except FileNotFoundError:
+        return "missing"
+    if not stat.S_ISREG(st.st_mode):
+        return "damaged"
+    return "intact" if _hash_cached(path, st) == sha else "damaged"
+
+
+def _hash_cached(path: Path, st: os.stat_result) -> str:
+    stamp = (st.st_size, st.st_mtime_ns, st.st_ino)
+    cached = _verified.get(str(path))
+    if cached is not None and cached[:3] == stamp:
+        return cached[3]
+    sha = sha256_file(path)
+    _verified[str(path)] = (*stamp, sha)
+    return sha
+
+
 def _write_all(fd: int, data: bytes) -> None:
     view = memoryview(data)
     while view:
@@ -358,7 +486,8 @@ def _content_name(key: str, sha: str) -> str:
 def _refuse_foreign_folder(folder: Path) -> None:
     if folder.exists() and not folder.is_dir():
         raise ProjectSaveError(f"{folder}: exists and is not a folder; not saving over it")
-    if folder.is_dir() and not is_project_folder(folder) and any(folder.iterdir()):
+    if folder.is_dir() and not is_project_folder(folder) and any(
+            p.name != lock.LOCK_FILE for p in folder.iterdir()):
         raise ProjectSaveError(f"{folder}: folder is not empty and is not a CoArt project; "
                                "not saving over it")
 
@@ -412,7 +541,8 @@ def _rotate_backups(folder: Path, old_manifest: bytes, keep: int) -> None:
     _SaveTransaction(folder).write_atomically(folder / BACKUP_DIR / f"project.{number}.json",
                                               [old_manifest], new_file=False)
     for _, old in existing[:max(0, len(existing) + 1 - keep)]:
-        old.unlink()
+        if _not_plain(old, allow_dir=False) is None:
+            old.unlink()
 
 
 def _referenced_paths(folder: Path) -> set[str]:
@@ -427,24 +557,49 @@ def _referenced_paths(folder: Path) -> set[str]:
 
 
 def _remove_unreferenced(folder: Path) -> None:
+    """Unlink the regular files of the asset folders that no kept manifest references, then
+    empty folders; links are neither followed nor removed (the save refused them already,
+    this is the second line). A character folder's ``character.json`` is never removed here,
+    nor the files of a character folder no manifest references at all (an old-format folder
+    that could not be read, say): only folders that hold a referenced asset are cleaned."""
     keep = _referenced_paths(folder)
+    character_folders = {"/".join(p.split("/")[:2]) for p in keep
+                         if p.startswith("characters/")}
     for sub in ASSET_DIRS:
-        root = folder / sub
-        if not root.is_dir():
+        top = folder / sub
+        if _not_plain(top, allow_dir=True) or not top.is_dir():
             continue
-        for path in sorted(root.rglob("*"), reverse=True):  # children before their folders
-            rel = path.relative_to(folder).as_posix()
-            if path.is_dir():
-                if not any(path.iterdir()):
+        for root, dirs, files in os.walk(top, topdown=False, followlinks=False):
+            for name in files:
+                path = Path(root) / name
+                rel = path.relative_to(folder).as_posix()
+                if rel in keep or not _removable(rel, character_folders):
+                    continue
+                if _not_plain(path, allow_dir=False) is None:
+                    path.unlink()
+            for name in dirs:
+                path = Path(root) / name
+                if _not_plain(path, allow_dir=True) is None and not any(path.iterdir()):
                     path.rmdir()
-            elif rel not in keep:
-                path.unlink()
     for stray in folder.glob(".*.tmp"):
-        stray.unlink()
-    backup_dir = folder / BACKUP_DIR
-    if backup_dir.is_dir():
-        for stray in backup_dir.glob(".*.tmp"):
+        if _not_plain(stray, allow_dir=False) is None:
             stray.unlink()
+    backup_dir = folder / BACKUP_DIR
+    if backup_dir.is_dir() and not _not_plain(backup_dir, allow_dir=True):
+        for stray in backup_dir.glob(".*.tmp"):
+            if _not_plain(stray, allow_dir=False) is None:
+                stray.unlink()
+
+
+def _removable(rel: str, character_folders: set[str]) -> bool:
+    parts = rel.split("/")
+    if parts[0] != "characters":
+        return True
+    if parts[-1] == CHARACTER_MANIFEST:
+        return False
+    if _TEMP_RE.match(parts[-1]):
+        return True
+    return "/".join(parts[:2]) in character_folders
 
 
 def _unlink_quietly(path: Path) -> None:
@@ -462,14 +617,22 @@ def load_project(folder: str | os.PathLike) -> LoadedProject:
     if folder.name == MANIFEST and folder.is_file():
         folder = folder.parent
     manifest_path = folder / MANIFEST
-    manifest, version = read_manifest(manifest_path)
+    manifest, version, sha = read_manifest(manifest_path, with_sha=True)
     assets, problems, damaged = _check_assets(folder, manifest_path, manifest["assets"])
-    return LoadedProject(folder, manifest["document"], assets, problems, damaged, version)
+    return LoadedProject(folder, manifest["document"], assets, problems, damaged, version, sha)
 
 
-def read_manifest(manifest_path: Path) -> tuple[dict, int]:
-    """The manifest migrated to FORMAT_VERSION, and the version found on disk."""
+def read_manifest(manifest_path: Path, *, with_sha: bool = False):
+    """The manifest migrated to FORMAT_VERSION, and the version found on disk (and with
+    ``with_sha`` the sha256 of the bytes read)."""
     raw = _read_manifest_bytes(manifest_path)
+    if with_sha:
+        manifest, version = _parse_manifest(raw, manifest_path)
+        return manifest, version, sha256_bytes(raw)
+    return _parse_manifest(raw, manifest_path)
+
+
+def _parse_manifest(raw: bytes, manifest_path: Path) -> tuple[dict, int]:
     try:
         manifest = json.loads(raw.decode("utf-8"))
     except UnicodeDecodeError as err:
@@ -498,6 +661,9 @@ def read_manifest(manifest_path: Path) -> tuple[dict, int]:
 
 def _read_manifest_bytes(manifest_path: Path) -> bytes:
     try:
+        if os.path.islink(manifest_path):
+            raise ProjectLoadError(_link_message(manifest_path, "is a symbolic link")
+                                   .replace("nothing was saved", "it was not opened"))
         if not manifest_path.is_file():
             raise ProjectLoadError(f"{manifest_path.parent}: not a CoArt project "
                                    f"(no {MANIFEST} in it)")
@@ -546,6 +712,21 @@ def _is_safe_relative(rel: str) -> bool:
                                                               for p in parts)
 
 
+def _link_on_the_way(root: Path, rel: str) -> str | None:
+    """Why the file ``rel`` of the project ``root`` is refused: a link or special file at the
+    file or any folder on the way to it (never followed); None if there is none."""
+    path = root
+    parts = rel.split("/")
+    for i, part in enumerate(parts):
+        path = path / part
+        problem = _not_plain(path, allow_dir=i < len(parts) - 1)
+        if problem:
+            what = "it" if i == len(parts) - 1 else f"the folder {path}"
+            return (f"refused: {what} {problem} (links and special files are not followed "
+                    "inside a project)")
+    return None
+
+
 def _check_assets(folder: Path, manifest_path: Path, entries: dict):
     assets: dict[str, AssetRef] = {}
     problems: list[str] = []
@@ -564,6 +745,9 @@ def _check_assets(folder: Path, manifest_path: Path, entries: dict):
 
 def _asset_problem(path: Path, root: Path, ref: AssetRef) -> str | None:
     try:
+        link = _link_on_the_way(root, ref.path)
+        if link:
+            return link
         if root not in path.resolve().parents:
             return "refused: it leads outside the project folder"
         if not path.is_file():
@@ -571,7 +755,7 @@ def _asset_problem(path: Path, root: Path, ref: AssetRef) -> str | None:
         size = path.stat().st_size
         if size != ref.size:
             return f"damaged (size {size} bytes, expected {ref.size})"
-        if sha256_file(path) != ref.sha256:
+        if _hash_cached(path, os.stat(path)) != ref.sha256:
             return "damaged (checksum does not match)"
     except (OSError, RuntimeError) as err:  # RuntimeError: a symlink loop
         return f"cannot read ({getattr(err, 'strerror', None) or err})"

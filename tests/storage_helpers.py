@@ -10,8 +10,10 @@ from model.fileio import npz_bytes
 
 
 def snapshot(folder: Path) -> dict[str, bytes | None]:
-    """Every file (bytes) and folder (None) under ``folder``, by relative path."""
-    return {p.relative_to(folder).as_posix(): (p.read_bytes() if p.is_file() else None)
+    """Every file (bytes) and folder (None) under ``folder``, by relative path; the writers'
+    lock file (rewritten with the holder's pid by every save) only as present."""
+    return {p.relative_to(folder).as_posix(): (p.read_bytes() if p.is_file()
+                                               and p.name != ".coart-lock" else None)
             for p in sorted(folder.rglob("*"))}
 
 

@@ -137,7 +137,7 @@ def test_symlinked_asset_leading_outside_is_refused(tmp_path):
     shutil.move(asset, outside)
     asset.symlink_to(outside)
     loaded = storage.load_project(folder)
-    assert "models/CR0.npz" in loaded.damaged and "outside" in loaded.problems[0]
+    assert "models/CR0.npz" in loaded.damaged and "symbolic link" in loaded.problems[0]
 
 
 def test_pickled_object_array_in_npz_is_rejected(tmp_path):
