@@ -9,6 +9,13 @@ A character is a folder an artist can open in Krita:
       samples/<region>_<muscle name>_<level>.png   RGBA, the size of the region's rectangle
                           (a sample painted on the whole canvas is accepted and cut to the rect)
 
+Inside a project the same files are the project's assets (model/project.py, model/storage.py):
+each PNG under a content-addressed name beside its plain one
+(``samples/CR0_frontalis_left_1.<hash>.png``), saved in the project's transaction, and the
+folder's ``character.json`` written after the commit names them, so the folder still opens in
+Krita or as a standalone character. The project's manifest is what counts: a PNG painted over
+in place is noticed (its checksum changed) and kept as the new drawing.
+
 A CR state is (region, muscle id, level) with level k in 1..L covering intensities
 ((k-1)/L, k/L]. Characters are actor-independent: one made for a template's regions and muscles
 plays any performance analysed with that template.
@@ -34,6 +41,8 @@ MANIFEST = "character.json"
 NEUTRAL_FILE = "neutral.png"
 SAMPLES_DIR = "samples"
 DEFAULT_LEVELS = 4
+MAX_LEVELS = 64                 # more intensity steps than anyone paints; bounds the grid
+MAX_PIXELS = 64 * 1024 * 1024   # a larger "drawing" is refused before it is decoded (PNG bombs)
 BUNDLED_DIR = Path(__file__).resolve().parent.parent / "characters"
 
 State = tuple[str, int, int]          # (region name, muscle id, level 1..L)
@@ -76,14 +85,29 @@ def to_rgba(img: np.ndarray, what: str) -> np.ndarray:
 
 
 def read_png_rgba(path: Path) -> np.ndarray:
+    """An image file as RGBA; never follows a link, refuses images of more than MAX_PIXELS."""
+    path = Path(path)
+    if path.is_symlink():
+        raise CharacterError(f"{path}: is a symbolic link; character files are not read "
+                             "through links")
     try:
         with Image.open(path) as im:
+            w, h = im.size
+            if w * h > MAX_PIXELS:
+                raise CharacterError(f"{path}: {w}x{h} pixels is too large for a character "
+                                     f"drawing (at most {MAX_PIXELS // (1024 * 1024)} Mpixel)")
             im.load()
             return np.asarray(im.convert("RGBA"), dtype=np.uint8).copy()
     except FileNotFoundError:
         raise CharacterError(f"{path}: file missing") from None
-    except (OSError, ValueError, SyntaxError) as err:
+    except CharacterError:
+        raise
+    except Image.DecompressionBombError as err:
+        raise CharacterError(f"{path}: refused, too large to decode ({err})") from None
+    except (OSError, ValueError, SyntaxError, EOFError, MemoryError) as err:
         raise CharacterError(f"{path}: not a readable PNG ({err})") from None
+    except Exception as err:  # Pillow raises many types for hostile bytes
+        raise CharacterError(f"{path}: not a readable PNG ({type(err).__name__})") from None
 
 
 def png_bytes(rgba: np.ndarray) -> bytes:
@@ -121,8 +145,9 @@ class Character:
 
     def validate_layout(self) -> None:
         where = f"character {self.name!r}"
-        if not isinstance(self.levels, int) or self.levels < 1:
-            raise CharacterError(f"{where}: levels must be a positive integer, got {self.levels!r}")
+        if type(self.levels) is not int or not 1 <= self.levels <= MAX_LEVELS:
+            raise CharacterError(f"{where}: levels must be a whole number 1..{MAX_LEVELS}, "
+                                 f"got {str(self.levels)[:40]}")
         seen: set[str] = set()
         h, w = self.neutral.shape[:2]
         for r in self.regions:
@@ -301,36 +326,67 @@ class Character:
         except OSError as err:
             raise CharacterError(f"{folder}: cannot save character ({err})") from None
 
+    def files(self) -> tuple[dict, dict[str, bytes]]:
+        """The manifest and the encoded files it names (relative name -> PNG bytes)."""
+        files = {NEUTRAL_FILE: png_bytes(self.neutral)}
+        for (region, muscle, level), img in self.samples.items():
+            files[f"{SAMPLES_DIR}/{sample_filename(region, muscle, level)}"] = png_bytes(img)
+        return self.manifest(), files
+
     @classmethod
     def load(cls, path: str | Path) -> "Character":
         """Load and validate a character folder. A damaged or missing sample is skipped and
         recorded in `problems` (the rest loads); a bad manifest or neutral raises CharacterError."""
         folder = Path(path)
         manifest_path = folder / MANIFEST
-        d = _read_manifest(manifest_path)
-        regions, rects, levels = _parse_layout(d, manifest_path)
-        neutral = read_png_rgba(folder / _relative(d.get("neutral", NEUTRAL_FILE), manifest_path, "neutral"))
-        ch = cls(name=d["name"], regions=regions, neutral=neutral, rects=rects, levels=levels, path=folder)
+        ch = cls.from_manifest(_read_manifest(manifest_path), lambda rel: folder / rel,
+                               manifest_path)
+        ch.path = folder
+        return ch
+
+    @classmethod
+    def from_manifest(cls, d: dict, file_for, where: Path | str) -> "Character":
+        """A character from its manifest ``d`` (already parsed); ``file_for(rel)`` is the file
+        holding the manifest's relative name ``rel``. Errors name ``where``."""
+        _check_header(d, where)
+        regions, rects, levels = _parse_layout(d, where)
+        neutral = read_png_rgba(file_for(_relative(d.get("neutral", NEUTRAL_FILE), where, "neutral")))
+        ch = cls(name=d["name"], regions=regions, neutral=neutral, rects=rects, levels=levels)
         try:
             ch.validate_layout()
         except CharacterError as err:
-            raise CharacterError(f"{manifest_path}: {err}") from None
-        for state, rel in _parse_sample_map(d.get("samples", {}), ch, manifest_path):
+            raise CharacterError(f"{where}: {err}") from None
+        for state, rel in _parse_sample_map(d.get("samples", {}), ch, where):
             try:
-                img = read_png_rgba(folder / rel)
-                ch.samples[state] = ch._fit_to_rect(state[0], img, str(folder / rel))
+                path = file_for(rel)
+                img = read_png_rgba(path)
+                ch.samples[state] = ch._fit_to_rect(state[0], img, str(path))
             except CharacterError as err:
                 ch.problems.append(str(err))
         return ch
 
 
+MAX_MANIFEST_BYTES = 16 * 1024 * 1024
+
+
 def _read_manifest(path: Path) -> dict:
     try:
+        if path.is_symlink():
+            raise CharacterError(f"{path}: is a symbolic link; not followed")
+        if path.is_file() and path.stat().st_size > MAX_MANIFEST_BYTES:
+            raise CharacterError(f"{path}: too large to be a character manifest")
         d = json.loads(path.read_text(encoding="utf-8"))
     except FileNotFoundError:
         raise CharacterError(f"{path}: not a character folder (no {MANIFEST})") from None
     except (OSError, UnicodeDecodeError, json.JSONDecodeError) as err:
         raise CharacterError(f"{path}: unreadable manifest ({err})") from None
+    except RecursionError:
+        raise CharacterError(f"{path}: unreadable manifest (nested too deeply)") from None
+    _check_header(d, path)
+    return d
+
+
+def _check_header(d, path) -> None:
     if not isinstance(d, dict) or d.get("format") != FORMAT:
         raise CharacterError(f"{path}: not a {FORMAT} manifest")
     version = d.get("format_version")
@@ -340,7 +396,6 @@ def _read_manifest(path: Path) -> dict:
         raise CharacterError(f"{path}: format_version {version} is newer than this program ({FORMAT_VERSION})")
     if not isinstance(d.get("name"), str) or not d["name"]:
         raise CharacterError(f"{path}: missing character name")
-    return d
 
 
 def _parse_layout(d: dict, path: Path) -> tuple[list[CharacterRegion], dict[str, Rect], int]:
@@ -353,17 +408,20 @@ def _parse_layout(d: dict, path: Path) -> tuple[list[CharacterRegion], dict[str,
                 raise ValueError(f"rectangle of {name!r} needs [x, y, w, h]")
             rects[str(name)] = tuple(int(v) for v in rect)
         levels = d.get("levels", DEFAULT_LEVELS)
-        if not isinstance(levels, int):
-            raise ValueError(f"levels must be an integer, got {levels!r}")
-    except (KeyError, TypeError, ValueError, AttributeError) as err:
-        raise CharacterError(f"{path}: malformed template/rects ({err})") from None
+        if type(levels) is not int or not 1 <= levels <= MAX_LEVELS:
+            raise ValueError(f"levels must be a whole number 1..{MAX_LEVELS}, "
+                             f"got {str(levels)[:40]}")
+    except (KeyError, TypeError, ValueError, AttributeError, OverflowError) as err:
+        raise CharacterError(f"{path}: malformed template/rects ({str(err)[:200]})") from None
     return regions, rects, levels
 
 
 def _relative(rel, path: Path, what: str) -> str:
     """A file named in the manifest: a relative path that stays inside the folder."""
-    if not isinstance(rel, str) or not rel or Path(rel).is_absolute() or ".." in Path(rel).parts:
-        raise CharacterError(f"{path}: {what} must be a relative file inside the folder, got {rel!r}")
+    if not isinstance(rel, str) or not rel or "\x00" in rel or "\\" in rel \
+            or Path(rel).is_absolute() or ".." in Path(rel).parts or len(rel) > 255:
+        raise CharacterError(f"{path}: {what} must be a relative file inside the folder, "
+                             f"got {str(rel)[:80]!r}")
     return rel
 
 
@@ -379,7 +437,7 @@ def _parse_sample_map(samples, ch: Character, path: Path):
                     state = (region, names[muscle_name], int(level))
                     ch._check_state(*state)
                     yield state, _relative(rel, path, f"sample {region}/{muscle_name}/{level}")
-                except (KeyError, ValueError):
+                except (KeyError, ValueError, OverflowError):
                     ch.problems.append(f"{where}: unknown muscle or level")
                 except CharacterError as err:
                     ch.problems.append(f"{where}: {err}")
@@ -415,6 +473,11 @@ def resolve_character(name_or_dir: str | Path, project=None) -> Path:
 
 
 def load_character(name_or_dir: str | Path, project=None) -> Character:
+    """A character of ``project`` by name (its in-memory sub-document), else a folder or a
+    bundled character (see resolve_character)."""
+    if project is not None and hasattr(project, "character_names") \
+            and str(name_or_dir) in project.character_names():
+        return project.character(str(name_or_dir))
     return Character.load(resolve_character(name_or_dir, project))
 
 

@@ -54,7 +54,7 @@ def ensure_demo_project(progress: Progress = None, cancel: Cancel = None) -> Pat
     target = paths.folder / PROJECT_NAME
     if _is_complete(paths):
         return target
-    from model.character import BUNDLED_DIR
+    from model.character import BUNDLED_DIR, Character
     from model.populate import populate_character
     from model.project import Project
 
@@ -69,7 +69,7 @@ def ensure_demo_project(progress: Progress = None, cancel: Cancel = None) -> Pat
         raise CancelledError("demo project build cancelled")
     populate_character(project, ACTOR_CHARACTER, progress=_scaled(progress, 0.85, 0.98), cancel=cancel)
     # The bundled cartoon travels with the demo, so the studio can play it straight away.
-    shutil.copytree(BUNDLED_DIR / BUNDLED_CHARACTER, partial / "characters" / BUNDLED_CHARACTER)
+    project.add_character(Character.load(BUNDLED_DIR / BUNDLED_CHARACTER))
     project.save()
     (paths.folder / STAMP_NAME).unlink(missing_ok=True)
     shutil.rmtree(target, ignore_errors=True)

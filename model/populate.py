@@ -46,19 +46,25 @@ def _as_rgb(gray: np.ndarray) -> np.ndarray:
 
 
 def populate_character(project, name: str, *, levels: int = DEFAULT_LEVELS, path: str | Path | None = None,
+                       add: bool = True, force: bool = False,
                        progress: Callable[[float, str], None] | None = None,
                        cancel: Callable[[], bool] | None = None) -> Character:
-    """Build and save the video-reconstruction character `name` of `project`.
+    """Build the video-reconstruction character `name` of `project`.
 
-    Saved to `path`, or to the project's characters/NAME folder. States whose gesture has no
-    labelled positive frames (or whose candidate frames all lost their LEDs) stay empty; the
-    compositor's fallback covers them. Returns the character (its `problems` lists the gaps).
+    With `path` it is written there as a standalone character folder; else, with `add`, it
+    becomes a character of the project (saved with the project's next save, in its
+    transaction). An existing character of that name is a CharacterError unless `force`
+    (checked before any work). `add=False` only builds it (the GUI adds it as one undo step).
+    States whose gesture has no labelled positive frames (or whose candidate frames all lost
+    their LEDs) stay empty; the compositor's fallback covers them. Returns the character (its
+    `problems` lists the gaps).
     """
     if project.labels is None:
         raise LabelError(f"{project.path or 'project'}: no labels; label the calibration video first")
     if project.led_reference is None:
         raise LedError(f"{project.path or 'project'}: no LED reference (LEDs of the neutral frame)")
-    target = Path(path) if path is not None else _project_folder(project, name)
+    if path is None:
+        _check_name(project, name, replacing=force or not add)
     template = project.template
     size = tuple(template.frame_size)
     normaliser = PoseNormaliser(project.led_reference, size)
@@ -88,18 +94,22 @@ def populate_character(project, name: str, *, levels: int = DEFAULT_LEVELS, path
         x, y, w, h = rects[state[0]]
         sample = np.concatenate([_as_rgb(warped[frame][y:y + h, x:x + w]), masks[state[0]][:, :, None]], axis=2)
         ch.set_sample(*state, sample)
-    ch.save(target)
+    if path is not None:
+        ch.save(Path(path))
+    elif add:
+        project.add_character(ch, replace=force)
     if progress is not None:
-        progress(1.0, f"character {name} saved")
+        progress(1.0, f"character {name} ready")
     return ch
 
 
-def _project_folder(project, name: str) -> Path:
-    if project.path is None:
-        raise CharacterError(f"character {name!r}: save the project first (it has no folder yet)")
-    if not name or "/" in name or "\\" in name or name.startswith("."):
+def _check_name(project, name: str, *, replacing: bool) -> None:
+    if not isinstance(name, str) or not name or "/" in name or "\\" in name or name.startswith("."):
         raise CharacterError(f"character name {name!r} must be a plain folder name")
-    return Path(project.path) / "characters" / name
+    if name in project.character_names() and not replacing:
+        raise CharacterError(f"{project.path or 'the project'}: already has a character "
+                             f"{name!r}; not overwriting it (use --force to replace it)")
+    project.check_character_name(name, replacing=True)
 
 
 def _warp_frames(source, wanted: set[int], normaliser: PoseNormaliser, led_params,

@@ -13,8 +13,23 @@ What a project holds: the CR template, the labels, the LED parameters and the LE
 (the four LED positions on the neutral frame, the pose every frame is warped onto), the settings
 (``laplacian_ksize``, ``method``, ``stabilisation``, ``feather_width``), the trained models (one
 ``.npz`` per CR, no pickle) and the session video(s) — copied into ``media/`` by default, or
-referenced by absolute path with ``copy_video=False``. Characters live in ``characters/NAME/`` as
-folders written by model/character.py; a save-as carries them along.
+referenced by absolute path with ``copy_video=False``.
+
+Characters are a sub-document (``add_character``/``remove_character``/``rename_character``,
+``character(name)``): saved in the project's own transaction as content-addressed PNGs under
+``characters/FOLDER/`` (FOLDER is the name made file-safe), the character manifests inside the
+project manifest, so a save writes all of a project's characters or none. After the commit each
+folder gets a derived ``character.json`` naming its current files, so an artist can open the
+folder in Krita or use it as a standalone character; a PNG painted over in place is noticed
+(checksum) and kept as the new drawing. Projects of the older layout (plain character folders,
+nothing about them in the manifest) are read from those folders and migrate on the next save.
+Characters load lazily (the PNGs are decoded when first asked for).
+
+One writer at a time: ``save`` holds the project's lock (model/lock.py) and refuses when the
+manifest on disk is no longer the one this document was read from (another program saved it);
+``open(..., lock=True)`` holds the lock until ``close()`` (CLI commands that save).
+``create`` builds the project in a hidden folder beside the target and renames it into place,
+so an interrupted ``create`` leaves nothing that blocks a rerun.
 
 Opening never fails because of one damaged file: a damaged model is listed in ``problems`` and
 its CR in ``damaged_regions`` and ``untrained_regions()`` (retrain it); a damaged video is
@@ -22,22 +37,29 @@ listed and ``training_source()`` names it. Anything wrong with the manifest itse
 ProjectLoadError naming ``project.json``.
 
 Editing: change the attributes (the GUI's undo commands do) and call ``mark_dirty()``; ``dirty``
-is true until the next save, ``changes`` counts edits. Other modules keep their own data in a
+is true until the next save (or while a character differs from its saved state), ``changes``
+counts edits. Other modules keep their own data in a
 project through ``extra`` (JSON, e.g. a list of takes) and ``put_asset``/``read_asset`` (binary
 files under ``takes/``; keys like ``takes/take1.npz``).
 """
 from __future__ import annotations
 
+import os
+import secrets
+import shutil
 import uuid
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable
 
 import numpy as np
 
-from model import storage
-from model.errors import (CoartError, LabelError, LedError, ProjectLoadError, ProjectSaveError,
-                          SourceError, TrainingError)
-from model.fileio import npz_bytes
+from model import lock, storage
+from model.character import MANIFEST as CHARACTER_MANIFEST
+from model.character import Character
+from model.errors import (CharacterError, CoartError, LabelError, LedError, ProjectLoadError,
+                          ProjectSaveError, SourceError, TrainingError)
+from model.fileio import atomic_write_json, npz_bytes
 from model.labels import Labels
 from model.leds import LedParams, detect_leds
 from model.regions import Template, load_default_template
@@ -52,11 +74,20 @@ DEFAULT_SETTINGS: dict[str, Any] = {
 }
 VIDEO_KEY = "media/session"
 CHARACTERS_DIR = "characters"
+DERIVED_MARK = "written_from_project"   # in a character.json this module wrote after a save
 REPORTS_KEY = "train_reports"  # extra: {CR: cross-validation report}, see validation_report
 LED_SEEDS_KEY = "led_seeds"   # extra: {frame: [[x, y] x 4]} clicked on the Capture page
 
 Progress = Callable[[float, str], None] | None
 Cancel = Callable[[], bool] | None
+
+
+@dataclass
+class _StoredCharacter:
+    """A character of the opened project not decoded yet: its document entry and its files."""
+    entry: dict                                # {"folder", "manifest", "files": {rel: key}}
+    files: dict[str, storage.AssetData]        # asset key -> stored file
+    paths: dict[str, Path]                     # asset key -> file on disk (damaged ones too)
 
 
 class Project:
@@ -82,6 +113,14 @@ class Project:
         self._encoded_models: dict[str, tuple[RegionModel, storage.AssetData]] = {}
         self._copy_hooks: list[Callable[[Path], None]] = []
         self._released: dict[str, bytes] = {}   # assets no longer saved, kept for undo
+        self._characters: dict[str, Character | _StoredCharacter] = {}
+        # per character object: its encoded files, by array identity (rel -> (array, data))
+        self._character_files: dict[int, dict[str, tuple[Any, storage.AssetData]]] = {}
+        self._saved_characters: dict[str, tuple[int, int]] = {}  # name -> (id, revision)
+        self.notes: list[str] = []              # things noticed when opening, not problems
+        self.read_only = False                  # opened while another writer held it
+        self._manifest_sha: str | None = None   # the manifest this document was read from
+        self._lock_folder: Path | None = None   # held from open(lock=True) until close()
 
     # ---- creating and opening ------------------------------------------------------------------
     @classmethod
@@ -118,13 +157,84 @@ class Project:
             raise LedError(f"LEDs not found in neutral frame {neutral} of {video}")
         project = cls(template, labels, led_params=params, led_reference=leds)
         project.set_session_video(video, copy_video=copy_video)
-        project.save(path)
+        project._save_new(path, overwrite=overwrite)
         return project
 
+    def _save_new(self, path: Path, *, overwrite: bool) -> None:
+        """All-or-nothing: build in a hidden folder beside ``path``, then rename it into place
+        (replacing an existing project only with ``overwrite``, under its lock)."""
+        path = Path(path).absolute()
+        _remove_stale_builds(path)
+        build = path.with_name(f".{path.name}.new-{secrets.token_hex(4)}")
+        try:
+            self.save(build)
+            lock.acquire(build, "creating")
+            try:
+                _move_into_place(build, path, overwrite=overwrite)
+                lock.rekey(build, path)
+            finally:
+                lock.release(path if not build.exists() else build)
+        except BaseException:
+            shutil.rmtree(build, ignore_errors=True)
+            self.path = None
+            raise
+        self.path = path
+        self._adopt_moved_files(build, path)
+
+    def _adopt_moved_files(self, old: Path, new: Path) -> None:
+        def moved(data):
+            if isinstance(data, storage.FileAsset) and old in data.path.parents:
+                return storage.FileAsset(new / data.path.relative_to(old), data.sha256, data.size)
+            return data
+        self._assets = {k: moved(v) for k, v in self._assets.items()}
+        self._encoded_models = {n: (m, moved(d)) for n, (m, d) in self._encoded_models.items()}
+        self._character_files = {i: {rel: (a, moved(d)) for rel, (a, d) in files.items()}
+                                 for i, files in self._character_files.items()}
+
     @classmethod
-    def open(cls, path, *, strict: bool = False) -> "Project":
+    def open(cls, path, *, strict: bool = False, lock: bool = False,
+             read_only: bool = False) -> "Project":
         """Open a project folder. A damaged file is listed in ``problems`` and the rest opens;
-        with ``strict`` (scripts, the CLI) the first such problem is a ProjectLoadError."""
+        with ``strict`` (scripts, the CLI) the first such problem is a ProjectLoadError.
+        ``lock``: hold the writers' lock until ``close()`` (ProjectLockedError naming the
+        holder if another process has it), for a command that opens, works and saves.
+        ``read_only``: this document refuses to save over its folder (save as elsewhere)."""
+        folder = Path(path)
+        if folder.name == storage.MANIFEST:
+            folder = folder.parent
+        if lock and storage.is_project_folder(folder):
+            _acquire_lock(folder)
+        try:
+            project = cls._open(folder, strict)
+        except BaseException:
+            if lock:
+                _release_lock(folder)
+            raise
+        if lock:
+            project._lock_folder = folder
+        project.read_only = read_only
+        return project
+
+    @property
+    def base_manifest_sha(self) -> str | None:
+        """sha256 of the manifest this document was read from (or last saved as)."""
+        return self._manifest_sha
+
+    def attach_to(self, path, base_manifest_sha: str | None) -> None:
+        """Make this document (a recovery copy) the unsaved version of the project at ``path``,
+        based on the manifest ``base_manifest_sha``: a save refuses if that project has been
+        saved by someone else since."""
+        self.path = Path(path) if path is not None else None
+        self._manifest_sha = base_manifest_sha
+
+    def close(self) -> None:
+        """Release the writers' lock taken by ``open(..., lock=True)``."""
+        if self._lock_folder is not None:
+            _release_lock(self._lock_folder)
+            self._lock_folder = None
+
+    @classmethod
+    def _open(cls, path: Path, strict: bool) -> "Project":
         loaded = storage.load_project(path)
         manifest = loaded.folder / storage.MANIFEST
         try:
@@ -137,6 +247,8 @@ class Project:
             raise ProjectLoadError(f"{manifest}: corrupt project document "
                                    f"({type(err).__name__}: {err})") from err
         project._attach_files(loaded)
+        project._attach_characters(loaded)
+        project._manifest_sha = loaded.manifest_sha
         if strict and project.problems:
             raise ProjectLoadError(project.problems[0])
         return project
@@ -162,6 +274,64 @@ class Project:
         for key in doc.get("extra_assets", []):
             if key in loaded.assets:
                 self._assets[key] = loaded.file_asset(key)
+
+    def _attach_characters(self, loaded: storage.LoadedProject) -> None:
+        entries = loaded.document.get("characters")
+        if entries is None:  # the older layout: plain folders the manifest knows nothing of
+            self._adopt_legacy_characters(loaded.folder)
+            return
+        manifest = loaded.folder / storage.MANIFEST
+        for name, entry in entries.items():
+            for key in entry["files"].values():
+                if key not in loaded.paths:
+                    raise ProjectLoadError(f"{manifest}: character {name[:80]!r} names asset "
+                                           f"{key[:80]!r}, which the manifest lacks")
+            files = {key: loaded.file_asset(key) for key in entry["files"].values()
+                     if key in loaded.assets}
+            paths = {key: loaded.folder / loaded.paths[key] for key in entry["files"].values()}
+            stored = _StoredCharacter(entry, files, paths)
+            self._characters[name] = stored
+            if len(files) < len(entry["files"]):
+                self._settle_damaged_character(name, stored, manifest)
+
+    def _settle_damaged_character(self, name: str, stored: _StoredCharacter, manifest: Path) -> None:
+        """A character with a file whose checksum no longer matches: decode it now. A PNG that
+        still decodes was painted over outside the studio and is kept (saved anew next time);
+        one that does not is dropped from the character and stays listed in ``problems``."""
+        try:
+            character = self.character(name)
+        except CharacterError as err:
+            self.problems.append(f"{manifest}: character {name!r} cannot be read ({err})")
+            return
+        damaged = {str(stored.paths[k]) for k in stored.entry["files"].values()
+                   if k not in stored.files}
+        unreadable = {str(p).split(":")[0] for p in character.problems}
+        for line in list(self.problems):
+            path = line.split(": ")[0]
+            if path in damaged and path not in unreadable:
+                self.problems.remove(line)
+                self.notes.append(f"{path}: changed outside CoArt Studio since the last save; "
+                                  f"kept as the new drawing of character {name!r}")
+        character.revision += 1  # its files are rewritten (under new names) at the next save
+
+    def _adopt_legacy_characters(self, folder: Path) -> None:
+        root = folder / CHARACTERS_DIR
+        if root.is_symlink() or not root.is_dir():
+            return
+        for sub in sorted(root.iterdir()):
+            if sub.is_symlink() or not (sub / CHARACTER_MANIFEST).is_file():
+                continue
+            try:
+                character = Character.load(sub)
+            except CharacterError as err:
+                self.problems.append(f"{sub}: character not readable ({err}); left as it is")
+                continue
+            character.path = None
+            if character.name != sub.name:
+                character.name = sub.name  # the folder name is how it was known
+            self._characters[sub.name] = character
+            self._saved_characters[sub.name] = (id(character), character.revision)
+            self.notes.extend(character.problems)
 
     def _attach_model(self, loaded: storage.LoadedProject, name: str, key: str) -> None:
         if key in loaded.damaged:
@@ -195,10 +365,20 @@ class Project:
         target = Path(path) if path is not None else self.path
         if target is None:
             raise ProjectSaveError("this project has never been saved: give it a path")
-        result, model_keys = self._write(target, backups=storage.DEFAULT_BACKUPS)
-        self._adopt_saved_files(result, model_keys)
+        same = self.path is not None and _same_folder(target, self.path)
+        if self.read_only and same:
+            raise ProjectSaveError(f"{target}: opened read-only (another program was writing "
+                                   "it); save it under another name")
+        expect = self._manifest_sha if same else storage.ANY_MANIFEST
+        result, model_keys, characters = self._write(target, backups=storage.DEFAULT_BACKUPS,
+                                                     expect=expect)
+        self._adopt_saved_files(result, model_keys, characters)
         self.path = target
+        self._manifest_sha = result.manifest_sha
         self._saved_changes = self.changes
+        self._saved_characters = {n: (id(c), c.revision) for n, c in self._characters.items()
+                                  if isinstance(c, Character)}
+        self.save_warnings = result.warnings
 
     def save_copy(self, path, *, backups: int = 0) -> storage.SaveResult:
         """Write a full copy elsewhere (recovery) without changing ``path`` or ``dirty``,
@@ -218,11 +398,14 @@ class Project:
         if hook not in self._copy_hooks:
             self._copy_hooks.append(hook)
 
-    def _write(self, target: Path, *, backups: int) -> tuple[storage.SaveResult, dict[str, str]]:
+    def _write(self, target: Path, *, backups: int, expect=storage.ANY_MANIFEST):
         document, assets = self._encode()
-        carry = self._character_folders(target)
-        result = storage.save_project(target, document, assets, backups=backups, carry=carry)
-        return result, document["models"]
+        result = storage.save_project(target, document, assets, backups=backups,
+                                      expect_manifest=expect,
+                                      carry=self._foreign_character_folders(target, document))
+        result.warnings.extend(_write_character_manifests(target, document["characters"],
+                                                          result))
+        return result, document["models"], document["characters"]
 
     def _encode(self) -> tuple[dict, dict[str, storage.AssetData]]:
         assets: dict[str, storage.AssetData] = {}
@@ -242,6 +425,7 @@ class Project:
                 video_entries.append({"path": source})
         extra_keys = sorted(k for k in self._assets if k.startswith("takes/"))
         assets.update({k: self._assets[k] for k in extra_keys})
+        characters = self._encode_characters(assets)
         document = {
             "kind": DOCUMENT_KIND,
             "uid": self.uid,
@@ -254,8 +438,56 @@ class Project:
             "models": model_keys,
             "extra": self.extra,
             "extra_assets": extra_keys,
+            "characters": characters,
         }
         return document, assets
+
+    def _foreign_character_folders(self, target: Path, document: dict) -> dict[str, Path]:
+        """Folders under characters/ that are not this document's characters (unreadable or
+        put there by hand): a save-as carries them along untouched."""
+        if self.path is None or _same_folder(target, self.path):
+            return {}
+        root = self.path / CHARACTERS_DIR
+        if root.is_symlink() or not root.is_dir():
+            return {}
+        mine = {e["folder"] for e in document["characters"].values()}
+        return {f"{CHARACTERS_DIR}/{d.name}": d for d in sorted(root.iterdir())
+                if d.is_dir() and not d.is_symlink() and f"{CHARACTERS_DIR}/{d.name}" not in mine}
+
+    def _encode_characters(self, assets: dict) -> dict:
+        """Each character's document entry; its files are added to ``assets``."""
+        entries, taken = {}, set()
+        for name in sorted(self._characters):
+            folder = _free_folder(name, taken)
+            item = self._characters[name]
+            if isinstance(item, _StoredCharacter):
+                manifest = item.entry["manifest"]
+                files = {rel: item.files[key] for rel, key in item.entry["files"].items()
+                         if key in item.files}
+            else:
+                manifest, files = self._character_assets(item)
+            keys = {rel: f"{folder}/{_safe_rel(rel, i)}" for i, rel in enumerate(sorted(files))}
+            assets.update({keys[rel]: data for rel, data in files.items()})
+            entries[name] = {"folder": folder, "manifest": manifest, "files": keys}
+        return entries
+
+    def _character_assets(self, character: Character) -> tuple[dict, dict]:
+        """The manifest and files of a loaded character; a PNG is encoded once per image
+        object, so saving after one paint stroke encodes one sample."""
+        from model.character import NEUTRAL_FILE, SAMPLES_DIR, png_bytes, sample_filename
+        cache = self._character_files.setdefault(id(character), {})
+        images = {NEUTRAL_FILE: character.neutral}
+        for (region, muscle, level), img in character.samples.items():
+            images[f"{SAMPLES_DIR}/{sample_filename(region, muscle, level)}"] = img
+        files = {}
+        for rel, img in images.items():
+            hit = cache.get(rel)
+            if hit is None or hit[0] is not img:
+                hit = cache[rel] = (img, png_bytes(img))
+            files[rel] = hit[1]
+        for rel in set(cache) - set(images):
+            del cache[rel]
+        return character.manifest(), files
 
     def _model_asset(self, name: str) -> storage.AssetData:
         """Encoded once per model object: an unchanged model is not re-encoded or rewritten."""
@@ -266,7 +498,8 @@ class Project:
             self._encoded_models[name] = cached
         return cached[1]
 
-    def _adopt_saved_files(self, result: storage.SaveResult, model_keys: dict[str, str]) -> None:
+    def _adopt_saved_files(self, result: storage.SaveResult, model_keys: dict[str, str],
+                           characters: dict) -> None:
         """Point every asset at its stored file, so the next save copies nothing unchanged."""
         stored = {k: storage.FileAsset(result.folder / r.path, r.sha256, r.size)
                   for k, r in result.assets.items()}
@@ -274,14 +507,17 @@ class Project:
             self._assets[key] = stored[key]
         for name, key in model_keys.items():
             self._encoded_models[name] = (self.models[name], stored[key])
-
-    def _character_folders(self, target: Path) -> dict[str, Path]:
-        if self.path is None or target.resolve() == self.path.resolve():
-            return {}
-        root = self.path / CHARACTERS_DIR
-        if not root.is_dir():
-            return {}
-        return {f"{CHARACTERS_DIR}/{d.name}": d for d in sorted(root.iterdir()) if d.is_dir()}
+        for name, entry in characters.items():
+            item = self._characters[name]
+            if isinstance(item, _StoredCharacter):
+                item.entry = entry
+                item.files = {key: stored[key] for key in entry["files"].values()}
+                item.paths = {key: stored[key].path for key in entry["files"].values()}
+            else:
+                cache = self._character_files.get(id(item), {})
+                for rel, key in entry["files"].items():
+                    if rel in cache:
+                        cache[rel] = (cache[rel][0], stored[key])
 
     # ---- editing ---------------------------------------------------------------------------
     def mark_dirty(self) -> None:
@@ -289,7 +525,11 @@ class Project:
 
     @property
     def dirty(self) -> bool:
-        return self.changes != self._saved_changes
+        """The one answer to "unsaved changes": an edit since the last save, or a character
+        that differs from its saved state."""
+        return self.changes != self._saved_changes or any(
+            self.character_unsaved(n) for n, c in self._characters.items()
+            if isinstance(c, Character))
 
     def put_asset(self, key: str, data: bytes) -> None:
         """Store a binary file of another module (a take) under ``takes/``; saved with the project."""
@@ -329,12 +569,89 @@ class Project:
                 raise ProjectLoadError(f"{data.path}: cannot read ({err.strerror})") from err
         return data
 
+    # ---- characters (a sub-document saved in the project's transaction) ---------------------
+    def character_names(self) -> list[str]:
+        return sorted(self._characters)
+
     def characters(self) -> list[str]:
-        """Names of the character folders stored in this project."""
-        root = self.path / CHARACTERS_DIR if self.path is not None else None
-        if root is None or not root.is_dir():
-            return []
-        return sorted(d.name for d in root.iterdir() if (d / "character.json").is_file())
+        """Names of the project's characters."""
+        return self.character_names()
+
+    def character(self, name: str) -> Character:
+        """The character ``name``, decoded from the project's files the first time."""
+        item = self._characters.get(name)
+        if item is None:
+            raise CharacterError(f"{self.path or 'the project'}: no character {name!r}")
+        if isinstance(item, Character):
+            return item
+        character = self._decode_character(name, item)
+        self._characters[name] = character
+        self._saved_characters[name] = (id(character), character.revision)
+        return character
+
+    def _decode_character(self, name: str, stored: _StoredCharacter) -> Character:
+        files = stored.entry["files"]
+        where = f"{self.path / storage.MANIFEST if self.path else 'project'}: character {name!r}"
+
+        def file_for(rel: str) -> Path:
+            if rel not in files:
+                raise CharacterError(f"{where}: names file {rel!r}, which the project lacks")
+            return stored.paths[files[rel]]
+        character = Character.from_manifest(stored.entry["manifest"], file_for, where)
+        character.name = name
+        cache = self._character_files.setdefault(id(character), {})
+        images = {"neutral.png": character.neutral}
+        from model.character import SAMPLES_DIR, sample_filename
+        for (region, muscle, level), img in character.samples.items():
+            images[f"{SAMPLES_DIR}/{sample_filename(region, muscle, level)}"] = img
+        for rel, img in images.items():  # unchanged images are saved by reference, not re-encoded
+            key = files.get(rel)
+            if key in stored.files:
+                cache[rel] = (img, stored.files[key])
+        return character
+
+    def check_character_name(self, name: str, *, replacing: bool = False) -> None:
+        """CharacterError unless ``name`` can name a new character of this project (or, with
+        ``replacing``, any character)."""
+        if not isinstance(name, str) or not name.strip() or "/" in name or "\\" in name \
+                or name.startswith(".") or len(name) > 100 or "\x00" in name:
+            raise CharacterError(f"character name {str(name)[:80]!r} must be a plain folder name "
+                                 "(not empty, no slash, not starting with a dot, at most 100 "
+                                 "characters)")
+        if name in self._characters and not replacing:
+            raise CharacterError(f"the project already has a character {name!r} (replace it "
+                                 "explicitly, e.g. populate --force)")
+
+    def add_character(self, character: Character, *, replace: bool = False) -> Character | None:
+        """Add ``character`` under its name; with ``replace`` an existing one of that name is
+        replaced and returned (for undo), else that is a CharacterError."""
+        self.check_character_name(character.name, replacing=replace)
+        old = self.character(character.name) if character.name in self._characters else None
+        character.path = None   # the project's now: never written back to where it came from
+        self._characters[character.name] = character
+        self.mark_dirty()
+        return old
+
+    def remove_character(self, name: str) -> Character:
+        character = self.character(name)
+        del self._characters[name]
+        self.mark_dirty()
+        return character
+
+    def rename_character(self, old: str, new: str) -> None:
+        self.check_character_name(new)
+        character = self.character(old)
+        character.rename(new)
+        del self._characters[old]
+        self._characters[new] = character
+        self.mark_dirty()
+
+    def character_unsaved(self, name: str) -> bool:
+        """True when ``name`` differs from the saved project (new, edited or renamed)."""
+        item = self._characters.get(name)
+        if item is None or isinstance(item, _StoredCharacter):
+            return False
+        return self._saved_characters.get(name) != (id(item), item.revision)
 
     # ---- engine ----------------------------------------------------------------------------
     @property
@@ -572,6 +889,20 @@ def _check_references(doc: dict) -> None:
         raise ProjectLoadError("videos must be a list of {\"asset\"|\"path\"|\"missing\": NAME}")
     if not (isinstance(extra_assets, list) and all(isinstance(k, str) for k in extra_assets)):
         raise ProjectLoadError("extra_assets must be a list of asset names")
+    characters = doc.get("characters")
+    if characters is None:
+        return
+    if not isinstance(characters, dict):
+        raise ProjectLoadError("characters must map names to character entries")
+    for name, entry in characters.items():
+        if not (isinstance(entry, dict) and isinstance(entry.get("folder"), str)
+                and isinstance(entry.get("manifest"), dict)
+                and isinstance(entry.get("files"), dict)
+                and all(isinstance(r, str) and isinstance(k, str)
+                        and k.startswith(entry["folder"] + "/")
+                        for r, k in entry["files"].items())):
+            raise ProjectLoadError(f"character {name[:80]!r}: needs a folder, a manifest and "
+                                   "files inside that folder")
 
 
 def _safe_name(name: str, index: int) -> str:
@@ -593,3 +924,123 @@ def _as_labels(labels) -> Labels | None:
         return labels
     return Labels.load(labels)
 
+
+
+# ---- characters on disk ----------------------------------------------------------------------
+
+def _free_folder(name: str, taken: set[str]) -> str:
+    """``characters/NAME`` with NAME made a safe file name, unique among ``taken``."""
+    safe = "".join(c if c.isalnum() or c in "-_." else "_" for c in name)[:60].lstrip(".-")
+    safe = safe or "character"
+    folder, n = f"{CHARACTERS_DIR}/{safe}", 2
+    while folder in taken:
+        folder, n = f"{CHARACTERS_DIR}/{safe}_{n}", n + 1
+    taken.add(folder)
+    return folder
+
+
+def _safe_rel(rel: str, index: int) -> str:
+    parts = []
+    for part in rel.split("/"):
+        safe = "".join(c if c.isalnum() or c in "-_." else "_" for c in part)
+        parts.append(safe if safe and (safe[0].isalnum() or safe[0] == "_") else f"_{safe}")
+    return "/".join(parts) or f"file{index}"
+
+
+def _write_character_manifests(folder: Path, characters: dict, result: storage.SaveResult) -> list[str]:
+    """After a committed save: each character folder's character.json names its current files
+    (for artists' tools and standalone use; the project manifest is what counts)."""
+    warnings = []
+    refs = result.assets
+    for name, entry in characters.items():
+        manifest = dict(entry["manifest"])
+        root = entry["folder"]
+        local = {rel: refs[key].path[len(root) + 1:] for rel, key in entry["files"].items()}
+        manifest["neutral"] = local.get(manifest.get("neutral"), manifest.get("neutral"))
+        manifest["samples"] = {
+            region: {muscle: {level: local.get(rel, rel) for level, rel in by_level.items()}
+                     for muscle, by_level in by_muscle.items()}
+            for region, by_muscle in manifest.get("samples", {}).items()}
+        manifest[DERIVED_MARK] = True
+        path = folder / root / CHARACTER_MANIFEST
+        try:
+            if storage._not_plain(path, allow_dir=False) is None:
+                atomic_write_json(path, manifest)
+        except OSError as err:
+            warnings.append(f"{path}: could not write ({err.strerror})")
+    warnings.extend(_drop_stale_character_manifests(folder, {e["folder"] for e in characters.values()}))
+    return warnings
+
+
+def _drop_stale_character_manifests(folder: Path, current: set[str]) -> list[str]:
+    """A removed or renamed character's old folder loses the character.json this module
+    wrote (the files it named go with the storage clean-up once no backup needs them)."""
+    root = folder / CHARACTERS_DIR
+    if root.is_symlink() or not root.is_dir():
+        return []
+    warnings = []
+    for sub in root.iterdir():
+        path = sub / CHARACTER_MANIFEST
+        if f"{CHARACTERS_DIR}/{sub.name}" in current or sub.is_symlink() \
+                or storage._not_plain(path, allow_dir=False) or not path.is_file():
+            continue
+        try:
+            import json
+            if json.loads(path.read_text(encoding="utf-8")).get(DERIVED_MARK) is True:
+                path.unlink()
+                if not any(sub.iterdir()):
+                    sub.rmdir()
+        except (OSError, ValueError, AttributeError) as err:
+            warnings.append(f"{path}: could not tidy ({err})")
+    return warnings
+
+
+def _same_folder(a: Path, b: Path) -> bool:
+    try:
+        return os.path.realpath(a) == os.path.realpath(b)
+    except OSError:
+        return False
+
+
+def _acquire_lock(folder: Path) -> None:
+    lock.acquire(folder, "open for writing")
+
+
+def _release_lock(folder: Path) -> None:
+    lock.release(folder)
+
+
+def _remove_stale_builds(path: Path) -> None:
+    """Hidden folders left beside ``path`` by an interrupted create (nobody holds them)."""
+    for pattern in (f".{path.name}.new-*", f".{path.name}.old-*"):
+        for stale in path.parent.glob(pattern):
+            if stale.is_dir() and not stale.is_symlink() and lock.holder(stale) is None:
+                shutil.rmtree(stale, ignore_errors=True)
+
+
+def _looks_like_interrupted_create(path: Path) -> bool:
+    """A folder with no manifest holding only what a save writes (an older, interrupted
+    create): safe to replace with --force."""
+    allowed = set(storage.ASSET_DIRS) | {storage.BACKUP_DIR, lock.LOCK_FILE}
+    try:
+        return all(p.name in allowed or p.name.endswith(".tmp") for p in path.iterdir())
+    except OSError:
+        return False
+
+
+def _move_into_place(build: Path, path: Path, *, overwrite: bool) -> None:
+    if not os.path.lexists(path):
+        os.rename(build, path)
+        return
+    if not overwrite:
+        raise ProjectSaveError(f"{path}: already exists; choose another name or overwrite it")
+    if path.is_symlink() or not path.is_dir():
+        raise ProjectSaveError(f"{path}: exists and is not a folder; not replacing it")
+    if not storage.is_project_folder(path):
+        if not _looks_like_interrupted_create(path):
+            raise ProjectSaveError(f"{path}: is not a CoArt project; not replacing it")
+    old = path.with_name(f".{path.name}.old-{secrets.token_hex(4)}")
+    with lock.holding(path, "replacing"):
+        os.rename(path, old)
+        os.rename(build, path)
+    shutil.rmtree(old, ignore_errors=True)

@@ -78,7 +78,8 @@ def write_recovery(project, *, kind: str = "autosave") -> Path:
         project.save_copy(copy)
         atomic_write_json(slot / ORIGIN_FILE, {
             "project_path": None if project.path is None else str(Path(project.path).resolve()),
-            "saved_at": time.time(), "kind": kind})
+            "saved_at": time.time(), "kind": kind,
+            "base_manifest_sha": getattr(project, "base_manifest_sha", None)})
     except ProjectSaveError as err:
         raise RecoveryError(f"recovery copy not written: {err}") from err
     except OSError as err:
@@ -133,9 +134,27 @@ def load_recovery(found: RecoveryCopy):
         project = Project.open(found.copy_path)
     except ProjectLoadError as err:
         raise ProjectLoadError(f"the recovery copy cannot be opened: {err}") from err
-    project.path = found.project_path
+    project.attach_to(found.project_path, _base_of(found))
     project.mark_dirty()
     return project
+
+
+def _base_of(found: RecoveryCopy) -> str | None:
+    """The manifest the copy's work was based on; an older copy without it is taken as based
+    on the project as it is now (the behaviour before writers were checked)."""
+    try:
+        origin = json.loads((found.folder / ORIGIN_FILE).read_text(encoding="utf-8"))
+        if "base_manifest_sha" in origin:
+            return origin["base_manifest_sha"]
+    except (OSError, ValueError, AttributeError):
+        pass
+    if found.project_path is None:
+        return None
+    try:
+        from model.storage import MANIFEST, sha256_bytes
+        return sha256_bytes((found.project_path / MANIFEST).read_bytes())
+    except OSError:
+        return None
 
 
 def discard(project) -> None:

@@ -92,6 +92,7 @@ class ProjectConflictError(ProjectSaveError):
     """Another writer saved the project after this document was read from it."""
 _KEY_RE = re.compile(r"^(%s)(/[A-Za-z0-9_][A-Za-z0-9_.\-]*)+$" % "|".join(ASSET_DIRS))
 _HEX64 = re.compile(r"^[0-9a-f]{64}$")
+_CONTENT_NAME_RE = re.compile(r"\.[0-9a-f]{16}(\.[^.]+)?$")
 
 
 @dataclass(frozen=True)
@@ -135,6 +136,7 @@ class LoadedProject:
     damaged: set[str]                    # keys of those assets
     loaded_version: int                  # format version found on disk (before migration)
     manifest_sha: str | None = None      # sha256 of the manifest bytes read
+    paths: dict[str, str] = field(default_factory=dict)   # every asset's path, damaged too
 
     def asset_path(self, key: str) -> Path:
         return self.folder / self.assets[key].path
@@ -384,9 +386,12 @@ class _SaveTransaction:
     def copy_folder(self, source: Path, target: Path) -> None:
         if target.exists() or not source.is_dir():
             return
-        for path in sorted(source.rglob("*")):
-            if path.is_file() and not _TEMP_RE.match(path.name):
-                self.write_atomically(target / path.relative_to(source), _file_chunks(path))
+        for root, _, files in os.walk(source, followlinks=False):
+            for name in sorted(files):
+                path = Path(root) / name
+                if _not_plain(path, allow_dir=False) is None and not _TEMP_RE.match(name):
+                    self.write_atomically(target / path.relative_to(source),
+                                          _file_chunks(path))
 
     @staticmethod
     def _digest(data: AssetData) -> tuple[str, int]:
@@ -599,7 +604,8 @@ def _removable(rel: str, character_folders: set[str]) -> bool:
         return False
     if _TEMP_RE.match(parts[-1]):
         return True
-    return "/".join(parts[:2]) in character_folders
+    # a folder no kept manifest references: only the content-named files a save wrote go
+    return "/".join(parts[:2]) in character_folders or bool(_CONTENT_NAME_RE.search(parts[-1]))
 
 
 def _unlink_quietly(path: Path) -> None:
@@ -619,7 +625,9 @@ def load_project(folder: str | os.PathLike) -> LoadedProject:
     manifest_path = folder / MANIFEST
     manifest, version, sha = read_manifest(manifest_path, with_sha=True)
     assets, problems, damaged = _check_assets(folder, manifest_path, manifest["assets"])
-    return LoadedProject(folder, manifest["document"], assets, problems, damaged, version, sha)
+    paths = {key: entry["path"] for key, entry in manifest["assets"].items()}
+    return LoadedProject(folder, manifest["document"], assets, problems, damaged, version, sha,
+                         paths)
 
 
 def read_manifest(manifest_path: Path, *, with_sha: bool = False):

@@ -284,7 +284,7 @@ def test_characters_are_saved_with_the_project(qtbot, window):
     # undo back past the save: dirty again; library names follow
     window.undo_stack.undo()
     assert page.library.names() == ["anna", "anna 2"] and window.is_dirty()
-    assert library_for(project) is page.library
+    assert library_for(project) == page.library
 
 
 def test_a_taken_or_bad_name_is_refused_before_anything_changes(qtbot, window):

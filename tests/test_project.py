@@ -274,7 +274,7 @@ def test_character_folders_travel_with_save_as(trained, tmp_path):
     assert (bob / "samples" / "CR5_x_1.png").read_bytes() == b"png"  # left alone by the save
     project.save(tmp_path / "copy.coart")
     assert (tmp_path / "copy.coart" / "characters" / "bob" / "samples" / "CR5_x_1.png").is_file()
-    assert project.characters() == ["bob"]
+    assert project.characters() == []                  # unreadable: not a character of it
 
 
 def test_takes_stored_by_other_modules_round_trip(trained, tmp_path):

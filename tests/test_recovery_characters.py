@@ -52,7 +52,7 @@ def test_unsaved_character_edits_are_in_the_recovery_copy_and_not_in_the_project
 def test_a_renamed_character_is_renamed_in_the_recovery_copy(project):
     library = library_for(project)
     library.add(_painted_character(project, "bob", 10))
-    library.save()
+    project.save()
     library.rename("bob", "robert")
 
     copy = recovery.write_recovery(project)
@@ -61,3 +61,15 @@ def test_a_renamed_character_is_renamed_in_the_recovery_copy(project):
     assert not (copy / "characters" / "bob").exists()
     assert (project.path / "characters" / "bob").is_dir(), "the saved folder stays until a save"
     shutil.rmtree(copy)
+
+
+def test_recovering_brings_back_the_unsaved_character(project):
+    library_for(project).add(_painted_character(project, "bob", 55))
+    recovery.write_recovery(project)
+    found = recovery.find_recovery(project.path)
+    recovered = recovery.load_recovery(found)
+    assert recovered.character_names() == ["bob"] and recovered.dirty
+    recovered.save()                               # based on the project as it was: allowed
+    again = Project.open(project.path)
+    region = project.template.regions[0]
+    assert (again.character("bob").samples[(region.name, region.muscles[0], 2)] == 55).all()

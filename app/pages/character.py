@@ -12,14 +12,13 @@ grid cell, or paste) with scale and offset, and a live composite of the selected
 
 Characters: the project's own (``PROJECT/characters/``) and the bundled ones (copied into the
 project when chosen); new (from an image or blank), duplicate, rename, populate from the
-training video (a worker with progress and Cancel). Every edit is one undo command
-(app/pages/character_commands.py); characters are written to the project's folder right after
-the project is saved (see CharacterLibrary), so File ▸ Save covers them.
+training video (a worker with progress and Cancel; populating over an existing character asks
+first and is one undo step). Every edit is one undo command (app/pages/character_commands.py);
+characters are a sub-document of the project, saved by File ▸ Save in the project's own
+transaction.
 """
 from __future__ import annotations
 
-import shutil
-import tempfile
 from pathlib import Path
 
 import cv2
@@ -28,13 +27,15 @@ from PySide6.QtCore import Qt, Slot
 from PySide6.QtGui import QColor, QImage
 from PySide6.QtWidgets import (QApplication, QButtonGroup, QColorDialog, QComboBox,
                                QDoubleSpinBox, QFileDialog, QFormLayout, QGroupBox, QHBoxLayout,
-                               QInputDialog, QLabel, QMenu, QPushButton, QSlider, QSpinBox,
+                               QInputDialog, QLabel, QMenu, QMessageBox, QPushButton, QSlider,
+                               QSpinBox,
                                QSplitter, QStackedWidget, QVBoxLayout, QWidget)
 
 from app.pages.base import Page
 from app.pages.character_commands import (NEUTRAL_TARGET, AddCharacterCommand,
                                           CharacterLibrary, PaintStrokeCommand,
-                                          RenameCharacterCommand, SetRectCommand,
+                                          RenameCharacterCommand, ReplaceCharacterCommand,
+                                          SetRectCommand,
                                           SetSampleCommand, describe_target, library_for,
                                           target_image)
 from app.workers import Worker, run_with_progress
@@ -150,6 +151,12 @@ class CharacterDialogs:
     def ask_text(self, parent: QWidget, title: str, label: str, default: str) -> str | None:
         text, ok = QInputDialog.getText(parent, title, label, text=default)
         return text.strip() if ok and text.strip() else None
+
+    def confirm(self, parent: QWidget, title: str, question: str) -> bool:
+        answer = QMessageBox.question(parent, title, question,
+                                      QMessageBox.StandardButton.Yes | QMessageBox.StandardButton.No,
+                                      QMessageBox.StandardButton.No)
+        return answer == QMessageBox.StandardButton.Yes
 
     def open_image(self, parent: QWidget, title: str) -> Path | None:
         path, _ = QFileDialog.getOpenFileName(parent, title, "", IMAGE_FILTER)
@@ -365,13 +372,10 @@ class CharacterPage(Page):
 
     # -- the document -----------------------------------------------------------------------
     def set_project(self, project, undo_stack) -> None:
-        if self.undo_stack is not None:
-            self.undo_stack.cleanChanged.disconnect(self._on_clean_changed)
         self.library = library_for(project) if project is not None else None
         self.character_name = None
         self.target = None
         self._actor_frames.clear()
-        undo_stack.cleanChanged.connect(self._on_clean_changed)
         super().set_project(project, undo_stack)
 
     def character(self) -> Character | None:
@@ -746,42 +750,37 @@ class CharacterPage(Page):
         name = self._ask_new_name("Populate from training video", "actor")
         if name is None:
             return None
+        replace = name in self.library
         try:
-            self.library.check_new_name(name)
+            self.project.check_character_name(name, replacing=replace)
         except CoartError as err:
             self.report_error("Populate", err)
             return None
+        if replace and not self.dialogs.confirm(
+                self, "Populate from training video",
+                f"Replace the character “{name}” with one cut from the training video? "
+                "(Undo puts it back.)"):
+            return None
         from model.populate import populate_character
-        scratch = Path(tempfile.mkdtemp(prefix="coart-populate-"))
-        worker = Worker(populate_character, self.project, name, path=scratch / "character")
-        worker.signals.returned.connect(
-            lambda ch: self._add_character(ch, f"Populate {ch.name} from the training video"))
+        worker = Worker(populate_character, self.project, name, add=False, force=replace)
+        worker.signals.returned.connect(lambda ch: self._add_populated(ch, replace))
         worker.signals.errored.connect(lambda err: self.report_error("Populate", err))
         worker.signals.cancelled.connect(lambda: self.status_message.emit("Populate cancelled"))
-        worker.signals.finished.connect(lambda: self._on_populate_finished(scratch))
+        worker.signals.finished.connect(self._on_populate_finished)
         self._populate_worker = worker
         run_with_progress(worker, f"Populating {name} from the training video", self)
         return worker
 
-    def _on_populate_finished(self, scratch: Path) -> None:
+    def _add_populated(self, character: Character, replace: bool) -> None:
+        text = f"Populate {character.name} from the training video"
+        if not replace:
+            self._add_character(character, text)
+            return
+        self.character_name = character.name
+        self.target = None
+        self._push(ReplaceCharacterCommand(self.project, self.library, character, text))
+
+    def _on_populate_finished(self) -> None:
         # The character is in memory; it is written into the project with the next save.
-        shutil.rmtree(scratch, ignore_errors=True)
         self._populate_worker = None
 
-    # -- saving with the project ------------------------------------------------------------
-    @Slot(bool)
-    def _on_clean_changed(self, clean: bool) -> None:
-        """The window marks the stack clean right after a successful save (undoing back to
-        the saved state marks the project dirty again, so `dirty` tells the two apart)."""
-        if not clean or self.project is None or self.project.dirty or self.library is None:
-            return
-        try:
-            written = self.library.save()
-        except CoartError as err:
-            self.report_error("Saving characters", err)
-            self.announce_project_modified()   # keep the unsaved mark: nothing is lost
-            return
-        if written:
-            self.status_message.emit("Saved character" + ("s " if len(written) > 1 else " ")
-                                     + ", ".join(written))
-        self.refresh()

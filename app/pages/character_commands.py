@@ -1,71 +1,51 @@
-"""The characters a project's pages edit, and the undo commands of the Character page.
+"""The undo commands of the Character page, and `CharacterLibrary`, the pages' view of a
+project's characters.
 
-`CharacterLibrary` (no Qt) holds the project's characters in memory: those stored in the
-project's ``characters/`` folder (loaded when first used) and those added this session (new,
-duplicated, populated, or bundled ones copied in for editing). Edits change the in-memory
-Character objects only; `save()` writes every changed character to ``PROJECT/characters/NAME``
-and removes the folders of renamed characters. The Character page calls it right after the
-project itself is saved (File ▸ Save / Save As), so characters are saved with the project and
-"unsaved changes" covers them too. One library per project object (`library_for`), shared by
-the Character and Perform pages, so the Perform page plays the character as it is being painted.
+Characters are a sub-document of the project (model/project.py): the Project holds them, its
+methods add, replace, remove and rename them and enforce the rules (names, no silent
+overwrite), and `Project.save` writes them in the project's own transaction. There is one
+notion of unsaved changes, `Project.dirty`. `CharacterLibrary` is a thin stateless view over
+those methods for the Character and Perform pages (so both see the same character objects:
+the Perform page plays the character as it is being painted); commands only call the
+project's methods and their inverses.
 
 Commands hold references to Character objects (not names), so a rename in between does not
 break undo; a paint stroke holds only the changed box, old and new (napari's scheme).
 """
 from __future__ import annotations
 
-import shutil
-import weakref
-from pathlib import Path
-from typing import Any
-
 import numpy as np
 
 from app.commands import ProjectCommand
-from model.character import Character, State, load_character
-from model.errors import CharacterError
+from model.character import Character, State
 
-CHARACTERS_DIR = "characters"
 NEUTRAL_TARGET = "neutral"
-
-_libraries: "weakref.WeakKeyDictionary[Any, CharacterLibrary]" = weakref.WeakKeyDictionary()
 
 
 def library_for(project) -> "CharacterLibrary":
-    """The one library of `project` (created on first use)."""
-    library = _libraries.get(project)
-    if library is None:
-        library = _libraries[project] = CharacterLibrary(project)
-        project.add_copy_hook(library.write_unsaved_into)
-    return library
+    """The pages' view of ``project``'s characters."""
+    return CharacterLibrary(project)
 
 
 class CharacterLibrary:
     def __init__(self, project):
         self.project = project
-        self._characters: dict[str, Character] = {}     # loaded or added, by current name
-        self._on_disk: set[str] = set(project.characters())
-        self._gone: set[str] = set()                     # folders renamed away / removed
-        self._saved: dict[str, tuple[int, int]] = {}     # name -> (id, revision) as on disk
+
+    def __eq__(self, other) -> bool:
+        return isinstance(other, CharacterLibrary) and other.project is self.project
+
+    def __hash__(self) -> int:
+        return id(self.project)
 
     # -- queries ----------------------------------------------------------------------------
     def names(self) -> list[str]:
-        return sorted(set(self._characters) | (self._on_disk - self._gone))
+        return self.project.character_names()
 
     def __contains__(self, name: str) -> bool:
         return name in self.names()
 
     def get(self, name: str) -> Character:
-        """The character `name`, loaded from the project folder the first time."""
-        character = self._characters.get(name)
-        if character is not None:
-            return character
-        if name not in self._on_disk or name in self._gone:
-            raise CharacterError(f"the project has no character {name!r}")
-        character = load_character(self._folder() / name)
-        self._characters[name] = character
-        self._saved[name] = (id(character), character.revision)
-        return character
+        return self.project.character(name)
 
     def free_name(self, base: str) -> str:
         taken = set(self.names())
@@ -74,84 +54,27 @@ class CharacterLibrary:
         return next(f"{base} {i}" for i in range(2, len(taken) + 3) if f"{base} {i}" not in taken)
 
     def unsaved(self) -> list[str]:
-        """Names of characters that differ from their folder (new, edited, renamed)."""
-        changed = [n for n, ch in self._characters.items()
-                   if self._saved.get(n) != (id(ch), ch.revision)]
-        return sorted(changed + sorted(self._gone & self._on_disk))
+        """Names of characters that differ from the saved project (new, edited, renamed)."""
+        return [n for n in self.names() if self.project.character_unsaved(n)]
 
     def check_new_name(self, name: str) -> None:
-        """CharacterError unless `name` can name a new character folder of this project.
-        Commands are checked before they are pushed: an error inside an undo command's redo
-        would leave a half-done step on the stack."""
-        if not name or "/" in name or "\\" in name or name.startswith("."):
-            raise CharacterError(f"character name {name!r} must be a plain folder name "
-                                 "(not empty, no slash, not starting with a dot)")
-        if name in self:
-            raise CharacterError(f"the project already has a character {name!r}")
+        """CharacterError unless `name` can name a new character of this project. Commands
+        are checked before they are pushed: an error inside an undo command's redo would
+        leave a half-done step on the stack."""
+        self.project.check_character_name(name)
 
     # -- edits (called by the commands) -----------------------------------------------------
     def add(self, character: Character) -> None:
-        self.check_new_name(character.name)
-        self._characters[character.name] = character
-        self._gone.discard(character.name)
+        self.project.add_character(character)
+
+    def replace(self, character: Character) -> Character | None:
+        return self.project.add_character(character, replace=True)
 
     def remove(self, name: str) -> Character:
-        character = self.get(name)
-        del self._characters[name]
-        self._gone.add(name)
-        return character
+        return self.project.remove_character(name)
 
     def rename(self, old: str, new: str) -> None:
-        self.check_new_name(new)
-        character = self.get(old)
-        character.rename(new)          # checks the name; nothing changed if it raises
-        del self._characters[old]
-        self._characters[new] = character
-        self._gone.add(old)
-        self._gone.discard(new)
-
-    # -- files ------------------------------------------------------------------------------
-    def _folder(self) -> Path:
-        if self.project.path is None:
-            raise CharacterError("save the project first: characters are stored in its folder")
-        return Path(self.project.path) / CHARACTERS_DIR
-
-    def write_unsaved_into(self, project_copy: Path) -> None:
-        """Put the unsaved state of every character into a copy of the project (a recovery
-        copy, whose characters/ already holds the saved folders): changed ones written, renamed
-        or removed ones' folders dropped. Nothing here is marked saved."""
-        folder = Path(project_copy) / CHARACTERS_DIR
-        for name in self.unsaved():
-            character = self._characters.get(name)
-            if character is not None:
-                character.write_copy(folder / name)
-            elif (folder / name).is_dir():
-                shutil.rmtree(folder / name)
-
-    def save(self) -> list[str]:
-        """Write every changed character into the project's folder, then drop the folders of
-        renamed characters; returns the names written. CharacterError leaves the rest to the
-        next save (nothing is marked saved that was not written)."""
-        folder = self._folder()
-        written = []
-        for name, character in self._characters.items():
-            target = folder / name
-            if self._saved.get(name) != (id(character), character.revision) \
-                    or not (target / "character.json").is_file():
-                character.save(target)
-                self._saved[name] = (id(character), character.revision)
-                written.append(name)
-        for name in sorted(self._gone):
-            if name not in self._characters and (folder / name).is_dir():
-                try:
-                    shutil.rmtree(folder / name)
-                except OSError as err:
-                    raise CharacterError(f"{folder / name}: cannot remove the renamed "
-                                         f"character's old folder ({err.strerror})") from None
-            self._saved.pop(name, None)
-        self._on_disk = set(self.names())
-        self._gone.clear()
-        return written
+        self.project.rename_character(old, new)
 
 
 # -- commands --------------------------------------------------------------------------------
@@ -168,6 +91,25 @@ class AddCharacterCommand(ProjectCommand):
 
     def revert(self) -> None:
         self.library.remove(self.character.name)
+
+
+class ReplaceCharacterCommand(ProjectCommand):
+    """A character put in place of the project's character of the same name (populate over
+    an existing one, after the user confirmed); undo puts the old one back."""
+
+    def __init__(self, project, library: CharacterLibrary, character: Character, text: str):
+        super().__init__(project, text)
+        self.library, self.character = library, character
+        self.old: Character | None = None
+
+    def apply(self) -> None:
+        self.old = self.library.replace(self.character)
+
+    def revert(self) -> None:
+        if self.old is None:
+            self.library.remove(self.character.name)
+        else:
+            self.library.replace(self.old)
 
 
 class RenameCharacterCommand(ProjectCommand):
