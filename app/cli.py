@@ -72,6 +72,8 @@ def build_parser() -> argparse.ArgumentParser:
     s = sub.add_parser("populate", help="build a character from the actor's calibration video")
     s.add_argument("project")
     s.add_argument("--character", required=True)
+    s.add_argument("--force", action="store_true",
+                   help="replace the project's character of that name (else refused)")
 
     s = sub.add_parser("render", help="render a performance with a character")
     s.add_argument("project")

@@ -18,6 +18,7 @@ def cmd_new(args, progress_for) -> int:
     from model.regions import Template
 
     target = Path(args.project)
+    # Project.create builds beside the target and renames at the end (all-or-nothing)
     if target.exists() and not args.force:
         raise CoartError(f"{target}: already exists (use --force to replace it)")
     labels = Labels.load(args.labels) if args.labels else None
@@ -34,13 +35,18 @@ def cmd_train(args, progress_for) -> int:
     from model.project import Project
 
     # A damaged file is refused (one line naming it) unless the user asks to retrain over it.
-    project = Project.open(args.project, strict=not args.retrain_damaged)
-    regions = args.region
-    if args.retrain_damaged and project.damaged_regions and regions:
-        regions = sorted(set(regions) | set(project.damaged_regions))
-    project.train(method=args.method, regions=regions, progress=progress_for("train"))
-    reports = project.validate(regions, progress=progress_for("validate")) if args.validate else {}
-    project.save()
+    # The lock is held from open to save, so no other writer's work can be lost in between.
+    project = Project.open(args.project, strict=not args.retrain_damaged, lock=True)
+    try:
+        regions = args.region
+        if args.retrain_damaged and project.damaged_regions and regions:
+            regions = sorted(set(regions) | set(project.damaged_regions))
+        project.train(method=args.method, regions=regions, progress=progress_for("train"))
+        reports = (project.validate(regions, progress=progress_for("validate"))
+                   if args.validate else {})
+        project.save()   # rewrites a damaged file even when the retrained model is identical
+    finally:
+        project.close()
     for name, summary in sorted(project.training_summary().items()):
         report = reports.get(name)
         if report is not None:
@@ -77,9 +83,13 @@ def cmd_populate(args, progress_for) -> int:
     from model.populate import populate_character
     from model.project import Project
 
-    project = Project.open(args.project)
-    character = populate_character(project, args.character, progress=progress_for("populate"))
-    project.save()
+    project = Project.open(args.project, lock=True)
+    try:
+        character = populate_character(project, args.character, force=args.force,
+                                       progress=progress_for("populate"))
+        project.save()
+    finally:
+        project.close()
     filled = sum(character.fill_count(r.name)[0] for r in project.template.regions)
     total = sum(character.fill_count(r.name)[1] for r in project.template.regions)
     _say(f"character {character.name!r}: {filled} of {total} states filled from the calibration video")

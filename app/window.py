@@ -71,6 +71,15 @@ class Dialogs:
     def show_error(self, parent: QWidget, title: str, message: str) -> None:
         QMessageBox.critical(parent, title, message)
 
+    def ask_open_read_only(self, parent: QWidget, name: str, holder: str) -> bool:
+        """The project is being written by another program: open it read-only?"""
+        answer = QMessageBox.question(
+            parent, APP_NAME, f"“{name}” is in use by {holder}.\n\nOpen it read-only? "
+            "(You can look and edit, and Save As elsewhere.)",
+            QMessageBox.StandardButton.Open | QMessageBox.StandardButton.Cancel,
+            QMessageBox.StandardButton.Open)
+        return answer == QMessageBox.StandardButton.Open
+
 
 class PageTab(QWidget):
     """One sidebar entry: the page's title and, under it, what the page still needs."""
@@ -286,10 +295,14 @@ class MainWindow(QMainWindow):
         opened. A newer recovery copy of it is offered first."""
         if not self.maybe_save_changes():
             return False
+        from model import lock
         from model.project import Project
         path = Path(path)
+        holder = lock.holder(path)
+        if holder is not None and not self.dialogs.ask_open_read_only(self, path.name, holder):
+            return False
         try:
-            project = Project.open(path)
+            project = Project.open(path, read_only=holder is not None)
         except CoartError as err:
             if not path.exists():  # a recent entry that has gone: forget it
                 self.settings.remove_recent(path)
@@ -302,9 +315,11 @@ class MainWindow(QMainWindow):
         except CoartError as err:
             self.show_error("Cannot recover", err)  # the saved project opens instead
             recovered = None
+        if recovered is not None:
+            recovered.read_only = project.read_only
         self.set_project(recovered or project, unsaved=recovered is not None)
         self._remember_recent(path)
-        self.statusBar().showMessage(f"Opened {path}", 5000)
+        self.statusBar().showMessage(f"Opened {path}" + (" read-only" if holder else ""), 5000)
         return True
 
     def open_project_dialog(self) -> None:
