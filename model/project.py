@@ -482,7 +482,7 @@ class Project:
         files = {}
         for rel, img in images.items():
             hit = cache.get(rel)
-            if hit is None or hit[0] is not img:
+            if hit is None or hit[0] is not img or _damaged_since(hit[1]):
                 hit = cache[rel] = (img, png_bytes(img))
             files[rel] = hit[1]
         for rel in set(cache) - set(images):
@@ -493,7 +493,7 @@ class Project:
         """Encoded once per model object: an unchanged model is not re-encoded or rewritten."""
         model = self.models[name]
         cached = self._encoded_models.get(name)
-        if cached is None or cached[0] is not model:
+        if cached is None or cached[0] is not model or _damaged_since(cached[1]):
             cached = (model, npz_bytes(model.to_arrays()))
             self._encoded_models[name] = cached
         return cached[1]
@@ -993,6 +993,12 @@ def _drop_stale_character_manifests(folder: Path, current: set[str]) -> list[str
         except (OSError, ValueError, AttributeError) as err:
             warnings.append(f"{path}: could not tidy ({err})")
     return warnings
+
+
+def _damaged_since(data: storage.AssetData) -> bool:
+    """A stored file that no longer verifies: re-encode it from memory (a save repairs)."""
+    return (isinstance(data, storage.FileAsset) and data.sha256 is not None
+            and not storage.file_intact(data.path, data.sha256))
 
 
 def _same_folder(a: Path, b: Path) -> bool:

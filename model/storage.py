@@ -356,6 +356,10 @@ class _SaveTransaction:
 
     def put_asset(self, key: str, data: AssetData) -> AssetRef:
         sha, size = self._digest(data)
+        if isinstance(data, FileAsset) and data.sha256 and not file_intact(data.path, sha):
+            raise ProjectSaveError(f"{data.path}: damaged since the project was opened "
+                                   f"(asset {key}); nothing was saved — retrain, relink or "
+                                   "record it again")
         rel = _content_name(key, sha)
         target = self.folder / rel
         state = _file_state(target, sha)
@@ -446,6 +450,12 @@ class _SaveTransaction:
 # path -> (size, mtime_ns, inode, sha256) of files hashed by this process, so that re-verifying
 # an unchanged large video on every save costs a stat, not a read.
 _verified: dict[str, tuple[int, int, int, str]] = {}
+
+
+def file_intact(path: Path, sha: str) -> bool:
+    """Whether ``path`` is a regular file with sha256 ``sha`` (hashing only when its size,
+    mtime or inode changed since this process last hashed it)."""
+    return _file_state(Path(path), sha) == "intact"
 
 
 def _file_state(path: Path, sha: str) -> str:
