@@ -1,0 +1,158 @@
+"""SIGKILL at random moments: during saves that change characters and takes (all or nothing:
+every sample and the take agree with the manifest), and during `coart new` (the target is
+absent or a whole project; a rerun always works and leaves nothing beside it)."""
+from __future__ import annotations
+
+import json
+import random
+import shutil
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from model.character import Character
+from model.fileio import load_npz
+from model.labels import Labels
+from model.project import Project
+from model.regions import Template
+from tests.project_helpers import LABELS, write_tiny_session
+
+ROOT = Path(__file__).resolve().parent.parent
+MOUTH = ("CR5", "CR6")
+
+
+@pytest.fixture(scope="module")
+def session(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("session")
+    video, regions = write_tiny_session(folder)
+    template = Template.from_dict(regions)
+    template.regions = [template.region(n) for n in MOUTH]
+    (folder / "labels.json").write_text(json.dumps(LABELS))
+    (folder / "regions.json").write_text(json.dumps(template.to_dict()))
+    return video, template, folder
+
+
+# ---- saves with characters and takes -------------------------------------------------------
+
+SAVER = textwrap.dedent("""
+    import sys
+    import numpy as np
+    from model.fileio import npz_bytes
+    from model.project import Project
+    project = Project.open(sys.argv[1])
+    seed = int(sys.argv[2])
+    bob = project.character("bob")
+    print("ready", flush=True)
+    while True:
+        seed += 1
+        for region, muscle, level in bob.states():
+            _, _, w, h = bob.rects[region]
+            bob.set_sample(region, muscle, level, np.full((h, w, 4), seed % 256, np.uint8))
+        project.put_asset("takes/t.npz", npz_bytes({"x": np.full(50_000, seed, np.int32)}))
+        project.extra["seed"] = seed
+        project.save()
+""")
+
+
+def run_save_kills(n_trials: int, session, work: Path) -> tuple[int, int]:
+    video, template, _ = session
+    folder = work / "p.coart"
+    project = Project.create(folder, video, labels=Labels.from_dict(LABELS), regions=template)
+    project.add_character(Character.new("bob", template, np.full((240, 320, 3), 1, np.uint8)))
+    started = time.perf_counter()
+    project.save()
+    window = 4 * (time.perf_counter() - started) + 0.05
+    rng = random.Random(99)
+    loaded = advanced = 0
+    previous = None
+    for trial in range(n_trials):
+        child = subprocess.Popen([sys.executable, "-c", SAVER, str(folder), str(trial * 1000)],
+                                 cwd=ROOT, stdout=subprocess.PIPE, text=True)
+        assert child.stdout.readline().strip() == "ready"
+        time.sleep(rng.uniform(0.0, window))
+        child.send_signal(signal.SIGKILL)
+        child.wait()
+        child.stdout.close()
+        opened = Project.open(folder, strict=True)     # never raises
+        seed = opened.extra.get("seed")
+        bob = opened.character("bob")
+        if seed is not None:
+            assert all((img == seed % 256).all() for img in bob.samples.values()), trial
+            assert int(load_npz(opened.read_asset("takes/t.npz"))["x"][0]) == seed
+        else:
+            assert not bob.samples
+        loaded += 1
+        advanced += seed != previous
+        previous = seed
+    return loaded, advanced
+
+
+def test_saves_of_characters_and_takes_killed_at_random_are_all_or_nothing(session, tmp_path):
+    loaded, advanced = run_save_kills(3, session, tmp_path)
+    assert loaded == 3
+
+
+@pytest.mark.slow
+def test_two_hundred_killed_saves_of_characters_and_takes(session, tmp_path):
+    loaded, advanced = run_save_kills(200, session, tmp_path)
+    assert loaded == 200 and advanced >= 20
+    print(f"200 kills during character/take saves: all loaded, {advanced} had advanced")
+
+
+# ---- coart new -----------------------------------------------------------------------------
+
+def _new_command(session, target: Path) -> list[str]:
+    video, _, folder = session
+    return [sys.executable, "-m", "app.cli", "new", str(target), "--video", str(video),
+            "--labels", str(folder / "labels.json"), "--regions", str(folder / "regions.json")]
+
+
+def run_new_kills(n_trials: int, session, work: Path) -> dict[str, int]:
+    work.mkdir(exist_ok=True)
+    target = work / "new.coart"
+    inputs = {p: p.read_bytes() for p in session[2].iterdir() if p.is_file()}
+    started = time.perf_counter()
+    subprocess.run(_new_command(session, target), cwd=ROOT, check=True, capture_output=True)
+    duration = time.perf_counter() - started
+    rng = random.Random(7)
+    seen = {"absent": 0, "complete": 0, "build left": 0}
+    for _ in range(n_trials):
+        shutil.rmtree(target, ignore_errors=True)
+        child = subprocess.Popen(_new_command(session, target), cwd=ROOT,
+                                 stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        time.sleep(rng.uniform(0.3 * duration, 1.1 * duration))
+        child.send_signal(signal.SIGKILL)
+        child.wait()
+        others = sorted(p.name for p in work.iterdir() if p.name != target.name)
+        assert all(o.startswith(".new.coart.new-") for o in others), others
+        seen["build left"] += bool(others)
+        if target.exists():
+            Project.open(target, strict=True)          # whole, or not there at all
+            seen["complete"] += 1
+            continue
+        seen["absent"] += 1
+        rerun = subprocess.run(_new_command(session, target), cwd=ROOT, capture_output=True,
+                               text=True)
+        assert rerun.returncode == 0, rerun.stderr
+        assert sorted(p.name for p in work.iterdir()) == [target.name]
+        Project.open(target, strict=True)
+    assert {p: p.read_bytes() for p in session[2].iterdir() if p.is_file()} == inputs
+    return seen
+
+
+def test_coart_new_killed_at_random_never_blocks_a_rerun(session, tmp_path):
+    seen = run_new_kills(2, session, tmp_path / "work")
+    assert seen["absent"] + seen["complete"] == 2
+
+
+@pytest.mark.slow
+def test_two_hundred_kills_during_coart_new(session, tmp_path):
+    seen = run_new_kills(200, session, tmp_path / "work")
+    print(f"200 kills during coart new: {seen}")
+    assert seen["absent"] >= 20
