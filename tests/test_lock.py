@@ -190,3 +190,35 @@ def test_a_thousand_concurrent_writer_rounds(path):
     assert committed + refused == 1000 and committed > 0
     print(f"1000 concurrent-writer rounds: {committed} committed, {refused} refused "
           "with one line, none lost")
+
+
+# ---- the studio ----------------------------------------------------------------------------
+
+def test_the_studio_offers_read_only_for_a_project_another_program_is_writing(qtbot, path, held):
+    from app.window import Dialogs, MainWindow
+    from model.settings import AppSettings
+
+    class Answers(Dialogs):
+        def __init__(self, read_only: bool):
+            self.read_only, self.asked, self.errors = read_only, [], []
+
+        def ask_open_read_only(self, parent, name, holder):
+            self.asked.append(holder)
+            return self.read_only
+
+        def ask_save_changes(self, parent, name):
+            return "discard"
+
+        def show_error(self, parent, title, message):
+            self.errors.append(message)
+
+    for answer in (False, True):
+        dialogs = Answers(answer)
+        window = MainWindow(AppSettings(autosave_interval_s=0), dialogs=dialogs)
+        qtbot.addWidget(window)
+        assert window.open_project(path) is answer
+        assert dialogs.asked and f"pid {held.pid}" in dialogs.asked[0]
+    assert window.project.read_only
+    window.project.mark_dirty()
+    assert not window.save() and "read-only" in dialogs.errors[-1]
+    window.close()

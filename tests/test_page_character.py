@@ -29,6 +29,12 @@ class Answers(CharacterDialogs):
     def __init__(self):
         self.names: list[str] = []
         self.image = None
+        self.confirmations: list[bool] = []
+        self.asked: list[str] = []
+
+    def confirm(self, parent, title, question):
+        self.asked.append(question)
+        return self.confirmations.pop(0) if self.confirmations else False
 
     def ask_text(self, parent, title, label, default):
         return self.names.pop(0) if self.names else default
@@ -263,6 +269,26 @@ def test_populate_fills_the_grid(qtbot, window):
     assert filled >= 4 and filled == page.character().fill_count("CR5")[0]   # the smile levels
     window.undo_stack.undo()
     assert page.library.names() == [] and page.needs() == "no character yet"
+
+
+def test_populate_over_a_painted_character_asks_first_and_is_one_undo_step(qtbot, window):
+    page = page_of(window)
+    window.answers.names = ["pip", "pip", "pip"]
+    page.new_blank()                                   # the artist's painted pip
+    painted = page.library.get("pip")
+    steps = window.undo_stack.count()
+    window.answers.confirmations = [False]
+    qtbot.mouseClick(page.populate_button, Qt.MouseButton.LeftButton)   # asked, said no
+    assert window.answers.asked and "Replace the character “pip”" in window.answers.asked[0]
+    assert page._populate_worker is None and window.undo_stack.count() == steps
+    assert page.library.get("pip") is painted
+    window.answers.confirmations = [True]
+    qtbot.mouseClick(page.populate_button, Qt.MouseButton.LeftButton)
+    qtbot.waitUntil(lambda: page._populate_worker is None, timeout=15000)
+    assert window.undo_stack.count() == steps + 1
+    assert page.library.get("pip") is not painted and page.library.names() == ["pip"]
+    window.undo_stack.undo()
+    assert page.library.get("pip") is painted
 
 
 def test_characters_are_saved_with_the_project(qtbot, window):
