@@ -76,9 +76,7 @@ def acquire(folder: str | os.PathLike, purpose: str = "saving") -> None:
     except OSError as err:
         raise ProjectSaveError(f"{path}: cannot create the project's lock file "
                                f"({err.strerror}); nothing was saved") from err
-    try:
-        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-    except OSError:
+    if not _flock_soon(fd):
         holder = describe_holder(os.pread(fd, 4096, 0))
         os.close(fd)
         raise ProjectLockedError(f"{folder}: in use by {holder}; try again when it has "
@@ -94,6 +92,19 @@ def acquire(folder: str | os.PathLike, purpose: str = "saving") -> None:
     hold.thread_lock.acquire()
     with _registry_lock:
         _held[key] = hold
+
+
+def _flock_soon(fd: int, attempts: int = 4, pause_s: float = 0.05) -> bool:
+    """Take the flock, waiting a moment for a holder that is just finishing (or a reader's
+    brief probe, see holder()); False if it stays held."""
+    for attempt in range(attempts):
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            return True
+        except OSError:
+            if attempt + 1 < attempts:
+                time.sleep(pause_s)
+    return False
 
 
 def release(folder: str | os.PathLike) -> None:

@@ -121,6 +121,7 @@ class Project:
         self.read_only = False                  # opened while another writer held it
         self._manifest_sha: str | None = None   # the manifest this document was read from
         self._lock_folder: Path | None = None   # held from open(lock=True) until close()
+        self.save_warnings: list[str] = []      # what the last save could not tidy up
 
     # ---- creating and opening ------------------------------------------------------------------
     @classmethod
@@ -930,7 +931,7 @@ def _as_labels(labels) -> Labels | None:
 
 def _free_folder(name: str, taken: set[str]) -> str:
     """``characters/NAME`` with NAME made a safe file name, unique among ``taken``."""
-    safe = "".join(c if c.isalnum() or c in "-_." else "_" for c in name)[:60].lstrip(".-")
+    safe = "".join(c if _plain_char(c) else "_" for c in name)[:60].lstrip(".-")
     safe = safe or "character"
     folder, n = f"{CHARACTERS_DIR}/{safe}", 2
     while folder in taken:
@@ -939,10 +940,14 @@ def _free_folder(name: str, taken: set[str]) -> str:
     return folder
 
 
+def _plain_char(c: str) -> bool:
+    return (c.isascii() and c.isalnum()) or c in "-_."
+
+
 def _safe_rel(rel: str, index: int) -> str:
     parts = []
     for part in rel.split("/"):
-        safe = "".join(c if c.isalnum() or c in "-_." else "_" for c in part)
+        safe = "".join(c if _plain_char(c) else "_" for c in part)
         parts.append(safe if safe and (safe[0].isalnum() or safe[0] == "_") else f"_{safe}")
     return "/".join(parts) or f"file{index}"
 
