@@ -11,8 +11,11 @@ created, asset, format_version), the arrays one ``.npz`` asset per take (``takes
 no pickle). Encoding a long take with its frames takes a while, so the GUI encodes in a worker
 (`encode_take`) and then adds the bytes as one undoable step (`add_encoded_take`).
 
-Deleting removes the take's record; its asset stays among the project's assets (the Project has
-no way to drop an asset yet), so undoing a delete is exact.
+Deleting removes the take's record and releases its asset (``Project.release_asset`` keeps the
+bytes in memory, so undoing a delete is exact; the file goes with the first save that no longer
+needs it, once no kept backup references it). A take's arrays are a project asset like a model's:
+written in the project's transaction under a content-addressed name, re-verified and repaired by
+every save (model/storage.py).
 
     rec = TakeRecorder(template.names(), fps=30.0)
     rec.append(state, region_muscles, "tracked", frame)      # per analysed frame
@@ -219,6 +222,7 @@ def info_for(take: Take, take_id: str | None = None) -> TakeInfo:
 
 def add_encoded_take(project, info: TakeInfo, data: bytes, index: int | None = None) -> None:
     """Store an encoded take (and its record, at `index` or last). Marks the project dirty."""
+    # TODO(names): validate info.name through model/names.py once that module lands
     if any(other.id == info.id for other in list_takes(project)):
         raise TakeError(f"{project.path or 'project'}: a take with id {info.id!r} already exists")
     project.put_asset(info.asset, data)
