@@ -245,3 +245,74 @@ def test_png_bytes_round_trip_is_exact():
     from io import BytesIO
     back = np.asarray(Image.open(BytesIO(png_bytes(rgba))).convert("RGBA"))
     assert np.array_equal(back, rgba)
+
+
+# ---- a save failing after k bytes, with characters and takes -------------------------------
+
+def _fault_trials(base_path: Path, work: Path, n_examples: int) -> int:
+    from hypothesis import given, settings, strategies as st
+
+    from model.fileio import npz_bytes
+    from tests.test_storage_faults import DiskFullAfter
+
+    folder = work / "f.coart"
+    shutil.copytree(base_path, folder)
+    project = Project.open(folder)
+    project.add_character(painted(project, "bob", 1, n_samples=12))
+    project.put_asset("takes/t.npz", npz_bytes({"x": np.arange(1000)}))
+    project.save()
+    template = work / "template.coart"
+    shutil.copytree(folder, template)
+
+    def edit(p: Project) -> None:
+        bob = p.character("bob")
+        for region, muscle, level in list(bob.samples):
+            _, _, w, h = bob.rects[region]
+            bob.set_sample(region, muscle, level, np.full((h, w, 4), 222, np.uint8))
+        p.put_asset("takes/t.npz", npz_bytes({"x": np.arange(1000) * 2}))
+    counter = DiskFullAfter(1 << 60)
+    probe = Project.open(folder)
+    edit(probe)
+    mp = pytest.MonkeyPatch()
+    mp.setattr(storage, "_os_write", counter)
+    try:
+        probe.save(work / "probe.coart")
+    finally:
+        mp.undo()
+    budget = counter.written
+    trials = set()
+
+    @settings(max_examples=n_examples, deadline=None, database=None)
+    @given(k=st.integers(min_value=0, max_value=budget - 1))
+    def check(k):
+        shutil.rmtree(folder)
+        shutil.copytree(template, folder)
+        before = snapshot(folder)
+        p = Project.open(folder)
+        edit(p)
+        mp = pytest.MonkeyPatch()
+        mp.setattr(storage, "_os_write", DiskFullAfter(k))
+        try:
+            try:
+                p.save()
+            except ProjectSaveError as err:
+                assert "disk is full" in str(err) and "\n" not in str(err)
+                assert snapshot(folder) == before
+                return
+        finally:
+            mp.undo()
+        trials.add(k)        # the budget ran out after the commit: the new save is whole
+        again = Project.open(folder, strict=True)
+        assert all((img == 222).all() for img in again.character("bob").samples.values())
+
+    check()
+    return len(trials)
+
+
+def test_a_save_of_characters_and_takes_failing_after_k_bytes_keeps_the_old_project(path, tmp_path):
+    _fault_trials(path, tmp_path, 20)
+
+
+@pytest.mark.slow
+def test_a_thousand_saves_of_characters_and_takes_failing_after_k_bytes(path, tmp_path):
+    _fault_trials(path, tmp_path, 1000)
