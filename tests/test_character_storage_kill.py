@@ -4,12 +4,12 @@ absent or a whole project; a rerun always works and leaves nothing beside it).""
 from __future__ import annotations
 
 import json
+import multiprocessing as mp
+import os
 import random
 import shutil
 import signal
-import subprocess
 import sys
-import textwrap
 import time
 from pathlib import Path
 
@@ -40,15 +40,15 @@ def session(tmp_path_factory):
 
 # ---- saves with characters and takes -------------------------------------------------------
 
-SAVER = textwrap.dedent("""
-    import sys
-    import numpy as np
+FORK = mp.get_context("fork")   # children start at once (no interpreter start-up to wait for)
+
+
+def _save_loop(folder: str, seed: int, ready) -> None:
+    """Child: change every sample of bob and the take, save, forever (until killed)."""
     from model.fileio import npz_bytes
-    from model.project import Project
-    project = Project.open(sys.argv[1])
-    seed = int(sys.argv[2])
+    project = Project.open(folder)
     bob = project.character("bob")
-    print("ready", flush=True)
+    ready.set()
     while True:
         seed += 1
         for region, muscle, level in bob.states():
@@ -57,7 +57,6 @@ SAVER = textwrap.dedent("""
         project.put_asset("takes/t.npz", npz_bytes({"x": np.full(50_000, seed, np.int32)}))
         project.extra["seed"] = seed
         project.save()
-""")
 
 
 def run_save_kills(n_trials: int, session, work: Path) -> tuple[int, int]:
@@ -72,13 +71,13 @@ def run_save_kills(n_trials: int, session, work: Path) -> tuple[int, int]:
     loaded = advanced = 0
     previous = None
     for trial in range(n_trials):
-        child = subprocess.Popen([sys.executable, "-c", SAVER, str(folder), str(trial * 1000)],
-                                 cwd=ROOT, stdout=subprocess.PIPE, text=True)
-        assert child.stdout.readline().strip() == "ready"
+        ready = FORK.Event()
+        child = FORK.Process(target=_save_loop, args=(str(folder), trial * 1000, ready))
+        child.start()
+        assert ready.wait(60)
         time.sleep(rng.uniform(0.0, window))
-        child.send_signal(signal.SIGKILL)
-        child.wait()
-        child.stdout.close()
+        os.kill(child.pid, signal.SIGKILL)
+        child.join()
         opened = Project.open(folder, strict=True)     # never raises
         seed = opened.extra.get("seed")
         bob = opened.character("bob")
@@ -107,28 +106,43 @@ def test_two_hundred_killed_saves_of_characters_and_takes(session, tmp_path):
 
 # ---- coart new -----------------------------------------------------------------------------
 
-def _new_command(session, target: Path) -> list[str]:
+def _new_args(session, target: Path) -> list[str]:
     video, _, folder = session
-    return [sys.executable, "-m", "app.cli", "new", str(target), "--video", str(video),
-            "--labels", str(folder / "labels.json"), "--regions", str(folder / "regions.json")]
+    return ["new", str(target), "--video", str(video), "--labels", str(folder / "labels.json"),
+            "--regions", str(folder / "regions.json")]
+
+
+def _run_cli(argv: list[str]) -> None:
+    """Child: `coart ...` as the entry point runs it (stderr quiet), exit with its status."""
+    from app.cli import main
+    sys.stderr = open(os.devnull, "w")
+    os._exit(main(argv))
+
+
+def _cli_in_child(argv: list[str]):
+    child = FORK.Process(target=_run_cli, args=(argv,))
+    child.start()
+    return child
 
 
 def run_new_kills(n_trials: int, session, work: Path) -> dict[str, int]:
     work.mkdir(exist_ok=True)
     target = work / "new.coart"
+    args = _new_args(session, target)
     inputs = {p: p.read_bytes() for p in session[2].iterdir() if p.is_file()}
     started = time.perf_counter()
-    subprocess.run(_new_command(session, target), cwd=ROOT, check=True, capture_output=True)
+    child = _cli_in_child(args)
+    child.join()
+    assert child.exitcode == 0
     duration = time.perf_counter() - started
     rng = random.Random(7)
     seen = {"absent": 0, "complete": 0, "build left": 0}
     for _ in range(n_trials):
         shutil.rmtree(target, ignore_errors=True)
-        child = subprocess.Popen(_new_command(session, target), cwd=ROOT,
-                                 stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-        time.sleep(rng.uniform(0.3 * duration, 1.1 * duration))
-        child.send_signal(signal.SIGKILL)
-        child.wait()
+        child = _cli_in_child(args)
+        time.sleep(rng.uniform(0.0, 1.2 * duration))
+        os.kill(child.pid, signal.SIGKILL)
+        child.join()
         others = sorted(p.name for p in work.iterdir() if p.name != target.name)
         assert all(o.startswith(".new.coart.new-") for o in others), others
         seen["build left"] += bool(others)
@@ -137,9 +151,9 @@ def run_new_kills(n_trials: int, session, work: Path) -> dict[str, int]:
             seen["complete"] += 1
             continue
         seen["absent"] += 1
-        rerun = subprocess.run(_new_command(session, target), cwd=ROOT, capture_output=True,
-                               text=True)
-        assert rerun.returncode == 0, rerun.stderr
+        rerun = _cli_in_child(args)
+        rerun.join()
+        assert rerun.exitcode == 0
         assert sorted(p.name for p in work.iterdir()) == [target.name]
         Project.open(target, strict=True)
     assert {p: p.read_bytes() for p in session[2].iterdir() if p.is_file()} == inputs
@@ -155,4 +169,4 @@ def test_coart_new_killed_at_random_never_blocks_a_rerun(session, tmp_path):
 def test_two_hundred_kills_during_coart_new(session, tmp_path):
     seen = run_new_kills(200, session, tmp_path / "work")
     print(f"200 kills during coart new: {seen}")
-    assert seen["absent"] >= 20
+    assert seen["absent"] >= 20 and seen["build left"] >= 10
