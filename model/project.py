@@ -463,8 +463,8 @@ class Project:
             item = self._characters[name]
             if isinstance(item, _StoredCharacter):
                 manifest = item.entry["manifest"]
-                files = {rel: item.files[key] for rel, key in item.entry["files"].items()
-                         if key in item.files}
+                files = {rel: _outside_edit_or(item.files[key])
+                         for rel, key in item.entry["files"].items() if key in item.files}
             else:
                 manifest, files = self._character_assets(item)
             keys = {rel: f"{folder}/{_safe_rel(rel, i)}" for i, rel in enumerate(sorted(files))}
@@ -1004,6 +1004,14 @@ def _damaged_since(data: storage.AssetData) -> bool:
     """A stored file that no longer verifies: re-encode it from memory (a save repairs)."""
     return (isinstance(data, storage.FileAsset) and data.sha256 is not None
             and not storage.file_intact(data.path, data.sha256))
+
+
+def _outside_edit_or(data: storage.AssetData) -> storage.AssetData:
+    """A character file of a not-yet-decoded character that changed on disk since it was
+    opened was painted over outside the studio: save what is there now (hashed afresh)."""
+    if _damaged_since(data):
+        return storage.FileAsset(data.path)
+    return data
 
 
 def _same_folder(a: Path, b: Path) -> bool:

@@ -316,3 +316,20 @@ def test_a_save_of_characters_and_takes_failing_after_k_bytes_keeps_the_old_proj
 @pytest.mark.slow
 def test_a_thousand_saves_of_characters_and_takes_failing_after_k_bytes(path, tmp_path):
     _fault_trials(path, tmp_path, 1000)
+
+
+def test_a_png_painted_over_while_the_studio_has_the_project_open_is_saved(path):
+    project = Project.open(path)
+    project.add_character(painted(project, "bob", 1))
+    project.save()
+    studio = Project.open(path)                      # bob not decoded yet
+    sample = sorted((path / "characters" / "bob" / "samples").glob("*.png"))[0]
+    img = np.asarray(Image.open(sample).convert("RGBA")).copy()
+    img[...] = 77
+    Image.fromarray(img, "RGBA").save(sample)         # painted in Krita meanwhile
+    studio.extra["note"] = "edited"
+    studio.mark_dirty()
+    studio.save()
+    again = Project.open(path, strict=True)
+    assert not again.notes
+    assert any((s == 77).all() for s in again.character("bob").samples.values())
