@@ -63,6 +63,7 @@ def test_fuzzed_character_files_load_or_raise_one_character_error():
 
 
 @pytest.mark.slow
+@pytest.mark.timeout(1800)
 def test_ten_thousand_fuzzed_character_files():
     loaded, refused = fuzz_characters(10_000)
     assert loaded + refused >= 9_900

@@ -98,6 +98,7 @@ def test_saves_of_characters_and_takes_killed_at_random_are_all_or_nothing(sessi
 
 
 @pytest.mark.slow
+@pytest.mark.timeout(1800)
 def test_two_hundred_killed_saves_of_characters_and_takes(session, tmp_path):
     loaded, advanced = run_save_kills(200, session, tmp_path)
     assert loaded == 200 and advanced >= 20
@@ -166,6 +167,7 @@ def test_coart_new_killed_at_random_never_blocks_a_rerun(session, tmp_path):
 
 
 @pytest.mark.slow
+@pytest.mark.timeout(1800)
 def test_two_hundred_kills_during_coart_new(session, tmp_path):
     seen = run_new_kills(200, session, tmp_path / "work")
     print(f"200 kills during coart new: {seen}")

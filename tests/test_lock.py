@@ -185,6 +185,7 @@ def test_two_writers_never_lose_a_committed_result(path):
 
 
 @pytest.mark.slow
+@pytest.mark.timeout(1800)
 def test_a_thousand_concurrent_writer_rounds(path):
     committed, refused = run_writers(path, 500)
     assert committed + refused == 1000 and committed > 0
