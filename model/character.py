@@ -312,6 +312,7 @@ class Character:
         """Write the character into `folder` (as save does) without making it the character's
         folder: for recovery copies of a project with unsaved character edits."""
         folder = Path(folder)
+        _refuse_links(folder)
         try:
             atomic_write_bytes(folder / NEUTRAL_FILE, png_bytes(self.neutral))
             wanted = set()
@@ -321,7 +322,7 @@ class Character:
                 atomic_write_bytes(folder / SAMPLES_DIR / fname, png_bytes(img))
             atomic_write_json(folder / MANIFEST, self.manifest())
             for stale in (folder / SAMPLES_DIR).glob("*.png"):
-                if stale.name not in wanted:
+                if stale.name not in wanted and stale.is_file() and not stale.is_symlink():
                     stale.unlink()
         except OSError as err:
             raise CharacterError(f"{folder}: cannot save character ({err})") from None
@@ -367,6 +368,17 @@ class Character:
 
 
 MAX_MANIFEST_BYTES = 16 * 1024 * 1024
+
+
+def _refuse_links(folder: Path) -> None:
+    """A standalone character folder is written only through real folders and files: a link
+    (or special file) there would make a save write or delete outside it."""
+    for path in [folder, folder / SAMPLES_DIR, folder / MANIFEST, folder / NEUTRAL_FILE,
+                 *((folder / SAMPLES_DIR).glob("*") if (folder / SAMPLES_DIR).is_dir()
+                   and not (folder / SAMPLES_DIR).is_symlink() else [])]:
+        if path.is_symlink() or (path.exists() and not (path.is_dir() or path.is_file())):
+            raise CharacterError(f"{path}: is a symbolic link or a special file; a character "
+                                 "is not written through links (nothing was written)")
 
 
 def _read_manifest(path: Path) -> dict:

@@ -126,3 +126,21 @@ def test_template_mismatch_is_reported(template):
 def test_unknown_character_lists_places():
     with pytest.raises(CharacterError, match="not found"):
         load_character("no-such-character-here")
+
+
+def test_a_standalone_save_never_writes_or_deletes_through_a_linked_samples_folder(tmp_path):
+    import numpy as np
+    import pytest
+    from model.character import Character
+    from model.errors import CharacterError
+    from model.regions import load_default_template
+    outside = tmp_path / "outside"
+    outside.mkdir()
+    (outside / "CR0_frontalis_left_1.png").write_bytes(b"the artist's")
+    character = Character.new("c", load_default_template(), np.zeros((24, 32, 3), np.uint8))
+    folder = tmp_path / "c"
+    folder.mkdir()
+    (folder / "samples").symlink_to(outside, target_is_directory=True)
+    with pytest.raises(CharacterError, match="symbolic link"):
+        character.save(folder)
+    assert (outside / "CR0_frontalis_left_1.png").read_bytes() == b"the artist's"
