@@ -315,8 +315,8 @@ def test_a_save_of_characters_and_takes_failing_after_k_bytes_keeps_the_old_proj
 
 @pytest.mark.slow
 @pytest.mark.timeout(1800)
-def test_three_hundred_saves_of_characters_and_takes_failing_after_k_bytes(path, tmp_path):
-    _fault_trials(path, tmp_path, 300)
+def test_a_thousand_saves_of_characters_and_takes_failing_after_k_bytes(path, tmp_path):
+    _fault_trials(path, tmp_path, 1000)
 
 
 def test_a_png_painted_over_while_the_studio_has_the_project_open_is_saved(path):

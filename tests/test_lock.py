@@ -124,6 +124,22 @@ def test_the_studio_does_not_overwrite_a_scripts_training(path):
     studio.save(path.with_name("studio-version.coart"))   # save-as keeps both
 
 
+def test_two_cli_trains_at_once_never_both_succeed_with_one_result_lost(path):
+    commands = [[sys.executable, "-m", "app.cli", "train", str(path), "--method", "pca",
+                 "--region", region] for region in MOUTH]
+    procs = [subprocess.Popen(c, cwd=ROOT, stderr=subprocess.PIPE, text=True,
+                              stdout=subprocess.DEVNULL) for c in commands]
+    results = [(p.wait(timeout=300), p.stderr.read()) for p in procs]
+    final = Project.open(path, strict=True).models
+    for region, (code, err) in zip(MOUTH, results):
+        assert code in (0, 2), err
+        if code == 0:
+            assert region in final                    # a success is never lost
+        else:
+            assert "in use by" in err.strip().splitlines()[-1]
+    assert any(code == 0 for code, _ in results)
+
+
 def test_read_only_refuses_to_save_over_its_folder(path):
     project = Project.open(path, read_only=True)
     project.mark_dirty()
