@@ -334,3 +334,18 @@ def test_a_png_painted_over_while_the_studio_has_the_project_open_is_saved(path)
     again = Project.open(path, strict=True)
     assert not again.notes
     assert any((s == 77).all() for s in again.character("bob").samples.values())
+
+
+def test_golden_old_project_with_a_plain_character_folder_opens_and_migrates(tmp_path):
+    fixtures = Path(__file__).parent / "fixtures"
+    folder = tmp_path / "old.coart"
+    shutil.copytree(fixtures / "project_format_1.coart", folder)
+    shutil.copytree(fixtures / "character_format_1", folder / "characters")
+    old = Project.open(folder, strict=True)
+    anna = old.character("anna")
+    assert old.character_names() == ["anna"] and len(anna.samples) == 3 and not anna.problems
+    old.mark_dirty()
+    old.save()
+    migrated = Project.open(folder, strict=True)
+    assert same_pixels(migrated.character("anna"), anna)
+    assert Character.load(folder / "characters" / "anna").samples.keys() == anna.samples.keys()
