@@ -131,17 +131,21 @@ def run_new_kills(n_trials: int, session, work: Path) -> dict[str, int]:
     target = work / "new.coart"
     args = _new_args(session, target)
     inputs = {p: p.read_bytes() for p in session[2].iterdir() if p.is_file()}
-    started = time.perf_counter()
-    child = _cli_in_child(args)
-    child.join()
-    assert child.exitcode == 0
-    duration = time.perf_counter() - started
+    durations = []
+    for _ in range(3):                 # the fastest of three runs: kills land inside a run
+        shutil.rmtree(target, ignore_errors=True)
+        started = time.perf_counter()
+        child = _cli_in_child(args)
+        child.join()
+        assert child.exitcode == 0
+        durations.append(time.perf_counter() - started)
+    duration = min(durations)
     rng = random.Random(7)
     seen = {"absent": 0, "complete": 0, "build left": 0}
     for _ in range(n_trials):
         shutil.rmtree(target, ignore_errors=True)
         child = _cli_in_child(args)
-        time.sleep(rng.uniform(0.0, 1.2 * duration))
+        time.sleep(rng.uniform(0.0, duration))
         os.kill(child.pid, signal.SIGKILL)
         child.join()
         others = sorted(p.name for p in work.iterdir() if p.name != target.name)
@@ -171,4 +175,4 @@ def test_coart_new_killed_at_random_never_blocks_a_rerun(session, tmp_path):
 def test_two_hundred_kills_during_coart_new(session, tmp_path):
     seen = run_new_kills(200, session, tmp_path / "work")
     print(f"200 kills during coart new: {seen}")
-    assert seen["absent"] >= 20 and seen["build left"] >= 10
+    assert seen["absent"] >= 60 and seen["build left"] >= 10
