@@ -40,3 +40,8 @@ class CharacterError(CoartError):
 
 class CancelledError(CoartError):
     """A long operation stopped because its `cancel` callback returned True."""
+
+
+class RenderError(CoartError):
+    """An output (video, GIF, frames, export) that cannot be written, or a render request that
+    does not make sense."""
