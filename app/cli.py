@@ -68,6 +68,12 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("project")
     s.add_argument("video")
     s.add_argument("--out", required=True)
+    s.add_argument("--format", choices=("csv", "openface", "json"), default="csv",
+                   help="states CSV (default), OpenFace 2 action-unit CSV, or JSON lines")
+    s.add_argument("--osc", metavar="HOST:PORT",
+                   help="also send each frame as VMC blendshapes (OSC over UDP)")
+    s.add_argument("--realtime", action="store_true", help="with --osc: pace at the video's frame rate")
+    s.add_argument("--osc-map", metavar="MAP.json", help="with --osc: muscle -> blendshape mapping override")
 
     s = sub.add_parser("populate", help="build a character from the actor's calibration video")
     s.add_argument("project")
@@ -81,6 +87,9 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--states", help="render this states CSV instead of analysing a video")
     s.add_argument("--side-by-side", action="store_true")
     s.add_argument("--fps", type=float)
+    s.add_argument("--size", metavar="WxH", help="output frame size (aspect kept, margin = background)")
+    s.add_argument("--background", metavar="'#RRGGBB'|transparent",
+                   help="fill of the character's transparent surround (transparent: .mov/.webm/PNG)")
 
     s = sub.add_parser("bench", help="per-stage timings on the demo session")
     s.add_argument("--json", action="store_true")

@@ -59,18 +59,59 @@ def cmd_analyze(args, progress_for) -> int:
     from model.frames import open_source
     from model.project import Project
 
+    if args.realtime and not args.osc:
+        raise CoartError("--realtime paces the OSC output: give --osc HOST:PORT too")
     project = Project.open(args.project)
     analyzer = project.analyzer()
+    sender = _vmc_sender(args, project) if args.osc else None
     source = open_source(args.video, working_size=tuple(project.template.frame_size))
+    fps = source.fps or 30.0
     try:
-        results = analyzer.analyze_source(source, progress=progress_for("analyze"))
+        if sender is None:
+            results = analyzer.analyze_source(source, progress=progress_for("analyze"))
+        else:
+            results = _analyze_sending(analyzer, source, sender, fps if args.realtime else None,
+                                       progress_for("analyze"))
     finally:
         source.close()
-    write_states_csv(args.out, results, project.template)
+        if sender is not None:
+            sender.close()
+    if args.format == "csv":
+        write_states_csv(args.out, results, project.template)
+    else:
+        from model.openface import write_openface
+        write_openface(args.out, results, fps, "openface" if args.format == "openface" else "json")
     lost = sum(r.led_status == "lost" for r in results)
     _say(f"wrote {args.out}: {len(results)} frames"
-         + (f", {lost} with LEDs lost (flagged)" if lost else ""))
+         + (f", {lost} with LEDs lost (flagged)" if lost else "")
+         + (f"; sent {sender.frames_sent} VMC frames to {args.osc}" if sender is not None else ""))
     return 0
+
+
+def _vmc_sender(args, project):
+    from model.vmc import VmcSender, load_mapping, parse_osc_target
+
+    host, port = parse_osc_target(args.osc)
+    return VmcSender(host, port, load_mapping(project, args.osc_map))
+
+
+def _analyze_sending(analyzer, source, sender, realtime_fps, progress):
+    """Analyse frame by frame, sending each as it is analysed (paced when realtime_fps)."""
+    from model.vmc import FramePacer
+
+    pacer = FramePacer(realtime_fps) if realtime_fps else None
+    total = len(source)
+    results = []
+    for i, img in enumerate(source):
+        result = analyzer.analyze_frame(img, i)
+        if pacer is not None:
+            pacer.wait(i)
+        sender.send_frame(result.state)
+        results.append(result)
+        if i % 25 == 0:
+            progress(i / max(total, 1), f"frame {i}/{total}")
+    progress(1.0, "analysed")
+    return results
 
 
 def cmd_populate(args, progress_for) -> int:
