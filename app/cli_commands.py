@@ -130,15 +130,17 @@ def cmd_populate(args, progress_for) -> int:
 
 
 def cmd_render(args, progress_for) -> int:
+    from model.background import parse_background, parse_size
     from model.project import Project
     from model.render import render_take
 
     if not args.video and not args.states:
         raise CoartError("render needs a VIDEO to analyse or --states STATES.csv")
+    size, background = parse_size(args.size), parse_background(args.background, default=None)
     project = Project.open(args.project)
     result = render_take(project, args.character, args.out, video=args.video, states=args.states,
-                         side_by_side=args.side_by_side, fps=args.fps,
-                         progress=progress_for("render"))
+                         side_by_side=args.side_by_side, fps=args.fps, size=size,
+                         background=background, progress=progress_for("render"))
     _say(f"wrote {result.out}: {result.frames} frames ({result.kind}, "
          f"{result.size[0]}x{result.size[1]}, {result.fps:g} fps)")
     return 0

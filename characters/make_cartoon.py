@@ -7,6 +7,12 @@ moves is kept at least a feather width (10 px) inside its CR's rectangle, so the
 feathered border falls on unchanged pixels. Drawn at 4x and reduced with area averaging, which
 gives clean anti-aliased ink lines and flat cel shading.
 
+Outside the head, ears and hair the drawing is transparent, so an export's background
+(`--background`, a chroma key, alpha in .mov/.webm/PNG) fills exactly the surround. The alpha
+comes from drawing the face twice, over black and over white: a pixel's coverage is
+1 - (on_white - on_black) / 255 and its premultiplied colour is the black-ground render; both
+are reduced together and un-premultiplied, so anti-aliased edges carry no ground colour.
+
     .venv/bin/python -m characters.make_cartoon [OUT_DIR]     # default characters/pip
 """
 from __future__ import annotations
@@ -29,7 +35,6 @@ CREASE = (196, 128, 104)
 BLUSH = (244, 170, 160)
 HAIR = (92, 56, 40)
 HAIR_LIGHT = (132, 84, 58)
-PAPER = (246, 241, 228)
 WHITE = (255, 255, 255)
 IRIS = (70, 130, 120)
 LIP = (200, 96, 92)
@@ -258,12 +263,26 @@ def draw_chin(img, crinkle):
 
 
 def draw_face(params: dict[int, float]) -> np.ndarray:
-    """RGBA uint8 (H, W, 4) of pip with muscle intensities `params` (catalogue id -> 0..1)."""
+    """RGBA uint8 (H, W, 4) of pip with muscle intensities `params` (catalogue id -> 0..1),
+    transparent outside the character."""
+    on_black = _draw_over(0, params).astype(np.float32)
+    on_white = _draw_over(255, params).astype(np.float32)
+    coverage = np.clip(1.0 - (on_white - on_black).mean(axis=2, keepdims=True) / 255.0, 0.0, 1.0)
+    small_colour = cv2.resize(on_black, (W, H), interpolation=cv2.INTER_AREA)   # premultiplied
+    small_alpha = cv2.resize(coverage, (W, H), interpolation=cv2.INTER_AREA)[:, :, None]
+    colour = np.divide(small_colour, small_alpha, out=np.zeros_like(small_colour), where=small_alpha > 1e-4)
+    alpha = np.rint(small_alpha * 255.0)
+    rgba = np.concatenate([np.clip(np.rint(colour), 0, 255), alpha], axis=2).astype(np.uint8)
+    rgba[rgba[:, :, 3] == 0, :3] = 0
+    return rgba
+
+
+def _draw_over(ground: int, params: dict[int, float]) -> np.ndarray:
+    """The supersampled RGB drawing over a flat gray level `ground`."""
     def p(muscle: int) -> float:
         return float(params.get(muscle, 0.0))
 
-    img = np.zeros((H * SS, W * SS, 3), np.uint8)
-    img[:] = PAPER
+    img = np.full((H * SS, W * SS, 3), ground, np.uint8)
     draw_head(img)
     draw_hair(img)
     draw_forehead_lines(img, -1, p(FRONTALIS_L))
@@ -278,8 +297,7 @@ def draw_face(params: dict[int, float]) -> np.ndarray:
     draw_mouth_half(img, -1, p(SMILE_L), p(PINCH_L), p(FROWN_L))
     draw_mouth_half(img, +1, p(SMILE_R), p(PINCH_R), p(FROWN_R))
     draw_chin(img, p(CHIN))
-    small = cv2.resize(img, (W, H), interpolation=cv2.INTER_AREA)
-    return np.concatenate([small, np.full((H, W, 1), 255, np.uint8)], axis=2)
+    return img
 
 
 def level_intensity(level: int, levels: int) -> float:
@@ -292,8 +310,17 @@ def make_character(name: str = "pip") -> Character:
     for region, muscle, level in ch.states():
         x, y, w, h = ch.rects[region]
         face = draw_face({muscle: level_intensity(level, ch.levels)})
-        ch.set_sample(region, muscle, level, face[y:y + h, x:x + w])
+        ch.set_sample(region, muscle, level, _over_neutral(face[y:y + h, x:x + w], ch.neutral[y:y + h, x:x + w]))
     return ch
+
+
+def _over_neutral(sample: np.ndarray, neutral: np.ndarray) -> np.ndarray:
+    """The sample with its semi-transparent edge pixels that equal the neutral drawing made
+    fully transparent: blending such a pixel "over" itself would thicken the silhouette's edge."""
+    same_edge = (sample == neutral).all(axis=2) & (sample[:, :, 3] < 255)
+    out = sample.copy()
+    out[same_edge] = 0
+    return out
 
 
 def main(argv: list[str]) -> int:

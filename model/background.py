@@ -76,6 +76,17 @@ def apply_background(rgba: np.ndarray, background: Background) -> np.ndarray:
     return np.clip(rgb.astype(np.float32) * a + ground * (1.0 - a) + 0.5, 0, 255).astype(np.uint8)
 
 
+def fill_surround(rgba: np.ndarray, background: Background | None) -> np.ndarray:
+    """RGBA with the transparent surround filled by the colour (then opaque), or unchanged for a
+    transparent background or None: for writers that take RGBA whatever they write."""
+    if background is None or background.transparent:
+        return rgba
+    rgb = apply_background(rgba, background)
+    if rgb is rgba:
+        return rgba
+    return np.concatenate([rgb, np.full(rgb.shape[:2] + (1,), 255, np.uint8)], axis=2)
+
+
 def fit_frame(rgba: np.ndarray, size: tuple[int, int] | None) -> np.ndarray:
     """`rgba` scaled to fit (w, h) with its aspect kept and centred; the margin transparent."""
     if size is None:

@@ -173,17 +173,23 @@ def _recorded_states(project, states: np.ndarray, source) -> Iterator[tuple[np.n
 def render_take(project, character: Character | str | Path, out: str | Path, *, video=None,
                 states: str | Path | np.ndarray | None = None, side_by_side: bool = False,
                 fps: float | None = None, feather: int = DEFAULT_FEATHER,
+                size: tuple[int, int] | None = None, background=None,
                 progress: Progress = None, cancel: Cancel = None) -> RenderResult:
     """Render a performance with `character` (a Character, or a name/folder resolved through
     `project`) to `out` (.mp4, .gif or a folder of RGBA PNGs).
 
     The states are `states` (a states CSV path or an (n, 16) array) when given, else the
     analysis of `video` with the project's Analyzer. Side by side needs the video. `project`
-    may be None only for a states render without side by side of a Character or folder."""
+    may be None only for a states render without side by side of a Character or folder.
+    `size` (w, h) fits each frame (aspect kept); `background` (model.background.Background)
+    fills the character's transparent surround, or keeps it (transparent, PNG only here)."""
     from model.analysis import read_states_csv
+    from model.background import fill_surround, fit_frame
     from model.frames import open_source
 
-    kind = output_kind(out)
+    kind, out_size = output_kind(out), size
+    if background is not None and background.transparent and kind != "png":
+        raise RenderError(f"{out}: a transparent background needs alpha: write PNG frames (a folder)")
     if states is None and video is None:
         raise RenderError("nothing to render: give a video to analyse or a states CSV")
     if side_by_side and video is None:
@@ -212,6 +218,7 @@ def render_take(project, character: Character | str | Path, out: str | Path, *, 
                 frame = compositor.composite(state)
                 if side_by_side:
                     frame = side_by_side_frame(img, normalised, frame)
+                frame = fill_surround(fit_frame(frame, out_size), background)
                 writer.write(frame)
                 count, size = count + 1, (frame.shape[1], frame.shape[0])
                 if progress is not None and count % 10 == 0:

@@ -547,3 +547,40 @@ def write_gif(path: str | Path, frames: Iterable[np.ndarray], fps: float, *, bac
     except OSError as err:
         raise RenderError(f"{path}: cannot write the GIF ({err})") from None
     return len(images)
+
+
+class LazyVideoWriter:
+    """A VideoWriterAV opened on the first frame (whose size it takes), with the
+    write(rgba) / close() protocol of the render writers: `LazyVideoWriter(path, fps)`.
+    Alpha is kept where the format has it (.mov, .webm) unless `alpha` is False."""
+
+    def __init__(self, path: str | Path, fps: float, *, alpha: bool | None = None,
+                 audio_source: str | Path | None = None, audio_offset_frames: int = 0,
+                 background=WHITE):
+        self.path, self.fps = Path(path), fps
+        self.alpha = alpha if alpha is not None else self.path.suffix.lower() in ALPHA_SUFFIXES
+        self.audio_source, self.audio_offset_frames = audio_source, audio_offset_frames
+        self.background = background
+        self.writer: VideoWriterAV | None = None
+        video_format(self.path, alpha=self.alpha)          # an unknown suffix fails now
+
+    @property
+    def count(self) -> int:
+        return 0 if self.writer is None else self.writer.count
+
+    def write(self, frame: np.ndarray) -> None:
+        if self.writer is None:
+            self.writer = VideoWriterAV(self.path, self.fps, (frame.shape[1], frame.shape[0]),
+                                        alpha=self.alpha, audio_source=self.audio_source,
+                                        audio_offset_frames=self.audio_offset_frames,
+                                        background=self.background)
+        self.writer.write(frame)
+
+    def close(self) -> None:
+        if self.writer is None:
+            raise RenderError(f"{self.path}: no frames to write")
+        self.writer.close()
+
+    def abort(self) -> None:
+        if self.writer is not None:
+            self.writer.abort()
