@@ -26,6 +26,8 @@ Writing to the given path only; atomic rename and frame-count verification belon
 from __future__ import annotations
 
 import math
+import os
+import tempfile
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from fractions import Fraction
@@ -482,7 +484,24 @@ def write_lossless_video(path: str | Path, frames: Iterable[np.ndarray], fps: fl
     path = Path(path)
     if path.suffix.lower() != ".mkv":
         raise RenderError(f"{path}: a lossless recording is written as .mkv (FFV1)")
-    return write_video_av(path, frames, fps, progress=progress, cancel=cancel)
+    # Atomic: under a temporary name (same suffix, for the muxer) renamed when complete, so a
+    # session video is never half a file.
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp_name = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=".mkv", dir=path.parent)
+        os.close(fd)
+    except OSError as err:
+        raise RenderError(f"{path}: cannot write ({err.strerror or err})") from None
+    tmp = Path(tmp_name)
+    try:
+        count = write_video_av(tmp, frames, fps, progress=progress, cancel=cancel)
+        os.replace(tmp, path)
+    except OSError as err:
+        raise RenderError(f"{path}: cannot write ({err.strerror or err})") from None
+    finally:
+        if tmp.exists():
+            tmp.unlink()
+    return count
 
 
 def lossless_recorder(path: str | Path, fps: float, size: tuple[int, int], *, gray: bool = True) -> VideoWriterAV:

@@ -169,6 +169,7 @@ def test_guided_session_records_the_training_video_and_proposes_labels(qtbot, wi
                         ("positive", 35, 39), ("apex", 40, 44), ("negative", 45, 49)]
     assert project.labels.neutral_frame == 5
     assert project.video_path() != old_video and len(page.source) == 50
+    assert project.video_path().suffix == ".mkv"       # stored lossless (FFV1), not re-encoded
     assert page.showing_project_video and project.led_reference is not None
     stack.undo()
     assert project.video_path() == old_video and project.labels.to_dict() == old_labels

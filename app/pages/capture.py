@@ -39,7 +39,7 @@ from app.pages.capture_session import (COUNTDOWN_SECONDS, Prompt, TrackResult, b
                                        script_length, seeds_by_frame, track_frames)
 from app.workers import Worker
 from model.errors import CoartError, SourceError
-from model.frames import FrameSource, open_source, write_video
+from model.frames import FrameSource, open_source
 from model.leds import LedParams, LedTracker, detect_leds, refine_seed
 from widgets.image_view import ImageView
 from widgets.led_overlay import LedOverlay
@@ -102,10 +102,12 @@ class CalibrationRun(QObject):
 
 def write_recording(frames: np.ndarray, fps: float, folder: Path, params: LedParams,
                     neutral: int) -> tuple[Path, np.ndarray | None]:
-    """Save a recorded session as an mp4; (path, LEDs of its neutral frame or None)."""
+    """Save a recorded session lossless (FFV1 .mkv: training must see the camera's pixels, not
+    a lossy re-encoding); (path, LEDs of its neutral frame or None)."""
+    from model.video_av import write_lossless_video
     folder.mkdir(parents=True, exist_ok=True)
-    path = folder / "calibration.mp4"
-    write_video(path, frames, fps)
+    path = folder / "calibration.mkv"
+    write_lossless_video(path, frames, fps)
     return path, detect_leds(frames[neutral], params)
 
 
