@@ -10,7 +10,8 @@ decimal), AU names sorted, every field separated by ", ". We write that layout w
 - ``success`` 0 on a frame whose registration was lost; its AUs are written 0 and its confidence
   0 (our states CSV holds the previous pose there; a tool that reads AUs should not).
 - ``confidence`` = registration factor x mean over the CRs of the nearest signature's cosine
-  similarity (1 - d^2 / 2 for unit signatures at distance d), clipped to [0, 1].
+  similarity (1 - d^2 / 2 for unit signatures at distance d), clipped to [0, 1]; for a recorded
+  take, which keeps no distances, the registration factor alone.
 - An AU's intensity is 5 x the largest intensity of its muscles; present when that is > 0 (our
   classifier decides neutral itself, so no second threshold).
 """
@@ -76,8 +77,8 @@ def frame_confidence(result) -> float:
         return 0.0
     similarities = [1.0 - s.distance ** 2 / 2.0 for s in result.regions.values()
                     if s.distance is not None and math.isfinite(s.distance)]
-    if not similarities:
-        return 0.0
+    if not similarities:          # a recorded take keeps no distances: registration only
+        return float(factor)
     return float(np.clip(factor * np.mean(similarities), 0.0, 1.0))
 
 

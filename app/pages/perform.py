@@ -28,7 +28,7 @@ from pathlib import Path
 import numpy as np
 from PySide6.QtCore import QThread, Qt, Signal, Slot
 from PySide6.QtWidgets import (QApplication, QCheckBox, QComboBox, QFileDialog, QGroupBox,
-                               QHBoxLayout, QLabel, QListWidget, QListWidgetItem, QMenu,
+                               QHBoxLayout, QLabel, QLineEdit, QListWidget, QListWidgetItem, QMenu,
                                QPushButton, QSpinBox, QSplitter, QVBoxLayout,
                                QWidget)
 
@@ -50,7 +50,10 @@ from widgets.state_bars import StateBars
 SPEEDS = (("1×", 1.0), ("½×", 0.5), ("2×", 2.0), ("As fast as possible", None))
 SOURCES = (("demo", "Demo performance"), ("file", "Video file"), ("camera", "Camera"))
 EXPORTS = (("mp4", "Video (mp4)…"), ("png", "PNG sequence with alpha…"), ("gif", "GIF…"),
-           ("csv", "States CSV…"), ("json", "States JSON…"))
+           ("csv", "States CSV…"), ("json", "States JSON…"),
+           ("openface", "OpenFace action units (CSV)…"))
+EXPORT_SUFFIX = {"openface": "csv"}
+DEFAULT_OSC_PORT = 39539           # the usual VMC receiver port
 READOUT_INTERVAL_S = 0.25          # relaying out the readout text every frame costs time
 VIDEO_FILTER = "Videos (*.mp4 *.avi *.mov *.mkv);;All files (*)"
 
@@ -197,6 +200,7 @@ class LiveThread(QThread):
         self._taken = threading.Event()      # the GUI took the newest result
         self._taken.set()
         self._recorder: TakeRecorder | None = None
+        self._vmc_sender = None             # model.vmc.VmcSender: OSC out, or None
         self.processed = 0
         self.skipped = 0
 
@@ -227,6 +231,11 @@ class LiveThread(QThread):
     def start_recording(self, regions, keep_frames: bool) -> None:
         with self._lock:
             self._recorder = TakeRecorder(regions, self.feed.fps, keep_frames)
+
+    def set_vmc_sender(self, sender) -> None:
+        """Send every analysed frame as VMC blendshapes through `sender` (None: stop)."""
+        with self._lock:
+            self._vmc_sender = sender
 
     def stop_recording(self) -> TakeRecorder | None:
         with self._lock:
@@ -293,6 +302,10 @@ class LiveThread(QThread):
         state, pairs, leds, status, normalised = self.feed.process(
             index, img, self._compositor.character.levels)
         composite = self._compositor.composite(state)
+        with self._lock:
+            sender = self._vmc_sender
+        if sender is not None:
+            sender.send_frame(state)
         result = LiveResult(index, img, normalised, state, pairs, leds, status, composite,
                             read_time)
         with self._lock:
@@ -320,6 +333,9 @@ def export_take(project, take: Take, character: Character, kind: str, out: Path,
     """Write a take as mp4 / PNG folder / GIF (rendered with `character`) or states CSV/JSON."""
     if kind == "csv":
         write_take_csv(take, out, project.template)
+    elif kind == "openface":
+        from model.openface import write_openface
+        write_openface(out, take.frame_results(), take.fps)
     elif kind == "json":
         write_take_json(take, out)
     else:
@@ -342,8 +358,9 @@ class PerformDialogs:
         if kind == "png":
             folder = QFileDialog.getExistingDirectory(parent, "Folder for the PNG sequence")
             return Path(folder) / suggested if folder else None
+        suffix = EXPORT_SUFFIX.get(kind, kind)
         path, _ = QFileDialog.getSaveFileName(parent, f"Export take as {kind}",
-                                              f"{suggested}.{kind}", f"{kind} (*.{kind})")
+                                              f"{suggested}.{suffix}", f"{kind} (*.{suffix})")
         return Path(path) if path else None
 
 
@@ -398,6 +415,15 @@ class PerformPage(Page):
         self.keep_frames_check = QCheckBox("with frames")
         self.keep_frames_check.setChecked(True)
         self.keep_frames_check.setToolTip("Store the input frames with the take's states")
+        self.osc_check = QCheckBox("OSC out")
+        self.osc_check.setToolTip("Send the face as VMC blendshapes (OSC over UDP) to host:port")
+        self.osc_check.toggled.connect(self._on_osc_toggled)
+        self.osc_host = QLineEdit("127.0.0.1")
+        self.osc_host.setMaximumWidth(120)
+        self.osc_port = QSpinBox()
+        self.osc_port.setRange(1, 65535)
+        self.osc_port.setValue(DEFAULT_OSC_PORT)
+        self.vmc_sender = None
         self.screen_combo = QComboBox()
         self.output_button = QPushButton("Output window")
         self.output_button.setCheckable(True)
@@ -405,7 +431,8 @@ class PerformPage(Page):
         top = QHBoxLayout()
         for w in (QLabel("Source"), self.source_combo, self.file_button, self.camera_spin,
                   self.speed_combo, self.play_button, QLabel("Character"), self.character_combo,
-                  self.record_button, self.keep_frames_check):
+                  self.record_button, self.keep_frames_check, self.osc_check, self.osc_host,
+                  self.osc_port):
             top.addWidget(w)
         top.addStretch(1)
         top.addWidget(self.screen_combo)
@@ -675,6 +702,7 @@ class PerformPage(Page):
         self.live.resultReady.connect(self._on_result_ready)
         self.live.failed.connect(self._on_live_failed)
         self.live.ended.connect(self._on_live_ended)
+        self.live.set_vmc_sender(self.vmc_sender)
         self.live.start()
         self._update_play_button()
 
@@ -801,6 +829,26 @@ class PerformPage(Page):
                                cancel=cancel)
         return self._run(Worker(job), f"Exporting {info.name}",
                          lambda path: self.status_message.emit(f"Wrote {path}"))
+
+    # -- OSC out ----------------------------------------------------------------------------
+    @Slot(bool)
+    def _on_osc_toggled(self, on: bool) -> None:
+        from model.vmc import VmcSender, load_mapping
+        old, self.vmc_sender = self.vmc_sender, None
+        if on:
+            try:
+                self.vmc_sender = VmcSender(self.osc_host.text().strip(), self.osc_port.value(),
+                                            load_mapping(self.project))
+            except CoartError as err:
+                self.osc_check.blockSignals(True)
+                self.osc_check.setChecked(False)
+                self.osc_check.blockSignals(False)
+                self.report_error("OSC out", err)
+        if self.live is not None:
+            self.live.set_vmc_sender(self.vmc_sender)
+        del old      # not closed here: the analysis thread may be sending its last frame with it
+        self.osc_host.setEnabled(self.vmc_sender is None)
+        self.osc_port.setEnabled(self.vmc_sender is None)
 
     # -- output window ----------------------------------------------------------------------
     @Slot(bool)
