@@ -58,3 +58,25 @@ def test_take_exports_as_openface(qtbot, window, tmp_path):
     assert tuple(header) == HEADER and len(rows) == info.frames
     assert rows[:, 0].tolist() == list(range(1, info.frames + 1))
     assert ((rows[:, 3] >= 0) & (rows[:, 3] <= 1)).all()
+
+
+def test_output_window_shows_a_chroma_key_around_the_character(qtbot, window):
+    from model.character import BUNDLED_DIR, load_character
+    page = page_of(window)
+    page.surround_combo.setCurrentIndex(page.surround_combo.findText("Green key"))
+    page.output_button.setChecked(True)
+    out = page.output_window
+    pip = load_character(BUNDLED_DIR / "pip")
+    out.set_image(pip.neutral)
+    qtbot.waitExposed(out)
+    shot = out.pane.grab().toImage()
+    rect = out.pane.image_rect()
+    corner = shot.pixelColor(int(rect.left()) + 2, int(rect.top()) + 2)   # pip's transparent corner
+    centre = shot.pixelColor(int(rect.center().x()), int(rect.center().y()))
+    assert (corner.red(), corner.green(), corner.blue()) == (0, 255, 0)
+    assert centre.green() < 250 or centre.red() > 50                       # the face, not the key
+    page.surround_combo.setCurrentIndex(page.surround_combo.findText("Checkerboard"))
+    shot = out.pane.grab().toImage()
+    corner = shot.pixelColor(int(rect.left()) + 2, int(rect.top()) + 2)
+    assert (corner.red(), corner.green(), corner.blue()) != (0, 255, 0)
+    page.output_button.setChecked(False)

@@ -90,6 +90,7 @@ class PreviewPane(QWidget):
         self._smooth = True
         self._background = QColor("#202020")
         self._checker = checkerboard_pixmap()
+        self._show_checker = True            # under transparent images
         if image is not None:
             self.set_image(image)
 
@@ -132,6 +133,11 @@ class PreviewPane(QWidget):
         self._background = QColor(colour)
         self.update()
 
+    def set_checker(self, show: bool) -> None:
+        """Draw a checkerboard under transparent images (default), or the background colour."""
+        self._show_checker = show
+        self.update()
+
     def image_rect(self) -> QRectF:
         if self._qimage is None:
             return QRectF()
@@ -153,10 +159,13 @@ class PreviewPane(QWidget):
             self._painted_generation = self._generation
             self._tick_fps()
         painter = QPainter(self)
+        if self._background.alpha() < 255:
+            painter.setCompositionMode(QPainter.CompositionMode.CompositionMode_Source)
         painter.fillRect(self.rect(), self._background)
+        painter.setCompositionMode(QPainter.CompositionMode.CompositionMode_SourceOver)
         if self._qimage is not None:
             target = self.image_rect()
-            if self._has_alpha:
+            if self._has_alpha and self._show_checker:
                 painter.fillRect(target, self._checker)
             painter.setRenderHint(QPainter.RenderHint.SmoothPixmapTransform, self._smooth)
             painter.drawImage(target, self._qimage)
@@ -203,6 +212,20 @@ class OutputWindow(QWidget):
 
     def set_image(self, image: np.ndarray | None) -> None:
         self.pane.set_image(image)
+
+    def set_surround(self, colour: QColor | str | None) -> None:
+        """What shows around and through the character: a colour (a chroma key for OBS window
+        capture), None for a transparent window (needs a compositing window manager; takes
+        effect when the window is next shown), or "checker" for the default look."""
+        translucent = colour is None
+        self.setAttribute(Qt.WidgetAttribute.WA_TranslucentBackground, translucent)
+        self.pane.setAttribute(Qt.WidgetAttribute.WA_TranslucentBackground, translucent)
+        if colour == "checker":
+            self.pane.set_background("black")
+            self.pane.set_checker(True)
+            return
+        self.pane.set_background(QColor(0, 0, 0, 0) if translucent else QColor(colour))
+        self.pane.set_checker(False)
 
     def show_on_screen(self, screen: QScreen | int | None = None, full_screen: bool = True) -> None:
         """Show on `screen` (None = the primary one), full screen unless told otherwise."""

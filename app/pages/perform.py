@@ -54,6 +54,9 @@ EXPORTS = (("mp4", "Video (mp4)…"), ("png", "PNG sequence with alpha…"), ("g
            ("openface", "OpenFace action units (CSV)…"))
 EXPORT_SUFFIX = {"openface": "csv"}
 DEFAULT_OSC_PORT = 39539           # the usual VMC receiver port
+# The output window's surround: a chroma key for OBS window capture, or transparency.
+OUTPUT_SURROUNDS = (("Checkerboard", "checker"), ("Green key", "#00ff00"), ("Blue key", "#0000ff"),
+                    ("Magenta key", "#ff00ff"), ("White", "#ffffff"), ("Transparent", None))
 READOUT_INTERVAL_S = 0.25          # relaying out the readout text every frame costs time
 VIDEO_FILTER = "Videos (*.mp4 *.avi *.mov *.mkv);;All files (*)"
 
@@ -424,6 +427,11 @@ class PerformPage(Page):
         self.osc_port.setRange(1, 65535)
         self.osc_port.setValue(DEFAULT_OSC_PORT)
         self.vmc_sender = None
+        self.surround_combo = QComboBox()
+        for text, value in OUTPUT_SURROUNDS:
+            self.surround_combo.addItem(text, value)
+        self.surround_combo.setToolTip("Output window background: a chroma key or transparency")
+        self.surround_combo.currentIndexChanged.connect(self._on_surround_changed)
         self.screen_combo = QComboBox()
         self.output_button = QPushButton("Output window")
         self.output_button.setCheckable(True)
@@ -436,6 +444,7 @@ class PerformPage(Page):
             top.addWidget(w)
         top.addStretch(1)
         top.addWidget(self.screen_combo)
+        top.addWidget(self.surround_combo)
         top.addWidget(self.output_button)
 
         self.input_view = ImageView()
@@ -859,6 +868,13 @@ class PerformPage(Page):
                 self.output_window.set_image(self.last_result.composite)
         else:
             self.output_window.hide()
+
+    @Slot(int)
+    def _on_surround_changed(self, _index: int) -> None:
+        self.output_window.set_surround(self.surround_combo.currentData())
+        if self.output_window.isVisible():      # transparency is chosen when a window is shown
+            self.output_window.hide()
+            self.output_window.show_on_screen(self.screen_combo.currentData())
 
     def hideEvent(self, event) -> None:  # noqa: N802
         # Playing for nobody costs both cores; the output window keeps it going.
