@@ -696,8 +696,11 @@ class CharacterPage(Page):
         self._new_character(neutral)
 
     def new_blank(self) -> None:
+        # Transparent: whatever is not painted is surround, which an export's background fills.
         w, h = self.project.template.frame_size
-        self._new_character(np.full((h, w, 3), BLANK_COLOUR, np.uint8))
+        blank = np.zeros((h, w, 4), np.uint8)
+        blank[:, :, :3] = BLANK_COLOUR
+        self._new_character(blank)
 
     def _new_character(self, neutral: np.ndarray) -> None:
         name = self._ask_new_name("New character", "character")
