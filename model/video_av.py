@@ -318,6 +318,9 @@ class VideoWriterAV:
         except OSError as err:
             self._discard()
             raise RenderError(f"{self.path}: cannot write ({err.strerror or err})") from None
+        except BaseException:
+            self._discard()
+            raise
 
     def _open(self, audio_source, audio_offset_frames: int) -> None:
         av, fmt = self._av, self.format

@@ -265,3 +265,10 @@ def test_gif_total_duration_within_2_percent(tmp_path):
             gif.seek(k)
             total += gif.info["duration"]
     assert abs(total - n / FPS * 1000) <= 0.02 * n / FPS * 1000
+
+
+def test_an_unreadable_audio_source_is_one_render_error(tmp_path):
+    bad = tmp_path / "bad.mp4"
+    bad.write_bytes(b"not a video at all")
+    with pytest.raises(RenderError, match="bad.mp4"):
+        open_video_writer(tmp_path / "out.mp4", FPS, (32, 32), audio_source=bad)
