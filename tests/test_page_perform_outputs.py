@@ -2,6 +2,8 @@
 127.0.0.1; a take exports as OpenFace action units."""
 from __future__ import annotations
 
+import json
+
 import pytest
 
 from app.pages.perform import EXPORTS
@@ -58,6 +60,11 @@ def test_take_exports_as_openface(qtbot, window, tmp_path):
     assert tuple(header) == HEADER and len(rows) == info.frames
     assert rows[:, 0].tolist() == list(range(1, info.frames + 1))
     assert ((rows[:, 3] >= 0) & (rows[:, 3] <= 1)).all()
+    worker = page.export_selected("openface_json")
+    with qtbot.waitSignal(worker.signals.finished, timeout=20000):
+        pass
+    lines = (tmp_path / "take_1_actor.openface_json").read_text().splitlines()
+    assert len(lines) == info.frames and json.loads(lines[-1])["frame"] == info.frames
 
 
 def test_output_window_shows_a_chroma_key_around_the_character(qtbot, window):

@@ -51,8 +51,9 @@ SPEEDS = (("1×", 1.0), ("½×", 0.5), ("2×", 2.0), ("As fast as possible", Non
 SOURCES = (("demo", "Demo performance"), ("file", "Video file"), ("camera", "Camera"))
 EXPORTS = (("mp4", "Video (mp4)…"), ("png", "PNG sequence with alpha…"), ("gif", "GIF…"),
            ("csv", "States CSV…"), ("json", "States JSON…"),
-           ("openface", "OpenFace action units (CSV)…"))
-EXPORT_SUFFIX = {"openface": "csv"}
+           ("openface", "OpenFace action units (CSV)…"),
+           ("openface_json", "OpenFace action units (JSON lines)…"))
+EXPORT_SUFFIX = {"openface": "csv", "openface_json": "jsonl"}
 DEFAULT_OSC_PORT = 39539           # the usual VMC receiver port
 # The output window's surround: a chroma key for OBS window capture, or transparency.
 OUTPUT_SURROUNDS = (("Checkerboard", "checker"), ("Green key", "#00ff00"), ("Blue key", "#0000ff"),
@@ -336,9 +337,10 @@ def export_take(project, take: Take, character: Character, kind: str, out: Path,
     """Write a take as mp4 / PNG folder / GIF (rendered with `character`) or states CSV/JSON."""
     if kind == "csv":
         write_take_csv(take, out, project.template)
-    elif kind == "openface":
+    elif kind in ("openface", "openface_json"):
         from model.openface import write_openface
-        write_openface(out, take.frame_results(), take.fps)
+        write_openface(out, take.frame_results(), take.fps,
+                       "openface" if kind == "openface" else "json")
     elif kind == "json":
         write_take_json(take, out)
     else:
