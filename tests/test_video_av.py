@@ -272,3 +272,25 @@ def test_an_unreadable_audio_source_is_one_render_error(tmp_path):
     bad.write_bytes(b"not a video at all")
     with pytest.raises(RenderError, match="bad.mp4"):
         open_video_writer(tmp_path / "out.mp4", FPS, (32, 32), audio_source=bad)
+
+
+def test_lazy_writer_has_the_render_writers_protocol(tmp_path):
+    from model.video_av import LazyVideoWriter
+    frames = _transparent_character(4)
+    mov = LazyVideoWriter(tmp_path / "take.mov", FPS)
+    for f in frames:
+        mov.write(f)
+    mov.close()
+    assert mov.count == 4
+    with av.open(str(tmp_path / "take.mov")) as c:
+        assert c.streams.video[0].codec_context.pix_fmt.startswith("yuva")
+    mp4 = LazyVideoWriter(tmp_path / "take.mp4", FPS, background=(0, 0, 255))
+    for f in frames:
+        mp4.write(f)
+    mp4.close()
+    _, pix_fmt, back = _video_info(tmp_path / "take.mp4")
+    assert pix_fmt == "yuv420p" and len(back) == 4 and back[0][2, 2, 2] > 230   # blue surround
+    with pytest.raises(RenderError, match="no frames"):
+        LazyVideoWriter(tmp_path / "none.mp4", FPS).close()
+    with pytest.raises(RenderError, match="unknown video type"):
+        LazyVideoWriter(tmp_path / "x.flv", FPS)
