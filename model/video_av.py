@@ -61,11 +61,12 @@ MOV_PRORES_4444 = VideoFormat(".mov", "mov", "prores_ks", "yuva444p10le", True, 
                               {"profile": "4", "alpha_bits": "16"})
 MOV_PRORES_422 = VideoFormat(".mov", "mov", "prores_ks", "yuv422p10le", False, "pcm_s16le",
                              {"profile": "3"})
-WEBM_VP9_ALPHA = VideoFormat(".webm", "webm", "libvpx-vp9", "yuva420p", True, "libopus",
-                             {"crf": "30", "b": "0", "deadline": "good", "cpu-used": "4",
-                              "auto-alt-ref": "0"})
-WEBM_VP9 = VideoFormat(".webm", "webm", "libvpx-vp9", "yuv420p", False, "libopus",
-                       {"crf": "30", "b": "0", "deadline": "good", "cpu-used": "4"})
+# VP9 at "realtime" speed 8: about 7x faster than "good" speed 4 on flat cel-shaded drawings,
+# at 1.5x the size; crf 24 keeps the ink lines clean.
+_VP9_OPTIONS = {"crf": "24", "b": "0", "deadline": "realtime", "cpu-used": "8", "row-mt": "1",
+                "auto-alt-ref": "0"}
+WEBM_VP9_ALPHA = VideoFormat(".webm", "webm", "libvpx-vp9", "yuva420p", True, "libopus", _VP9_OPTIONS)
+WEBM_VP9 = VideoFormat(".webm", "webm", "libvpx-vp9", "yuv420p", False, "libopus", _VP9_OPTIONS)
 MKV_FFV1_GRAY = VideoFormat(".mkv", "matroska", "ffv1", "gray", False, "flac", {"level": "3"})
 MKV_FFV1_RGB = VideoFormat(".mkv", "matroska", "ffv1", "bgr0", False, "flac", {"level": "3"})
 
@@ -336,6 +337,8 @@ class VideoWriterAV:
         stream.pix_fmt = fmt.pix_fmt
         stream.codec_context.time_base = 1 / self.rate
         stream.options = dict(fmt.options)
+        if fmt.codec == "prores_ks":
+            stream.codec_context.thread_type = "AUTO"     # its alpha coding is the slow part
         if fmt.codec in ("libx264", "libvpx-vp9", "prores_ks"):
             # Tag what swscale writes (BT.601, limited "tv" range, not yuvj420p's full range),
             # so players do not guess.
