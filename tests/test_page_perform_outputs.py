@@ -10,7 +10,8 @@ from app.pages.perform import EXPORTS
 from model.openface import HEADER, read_openface_csv
 from model.takes import list_takes
 from model.vmc import ARKIT_BLENDSHAPES
-from tests.test_page_perform import demo_project_path, page_of, play_fast, record, window  # noqa: F401
+from tests.test_page_perform import (choose, demo_project_path, page_of, play_fast,  # noqa: F401
+                                     record, window)
 from tests.test_vmc import Receiver
 
 pytestmark = pytest.mark.gui
@@ -87,3 +88,26 @@ def test_output_window_shows_a_chroma_key_around_the_character(qtbot, window):
     corner = shot.pixelColor(int(rect.left()) + 2, int(rect.top()) + 2)
     assert (corner.red(), corner.green(), corner.blue()) != (0, 255, 0)
     page.output_button.setChecked(False)
+
+
+def test_export_fills_the_surround_with_the_chosen_background(qtbot, window, tmp_path):
+    import numpy as np
+    from PIL import Image
+    page = page_of(window)
+    choose(page, "pip")
+    qtbot.waitUntil(lambda: page._current_character() is not None
+                    and page._current_character().name == "pip", timeout=10000)
+    play_fast(qtbot, page, 5)
+    record(qtbot, page)
+    page.stop()
+    page.export_background.setCurrentIndex(page.export_background.findText("Green key"))
+    worker = page.export_selected("png")
+    with qtbot.waitSignal(worker.signals.finished, timeout=20000):
+        pass
+    first = sorted((tmp_path / "take_1_pip").glob("*.png"))[0]
+    assert tuple(np.asarray(Image.open(first))[0, 0]) == (0, 255, 0, 255)
+    page.export_background.setCurrentIndex(page.export_background.findText("Transparent (PNG)"))
+    worker = page.export_selected("png")
+    with qtbot.waitSignal(worker.signals.finished, timeout=20000):
+        pass
+    assert np.asarray(Image.open(first))[0, 0, 3] == 0

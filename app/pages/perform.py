@@ -55,6 +55,8 @@ EXPORTS = (("mp4", "Video (mp4)…"), ("png", "PNG sequence with alpha…"), ("g
            ("openface_json", "OpenFace action units (JSON lines)…"))
 EXPORT_SUFFIX = {"openface": "csv", "openface_json": "jsonl"}
 DEFAULT_OSC_PORT = 39539           # the usual VMC receiver port
+EXPORT_BACKGROUNDS = (("White surround", "#ffffff"), ("Green key", "#00ff00"), ("Blue key", "#0000ff"),
+                      ("Magenta key", "#ff00ff"), ("Transparent (PNG)", "transparent"))
 # The output window's surround: a chroma key for OBS window capture, or transparency.
 OUTPUT_SURROUNDS = (("Checkerboard", "checker"), ("Green key", "#00ff00"), ("Blue key", "#0000ff"),
                     ("Magenta key", "#ff00ff"), ("White", "#ffffff"), ("Transparent", None))
@@ -333,7 +335,7 @@ def finish_take(recorder: TakeRecorder, name: str):
 
 
 def export_take(project, take: Take, character: Character, kind: str, out: Path, *,
-                progress=None, cancel=None) -> Path:
+                background=None, progress=None, cancel=None) -> Path:
     """Write a take as mp4 / PNG folder / GIF (rendered with `character`) or states CSV/JSON."""
     if kind == "csv":
         write_take_csv(take, out, project.template)
@@ -346,7 +348,7 @@ def export_take(project, take: Take, character: Character, kind: str, out: Path,
     else:
         from model.render import render_take
         render_take(project, character, out, states=take.states, fps=take.fps,
-                    progress=progress, cancel=cancel)
+                    background=background, progress=progress, cancel=cancel)
     if progress is not None:
         progress(1.0, f"wrote {out}")
     return out
@@ -496,8 +498,13 @@ class PerformPage(Page):
         for kind, text in EXPORTS:
             menu.addAction(text, lambda k=kind: self.export_selected(k))
         self.export_button.setMenu(menu)
+        self.export_background = QComboBox()
+        self.export_background.setToolTip("What fills the character's transparent surround "
+                                          "in exported videos, GIFs and PNGs")
+        for text, value in EXPORT_BACKGROUNDS:
+            self.export_background.addItem(text, value)
         buttons = QHBoxLayout()
-        for b in (self.replay_button, self.delete_button, self.export_button):
+        for b in (self.replay_button, self.delete_button, self.export_button, self.export_background):
             buttons.addWidget(b)
         layout = QVBoxLayout(box)
         layout.addWidget(self.takes_list, 1)
@@ -833,11 +840,13 @@ class PerformPage(Page):
         if out is None:
             return None
         snapshot = character.duplicate(character.name)
+        from model.background import parse_background
+        background = parse_background(self.export_background.currentData(), default=None)
 
         def job(*, progress, cancel):
             take = load_take(self.project, take_id)
-            return export_take(self.project, take, snapshot, kind, out, progress=progress,
-                               cancel=cancel)
+            return export_take(self.project, take, snapshot, kind, out, background=background,
+                               progress=progress, cancel=cancel)
         return self._run(Worker(job), f"Exporting {info.name}",
                          lambda path: self.status_message.emit(f"Wrote {path}"))
 
