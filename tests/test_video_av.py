@@ -294,3 +294,23 @@ def test_lazy_writer_has_the_render_writers_protocol(tmp_path):
         LazyVideoWriter(tmp_path / "none.mp4", FPS).close()
     with pytest.raises(RenderError, match="unknown video type"):
         LazyVideoWriter(tmp_path / "x.flv", FPS)
+
+
+def test_alpha_of_the_bundled_transparent_character_survives_mov_and_webm(tmp_path):
+    from model.character import load_character
+    from model.compositor import Compositor
+    pip = load_character("pip")
+    state = np.zeros(16, np.float32)
+    state[[9, 10]] = 0.8
+    frames = [Compositor(pip).composite(state)] * 3
+    alpha = frames[0][:, :, 3].astype(int)
+    write_video_av(tmp_path / "pip.mov", frames, FPS)
+    with av.open(str(tmp_path / "pip.mov")) as c:
+        back = next(c.decode(video=0)).to_ndarray(format="rgba")
+    assert np.abs(back[:, :, 3].astype(int) - alpha).max() <= 1        # ProRes alpha: lossless
+    write_video_av(tmp_path / "pip.webm", frames, FPS)
+    with av.open(str(tmp_path / "pip.webm")) as c:
+        decoder = av.CodecContext.create("libvpx-vp9", "r")
+        back = next(f for p in c.demux(c.streams.video[0]) for f in decoder.decode(p)).to_ndarray(format="rgba")
+    diff = np.abs(back[:, :, 3].astype(int) - alpha)
+    assert diff.mean() < 3 and diff[alpha == 0].max() < 16 and diff[alpha == 255].mean() < 2
