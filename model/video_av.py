@@ -13,7 +13,7 @@ The container is chosen by the file's suffix:
 When `audio_source` names a video with an audio track, its sound is re-encoded into the output
 in sync with the frames: output frame i shows source frame i + `audio_offset_frames`, and the
 audio written is the source's from that instant, cut to the video's length (a source that starts
-its sound late is padded with silence). Video and audio are interleaved as they are written, so
+its sound late, or ends early, is padded with silence). Video and audio are interleaved as they are written, so
 nothing is buffered for the whole take.
 
 GIF timing: GIF delays are in centiseconds, so 33.3 ms cannot be written; `gif_frame_plan`
@@ -241,6 +241,12 @@ class _AudioTrack:
                 dropped = min(self.skip, self.fifo.samples)
                 self.fifo.read(dropped)
                 self.skip -= dropped
+        if self.exhausted:
+            # The source's sound is shorter than the video: silence to the end, so the track
+            # lasts as long as the picture (editors and players expect that).
+            self.skip = 0
+            if wanted > self.fifo.samples:
+                self._push(self._silence(wanted - self.fifo.samples))
 
     def _encode(self, samples: int, output) -> None:
         frame = self.fifo.read(samples)

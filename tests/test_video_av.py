@@ -314,3 +314,14 @@ def test_alpha_of_the_bundled_transparent_character_survives_mov_and_webm(tmp_pa
         back = next(f for p in c.demux(c.streams.video[0]) for f in decoder.decode(p)).to_ndarray(format="rgba")
     diff = np.abs(back[:, :, 3].astype(int) - alpha)
     assert diff.mean() < 3 and diff[alpha == 0].max() < 16 and diff[alpha == 255].mean() < 2
+
+
+def test_sound_shorter_than_the_video_is_padded_with_silence(tmp_path):
+    source = tmp_path / "source.mp4"
+    _source_with_tone(source)                 # 2 s of sound
+    out = tmp_path / "long.mov"
+    write_video_av(out, _frames(20), FPS, audio_source=source, audio_offset_frames=1000)
+    assert abs(_audio_duration(out) - 20 / FPS) <= 1.0 / FPS
+    out = tmp_path / "longer.mp4"
+    write_video_av(out, _frames(90), FPS, audio_source=source)          # 3 s of picture
+    assert abs(_audio_duration(out) - 90 / FPS) <= 1.0 / FPS
