@@ -59,14 +59,19 @@ def cmd_analyze(args, progress_for) -> int:
     from model.frames import open_source
     from model.project import Project
 
+    from model.vmc import parse_osc_target
+
     if args.realtime and not args.osc:
         raise CoartError("--realtime paces the OSC output: give --osc HOST:PORT too")
+    target = parse_osc_target(args.osc) if args.osc else None
     project = Project.open(args.project)
     analyzer = project.analyzer()
-    sender = _vmc_sender(args, project) if args.osc else None
     source = open_source(args.video, working_size=tuple(project.template.frame_size))
     fps = source.fps or 30.0
+    sender = None
     try:
+        if target is not None:
+            sender = _vmc_sender(target, project, args.osc_map)
         if sender is None:
             results = analyzer.analyze_source(source, progress=progress_for("analyze"))
         else:
@@ -88,11 +93,10 @@ def cmd_analyze(args, progress_for) -> int:
     return 0
 
 
-def _vmc_sender(args, project):
-    from model.vmc import VmcSender, load_mapping, parse_osc_target
+def _vmc_sender(target: tuple[str, int], project, mapping_file):
+    from model.vmc import VmcSender, load_mapping
 
-    host, port = parse_osc_target(args.osc)
-    return VmcSender(host, port, load_mapping(project, args.osc_map))
+    return VmcSender(*target, load_mapping(project, mapping_file))
 
 
 def _analyze_sending(analyzer, source, sender, realtime_fps, progress):

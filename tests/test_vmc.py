@@ -200,3 +200,22 @@ def test_realtime_needs_osc(session, trained, tmp_path):
     folder, _ = session
     out = coart("analyze", trained, folder / "perf.mp4", "--out", tmp_path / "s.csv", "--realtime")
     assert_one_line_error(out, "--realtime")
+
+
+def test_analyze_osc_map_file_overrides_and_bad_file_is_one_line(session, trained, tmp_path):
+    import json
+    folder, _ = session
+    bad = tmp_path / "bad_map.json"
+    bad.write_text(json.dumps({"muscles": {"zygomatic_left": {"smile": 1.0}}}))
+    out = coart("analyze", trained, folder / "perf.mp4", "--out", tmp_path / "s.csv",
+                "--osc", "127.0.0.1:9", "--osc-map", bad)
+    assert_one_line_error(out, "bad_map.json", "'smile' is not one of the 52")
+    good = tmp_path / "map.json"
+    good.write_text(json.dumps({"muscles": {"zygomatic_left": {}, "zygomatic_right": {}}}))
+    with Receiver() as rx:
+        out = coart("analyze", trained, folder / "perf.mp4", "--out", tmp_path / "s.csv",
+                    "--osc", f"127.0.0.1:{rx.port}", "--osc-map", good)
+        assert out.returncode == 0, out.stderr
+        rx.wait_for(60)
+    assert rx.applies == 60
+    assert all(v == 0.0 for n, v, _ in rx.values if n.startswith("mouthSmile"))
