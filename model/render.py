@@ -19,6 +19,7 @@ from model.character import Character, level_centre, load_character
 from model.compositor import DEFAULT_FEATHER, Compositor
 from model.errors import CancelledError, CoartError
 from model.leds import LedTracker
+from model.video_av import gif_frame_plan
 from model.warp import PoseNormaliser
 
 DEFAULT_FPS = 30.0
@@ -123,7 +124,7 @@ class _GifWriter:
     """Every frame quantised to the first frame's palette: stable colours, 1 byte per pixel."""
 
     def __init__(self, path: Path, fps: float):
-        self.path, self.duration = path, max(20, round(1000.0 / fps))
+        self.path, self.fps = path, fps
         self.frames: list[Image.Image] = []
 
     def write(self, rgba: np.ndarray) -> None:
@@ -136,8 +137,11 @@ class _GifWriter:
             return
         try:
             self.path.parent.mkdir(parents=True, exist_ok=True)
-            self.frames[0].save(self.path, save_all=True, append_images=self.frames[1:],
-                                duration=self.duration, loop=0, optimize=False)
+            # Centisecond delays alternating (30/40 ms at 30 fps) so they sum to the take's time.
+            plan = gif_frame_plan(len(self.frames), self.fps)
+            frames = [self.frames[i] for i, _ in plan]
+            frames[0].save(self.path, save_all=True, append_images=frames[1:],
+                           duration=[d for _, d in plan], loop=0, optimize=False)
         except OSError as err:
             raise RenderError(f"{self.path}: cannot write the GIF ({err})") from None
 

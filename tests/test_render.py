@@ -112,3 +112,14 @@ def test_character_not_fitting_the_project_template(tmp_path, pip):
                                               "frame_size": (320, 240)})(), pip.neutral)
     with pytest.raises(CharacterError, match="no region 'CR3'"):
         render_take(FakeProject(), odd, tmp_path / "x.gif", states=take_states())
+
+
+def test_gif_duration_is_the_takes(tmp_path, pip):
+    """30 fps: delays alternate 30/40 ms (GIF counts centiseconds), summing to 1 s per 30 frames."""
+    render_take(None, pip, tmp_path / "take.gif", states=take_states(30), fps=30)
+    with Image.open(tmp_path / "take.gif") as gif:
+        total = 0
+        for k in range(gif.n_frames):
+            gif.seek(k)
+            total += gif.info["duration"]
+    assert total == 1000
