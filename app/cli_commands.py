@@ -66,25 +66,68 @@ def cmd_analyze(args, progress_for) -> int:
     from model.analysis import write_states_csv
     from model.frames import open_source
     from model.project import Project
-
     from model.registration import is_session_video, registrar_for
+    from model.vmc import parse_osc_target
 
+    if args.realtime and not args.osc:
+        raise CoartError("--realtime paces the OSC output: give --osc HOST:PORT too")
+    target = parse_osc_target(args.osc) if args.osc else None
     project = Project.open(args.project)
     analyzer = project.analyzer()
     if is_session_video(project, args.video):  # the technician's seeds are frames of this video
         analyzer.registrar = registrar_for(project)
     source = open_source(args.video, working_size=tuple(project.template.frame_size))
+    fps = source.fps or 30.0
+    sender = None
     try:
-        results = analyzer.analyze_source(source, progress=progress_for("analyze"))
+        if target is not None:
+            sender = _vmc_sender(target, project, args.osc_map)
+        if sender is None:
+            results = analyzer.analyze_source(source, progress=progress_for("analyze"))
+        else:
+            results = _analyze_sending(analyzer, source, sender, fps if args.realtime else None,
+                                       progress_for("analyze"))
     finally:
         source.close()
-    write_states_csv(args.out, results, project.template)
+        if sender is not None:
+            sender.close()
+    if args.format == "csv":
+        write_states_csv(args.out, results, project.template)
+    else:
+        from model.openface import write_openface
+        write_openface(args.out, results, fps, "openface" if args.format == "openface" else "json")
     lost = sum(r.led_status == "lost" for r in results)
     filled = sum(r.led_status == "interpolated" for r in results)
     _say(f"wrote {args.out}: {len(results)} frames"
          + (f", {lost} with LEDs lost (flagged)" if lost else "")
-         + (f", {filled} interpolated across short gaps" if filled else ""))
+         + (f", {filled} interpolated across short gaps" if filled else "")
+         + (f"; sent {sender.frames_sent} VMC frames to {args.osc}" if sender is not None else ""))
     return 0
+
+
+def _vmc_sender(target: tuple[str, int], project, mapping_file):
+    from model.vmc import VmcSender, load_mapping
+
+    return VmcSender(*target, load_mapping(project, mapping_file))
+
+
+def _analyze_sending(analyzer, source, sender, realtime_fps, progress):
+    """Analyse frame by frame, sending each as it is analysed (paced when realtime_fps)."""
+    from model.vmc import FramePacer
+
+    pacer = FramePacer(realtime_fps) if realtime_fps else None
+    total = len(source)
+    results = []
+    for i, img in enumerate(source):
+        result = analyzer.analyze_frame(img, i)
+        if pacer is not None:
+            pacer.wait(i)
+        sender.send_frame(result.state)
+        results.append(result)
+        if i % 25 == 0:
+            progress(i / max(total, 1), f"frame {i}/{total}")
+    progress(1.0, "analysed")
+    return results
 
 
 def cmd_track(args, progress_for) -> int:
@@ -147,15 +190,17 @@ def cmd_populate(args, progress_for) -> int:
 
 
 def cmd_render(args, progress_for) -> int:
+    from model.background import parse_background, parse_size
     from model.project import Project
     from model.render import render_take
 
     if not args.video and not args.states:
         raise CoartError("render needs a VIDEO to analyse or --states STATES.csv")
+    size, background = parse_size(args.size), parse_background(args.background, default=None)
     project = Project.open(args.project)
     result = render_take(project, args.character, args.out, video=args.video, states=args.states,
-                         side_by_side=args.side_by_side, fps=args.fps,
-                         progress=progress_for("render"))
+                         side_by_side=args.side_by_side, fps=args.fps, size=size,
+                         background=background, progress=progress_for("render"))
     _say(f"wrote {result.out}: {result.frames} frames ({result.kind}, "
          f"{result.size[0]}x{result.size[1]}, {result.fps:g} fps)")
     return 0

@@ -17,18 +17,15 @@ from PIL import Image
 from model.catalogue import MUSCLES
 from model.character import Character, level_centre, load_character
 from model.compositor import DEFAULT_FEATHER, Compositor
-from model.errors import CancelledError, CoartError
+from model.errors import CancelledError, CoartError, RenderError  # noqa: F401  (callers import RenderError from here)
 from model.registration import is_session_video, registrar_for
+from model.video_av import gif_frame_plan
 from model.warp import PoseNormaliser
 
 DEFAULT_FPS = 30.0
 BACKGROUND = (255, 255, 255)     # what transparent character pixels become in mp4/GIF/side-by-side
 Progress = Callable[[float, str], None] | None
 Cancel = Callable[[], bool] | None
-
-
-class RenderError(CoartError):
-    """An output that cannot be written, or a render request that does not make sense."""
 
 
 @dataclass
@@ -123,7 +120,7 @@ class _GifWriter:
     """Every frame quantised to the first frame's palette: stable colours, 1 byte per pixel."""
 
     def __init__(self, path: Path, fps: float):
-        self.path, self.duration = path, max(20, round(1000.0 / fps))
+        self.path, self.fps = path, fps
         self.frames: list[Image.Image] = []
 
     def write(self, rgba: np.ndarray) -> None:
@@ -136,8 +133,11 @@ class _GifWriter:
             return
         try:
             self.path.parent.mkdir(parents=True, exist_ok=True)
-            self.frames[0].save(self.path, save_all=True, append_images=self.frames[1:],
-                                duration=self.duration, loop=0, optimize=False)
+            # Centisecond delays alternating (30/40 ms at 30 fps) so they sum to the take's time.
+            plan = gif_frame_plan(len(self.frames), self.fps)
+            frames = [self.frames[i] for i, _ in plan]
+            frames[0].save(self.path, save_all=True, append_images=frames[1:],
+                           duration=[d for _, d in plan], loop=0, optimize=False)
         except OSError as err:
             raise RenderError(f"{self.path}: cannot write the GIF ({err})") from None
 
@@ -176,17 +176,23 @@ def _recorded_states(project, states: np.ndarray, source) -> Iterator[tuple[np.n
 def render_take(project, character: Character | str | Path, out: str | Path, *, video=None,
                 states: str | Path | np.ndarray | None = None, side_by_side: bool = False,
                 fps: float | None = None, feather: int = DEFAULT_FEATHER,
+                size: tuple[int, int] | None = None, background=None,
                 progress: Progress = None, cancel: Cancel = None) -> RenderResult:
     """Render a performance with `character` (a Character, or a name/folder resolved through
     `project`) to `out` (.mp4, .gif or a folder of RGBA PNGs).
 
     The states are `states` (a states CSV path or an (n, 16) array) when given, else the
     analysis of `video` with the project's Analyzer. Side by side needs the video. `project`
-    may be None only for a states render without side by side of a Character or folder."""
+    may be None only for a states render without side by side of a Character or folder.
+    `size` (w, h) fits each frame (aspect kept); `background` (model.background.Background)
+    fills the character's transparent surround, or keeps it (transparent, PNG only here)."""
     from model.analysis import read_states_csv
+    from model.background import fill_surround, fit_frame
     from model.frames import open_source
 
-    kind = output_kind(out)
+    kind, out_size = output_kind(out), size
+    if background is not None and background.transparent and kind != "png":
+        raise RenderError(f"{out}: a transparent background needs alpha: write PNG frames (a folder)")
     if states is None and video is None:
         raise RenderError("nothing to render: give a video to analyse or a states CSV")
     if side_by_side and video is None:
@@ -215,6 +221,7 @@ def render_take(project, character: Character | str | Path, out: str | Path, *, 
                 frame = compositor.composite(state)
                 if side_by_side:
                     frame = side_by_side_frame(img, normalised, frame)
+                frame = fill_surround(fit_frame(frame, out_size), background)
                 writer.write(frame)
                 count, size = count + 1, (frame.shape[1], frame.shape[0])
                 if progress is not None and count % 10 == 0:
