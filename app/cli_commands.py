@@ -38,15 +38,19 @@ def cmd_train(args, progress_for) -> int:
     regions = args.region
     if args.retrain_damaged and project.damaged_regions and regions:
         regions = sorted(set(regions) | set(project.damaged_regions))
-    project.train(method=args.method, regions=regions, progress=progress_for("train"))
-    reports = project.validate(regions, progress=progress_for("validate")) if args.validate else {}
+    # The training service: a CR that cannot be trained is reported, the others are kept.
+    outcome = project.train(method=args.method, regions=regions, validate=args.validate,
+                            progress=progress_for("train"))
     project.save()
     for name, summary in sorted(project.training_summary().items()):
-        report = reports.get(name)
+        report = outcome.reports.get(name)
         if report is not None:
             summary += (f"; cross-validated accuracy {_figure(report['accuracy'])}, "
                         f"intensity error {_figure(report['intensity_mae'])}")
-        _say(f"{name}: {summary}")
+        _say(f"{name}: {outcome.failures[name] if name in outcome.failures else summary}")
+    if outcome.failures:
+        raise CoartError(f"{len(outcome.failures)} CR(s) not trained: "
+                         + "; ".join(outcome.failure_lines()))
     return 0
 
 

@@ -1,20 +1,24 @@
 """Undoable edits: every change a page makes to the project is one QUndoCommand pushed on the
 window's QUndoStack (one drag = one command).
 
-The pattern for a page's own command:
+The rules of an edit live in the model (``Project`` methods such as ``replace_template``,
+``seed_leds``, ``replace_models``); a command only calls the method in ``apply`` and the
+inverse in ``revert``, usually ``project.restore(snapshot)`` of what the edit touches:
 
     class MovePolygonCommand(ProjectCommand):
-        def __init__(self, project, region_name, old_polygon, new_polygon):
-            super().__init__(project, f"Move {region_name}")
-            self.region_name, self.old, self.new = region_name, old_polygon, new_polygon
-        def apply(self):   self.project.template.region(self.region_name).polygon = self.new
-        def revert(self):  self.project.template.region(self.region_name).polygon = self.old
+        def __init__(self, project, template):
+            super().__init__(project, "Move CR5")
+            self.before = project.snapshot("template", "models")
+            self.template = template
+        def apply(self):   self.project.replace_template(self.template)
+        def revert(self):  self.project.restore(self.before)
 
-    undo_stack.push(MovePolygonCommand(project, "CR5", old, new))   # push runs apply()
+    undo_stack.push(MovePolygonCommand(project, edited))   # push runs apply()
 
-`apply`/`revert` call model mutators only; the base class marks the project dirty after each.
-For a single value use SetValueCommand rather than a new class. Pages refresh from the undo
-stack's `indexChanged` (see app.pages.base.Page), so commands never touch widgets.
+The project announces what changed (model.events) and the pages refresh from that, so commands
+never touch widgets. Undoing back to a state restores that state's revision, so the document
+is clean again exactly when the history is back at the saved state. For a single value use
+SetValueCommand rather than a new class (``aspects`` names what it changes).
 
 A drag that pushes while it moves (live feedback) gives its commands the same `merge_id` and
 `merge_key`, with a key that is new for every drag (`new_interaction_key`): consecutive pushes of
@@ -28,6 +32,8 @@ from typing import Any, Callable, Hashable
 
 import numpy as np
 from PySide6.QtGui import QUndoCommand
+
+from model.events import ASPECTS
 
 _interaction_counter = itertools.count(1)
 
@@ -43,11 +49,6 @@ def new_interaction_key(*parts: Hashable) -> tuple:
     return (*parts, next(_interaction_counter))
 
 
-def mark_project_dirty(project: Any) -> None:
-    """The one place the shell tells the document it has unsaved changes."""
-    project.mark_dirty()
-
-
 def values_equal(a: Any, b: Any) -> bool:
     if isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
         return np.array_equal(np.asarray(a), np.asarray(b))
@@ -55,11 +56,17 @@ def values_equal(a: Any, b: Any) -> bool:
 
 
 class ProjectCommand(QUndoCommand):
-    """Base of every undoable edit of a project: subclasses implement apply() and revert()."""
+    """Base of every undoable edit of a project: subclasses implement apply() and revert().
+    `aspects` (model.events) are announced after a step whose apply/revert called no
+    announcing Project method (a plain setter); empty means every aspect."""
+
+    aspects: tuple[str, ...] = ()
 
     def __init__(self, project: Any, text: str, parent: QUndoCommand | None = None):
         super().__init__(text, parent)
         self.project = project
+        self._revision_before: int | None = None
+        self._revision_after: int | None = None
 
     def apply(self) -> None:
         raise NotImplementedError(f"{type(self).__name__} must implement apply()")
@@ -68,12 +75,28 @@ class ProjectCommand(QUndoCommand):
         raise NotImplementedError(f"{type(self).__name__} must implement revert()")
 
     def redo(self) -> None:
-        self.apply()
-        mark_project_dirty(self.project)
+        current = self.project.changes
+        if self._revision_before is None:
+            self._revision_before = current
+        self._step(self.apply)
+        if current == self._revision_before and self._revision_after is not None:
+            self.project.restore_revision(self._revision_after)  # the state it had after redo
+        self._revision_after = self.project.changes
 
     def undo(self) -> None:
-        self.revert()
-        mark_project_dirty(self.project)
+        current = self.project.changes
+        self._step(self.revert)
+        if current == self._revision_after:
+            self.project.restore_revision(self._revision_before)
+
+    def _step(self, step) -> None:
+        revision, announced = self.project.changes, self.project.events.announcements
+        step()
+        aspects = self.aspects or ASPECTS
+        if self.project.changes == revision:  # a plain setter: the edit is announced here
+            self.project.mark_dirty(*aspects)
+        elif self.project.events.announcements == announced:  # changed without naming what
+            self.project.events.emit(aspects)
 
 
 class SetValueCommand(ProjectCommand):
@@ -84,8 +107,10 @@ class SetValueCommand(ProjectCommand):
     old and new values are equal is obsolete and never enters the history."""
 
     def __init__(self, project: Any, setter: Callable[[Any], None], old: Any, new: Any, text: str,
-                 *, merge_key: Hashable | None = None, parent: QUndoCommand | None = None):
+                 *, merge_key: Hashable | None = None, aspects: tuple[str, ...] = (),
+                 parent: QUndoCommand | None = None):
         super().__init__(project, text, parent)
+        self.aspects = tuple(aspects)
         self.setter = setter
         self.old = old
         self.new = new
@@ -111,5 +136,6 @@ class SetValueCommand(ProjectCommand):
         if not isinstance(other, SetValueCommand) or other.merge_key != self.merge_key:
             return False
         self.new = other.new
+        self._revision_after = other._revision_after  # the document's state is the other's
         self.setObsolete(values_equal(self.old, self.new))
         return True

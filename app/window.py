@@ -1,9 +1,10 @@
 """The studio's main window: six pages in workflow order, File/Edit menus, undo history, the
 unsaved-changes mark, the close prompt, recent files and geometry, autosave.
 
-Unsaved = the undo stack is away from its clean index, or a page changed the project outside
-the stack (training results) since the last save. Undoing back to the saved state therefore
-clears the mark, as in every editor.
+Unsaved = the document's own ``dirty`` (one source of truth): every edit gives the project a
+new revision, and undo/redo restore the revision of the state they return to, so undoing back
+to the saved state clears the mark, as in every editor. Pages refresh themselves from the
+document's change events (app.pages.base); the window only updates the title and the badges.
 """
 from __future__ import annotations
 
@@ -108,7 +109,6 @@ class MainWindow(QMainWindow):
         self.settings = settings
         self.dialogs = dialogs or Dialogs()
         self.project: Any = None
-        self._modified_outside_stack = False
         self._switching_project = False
         self.undo_stack = QUndoStack(self)
         self.setObjectName("MainWindow")
@@ -130,9 +130,7 @@ class MainWindow(QMainWindow):
                                    prompt=recovery_prompt, store=recovery_store)
         self.autosaver.warning.connect(lambda text: self.statusBar().showMessage(text))
 
-        self.undo_stack.indexChanged.connect(self._on_stack_changed)
         self.undo_stack.cleanChanged.connect(self.update_title)
-        self.project_changed.connect(self._refresh_pages)
         self._rebuild_recent_menu()
         self._restore_geometry()
         self._set_project_actions_enabled(False)
@@ -219,12 +217,6 @@ class MainWindow(QMainWindow):
             needs = page.needs() if self.project is not None else "no project"
             self.page_tabs[key].set_needs(needs)
 
-    @Slot()
-    def _refresh_pages(self) -> None:
-        for page in self.pages.values():
-            page.refresh()
-        self.update_badges()
-
     # -- the document -----------------------------------------------------------------------
     def set_project(self, project: Any, *, unsaved: bool = False) -> None:
         """Show `project` on every page with a fresh history. `unsaved` marks a document that
@@ -232,8 +224,12 @@ class MainWindow(QMainWindow):
         self._switching_project = True  # clearing the history must not refresh the old pages
         self.undo_stack.clear()
         self._switching_project = False
+        if self.project is not None and self.project is not project:
+            self.project.events.disconnect(self._on_document_changed)
         self.project = project
-        self._modified_outside_stack = unsaved
+        project.events.connect(self._on_document_changed)
+        if unsaved and not project.dirty:
+            project.mark_dirty()
         for page in self.pages.values():
             page.set_project(project, self.undo_stack)
         self._set_project_actions_enabled(True)
@@ -246,8 +242,7 @@ class MainWindow(QMainWindow):
         return Path(path).stem if path else "Untitled"
 
     def is_dirty(self) -> bool:
-        return self.project is not None and (not self.undo_stack.isClean()
-                                              or self._modified_outside_stack)
+        return self.project is not None and self.project.dirty
 
     @Slot()
     def update_title(self) -> None:
@@ -257,17 +252,18 @@ class MainWindow(QMainWindow):
         mark = "*" if self.is_dirty() else ""
         self.setWindowTitle(f"{self.project_name()}{mark} — {APP_NAME}")
 
-    @Slot()
-    def _on_stack_changed(self) -> None:
+    def _on_document_changed(self, aspects: frozenset) -> None:
         if self._switching_project:
             return
         self.update_title()
-        self.project_changed.emit()
+        if aspects:
+            self.update_badges()
 
     @Slot()
     def _on_page_modified_project(self) -> None:
-        self._modified_outside_stack = True
-        self.update_title()
+        """A page changed the project outside the undo stack: every aspect may have changed."""
+        from model.events import ASPECTS
+        self.project.mark_dirty(*ASPECTS)
         self.project_changed.emit()
 
     def _set_project_actions_enabled(self, enabled: bool) -> None:
@@ -275,8 +271,7 @@ class MainWindow(QMainWindow):
             action.setEnabled(enabled)
 
     def _mark_saved(self) -> None:
-        self.undo_stack.setClean()
-        self._modified_outside_stack = False
+        self.undo_stack.setClean()   # the history's saved mark; the document knows it is clean
         self.autosaver.discard_recovery(saved=True)
         self.update_title()
 
@@ -381,7 +376,6 @@ class MainWindow(QMainWindow):
     def _import_document(self, attribute: str, title: str, file_filter: str,
                          load: Callable[[Path], Any]) -> None:
         """Replace project.<attribute> with a loaded file, as one undoable command."""
-        from app.commands import SetValueCommand
         path = self.dialogs.open_file(self, title, file_filter)
         if path is None:
             return
@@ -390,10 +384,16 @@ class MainWindow(QMainWindow):
         except CoartError as err:
             self.show_error(title, err)
             return
-        project = self.project
-        self.undo_stack.push(SetValueCommand.from_getter(
-            project, lambda: getattr(project, attribute),
-            lambda value: setattr(project, attribute, value), new, f"{title} {path.name}"))
+        self.undo_stack.push(self._replace_command(attribute, new, f"{title} {path.name}"))
+
+    def _replace_command(self, attribute: str, new: Any, text: str):
+        """One undoable command replacing the labels or the template through the model's rule
+        (a loaded template keeps the models of the CRs it leaves unchanged)."""
+        if attribute == "template":
+            from app.pages.regions_commands import TemplateEditCommand
+            return TemplateEditCommand(self.project, new, text)
+        from app.pages.labels_commands import LabelsEditCommand
+        return LabelsEditCommand(self.project, new, text)
 
     def export_labels(self) -> None:
         if self.project.labels is None:

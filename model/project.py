@@ -28,15 +28,17 @@ files under ``takes/``; keys like ``takes/take1.npz``).
 """
 from __future__ import annotations
 
+import copy
 import uuid
 from pathlib import Path
 from typing import Any, Callable
 
 import numpy as np
 
-from model import storage
+from model import editing, storage
+from model.events import DocumentEvents
 from model.errors import (CoartError, LabelError, LedError, ProjectLoadError, ProjectSaveError,
-                          SourceError, TrainingError)
+                          RegionError, SourceError, TrainingError)
 from model.fileio import npz_bytes
 from model.labels import Labels
 from model.leds import LedParams, detect_leds
@@ -284,12 +286,219 @@ class Project:
         return {f"{CHARACTERS_DIR}/{d.name}": d for d in sorted(root.iterdir()) if d.is_dir()}
 
     # ---- editing ---------------------------------------------------------------------------
-    def mark_dirty(self) -> None:
-        self.changes += 1
+    # Every rule of editing lives in these methods, so the studio's undo commands (which only
+    # call them and ``restore``), the CLI and scripts obey the same rules. Each edit announces
+    # what changed through ``events`` (model.events).
+    @property
+    def events(self) -> DocumentEvents:
+        events = self.__dict__.get("_events")
+        if events is None:
+            events = self.__dict__["_events"] = DocumentEvents()
+        return events
+
+    def mark_dirty(self, *aspects: str) -> None:
+        """An edit happened (of ``aspects``, see model.events; none named: of something only
+        its own module shows). ``changes`` becomes a revision never used before."""
+        self._last_revision = max(getattr(self, "_last_revision", 0), self.changes) + 1
+        self.changes = self._last_revision
+        self.events.emit(aspects)
+
+    def restore_revision(self, revision: int) -> None:
+        """Undo/redo brought the document back to the state it had at ``revision`` (so undoing
+        back to the saved state makes it clean again)."""
+        self.changes = int(revision)
+        self.events.emit(())
 
     @property
     def dirty(self) -> bool:
         return self.changes != self._saved_changes
+
+    def snapshot(self, *aspects: str) -> dict:
+        """A copy of the parts of the document behind ``aspects`` (template, labels, models,
+        leds, settings, video), the inverse of any edit of them: ``restore(snapshot)``."""
+        state: dict[str, Any] = {}
+        if "template" in aspects:
+            state["template"] = editing.copy_template(self.template)
+        if "labels" in aspects:
+            state["labels"] = editing.copy_labels(self.labels)
+        if "models" in aspects:
+            state["models"] = (dict(self.models), list(self.damaged_regions),
+                               copy.deepcopy(self.extra.get(REPORTS_KEY)))
+        if "leds" in aspects:
+            state["leds"] = (self.led_params, None if self.led_reference is None
+                             else self.led_reference.copy(),
+                             copy.deepcopy(self.extra.get(LED_SEEDS_KEY)))
+        if "settings" in aspects:
+            state["settings"] = dict(self.settings)
+        if "video" in aspects:
+            state["video"] = self.session_video_state()
+        return state
+
+    def restore(self, state: dict) -> None:
+        if "video" in state:
+            self.restore_session_video(state["video"])
+        if "template" in state:
+            self.template = editing.copy_template(state["template"])
+        if "labels" in state:
+            self.labels = editing.copy_labels(state["labels"])
+        if "models" in state:
+            models, damaged, reports = state["models"]
+            self.models = dict(models)
+            self.damaged_regions = list(damaged)
+            self._set_extra(REPORTS_KEY, copy.deepcopy(reports))
+        if "leds" in state:
+            params, reference, seeds = state["leds"]
+            self.led_params = params
+            self.led_reference = None if reference is None else reference.copy()
+            self._set_extra(LED_SEEDS_KEY, copy.deepcopy(seeds))
+        if "settings" in state:
+            self.settings.clear()
+            self.settings.update(state["settings"])
+        self.mark_dirty(*state)
+
+    def _set_extra(self, key: str, value) -> None:
+        if value is None:
+            self.extra.pop(key, None)
+        else:
+            self.extra[key] = value
+
+    def replace_template(self, template: Template, renames: dict[str, str] | None = None
+                         ) -> list[str]:
+        """Make a copy of ``template`` the CR template. ``renames`` maps old CR names to new
+        ones. A CR whose polygon or muscles changed loses its model (and report); a renamed CR
+        keeps its model, report and the labels' per-CR overrides under the new name. Returns
+        the CRs whose model was dropped. Template problems (Template.problems) are shown, not
+        refused: a technician edits through unfinished states."""
+        if not isinstance(template, Template):
+            raise RegionError(f"a CR template must be a Template, got {type(template).__name__}")
+        renames = dict(renames or {})
+        kept = editing.surviving_names(self.template, template, self.models, renames)
+        dropped = sorted(set(self.models) - set(kept.values()))
+        reports = self.extra.get(REPORTS_KEY)
+        self.models = {new: self.models[old] for new, old in kept.items()}
+        if reports is not None:
+            self.extra[REPORTS_KEY] = {new: reports[old] for new, old in kept.items()
+                                       if old in reports}
+        names = set(template.names())
+        self.damaged_regions = [renames.get(n, n) for n in self.damaged_regions
+                                if renames.get(n, n) in names and renames.get(n, n) not in kept]
+        self.template = editing.copy_template(template)
+        aspects = ["template", "models"]
+        if renames:
+            self.labels = editing.renamed_labels(self.labels, renames)
+            aspects.append("labels")
+        self.mark_dirty(*aspects)
+        return dropped
+
+    def models_dropped_by(self, template: Template, renames: dict[str, str] | None = None
+                          ) -> list[str]:
+        """The CRs whose model ``replace_template(template, renames)`` would drop."""
+        kept = editing.surviving_names(self.template, template, self.models, dict(renames or {}))
+        return sorted(set(self.models) - set(kept.values()))
+
+    def set_labels(self, labels: Labels | None) -> None:
+        """Make a copy of ``labels`` the labels (problems are reported by Labels.validate,
+        not refused: a technician edits through invalid states)."""
+        self.labels = editing.copy_labels(labels)
+        self.mark_dirty("labels")
+
+    def set_led_params(self, params: LedParams) -> None:
+        if not isinstance(params, LedParams):
+            raise LedError(f"LED parameters must be LedParams, got {type(params).__name__}")
+        self.led_params = params
+        self.mark_dirty("leds")
+
+    def set_setting(self, key: str, value) -> None:
+        """Change one setting (DEFAULT_SETTINGS), validated: CoartError naming it."""
+        if key not in DEFAULT_SETTINGS:
+            raise CoartError(f"unknown setting {key!r} (settings are "
+                             f"{', '.join(DEFAULT_SETTINGS)})")
+        try:
+            checked = _decode_settings({**self.settings, key: value})
+        except ProjectLoadError as err:
+            raise CoartError(str(err)) from None
+        self.settings[key] = checked[key]
+        self.mark_dirty("settings")
+
+    def seed_leds(self, frame: int, points) -> None:
+        """The technician's four clicked LEDs (TL, TR, BL, BR) on ``frame`` of the session
+        video: tracking restarts from them there; on the neutral frame they are also the LED
+        reference (the pose every frame is warped onto). LedError for a bad seed."""
+        frame, pts = self.checked_seed(frame, points)
+        seeds = copy.deepcopy(self.extra.get(LED_SEEDS_KEY)) or {}
+        if not isinstance(seeds, dict):
+            seeds = {}
+        seeds[str(frame)] = pts.tolist()
+        self.extra[LED_SEEDS_KEY] = seeds
+        if frame == (self.labels.neutral_frame if self.labels is not None else 0):
+            self.led_reference = pts.copy()
+        self.mark_dirty("leds")
+
+    def checked_seed(self, frame, points) -> tuple[int, np.ndarray]:
+        try:
+            frame = int(frame)
+            pts = np.asarray(points, np.float64)
+        except (TypeError, ValueError):
+            raise LedError(f"LED seed on frame {frame!r}: not a frame number and four "
+                           "[x, y] points") from None
+        w, h = self.template.frame_size
+        if frame < 0:
+            raise LedError(f"LED seed on frame {frame}: frames start at 0")
+        if pts.shape != (4, 2) or not np.isfinite(pts).all():
+            raise LedError(f"LED seed on frame {frame}: needs four finite [x, y] points "
+                           f"(TL, TR, BL, BR), got shape {pts.shape}")
+        if (pts < 0).any() or (pts[:, 0] > w).any() or (pts[:, 1] > h).any():
+            raise LedError(f"LED seed on frame {frame}: a point lies outside the {w}x{h} frame")
+        return frame, pts
+
+    def check_led_seeds(self) -> None:
+        """LedError naming the first malformed stored seed (led_seeds() skips them)."""
+        seeds = self.extra.get(LED_SEEDS_KEY)
+        if seeds is None:
+            return
+        if not isinstance(seeds, dict):
+            raise LedError(f"{self.path or 'project'}: led_seeds must map frames to four "
+                           f"[x, y] points, got {type(seeds).__name__}")
+        for frame, points in seeds.items():
+            try:
+                self.checked_seed(frame, points)
+            except LedError as err:
+                raise LedError(f"{self.path or 'project'}: stored {err}; seed that frame "
+                               "again") from None
+
+    def replace_session(self, video, labels: Labels | None = None,
+                        led_reference: np.ndarray | None = None, *,
+                        copy_video: bool = True) -> None:
+        """A new calibration video (a recorded session) with its labels and LED reference.
+        The models, their reports and the seeds belonged to the old video: they go."""
+        if led_reference is not None:
+            led_reference = np.asarray(led_reference, np.float64)
+            if led_reference.shape != (4, 2) or not np.isfinite(led_reference).all():
+                raise LedError("the LED reference must be four finite [x, y] points")
+        self.set_session_video(video, copy_video=copy_video)
+        self.labels = editing.copy_labels(labels)
+        self.led_reference = led_reference
+        self.models = {}
+        self.damaged_regions = []
+        self.extra.pop(REPORTS_KEY, None)
+        self.extra.pop(LED_SEEDS_KEY, None)
+        self.mark_dirty("video", "labels", "leds", "models")
+
+    def replace_models(self, models: dict[str, RegionModel],
+                       reports: dict[str, dict] | None = None) -> None:
+        """Newly trained models (and their cross-validation reports) replace those of the same
+        CRs; a retrained CR is no longer damaged, and a model without a new report loses the
+        old one (it described another model)."""
+        unknown = sorted(set(models) - set(self.template.names()))
+        if unknown:
+            raise TrainingError(f"models for unknown CR(s) {', '.join(unknown)}")
+        self.models = {**self.models, **models}
+        old_reports = self.extra.get(REPORTS_KEY) or {}
+        new_reports = {k: v for k, v in old_reports.items() if k not in models}
+        new_reports.update(copy.deepcopy(reports or {}))
+        self._set_extra(REPORTS_KEY, new_reports or None)
+        self.damaged_regions = [n for n in self.damaged_regions if n not in models]
+        self.mark_dirty("models")
 
     def put_asset(self, key: str, data: bytes) -> None:
         """Store a binary file of another module (a take) under ``takes/``; saved with the project."""
@@ -439,25 +648,21 @@ class Project:
         finally:
             source.close()
 
-    def train(self, method: str | None = None, regions=None, *, progress: Progress = None,
-              cancel: Cancel = None) -> None:
-        """Train every CR (or those named in ``regions``) and keep the models."""
-        from model.training import train_all
+    def train(self, method: str | None = None, regions=None, *, validate: bool = False,
+              progress: Progress = None, cancel: Cancel = None):
+        """Train every CR (or those named in ``regions``) and keep the models (and, with
+        ``validate``, their cross-validation reports). A CR that cannot be trained does not
+        stop the others: the returned model.trainer.TrainingOutcome lists it in ``failures``."""
+        from model.trainer import TrainingInputs, train_regions
         method = method or self.settings["method"]
         if method not in METHODS:
             raise TrainingError(f"unknown training method {method!r} (use {', '.join(METHODS)})")
         self._check_trainable(regions)
-        source = self.training_source()
-        try:
-            self.labels.check(len(source), self.template)
-            models = train_all(source, self.template, self.labels, self._training_normaliser(),
-                               method, regions, led_params=self.led_params,
-                               led_seeds=self.led_seeds(), progress=progress, cancel=cancel)
-        finally:
-            source.close()
-        self.models.update(models)
-        self.damaged_regions = [n for n in self.damaged_regions if n not in models]
-        self.mark_dirty()
+        outcome = train_regions(TrainingInputs.from_project(self), method, regions,
+                                validate=validate, progress=progress, cancel=cancel)
+        if outcome.models:
+            self.replace_models(outcome.models, outcome.reports)
+        return outcome
 
     def validate(self, regions=None, *, progress: Progress = None, cancel: Cancel = None) -> dict:
         """Leave-one-take-out cross-validation of every trained CR (or those named), with each
@@ -472,7 +677,7 @@ class Project:
                 progress(0.5 + 0.5 * j / max(len(names), 1), f"cross-validating {name}")
             reports[name] = validation_report(data[name], self.models[name].method, cancel=cancel)
         self.extra[REPORTS_KEY] = reports
-        self.mark_dirty()
+        self.mark_dirty("models")
         return {n: reports[n] for n in names}
 
     def training_summary(self) -> dict[str, str]:

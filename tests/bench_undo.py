@@ -54,7 +54,7 @@ def main() -> int:
             window.undo_stack.push(SetValueCommand.from_getter(
                 project, lambda: settings["stabilisation"],
                 lambda value: settings.__setitem__("stabilisation", value),
-                not settings["stabilisation"], "Toggle stabilisation"))
+                not settings["stabilisation"], "Toggle stabilisation", aspects=("settings",)))
 
         print(f"trivial undoable edit (toggle a setting), demo project, {os.cpu_count()} cores")
         for key in window.pages:

@@ -52,7 +52,7 @@ def test_seed_leds_by_clicks_sets_the_reference_and_undo_restores(qtbot, window)
     page, project = window.pages["capture"], window.project
     original = project.led_reference.copy()
     project.led_reference = None
-    window._refresh_pages()
+    project.mark_dirty("leds")
     assert page.needs() == "LED reference missing"
     qtbot.mouseClick(page.seed_button, Qt.MouseButton.LeftButton)
     assert page.overlay.isSeeding()

@@ -34,9 +34,9 @@ from app.commands import new_interaction_key
 from app.pages.base import Page
 from app.pages.capture_commands import (RecordCalibrationCommand, SeedLedsCommand,
                                         led_params_command, project_seeds)
-from app.pages.capture_session import (COUNTDOWN_SECONDS, Prompt, TrackResult, bright_blobs, calibration_script,
-                                       display_threshold, prompt_at, proposed_labels,
-                                       script_length, seeds_by_frame, track_frames)
+from model.calibration import (COUNTDOWN_SECONDS, Prompt, bright_blobs, calibration_script,
+                               display_threshold, prompt_at, proposed_labels, script_length)
+from model.registration import LedRegistrar, Registrar, Track, registrar_for, track_frames
 from app.workers import Worker
 from model.errors import CoartError, SourceError
 from model.frames import FrameSource, open_source, write_video
@@ -117,6 +117,7 @@ def slider(lo: int, hi: int) -> QSlider:
 
 class CapturePage(Page):
     title = "Capture"
+    aspects = frozenset({"video", "leds", "labels"})
 
     def __init__(self, parent: QWidget | None = None):
         super().__init__(parent)
@@ -126,7 +127,7 @@ class CapturePage(Page):
         self._project_video: Path | None = None
         self.frame_index = 0
         self.frame: np.ndarray | None = None
-        self.track: TrackResult | None = None
+        self.track: Track | None = None
         self._live = LedTracker()
         self._live_index: int | None = None
         self._view_seeds: dict[int, np.ndarray] = {}   # seeds on a source that is not the project's
@@ -407,7 +408,7 @@ class CapturePage(Page):
     def _seed_at(self, index: int) -> np.ndarray | None:
         if not self.showing_project_video or self.project is None:
             return self._view_seeds.get(index)
-        return seeds_by_frame(project_seeds(self.project)).get(index)
+        return self.project.led_seeds().get(index)
 
     def _leds_now(self) -> tuple[np.ndarray | None, str]:
         """LEDs of the current frame: from the whole-video tracking when done, else from the
@@ -495,6 +496,12 @@ class CapturePage(Page):
             self._draw_frame()
             return
         if self.showing_project_video and self.undo_stack is not None:
+            try:
+                self.project.checked_seed(self.frame_index, points)  # the model's rule
+            except CoartError as err:
+                self.report_error("Seeding failed", err)
+                self._draw_frame()
+                return
             self.undo_stack.push(SeedLedsCommand(self.project, self.frame_index, points))
         else:  # another video or a camera: only this view's tracker starts from the seed
             self._view_seeds[self.frame_index] = points
@@ -564,10 +571,11 @@ class CapturePage(Page):
         self.area_value.setText(f"LED size {params.area_min:.2%} – {params.area_max:.2%} of the image")
 
     # ---- whole-video tracking ------------------------------------------------------------------
-    def _tracking_inputs(self) -> tuple:
-        seeds = (seeds_by_frame(project_seeds(self.project)) if self.showing_project_video
-                 else dict(self._view_seeds))
-        return self._params(), seeds
+    def _registrar(self) -> Registrar:
+        """The project's registration (its seeds) on its video; this view's seeds elsewhere."""
+        if self.showing_project_video:
+            return registrar_for(self.project)
+        return LedRegistrar(self._params(), dict(self._view_seeds))
 
     def start_tracking(self) -> None:
         if self.source is None or self.is_live():
@@ -576,9 +584,8 @@ class CapturePage(Page):
         self.retrack_timer.stop()
         self._track_generation += 1
         generation = self._track_generation
-        params, seeds = self._tracking_inputs()
         spec = self.source_spec if isinstance(self.source_spec, (str, Path)) else self.source
-        worker = Worker(_track_source, spec, self._working_size(), params, seeds)
+        worker = Worker(_track_source, spec, self._working_size(), self._registrar())
         worker.signals.progress.connect(
             lambda f, _t: self.track_progress.setValue(round(f * self.track_progress.maximum())))
         worker.signals.returned.connect(lambda result: self._on_tracked(result, generation))
@@ -601,7 +608,7 @@ class CapturePage(Page):
         self.track_cancel.setEnabled(False)
         self.track_button.setEnabled(self.source is not None and not self.is_live())
 
-    def _on_tracked(self, result: TrackResult, generation: int) -> None:
+    def _on_tracked(self, result: Track, generation: int) -> None:
         if generation != self._track_generation:
             return
         self.track = result
@@ -715,6 +722,10 @@ class CapturePage(Page):
         self._project_video = None
         self.track = None
         super().set_project(project, undo_stack)
+        try:
+            project.check_led_seeds()
+        except CoartError as err:   # a damaged seed is skipped by tracking; say so once
+            self.report_error("Stored LED seeds", err)
 
     def refresh(self) -> None:
         if self.project is None:
@@ -762,12 +773,13 @@ class CapturePage(Page):
             self.start_tracking()
 
 
-def _track_source(spec: Any, working_size: tuple[int, int], params: LedParams,
-                  seeds: dict[int, np.ndarray], *, progress=None, cancel=None) -> TrackResult:
-    """Worker body: track every frame of `spec`, opened here so the GUI's own reader is untouched."""
+def _track_source(spec: Any, working_size: tuple[int, int], registrar: Registrar, *,
+                  progress=None, cancel=None) -> Track:
+    """Worker body: register every frame of `spec`, opened here so the GUI's own reader is
+    untouched."""
     source = open_source(spec, working_size=working_size)
     try:
-        return track_frames(iter(source), params, seeds, len(source), progress=progress,
+        return track_frames(registrar, iter(source), count=len(source), progress=progress,
                             cancel=cancel)
     finally:
         if source is not spec:

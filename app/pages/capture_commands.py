@@ -1,17 +1,15 @@
-"""Undo commands of the Capture page.
+"""Undo commands of the Capture page; the rules are the model's:
 
-- SeedLedsCommand: four clicked LEDs of one frame of the session video. The seed is kept in
-  ``project.extra["led_seeds"]`` ({"frame": [[x, y] x4]}, JSON) so tracking restarts from it;
-  a seed on the neutral frame is also the project's LED reference (the pose every frame is
-  warped onto).
+- SeedLedsCommand: four clicked LEDs of one frame of the session video
+  (``Project.seed_leds``: tracking restarts from them; a seed on the neutral frame is also the
+  LED reference).
 - LedParamsCommand: a new LedParams (one slider drag merges into one step).
 - RecordCalibrationCommand: a recorded calibration session becomes the project's training
-  video with its proposed labels and LED reference; the old models were trained on another
-  video, so they go too (undo brings everything back).
+  video with its proposed labels and LED reference (``Project.replace_session``: the old
+  models were trained on another video, so they go too; undo brings everything back).
 """
 from __future__ import annotations
 
-import copy
 from pathlib import Path
 from typing import Any, Hashable
 
@@ -28,7 +26,8 @@ def neutral_frame(project: Any) -> int:
 
 
 def project_seeds(project: Any) -> dict[str, list]:
-    return project.extra.get(SEEDS_KEY, {})
+    """The stored seeds as {"frame": [[x, y] x4]}, well-formed ones only."""
+    return {str(frame): points.tolist() for frame, points in project.led_seeds().items()}
 
 
 class SeedLedsCommand(ProjectCommand):
@@ -36,32 +35,20 @@ class SeedLedsCommand(ProjectCommand):
         super().__init__(project, f"Seed LEDs on frame {frame}")
         self.frame = int(frame)
         self.points = np.asarray(points, np.float64).copy()
-        self.old_seeds = copy.deepcopy(project.extra.get(SEEDS_KEY))
-        self.old_reference = None if project.led_reference is None else project.led_reference.copy()
-        self.sets_reference = self.frame == neutral_frame(project)
+        self.before = project.snapshot("leds")
 
     def apply(self) -> None:
-        seeds = copy.deepcopy(self.old_seeds) or {}
-        seeds[str(self.frame)] = self.points.tolist()
-        self.project.extra[SEEDS_KEY] = seeds
-        if self.sets_reference:
-            self.project.led_reference = self.points.copy()
+        self.project.seed_leds(self.frame, self.points)
 
     def revert(self) -> None:
-        if self.old_seeds is None:
-            self.project.extra.pop(SEEDS_KEY, None)
-        else:
-            self.project.extra[SEEDS_KEY] = copy.deepcopy(self.old_seeds)
-        self.project.led_reference = None if self.old_reference is None else self.old_reference.copy()
+        self.project.restore(self.before)
 
 
 def led_params_command(project: Any, new: LedParams, text: str,
                        merge_key: Hashable | None) -> SetValueCommand:
     """Replace project.led_params; commands with the same `merge_key` (one drag) merge."""
     return SetValueCommand.from_getter(project, lambda: project.led_params,
-                                       lambda value: setattr(project, "led_params", value),
-                                       new, text, merge_key=merge_key)
-
+                                       project.set_led_params, new, text, merge_key=merge_key)
 
 
 class RecordCalibrationCommand(ProjectCommand):
@@ -70,32 +57,10 @@ class RecordCalibrationCommand(ProjectCommand):
         self.video = Path(video).resolve()
         self.labels = labels
         self.led_reference = None if led_reference is None else np.asarray(led_reference, np.float64)
-        self.old = self._state()
-
-    def _state(self) -> dict:
-        p = self.project
-        return {"video": p.session_video_state(),
-                "labels": p.labels, "led_reference": p.led_reference, "models": dict(p.models),
-                "seeds": copy.deepcopy(p.extra.get(SEEDS_KEY))}
-
-    def _restore(self, state: dict) -> None:
-        p = self.project
-        if isinstance(state["video"], Path):
-            p.set_session_video(state["video"])
-        else:
-            p.restore_session_video(state["video"])
-        p.labels = state["labels"]
-        p.led_reference = state["led_reference"]
-        p.models = dict(state["models"])
-        if state["seeds"] is None:
-            p.extra.pop(SEEDS_KEY, None)
-        else:
-            p.extra[SEEDS_KEY] = copy.deepcopy(state["seeds"])
+        self.before = project.snapshot("video", "labels", "leds", "models")
 
     def apply(self) -> None:
-        self._restore({"video": self.video,
-                       "labels": self.labels, "led_reference": self.led_reference, "models": {},
-                       "seeds": None})
+        self.project.replace_session(self.video, self.labels, self.led_reference)
 
     def revert(self) -> None:
-        self._restore(self.old)
+        self.project.restore(self.before)

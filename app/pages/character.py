@@ -165,6 +165,7 @@ class CharacterDialogs:
 
 class CharacterPage(Page):
     title = "Character"
+    aspects = frozenset({"characters", "template", "models", "video", "leds"})
 
     def __init__(self, parent: QWidget | None = None, dialogs: CharacterDialogs | None = None):
         super().__init__(parent)

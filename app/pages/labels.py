@@ -27,7 +27,7 @@ from PySide6.QtWidgets import (QCheckBox, QComboBox, QGroupBox, QHBoxLayout, QLa
 
 from app.pages.base import Page
 from app.pages.labels_commands import LabelsEditCommand
-from app.pages.regions_commands import copy_labels
+from model.editing import copy_labels
 from app.workers import Worker
 from model.catalogue import GESTURES
 from model.errors import CancelledError, CoartError
@@ -249,6 +249,15 @@ def take_of(labels: Labels, index: int) -> list[int]:
 
 class LabelsPage(Page):
     title = "Labels"
+    aspects = frozenset({"labels", "template", "leds", "video", "settings"})
+
+    def refresh_for(self, aspects: frozenset) -> None:
+        # Of the settings, the motion energy uses only the Laplacian size (its cache key).
+        if aspects == {"settings"}:
+            self._show_energy()
+            self._start_energy_if_needed()
+            return
+        self.refresh()
 
     def __init__(self, parent: QWidget | None = None):
         super().__init__(parent)

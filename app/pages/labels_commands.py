@@ -8,14 +8,8 @@ from __future__ import annotations
 from typing import Any
 
 from app.commands import ProjectCommand
-from app.pages.regions_commands import copy_labels
+from model.editing import copy_labels, labels_equal
 from model.labels import Labels
-
-
-def labels_equal(a: Labels | None, b: Labels | None) -> bool:
-    if a is None or b is None:
-        return a is b
-    return a.to_dict() == b.to_dict()
 
 
 class LabelsEditCommand(ProjectCommand):
@@ -29,7 +23,7 @@ class LabelsEditCommand(ProjectCommand):
         self.setObsolete(labels_equal(self.before, self.after))
 
     def apply(self) -> None:
-        self.project.labels = copy_labels(self.after)
+        self.project.set_labels(self.after)
 
     def revert(self) -> None:
-        self.project.labels = copy_labels(self.before)
+        self.project.set_labels(self.before)

@@ -351,6 +351,7 @@ class PerformDialogs:
 
 class PerformPage(Page):
     title = "Perform"
+    aspects = frozenset({"characters", "takes", "models", "template", "settings", "leds"})
 
     def __init__(self, parent: QWidget | None = None, dialogs: PerformDialogs | None = None):
         super().__init__(parent)

@@ -24,7 +24,8 @@ from PySide6.QtWidgets import (QCheckBox, QComboBox, QFileDialog, QFormLayout, Q
                                QPushButton, QSlider, QSpinBox, QVBoxLayout, QWidget)
 
 from app.pages.base import Page
-from app.pages.regions_commands import TemplateEditCommand, copy_region, copy_template
+from app.pages.regions_commands import TemplateEditCommand
+from model.editing import copy_region, copy_template
 from model.catalogue import DEFAULT_REGION_TITLES, GESTURES, MUSCLES, N_MUSCLES
 from model.errors import CoartError, LedError, RegionError
 from model.labels import Labels, Segment
@@ -163,9 +164,20 @@ def region_caption(region: Region) -> str:
 
 class RegionsPage(Page):
     title = "Regions"
+    aspects = frozenset({"template", "labels", "leds", "video", "settings", "models"})
+
+    def refresh_for(self, aspects: frozenset) -> None:
+        # Of the settings, the difference images use only the Laplacian size.
+        if aspects == {"settings"} and self._shown_ksize == self._project_ksize():
+            return
+        self.refresh()
+
+    def _project_ksize(self) -> int:
+        return int(self.project.settings.get("laplacian_ksize", 3)) if self.project else 3
 
     def __init__(self, parent: QWidget | None = None):
         super().__init__(parent)
+        self._shown_ksize: int | None = None
         self._frames: PoseFrames | None = None
         self._frames_error = ""
         self._views: dict[tuple, GestureView] = {}
@@ -307,6 +319,7 @@ class RegionsPage(Page):
     def refresh(self) -> None:
         if self.project is None:
             return
+        self._shown_ksize = self._project_ksize()
         self._show_gesture()
         self._sync_regions()
 

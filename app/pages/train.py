@@ -34,120 +34,15 @@ from app.commands import ProjectCommand, SetValueCommand
 from app.pages.base import Page
 from app.workers import Worker
 from model.catalogue import DEFAULT_REGION_TITLES, MUSCLES
-from model.errors import CancelledError, CoartError, LedError, TrainingError
-from model.frames import open_source
-from model.labels import Labels
-from model.leds import LedParams
-from model.regions import Template
+from model.errors import CoartError
 from model.project import REPORTS_KEY
-from model.training import (METHODS, RegionModel, collect_training_data, train_region,
-                            validation_report)
-from model.warp import PoseNormaliser
+from model.trainer import TrainingInputs, TrainingOutcome, train_regions
+from model.training import METHODS, RegionModel
 from widgets.plots import ConfusionHeatmap, SignatureScatter, project_2d
 
 METHOD_TITLES = {"ica": "ICA (paper)", "pca": "PCA", "pixels": "raw pixels"}
-# Share of a CR's progress bar for each stage: tracking (shared by all CRs), fitting, validating.
-TRACKING_SHARE, FITTING_SHARE = 0.3, 0.2
 COLUMNS = ("CR", "muscles", "model", "progress", "accuracy", "intensity err.")
 PROGRESS_COLUMN = 3
-
-
-# ---- the work (no Qt) ---------------------------------------------------------------------------
-
-@dataclass(frozen=True)
-class TrainingInputs:
-    """A copy of what training reads from the project, taken when training starts, so edits
-    made meanwhile on other pages neither disturb the worker nor go unnoticed."""
-    video: Path
-    template: Template
-    labels: Labels
-    led_params: LedParams
-    led_reference: np.ndarray
-    laplacian_ksize: int
-    led_seeds: dict
-
-    @classmethod
-    def from_project(cls, project: Any) -> "TrainingInputs":
-        if project.labels is None:
-            raise TrainingError("the project has no labels yet: label the calibration video first")
-        if project.led_reference is None:
-            raise LedError("the project has no LED reference (LEDs of the neutral frame): seed "
-                           "them on the Capture page")
-        return cls(Path(project.video_path()), Template.from_dict(project.template.to_dict()),
-                   Labels.from_dict(project.labels.to_dict()),
-                   LedParams.from_dict(project.led_params.to_dict()),
-                   np.array(project.led_reference, np.float64),
-                   int(project.settings["laplacian_ksize"]), project.led_seeds())
-
-    def fingerprint(self) -> str:
-        return json.dumps({"video": str(self.video), "template": self.template.to_dict(),
-                           "labels": self.labels.to_dict(), "leds": self.led_params.to_dict(),
-                           "reference": self.led_reference.tolist(),
-                           "ksize": self.laplacian_ksize,
-                           "seeds": {str(f): p.tolist() for f, p in self.led_seeds.items()}},
-                          sort_keys=True, default=lambda o: np.asarray(o).tolist())
-
-
-@dataclass
-class TrainingOutcome:
-    method: str
-    inputs: TrainingInputs
-    models: dict[str, RegionModel] = field(default_factory=dict)
-    reports: dict[str, dict] = field(default_factory=dict)
-    failures: dict[str, str] = field(default_factory=dict)   # CR -> why it was not trained
-
-
-def train_and_validate(inputs: TrainingInputs, method: str, regions: list[str] | None, *,
-                       on_region: Callable[[str, float, str], None],
-                       progress: Callable[[float, str], None] | None = None,
-                       cancel: Callable[[], bool] | None = None) -> TrainingOutcome:
-    """Fit and cross-validate every CR in `regions` (all when None); a CR that cannot be
-    trained is listed in `failures` and the others go on."""
-    names = regions or inputs.template.names()
-    source = open_source(inputs.video, working_size=tuple(inputs.template.frame_size))
-    try:
-        inputs.labels.check(len(source), inputs.template)
-        normaliser = PoseNormaliser(inputs.led_reference, tuple(inputs.template.frame_size),
-                                    inputs.laplacian_ksize, roi=inputs.template.union_bbox())
-
-        def tracking(fraction: float, text: str) -> None:  # collect reports 0 .. 0.5
-            share = min(1.0, 2 * fraction)
-            if progress is not None:
-                progress(share * TRACKING_SHARE, text)
-            for name in names:
-                on_region(name, share * TRACKING_SHARE, "tracking LEDs")
-
-        data = collect_training_data(source, inputs.template, inputs.labels, normaliser, names,
-                                     led_params=inputs.led_params, led_seeds=inputs.led_seeds,
-                                     progress=tracking, cancel=cancel)
-    finally:
-        source.close()
-    outcome = TrainingOutcome(method, inputs)
-    for j, name in enumerate(names):
-        d = data[name]
-        _check(cancel)
-        if not (d.muscle >= 0).any():
-            lost = f" ({d.lost} of its frames lost their LEDs)" if d.lost else ""
-            outcome.failures[name] = f"no positive frames to train on{lost}"
-            on_region(name, 1.0, "not trained")
-            continue
-        on_region(name, TRACKING_SHARE, "fitting")
-        outcome.models[name] = train_region(name, d.X, d.muscle, d.intensity, d.take, method,
-                                            pixel_index=d.pixel_index,
-                                            laplacian_ksize=d.laplacian_ksize, blur=d.blur,
-                                            feather_width=d.feather_width)
-        _check(cancel)
-        on_region(name, TRACKING_SHARE + FITTING_SHARE, "cross-validating")
-        outcome.reports[name] = validation_report(d, method, cancel=cancel)
-        on_region(name, 1.0, "done")
-        if progress is not None:
-            progress(TRACKING_SHARE + (1 - TRACKING_SHARE) * (j + 1) / len(names), f"{name} done")
-    return outcome
-
-
-def _check(cancel: Callable[[], bool] | None) -> None:
-    if cancel is not None and cancel():
-        raise CancelledError("training cancelled")
 
 
 def report_for(project: Any, name: str) -> dict | None:
@@ -166,32 +61,22 @@ def state_title(state: str) -> str:
 
 
 class ReplaceModelsCommand(ProjectCommand):
-    """Trained models (and their reports) replace those of the same CRs."""
+    """Trained models (and their reports) replace those of the same CRs
+    (``Project.replace_models``); undo restores the previous models and reports."""
 
     def __init__(self, project: Any, models: dict[str, RegionModel], reports: dict[str, dict],
                  method: str):
         names = ", ".join(sorted(models))
         super().__init__(project, f"Train {names} ({method})" if len(models) < 4
                          else f"Train {len(models)} CRs ({method})")
-        self.old_models = dict(project.models)
-        self.old_reports = copy.deepcopy(project.extra.get(REPORTS_KEY))
-        self.old_damaged = list(project.damaged_regions)
-        self.new_models = {**project.models, **models}
-        self.new_reports = {**(self.old_reports or {}), **copy.deepcopy(reports)}
-        self.new_damaged = [n for n in project.damaged_regions if n not in models]
+        self.models, self.reports = dict(models), copy.deepcopy(reports)
+        self.before = project.snapshot("models")
 
     def apply(self) -> None:
-        self.project.models = dict(self.new_models)
-        self.project.extra[REPORTS_KEY] = copy.deepcopy(self.new_reports)
-        self.project.damaged_regions = list(self.new_damaged)
+        self.project.replace_models(self.models, self.reports)
 
     def revert(self) -> None:
-        self.project.models = dict(self.old_models)
-        if self.old_reports is None:
-            self.project.extra.pop(REPORTS_KEY, None)
-        else:
-            self.project.extra[REPORTS_KEY] = copy.deepcopy(self.old_reports)
-        self.project.damaged_regions = list(self.old_damaged)
+        self.project.restore(self.before)
 
 
 # ---- the page ------------------------------------------------------------------------------------
@@ -203,6 +88,17 @@ class RegionProgress(QObject):
 
 class TrainPage(Page):
     title = "Train"
+    aspects = frozenset({"template", "labels", "leds", "video", "settings", "models"})
+
+    def refresh_for(self, aspects: frozenset) -> None:
+        if aspects == {"settings"}:   # only the method combo shows a setting
+            self._show_method()
+            return
+        self.refresh()
+
+    def _show_method(self) -> None:
+        index = self.method_combo.findData(self.project.settings.get("method", "ica"))
+        self.method_combo.setCurrentIndex(max(index, 0))
 
     def __init__(self, parent: QWidget | None = None):
         super().__init__(parent)
@@ -300,7 +196,7 @@ class TrainPage(Page):
         for name in names:
             self._set_bar(name, 0.0, "waiting")
         self.last_failures = {k: v for k, v in self.last_failures.items() if k not in names}
-        worker = Worker(train_and_validate, inputs, self.method(), regions,
+        worker = Worker(train_regions, inputs, self.method(), regions,
                         on_region=self.region_progress.changed.emit)
         worker.signals.returned.connect(self._on_trained)
         worker.signals.errored.connect(lambda err: self.report_error("Training failed", err))
@@ -373,7 +269,7 @@ class TrainPage(Page):
         settings = self.project.settings
         self.undo_stack.push(SetValueCommand.from_getter(
             self.project, lambda: settings["method"],
-            lambda value: settings.__setitem__("method", value), method,
+            lambda value: self.project.set_setting("method", value), method,
             f"Training method {method}"))
 
     # ---- table and report ----------------------------------------------------------------------
@@ -466,8 +362,7 @@ class TrainPage(Page):
     def refresh(self) -> None:
         if self.project is None:
             return
-        index = self.method_combo.findData(self.project.settings.get("method", "ica"))
-        self.method_combo.setCurrentIndex(max(index, 0))
+        self._show_method()
         self._fill_table()
         self._show_report()
 

@@ -1,5 +1,6 @@
-"""Qt-free helpers of the Capture page: the guided calibration script and its proposed labels,
-whole-video LED tracking for the status strip, and the bright-blob feedback of the LED controls.
+"""The guided calibration session (the script the actor follows and the labels proposed from its
+timing) and the bright-blob feedback of the LED controls. Whole-video tracking is
+model.registration's (`track_video`, `track_frames`).
 
 The calibration script is counted in *frames*, not seconds: the page's clock (a QTimer) records
 one frame per tick and advances the script by one frame, so the proposed segments name exactly
@@ -8,15 +9,13 @@ the frames that were recorded while each prompt was on screen.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Callable
 
 import cv2
 import numpy as np
 
 from model.catalogue import GESTURES
-from model.errors import CancelledError
 from model.labels import Labels, Segment
-from model.leds import LedParams, LedTracker, automatic_thresholds
+from model.leds import LedParams, automatic_thresholds
 
 # What the actor is asked to do for each gesture (the prompt's verb).
 GESTURE_PROMPTS: dict[str, str] = {
@@ -107,45 +106,6 @@ def proposed_labels(script: list[Prompt], n_recorded: int) -> Labels:
     segments = [Segment(p.gesture, p.phase, p.start, p.end) for p in script
                 if p.phase is not None and p.end < n_recorded]
     return Labels(neutral, segments)
-
-
-# ---- whole-video tracking (the status strip) -----------------------------------------------------
-
-@dataclass
-class TrackResult:
-    statuses: list[str]          # per frame: tracked, redetected, seeded or lost
-    points: np.ndarray           # float64 (n, 4, 2); NaN where lost
-
-    def lost(self) -> int:
-        return self.statuses.count("lost")
-
-
-def seeds_by_frame(seeds: dict | None) -> dict[int, np.ndarray]:
-    """project.extra's {"frame": [[x, y] x4]} as {frame: (4, 2) array}."""
-    return {int(f): np.asarray(p, np.float64) for f, p in (seeds or {}).items()}
-
-
-def track_frames(frames, params: LedParams, seeds: dict[int, np.ndarray] | None = None,
-                 n_frames: int | None = None, *, progress: Callable[[float, str], None] | None = None,
-                 cancel: Callable[[], bool] | None = None) -> TrackResult:
-    """Track the LEDs through `frames` (an iterable of gray frames) in order, restarting the
-    tracker from the manual seed at every seeded frame."""
-    tracker = LedTracker(params)
-    seeds = seeds or {}
-    statuses: list[str] = []
-    points: list[np.ndarray] = []
-    nan = np.full((4, 2), np.nan)
-    for i, img in enumerate(frames):
-        if cancel is not None and cancel():
-            raise CancelledError("LED tracking cancelled")
-        if i in seeds:
-            tracker.reset(seeds[i])
-        result = tracker.update(img)
-        statuses.append(result.status)
-        points.append(nan if result.points is None else result.points)
-        if progress is not None and n_frames:
-            progress(i / n_frames, f"frame {i + 1} of {n_frames}")
-    return TrackResult(statuses, np.array(points, np.float64).reshape(-1, 4, 2))
 
 
 # ---- live feedback of the LED controls -----------------------------------------------------------
