@@ -24,25 +24,9 @@ pytestmark = pytest.mark.gui
 ROOT = Path(__file__).resolve().parents[1]
 
 
-# -- stand-ins for documents that are being written by others (tests only) ----------------------
-class StandInProject:
-    """The part of model.project.Project the shell touches: path, save, mark_dirty."""
-
-    def __init__(self, path: Path | None):
-        self.path = path
-        self.brightness = 0
-        self.dirty = False
-        self.saves: list[Path] = []
-
-    def mark_dirty(self) -> None:
-        self.dirty = True
-
-    def save(self, path: Path | None = None) -> None:
-        self.path = Path(path or self.path)
-        self.path.mkdir(parents=True, exist_ok=True)
-        (self.path / "project.json").write_text(json.dumps({"brightness": self.brightness}))
-        self.saves.append(self.path)
-        self.dirty = False
+# -- the document is the real Project; the pages edit one number kept in its `extra` -------------
+def brightness(project) -> int:
+    return project.extra.get("brightness", 0)
 
 
 class StandInRecovery:
@@ -62,7 +46,7 @@ class StandInRecovery:
             raise self.fail_with
         self.writes += 1
         path = self.copy_path(project)
-        path.write_text(json.dumps({"brightness": project.brightness}))
+        path.write_text(json.dumps({"brightness": brightness(project)}))
         return path
 
     def write_emergency(self, project) -> Path:
@@ -89,16 +73,16 @@ class BrightnessPage(Page):
         self._drag_key = new_interaction_key("brightness")
 
     def brightness(self) -> int:
-        """The stand-in value; a document opened from disk has none yet."""
-        return getattr(self.project, "brightness", 0)
+        """The edited value; a document opened from disk has none yet."""
+        return brightness(self.project)
 
     def _on_spin(self, value: int) -> None:
         if self.project is None or value == self.brightness():
             return
         project = self.project
         self.undo_stack.push(SetValueCommand(
-            project, lambda v: setattr(project, "brightness", v), self.brightness(), value,
-            "Set brightness", merge_key=self._drag_key))
+            project, lambda v: project.extra.__setitem__("brightness", v), self.brightness(),
+            value, "Set brightness", merge_key=self._drag_key))
 
     def refresh(self) -> None:
         if self.project is not None:
@@ -153,7 +137,12 @@ def show_active(qtbot, win: MainWindow) -> None:
 
 @pytest.fixture
 def project(tmp_path):
-    return StandInProject(tmp_path / "actor.coart")
+    """A real, never saved project that will be saved to actor.coart."""
+    from model.project import Project
+    from model.regions import load_default_template
+    project = Project(load_default_template())
+    project.path = tmp_path / "actor.coart"
+    return project
 
 
 def page_spin(window) -> QSpinBox:
@@ -197,14 +186,14 @@ def test_title_marks_unsaved_after_edit_and_not_after_undo_to_clean(window, proj
     window.set_project(project)
     assert window.windowTitle() == "actor — CoArt Studio"
     type_up(qtbot, window)
-    assert project.brightness == 1 and project.dirty
+    assert brightness(project) == 1 and project.dirty
     assert window.windowTitle() == "actor* — CoArt Studio"
     qtbot.keyClick(window, Qt.Key.Key_Z, Qt.KeyboardModifier.ControlModifier)
-    assert project.brightness == 0
+    assert brightness(project) == 0
     assert window.windowTitle() == "actor — CoArt Studio"
     qtbot.keyClick(window, Qt.Key.Key_Z,
                    Qt.KeyboardModifier.ControlModifier | Qt.KeyboardModifier.ShiftModifier)
-    assert project.brightness == 1
+    assert brightness(project) == 1
     assert window.windowTitle() == "actor* — CoArt Studio"
     assert page_spin(window).value() == 1  # the page refreshed from the undo stack
 
@@ -212,17 +201,17 @@ def test_title_marks_unsaved_after_edit_and_not_after_undo_to_clean(window, proj
 def test_one_drag_is_one_undo_step(window, project, qtbot):
     window.set_project(project)
     type_up(qtbot, window, times=5)
-    assert project.brightness == 5
+    assert brightness(project) == 5
     assert window.undo_stack.count() == 1
     window.undo_stack.undo()
-    assert project.brightness == 0
+    assert brightness(project) == 0
 
 
 def test_save_makes_the_title_clean_and_remembers_the_project(window, project, qtbot):
     window.set_project(project)
     type_up(qtbot, window)
     qtbot.keyClick(window, Qt.Key.Key_S, Qt.KeyboardModifier.ControlModifier)
-    assert project.saves == [project.path]
+    assert (project.path / "project.json").is_file()
     assert window.windowTitle() == "actor — CoArt Studio"
     assert window.settings.recent_files == [str(project.path.resolve())]
     assert [a.text() for a in window.actions.recent_menu.actions()] == [str(project.path.resolve())]
@@ -246,7 +235,7 @@ def test_close_with_unsaved_changes_prompts_and_cancel_keeps_the_window(window, 
     assert window.dialogs.asked == 1 and window.isVisible()
     window.dialogs.answer = "save"
     assert window.close()
-    assert project.saves and not window.isVisible()
+    assert (project.path / "project.json").is_file() and not window.isVisible()
 
 
 def test_close_prompt_is_a_real_message_box_with_save_discard_cancel(qtbot, store, project):
@@ -264,7 +253,7 @@ def test_close_prompt_is_a_real_message_box_with_save_discard_cancel(qtbot, stor
     QTimer.singleShot(50, answer_discard)
     assert win.close()
     assert seen["buttons"] == ["Cancel", "Discard", "Save"]
-    assert not project.saves
+    assert not project.path.exists()
 
 
 def test_clean_window_closes_without_prompt_and_stores_geometry_and_page(window, project, store):
@@ -291,7 +280,7 @@ def test_autosave_writes_a_recovery_copy_and_not_the_project(window, project, st
     with qtbot.waitSignal(window.autosaver.saved, timeout=2000):
         pass
     assert json.loads(store.copy_path(project).read_text()) == {"brightness": 1}
-    assert not project.saves and not project.path.exists()
+    assert not project.path.exists()
     assert window.is_dirty()
     window.save()
     assert not store.copy_path(project).exists()
@@ -314,7 +303,7 @@ def test_failed_autosave_warns_once_and_editing_goes_on(window, project, store, 
     assert len(warnings) == 1 and "No space left" in warnings[0]
     assert "Autosave failed" in window.statusBar().currentMessage()
     type_up(qtbot, window)
-    assert project.brightness == 2
+    assert brightness(project) == 2
 
 
 # -- crash handler -----------------------------------------------------------------------------
@@ -447,9 +436,7 @@ class FileDialogs(ScriptedDialogs):
 def real_project():
     from model.project import Project
     from model.regions import load_default_template
-    project = Project(load_default_template())
-    project.brightness = 0  # what the stand-in pages edit
-    return project
+    return Project(load_default_template())
 
 
 def test_real_project_edit_marks_it_dirty_and_save_as_writes_the_folder(qtbot, store, tmp_path,
@@ -483,7 +470,7 @@ def test_import_template_is_one_undoable_command(qtbot, store, tmp_path, real_pr
     assert win.is_dirty()
     assert win.actions.undo.text() == "&Undo Import CR template regions.json"
     win.actions.undo.trigger()
-    assert real_project.template is original and not win.is_dirty()
+    assert real_project.template.to_dict() == original.to_dict() and not win.is_dirty()
 
 
 def test_import_of_bad_labels_shows_one_error_and_changes_nothing(qtbot, store, tmp_path,
@@ -638,8 +625,10 @@ def test_opening_another_document_starts_a_fresh_history_and_refreshes_pages_onc
                                                                                  tmp_path):
     window.set_project(project)
     type_up(qtbot, window, times=2)
-    other = StandInProject(tmp_path / "bob.coart")
-    other.brightness = 9
+    from model.project import Project
+    other = Project(project.template)
+    other.path = tmp_path / "bob.coart"
+    other.extra["brightness"] = 9
     refreshed_with = []
     page = window.pages["capture"]
     page.refresh = lambda: refreshed_with.append(page.project)

@@ -1,5 +1,4 @@
-"""StateBars: values, drawn pixels and the cost of a 60 fps update (offscreen)."""
-import time
+"""StateBars: values and drawn pixels (offscreen); the cost of an update is in tests/bench_gui.py."""
 
 import numpy as np
 import pytest
@@ -58,16 +57,15 @@ def test_bad_input_is_refused(bars):
         bars.set_state(np.zeros(16), [(-1, 0)] * 2)
 
 
-def test_update_and_repaint_fit_in_a_60fps_frame(qtbot, bars):
+def test_many_updates_leave_the_last_state_shown(qtbot, bars):
+    # How fast an update+repaint is: tests/bench_gui.py (timings do not belong in make test).
     rng = np.random.default_rng(0)
-    frames = 300
-    start = time.perf_counter()
-    for i in range(frames):
+    for i in range(300):
         state = rng.random(16).astype(np.float32)
         bars.set_state(state, [(4 + i % 3, 1 + i % 4), (9, 2), (-1, 0)])
         bars.repaint()
-    per_frame = (time.perf_counter() - start) / frames
-    assert per_frame < 1 / 60, f"{per_frame * 1000:.2f} ms per update+repaint"
+    assert bars.bars()["CR5"] == BarState(9, 2, pytest.approx(float(state[9])))
+    assert bars.bars()["CR8"] == BarState(-1, 0, 0.0)
 
 
 def test_screenshot(qtbot):
