@@ -7,7 +7,8 @@ import pytest
 from PySide6.QtCore import QPoint, QPointF, Qt
 from PySide6.QtGui import QUndoStack
 
-from app.pages.labels import (FACE, LabelsPage, find_problems, propose_segments, start_phase)
+from app.pages.labels import LabelsPage
+from model.segmentation import FACE, find_problems, propose_segments, start_phase
 from model.catalogue import GESTURES
 from model.labels import Labels, Segment
 from tests.regions_labels_helpers import make_project

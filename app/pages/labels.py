@@ -7,18 +7,15 @@ Drag a band's edge or body; ←/→ step the playhead; P/A/N start that phase of
 at the playhead; [ and ] set the selected segment's start / end; Delete removes it. The frame
 under the playhead is shown beside the per-CR override of the selected take (for asymmetric
 gestures) and the list of problems (click one to jump to it). "Propose" segments the video from
-the motion energy (see propose_segments); the proposal is a draft until "Accept" makes it the
+the motion energy (model.segmentation.propose_segments); the proposal is a draft until "Accept" makes it the
 labels in one undoable step.
 
 Every edit of the project is one LabelsEditCommand (app/pages/labels_commands.py).
 """
 from __future__ import annotations
 
-import re
-from dataclasses import dataclass
 from typing import Callable
 
-import cv2
 import numpy as np
 from PySide6.QtCore import Qt, QTimer, Slot
 from PySide6.QtWidgets import (QCheckBox, QComboBox, QGroupBox, QHBoxLayout, QLabel,
@@ -30,220 +27,13 @@ from app.pages.labels_commands import LabelsEditCommand
 from model.editing import copy_labels
 from app.workers import Worker
 from model.catalogue import GESTURES
-from model.errors import CancelledError, CoartError
+from model.errors import CoartError
 from model.labels import Labels, Segment
-from model.leds import LedParams, LedTracker, detect_leds
-from model.regions import Template
-from model.warp import PoseNormaliser
+from model.registration import registrar_for
+from model.segmentation import (FACE, Problem, drawn_regions, find_problems, motion_energy,
+                                propose_segments, start_phase, take_of)
 from widgets.image_view import ImageView
 from widgets.timeline import Timeline
-
-FACE = "whole face"            # energy scope: the union of every CR
-DEFAULT_PHASE_FRAMES = 10      # length of a phase started with P/A/N when nothing bounds it
-# The Laplacian amplifies pixel noise: unblurred, a gesture raises the mean |change| by only
-# ~20 % over the noise floor of the synthetic session; blurring the change (sigma 3 px) before
-# the absolute value averages the noise out and leaves a 4x rise.
-ENERGY_BLUR_SIGMA = 3.0
-PROGRESS_EVERY = 10            # frames between progress reports of the energy worker
-
-# propose_segments: a frame is active when the normalised, smoothed activity exceeds
-# ACTIVE_LEVEL; active runs closer than MERGE_GAP frames are one event, shorter than
-# MIN_EVENT_FRAMES are noise; the apex is the span where activity stays >= APEX_LEVEL x peak.
-ACTIVE_LEVEL = 0.2
-APEX_LEVEL = 0.8
-MERGE_GAP = 2
-MIN_EVENT_FRAMES = 5
-SMOOTH_FRAMES = 3
-NORMALISE_PERCENTILES = (5.0, 99.0)
-
-
-# ---- motion energy (no Qt; runs in a worker) -----------------------------------------------------
-
-def drawn_regions(template: Template) -> list:
-    return [r for r in template.regions if len(r.polygon) >= 3 and r.mask(template.frame_size).any()]
-
-
-def motion_energy(source, template: Template, led_reference: np.ndarray, led_params: LedParams,
-                  neutral_frame: int, laplacian_ksize: int = 3, *,
-                  progress: Callable[[float, str], None] | None = None,
-                  cancel: Callable[[], bool] | None = None) -> dict[str, np.ndarray]:
-    """Per frame, the mean |G * (L(frame) − L(neutral))| (L = Laplacian of the pose-normalised
-    frame, G a Gaussian blur of ENERGY_BLUR_SIGMA) inside the union of the CRs (key FACE) and inside each CR (key = its name). A frame whose
-    LEDs are lost gets NaN."""
-    regions = drawn_regions(template)
-    w, h = template.frame_size
-    roi = Template(template.frame_size, regions).union_bbox() if regions else (0, 0, w, h)
-    x0, y0, x1, y1 = roi
-    masks = np.stack([r.mask(template.frame_size)[y0:y1, x0:x1] for r in regions]) if regions \
-        else np.ones((0, y1 - y0, x1 - x0), bool)
-    face = masks.any(axis=0) if regions else np.ones((y1 - y0, x1 - x0), bool)
-    weights = np.concatenate([face[None], masks]).reshape(len(regions) + 1, -1).astype(np.float32)
-    weights /= weights.sum(axis=1, keepdims=True)
-    normaliser = PoseNormaliser(led_reference, template.frame_size, laplacian_ksize, roi=roi)
-    neutral_img = source.read(neutral_frame)
-    neutral_leds = detect_leds(neutral_img, led_params)
-    neutral = normaliser.normalise(neutral_img, neutral_leds if neutral_leds is not None
-                                   else led_reference)[y0:y1, x0:x1]
-    n_frames = len(source)
-    energy = np.full((len(weights), n_frames), np.nan, np.float32)
-    tracker = LedTracker(led_params)
-    for i, img in enumerate(source):
-        if i >= n_frames:
-            break
-        if cancel is not None and cancel():
-            raise CancelledError("motion energy cancelled")
-        found = tracker.update(img)
-        if found.points is not None:
-            change = normaliser.normalise(img, found.points)[y0:y1, x0:x1] - neutral
-            change = cv2.GaussianBlur(change, (0, 0), ENERGY_BLUR_SIGMA)
-            energy[:, i] = weights @ np.abs(change).ravel()
-        if progress is not None and i % PROGRESS_EVERY == 0:
-            progress(i / n_frames, f"frame {i} of {n_frames}")
-    return {FACE: energy[0], **{r.name: energy[k + 1] for k, r in enumerate(regions)}}
-
-
-# ---- proposing segments (no Qt) ---------------------------------------------------------------------
-
-def normalised_curve(curve: np.ndarray) -> np.ndarray:
-    """NaNs filled from their neighbours, then (x − p5) / (p99 − p5) clipped to [0, 1]."""
-    values = np.asarray(curve, np.float64)
-    known = np.flatnonzero(np.isfinite(values))
-    if known.size == 0:
-        return np.zeros(len(values))
-    values = np.interp(np.arange(len(values)), known, values[known])
-    lo, hi = np.percentile(values, NORMALISE_PERCENTILES)
-    return np.clip((values - lo) / (hi - lo), 0.0, 1.0) if hi > lo else np.zeros(len(values))
-
-
-def activity(energies: dict[str, np.ndarray], scope: str) -> np.ndarray:
-    """How active the face is per frame, in [0, 1]. For the whole face: the most active CR, each
-    CR normalised to its own range (so a blink counts as much as a smile); for one CR, its own
-    curve."""
-    if scope != FACE:
-        return normalised_curve(energies[scope])
-    curves = [normalised_curve(c) for name, c in energies.items() if name != FACE]
-    return np.max(curves, axis=0) if curves else normalised_curve(energies[FACE])
-
-
-def active_runs(level: np.ndarray) -> list[tuple[int, int]]:
-    """Inclusive (start, end) runs where the smoothed level exceeds ACTIVE_LEVEL, gaps of up to
-    MERGE_GAP frames bridged, runs shorter than MIN_EVENT_FRAMES dropped."""
-    smooth = np.convolve(level, np.ones(SMOOTH_FRAMES) / SMOOTH_FRAMES, mode="same")
-    active = np.concatenate([[False], smooth > ACTIVE_LEVEL, [False]])
-    edges = np.flatnonzero(np.diff(active.astype(np.int8)))
-    runs = [[int(a), int(b) - 1] for a, b in zip(edges[::2], edges[1::2])]
-    merged: list[list[int]] = []
-    for run in runs:
-        if merged and run[0] - merged[-1][1] - 1 <= MERGE_GAP:
-            merged[-1][1] = run[1]
-        else:
-            merged.append(run)
-    return [(a, b) for a, b in merged if b - a + 1 >= MIN_EVENT_FRAMES]
-
-
-def phases_of_run(level: np.ndarray, start: int, end: int) -> list[tuple[str, int, int]]:
-    """positive = the rise up to the plateau, apex = the plateau (>= APEX_LEVEL x peak), negative
-    = the fall after it; each at least one frame."""
-    window = level[start:end + 1]
-    plateau = np.flatnonzero(window >= APEX_LEVEL * window.max())
-    apex_start = int(np.clip(start + plateau[0], start + 1, end - 1))
-    apex_end = int(np.clip(start + plateau[-1], apex_start, end - 1))
-    return [("positive", start, apex_start - 1), ("apex", apex_start, apex_end),
-            ("negative", apex_end + 1, end)]
-
-
-def propose_segments(energies: dict[str, np.ndarray], scope: str = FACE) -> list[Segment]:
-    """P/A/N segments from the motion energy: every active run is one take; takes are given to
-    the gestures in calibration order (model.catalogue.GESTURES), reps = round(takes / 9) each
-    (the guided session records every gesture the same number of times)."""
-    level = activity(energies, scope)
-    runs = active_runs(level)
-    reps = max(1, round(len(runs) / len(GESTURES)))
-    segments = []
-    for k, (start, end) in enumerate(runs):
-        gesture = GESTURES[min(k // reps, len(GESTURES) - 1)]
-        segments.extend(Segment(gesture, phase, a, b) for phase, a, b in
-                        phases_of_run(level, start, end))
-    return segments
-
-
-# ---- problems (no Qt) -----------------------------------------------------------------------------
-
-@dataclass(frozen=True)
-class Problem:
-    message: str
-    frame: int
-    segment: int | None    # index into labels.segments, when the problem names one
-
-
-SEGMENT_IN_MESSAGE = re.compile(r"segment (\d+)")
-
-
-def find_problems(labels: Labels, n_frames: int, template: Template) -> list[Problem]:
-    """model.labels validation (overlaps, order, segments past the end, unknown names) plus what
-    the page can see: gestures without a take and gaps between the phases of a take."""
-    messages = labels.validate(n_frames, template) + gap_problems(labels)
-    labelled = {s.gesture for s in labels.segments if s.phase == "positive"}
-    problems = [_problem(m, labels) for m in messages]
-    first = labels.segments[0].start if labels.segments else 0
-    problems += [Problem(f"gesture {g} has no take (no positive segment)", first, None)
-                 for g in GESTURES if g not in labelled]
-    return problems
-
-
-def gap_problems(labels: Labels) -> list[str]:
-    index = {id(s): i for i, s in enumerate(labels.segments)}
-    problems = []
-    for take in labels.takes(labels.segments):
-        for a, b in zip(take, take[1:]):
-            gap = b.start - a.end - 1
-            if gap > 0:
-                problems.append(f"{b.describe(index[id(b)])}: a gap of {gap} frame"
-                                f"{'s' if gap > 1 else ''} after {a.describe(index[id(a)])}")
-    return problems
-
-
-def _problem(message: str, labels: Labels) -> Problem:
-    match = SEGMENT_IN_MESSAGE.search(message)
-    if match and int(match.group(1)) < len(labels.segments):
-        index = int(match.group(1))
-        return Problem(message, max(0, labels.segments[index].start), index)
-    return Problem(message, max(0, labels.neutral_frame), None)
-
-
-# ---- label edits (no Qt) ----------------------------------------------------------------------------
-
-def start_phase(segments: list[Segment], gesture: str, phase: str, frame: int,
-                n_frames: int) -> int:
-    """Start `phase` of `gesture` at `frame`, in place; returns the new segment's index.
-
-    A segment of the gesture starting at `frame` changes phase; one running over `frame` is
-    split there (its end goes to the new phase); otherwise the new phase runs until the next
-    segment of the gesture, at most DEFAULT_PHASE_FRAMES."""
-    own = [(i, s) for i, s in enumerate(segments) if s.gesture == gesture]
-    for i, s in own:
-        if s.start == frame:
-            s.phase = phase
-            return i
-    for i, s in own:
-        if s.start < frame <= s.end:
-            segments.append(Segment(gesture, phase, frame, s.end, s.regions))
-            s.end = frame - 1
-            return len(segments) - 1
-    following = [s.start for _, s in own if s.start > frame]
-    end = min([frame + DEFAULT_PHASE_FRAMES - 1, n_frames - 1] + [f - 1 for f in following])
-    segments.append(Segment(gesture, phase, frame, end))
-    return len(segments) - 1
-
-
-def take_of(labels: Labels, index: int) -> list[int]:
-    """Indices of the segments in the take of segment `index`."""
-    segment = labels.segments[index]
-    for take in labels.takes([s for s in labels.segments if s.gesture == segment.gesture]):
-        if any(s is segment for s in take):
-            return [i for i, s in enumerate(labels.segments) if any(s is t for t in take)]
-    return [index]
-
 
 # ---- the page -----------------------------------------------------------------------------------------
 
@@ -522,9 +312,10 @@ class LabelsPage(Page):
             return None
         labels = project.labels
         regions = tuple((r.name, r.polygon.tobytes()) for r in project.template.regions)
+        seeds = tuple((f, p.tobytes()) for f, p in sorted(project.led_seeds().items()))
         return (str(project.video_path()), labels.neutral_frame if labels else 0,
                 project.led_reference.tobytes(), int(project.settings.get("laplacian_ksize", 3)),
-                regions)
+                regions, repr(project.led_params), seeds)
 
     def _current_energy(self) -> dict[str, np.ndarray] | None:
         return self._energy_cache.get(self._energy_key())
@@ -538,7 +329,7 @@ class LabelsPage(Page):
         project = self.project
         self._worker_key = key
         self._worker = Worker(_energy_of_project, project.video_path(), project.template,
-                              project.led_reference, project.led_params, key[1], key[3])
+                              project.led_reference, registrar_for(project), key[1], key[3])
         self._worker.signals.progress.connect(
             lambda fraction, _text: self.energy_bar.setValue(int(fraction * 1000)))
         self._worker.signals.returned.connect(self._on_energy_done)
@@ -722,13 +513,13 @@ class LabelsPage(Page):
         self.timeline.setFocus()
 
 
-def _energy_of_project(video, template, led_reference, led_params, neutral_frame, ksize, *,
+def _energy_of_project(video, template, led_reference, registrar, neutral_frame, ksize, *,
                        progress=None, cancel=None) -> dict[str, np.ndarray]:
     """motion_energy on a frame source of its own (the worker must not share the page's)."""
     from model.frames import open_source
     source = open_source(video, working_size=tuple(template.frame_size))
     try:
-        return motion_energy(source, template, led_reference, led_params, neutral_frame, ksize,
+        return motion_energy(source, template, led_reference, registrar, neutral_frame, ksize,
                              progress=progress, cancel=cancel)
     finally:
         source.close()

@@ -14,7 +14,6 @@ the project in refresh(), after every step of the undo stack.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -27,11 +26,9 @@ from app.pages.base import Page
 from app.pages.regions_commands import TemplateEditCommand
 from model.editing import copy_region, copy_template
 from model.catalogue import DEFAULT_REGION_TITLES, GESTURES, MUSCLES, N_MUSCLES
-from model.errors import CoartError, LedError, RegionError
-from model.labels import Labels, Segment
-from model.leds import detect_leds
-from model.regions import Region, Template, difference_image, merge_rois
-from model.warp import PoseNormaliser
+from model.errors import CoartError, RegionError
+from model.pose_frames import GestureView, PoseFrames, gesture_takes
+from model.regions import Region, Template, merge_rois
 from widgets.polygon_editor import MIN_VERTICES, PolygonEditor
 
 TEMPLATE_FILTER = "CR templates (*.json)"
@@ -40,83 +37,6 @@ DIFFERENCE_COLORMAP = "CET-D1"   # diverging: blue where the apex is darker, red
 # The colour map saturates at this percentile of |difference|: a few extreme pixels (LED glints,
 # noise) would otherwise wash the gesture's own change out to near-transparent.
 OVERLAY_PEAK_PERCENTILE = 99.5
-
-
-# ---- frames for the difference image (no Qt) ---------------------------------------------------
-
-def gesture_takes(labels: Labels | None, gesture: str) -> list[list[Segment]]:
-    """The labelled takes of `gesture`, in time order."""
-    if labels is None:
-        return []
-    return labels.takes([s for s in labels.segments if s.gesture == gesture])
-
-
-def apex_frame(take: list[Segment]) -> int:
-    """The frame that shows a take at its strongest: the middle of its apex, else the end of its
-    positive (rising) phase, else the middle of the take."""
-    by_phase = {s.phase: s for s in take}
-    if "apex" in by_phase:
-        return (by_phase["apex"].start + by_phase["apex"].end) // 2
-    if "positive" in by_phase:
-        return by_phase["positive"].end
-    return (take[0].start + take[-1].end) // 2
-
-
-@dataclass
-class GestureView:
-    """What the editor shows: the neutral frame, the difference overlay (None without a take)
-    and a line saying what it is."""
-    neutral: np.ndarray
-    difference: np.ndarray | None
-    note: str
-
-
-class PoseFrames:
-    """Pose-normalised frames of a project's calibration video, cached by index."""
-
-    def __init__(self, project):
-        self.project = project
-        self.source = project.training_source()
-        self.n_frames = len(self.source)
-        self.ksize = int(project.settings.get("laplacian_ksize", 3))
-        self.normaliser = PoseNormaliser(project.led_reference, tuple(project.template.frame_size),
-                                         self.ksize)
-        self._warped: dict[int, np.ndarray] = {}
-
-    def close(self) -> None:
-        self.source.close()
-
-    def warped(self, index: int, fallback_leds: np.ndarray | None = None) -> np.ndarray:
-        """Frame `index` warped onto the reference pose (LedError when its LEDs are not found
-        and there is no fallback)."""
-        if index not in self._warped:
-            if not 0 <= index < self.n_frames:
-                raise RegionError(f"frame {index} is outside the calibration video "
-                                  f"(frames 0-{self.n_frames - 1})")
-            img = self.source.read(index)
-            leds = detect_leds(img, self.project.led_params)
-            if leds is None:
-                leds = fallback_leds
-            if leds is None:
-                raise LedError(f"LEDs not found in frame {index} of the calibration video")
-            self._warped[index] = self.normaliser.warp(img, leds)
-        return self._warped[index]
-
-    def gesture_view(self, labels: Labels | None, gesture: str, take_index: int,
-                     laplacian: bool) -> GestureView:
-        neutral_index = labels.neutral_frame if labels is not None else 0
-        neutral = self.warped(neutral_index, fallback_leds=self.project.led_reference)
-        takes = gesture_takes(labels, gesture)
-        if not takes:
-            return GestureView(neutral, None, f"no labelled take of {gesture}: label it on the "
-                                              f"Labels page to see its difference image")
-        take_index = min(max(take_index, 0), len(takes) - 1)
-        apex = apex_frame(takes[take_index])
-        diff = difference_image(neutral, self.warped(apex), laplacian, self.ksize)
-        kind = "Laplacian" if laplacian else "raw"
-        return GestureView(neutral, diff, f"{gesture}, take {take_index + 1} of {len(takes)}: "
-                                          f"apex frame {apex} − neutral frame {neutral_index} "
-                                          f"({kind})")
 
 
 # ---- template edits (no Qt) ---------------------------------------------------------------------
