@@ -43,3 +43,23 @@ def test_import_linter_contracts_hold():
 
 def test_model_package_has_modules():
     assert len(list(pkgutil.walk_packages(model.__path__))) >= 3
+
+
+def test_coart_analyze_loads_no_qt_module(tmp_path):
+    """The analyze handler runs its imports (engine, frames, project) and fails on the missing
+    project with exit status 2; no Qt module may have been loaded on the way."""
+    code = ("import sys\nfrom app import cli\n"
+            f"rc = cli.main(['analyze', {str(tmp_path / 'none.coart')!r}, 'v.mp4', '--out', "
+            f"{str(tmp_path / 's.csv')!r}])\n"
+            "import app.cli_commands, model.analysis\n"
+            "bad = [m for m in sys.modules if m.split('.')[0] in ('PySide6', 'pyqtgraph', "
+            "'shiboken6', 'widgets')]\n"
+            "print(rc, bad)\nassert rc == 2 and not bad, bad")
+    out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True)
+    assert out.returncode == 0, out.stdout + out.stderr
+
+
+def test_no_page_imports_another_page():
+    """The import-linter independence contract, read back here so a broken one names itself."""
+    text = (ROOT / "pyproject.toml").read_text()
+    assert 'type = "independence"' in text and "app.pages.perform" in text

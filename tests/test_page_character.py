@@ -11,7 +11,8 @@ from PySide6.QtGui import QDragEnterEvent, QDragMoveEvent, QDropEvent, QImage
 from PySide6.QtWidgets import QApplication
 
 from app.pages import Page
-from app.pages.character import CharacterDialogs, CharacterPage, place_image
+from app.pages.character import CharacterDialogs, CharacterPage
+from model.character_editing import place_image
 from app.pages.character_commands import NEUTRAL_TARGET, library_for
 from app.window import Dialogs, MainWindow
 from model.character import Character

@@ -38,6 +38,8 @@ MUSCLE_COLOURS: tuple[RGB, ...] = (
     (60, 220, 120), (200, 60, 255), (255, 235, 60), (255, 160, 200),
 )
 NEUTRAL_COLOUR: RGB = (160, 160, 160)  # the neutral state (muscle -1)
+# Checkable tool buttons (brush/eraser, live/record) show their checked state the same way.
+CHECKED_BUTTON_STYLE = "QPushButton:checked { background: #3d6fb6; color: white; }"
 
 # Per-frame LED tracking status (model.leds.LedResult.status); None = not analysed yet.
 LED_STATUS_COLOURS: dict[str | None, RGB] = {

@@ -22,7 +22,6 @@ import shutil
 import tempfile
 from pathlib import Path
 
-import cv2
 import numpy as np
 from PySide6.QtCore import Qt, Slot
 from PySide6.QtGui import QColor, QImage
@@ -38,13 +37,12 @@ from app.pages.character_commands import (NEUTRAL_TARGET, AddCharacterCommand,
                                           SetSampleCommand, describe_target, library_for,
                                           target_image)
 from app.workers import Worker, run_with_progress
-from model.character import (BUNDLED_DIR, Character, State, bundled_characters, level_centre,
+from model.character import (BUNDLED_DIR, Character, State, bundled_characters,
                              load_character, read_png_rgba, to_rgba)
-from model.compositor import Compositor
+from model.character_editing import (actor_training_frame, neighbour_level, place_image,
+                                     sample_for_import, state_preview)
 from model.errors import CoartError
-from model.leds import detect_leds
-from model.populate import plan_samples
-from model.warp import PoseNormaliser
+from widgets.common import CHECKED_BUTTON_STYLE
 from widgets.paint_canvas import PaintCanvas
 from widgets.preview import PreviewPane
 from widgets.rect_editor import RectEditor
@@ -53,88 +51,8 @@ from widgets.state_grid import StateGrid
 IMAGE_FILTER = "Images (*.png *.jpg *.jpeg *.bmp *.tif *.tiff);;All files (*)"
 BUNDLED_SUFFIX = " (bundled)"
 BLANK_COLOUR = (255, 255, 255)
-CHECKED_BUTTON_STYLE = "QPushButton:checked { background: #3d6fb6; color: white; }"
 ONIONS = (("neutral", "Neutral drawing", 40), ("actor", "Actor's training frame", 35),
           ("neighbour", "Neighbouring level", 25))
-
-
-# ---- pixels for the page (no Qt) ------------------------------------------------------------
-
-def place_image(image: np.ndarray, width: int, height: int, scale: float = 1.0,
-                offset: tuple[float, float] = (0.0, 0.0)) -> np.ndarray:
-    """`image` (any uint8 gray/RGB/RGBA) fitted into a width x height RGBA sample, aspect kept,
-    times `scale`, centred and moved by `offset` pixels; outside it is transparent. Colours are
-    resampled premultiplied so edges do not darken."""
-    rgba = to_rgba(image, "imported image").astype(np.float32)
-    h, w = rgba.shape[:2]
-    fit = min(width / w, height / h) * scale
-    # Pixel centres sit at +0.5: the half-pixel term keeps the scaled picture centred.
-    dx = (width - w * fit) / 2 + offset[0] + 0.5 * (fit - 1)
-    dy = (height - h * fit) / 2 + offset[1] + 0.5 * (fit - 1)
-    matrix = np.array([[fit, 0, dx], [0, fit, dy]], np.float32)
-    alpha = rgba[:, :, 3:4] / 255.0
-    premultiplied = np.concatenate([rgba[:, :, :3] * alpha, rgba[:, :, 3:4]], axis=2)
-    warped = cv2.warpAffine(premultiplied, matrix, (width, height), flags=cv2.INTER_LINEAR,
-                            borderMode=cv2.BORDER_CONSTANT, borderValue=(0, 0, 0, 0))
-    a = warped[:, :, 3:4] / 255.0
-    rgb = np.divide(warped[:, :, :3], a, out=np.zeros_like(warped[:, :, :3]), where=a > 0)
-    out = np.concatenate([rgb, warped[:, :, 3:4]], axis=2)
-    return np.clip(np.rint(out), 0, 255).astype(np.uint8)
-
-
-def sample_for_import(character: Character, state: State, image: np.ndarray, scale: float,
-                      offset: tuple[float, float]) -> np.ndarray:
-    """An imported image as the state's sample: a picture the size of the whole drawing is cut
-    to the CR's rectangle (the character format's convention), anything else is placed."""
-    x, y, w, h = character.rects[state[0]]
-    if image.shape[:2] == character.neutral.shape[:2]:
-        return to_rgba(image, "imported image")[y:y + h, x:x + w].copy()
-    return place_image(image, w, h, scale, offset)
-
-
-def state_preview(character: Character, state: State) -> np.ndarray:
-    """The character composited with the state's muscle at its level's centre intensity. Only
-    that muscle's samples are built into the compositor: it is rebuilt after every stroke."""
-    region, muscle, level = state
-    samples = {s: img for s, img in character.samples.items() if s[:2] == (region, muscle)}
-    one_muscle = Character(character.name, character.regions, character.neutral,
-                           character.rects, character.levels, samples)
-    vector = np.zeros(16, np.float32)
-    vector[muscle] = level_centre(level, character.levels)
-    return Compositor(one_muscle).composite(vector)
-
-
-def neighbour_level(character: Character, state: State) -> np.ndarray | None:
-    """The sample of the level below (else above) the state's, if painted."""
-    region, muscle, level = state
-    for other in (level - 1, level + 1):
-        sample = character.samples.get((region, muscle, other))
-        if sample is not None:
-            return sample
-    return None
-
-
-def actor_training_frame(project, levels: int, state: State) -> np.ndarray | None:
-    """The actor's pose-normalised training frame for a state, cut to the CR's box in the
-    template frame (what populate would use), or None without labels or usable frames. Slow
-    (seeks the calibration video): run it in a worker."""
-    if project.labels is None or project.led_reference is None:
-        return None
-    region = project.template.region(state[0])
-    source = project.training_source()
-    try:
-        plan = plan_samples(project, len(source), levels)
-        normaliser = PoseNormaliser(project.led_reference, tuple(project.template.frame_size))
-        for index in plan.get(state, []):
-            img = source.read(index)
-            leds = detect_leds(img, project.led_params)
-            if leds is not None:
-                x0, y0, x1, y1 = region.bbox(tuple(project.template.frame_size))
-                return np.clip(np.rint(normaliser.warp(img, leds)[y0:y1, x0:x1]), 0, 255) \
-                    .astype(np.uint8)
-    finally:
-        source.close()
-    return None
 
 
 def qimage_to_rgba(image: QImage) -> np.ndarray:

@@ -33,7 +33,6 @@ from PySide6.QtWidgets import (QApplication, QCheckBox, QComboBox, QFileDialog, 
                                QWidget)
 
 from app.pages.base import Page
-from app.pages.character import CHECKED_BUTTON_STYLE
 from app.pages.character_commands import library_for
 from app.pages.perform_commands import AddTakeCommand, DeleteTakeCommand
 from app.workers import Worker, run_with_progress
@@ -42,6 +41,7 @@ from model.compositor import Compositor
 from model.errors import CancelledError, CoartError, SourceError
 from model.takes import (LED_STATUSES, Take, TakeRecorder, encode_take, info_for, list_takes, load_take,
                          write_take_csv, write_take_json)
+from widgets.common import CHECKED_BUTTON_STYLE
 from widgets.image_view import ImageView
 from widgets.led_overlay import LedOverlay
 from widgets.preview import OutputWindow, PreviewPane
