@@ -12,7 +12,7 @@ import sys
 from model.errors import CoartError
 
 EXIT_BAD_INPUT = 2
-SUBCOMMANDS = ("new", "train", "analyze", "populate", "render", "bench")
+SUBCOMMANDS = ("new", "train", "analyze", "populate", "render", "propose", "bench")
 
 
 def has_display() -> bool:
@@ -81,6 +81,13 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--states", help="render this states CSV instead of analysing a video")
     s.add_argument("--side-by-side", action="store_true")
     s.add_argument("--fps", type=float)
+
+    s = sub.add_parser("propose", help="propose P/A/N segments from the calibration video's "
+                                       "motion energy")
+    s.add_argument("project")
+    s.add_argument("--out", help="write the proposal to this labels.json instead of the project")
+    s.add_argument("--replace", action="store_true",
+                   help="replace the project's existing labels with the proposal")
 
     s = sub.add_parser("bench", help="per-stage timings on the demo session")
     s.add_argument("--json", action="store_true")

@@ -107,6 +107,35 @@ def cmd_render(args, progress_for) -> int:
     return 0
 
 
+def cmd_propose(args, progress_for) -> int:
+    from model.project import Project
+    from model.segmentation import propose_labels
+
+    project = Project.open(args.project)
+    if args.out is None and project.labels is not None and not args.replace:
+        raise CoartError(f"{args.project}: already has labels; write the proposal elsewhere "
+                         "with --out labels.json, or --replace them")
+    labels = propose_labels(project, progress=progress_for("propose"))
+    takes = sum(s.phase == "positive" for s in labels.segments)
+    if args.out is not None:
+        out = Path(args.out)
+        _refuse_project_file(out, project)
+        labels.save(out)
+        where = str(out)
+    else:
+        project.set_labels(labels)
+        project.save()
+        where = f"{args.project} (labels)"
+    _say(f"wrote {where}: {len(labels.segments)} segments in {takes} takes, neutral frame "
+         f"{labels.neutral_frame}; check them on the Labels page")
+    return 0
+
+
+def _refuse_project_file(out: Path, project) -> None:
+    if project.path is not None and out.resolve().is_relative_to(Path(project.path).resolve()):
+        raise CoartError(f"{out}: inside the project folder; write the labels elsewhere")
+
+
 def cmd_bench(args, progress_for) -> int:
     from model.bench import format_report, run_bench
 

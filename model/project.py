@@ -619,7 +619,8 @@ class Project:
         """Frames of the session video whose LEDs the technician clicked (Capture page), as
         frame -> (4, 2); malformed entries are ignored (the seed is an aid, not a requirement)."""
         seeds = {}
-        for frame, points in (self.extra.get(LED_SEEDS_KEY) or {}).items():
+        stored = self.extra.get(LED_SEEDS_KEY)
+        for frame, points in (stored.items() if isinstance(stored, dict) else ()):
             try:
                 pts = np.asarray(points, np.float64)
                 if pts.shape == (4, 2) and np.isfinite(pts).all():

@@ -174,3 +174,31 @@ def test_guided_session_records_the_training_video_and_proposes_labels(qtbot, wi
     assert project.video_path() == old_video and project.labels.to_dict() == old_labels
     stack.redo()
     assert len(project.labels.segments) == 6
+
+
+def test_malformed_stored_seeds_show_one_message_and_the_page_works(qtbot, tmp_path, session):
+    """Issue 10: a damaged led_seeds entry in the project no longer crashes the page."""
+    from app.pages.base import Page
+    from app.window import MainWindow
+    from model.settings import AppSettings
+    from tests.capture_train_helpers import DiscardOnClose
+
+    class Recording(DiscardOnClose):
+        errors: list[str] = []
+
+        def show_error(self, parent, title, message):
+            self.errors.append(f"{title}: {message}")
+
+    project = make_smile_project(tmp_path, *session)
+    project.extra[SEEDS_KEY] = {"3": [[1, 2]], "zero": "x"}
+    win = MainWindow(AppSettings(), dialogs=Recording(),
+                     page_factory=lambda k: CapturePage() if k == "capture" else Page())
+    qtbot.addWidget(win)
+    win.set_project(project)
+    win.show()
+    page = win.pages["capture"]
+    assert len(win.dialogs.errors) == 1 and "Stored LED seeds" in win.dialogs.errors[0]
+    assert "seed that frame again" in win.dialogs.errors[0]
+    qtbot.waitUntil(lambda: page._track_worker is None and page.track is not None, timeout=20000)
+    assert page.track.statuses[3] != "seeded"   # the damaged seed was skipped
+    page.cancel_tracking()
