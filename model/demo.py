@@ -64,11 +64,10 @@ class DemoPaths:
 
 
 def demo_folder() -> Path:
-    override = os.environ.get("COART_CACHE_DIR")
-    if override:
-        return Path(override).expanduser()
-    cache = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
-    return Path(cache).expanduser() / "coart-studio" / f"demo-v{DEMO_VERSION}"
+    from model.userdirs import OVERRIDES, user_dir
+    if os.environ.get(OVERRIDES["cache"]):   # the override names the demo folder itself
+        return user_dir("cache")
+    return user_dir("cache") / f"demo-v{DEMO_VERSION}"
 
 
 def _stamp() -> dict:

@@ -30,6 +30,7 @@ from datetime import datetime
 from pathlib import Path
 
 from model.errors import ProjectLoadError, ProjectSaveError
+from model.userdirs import user_dir
 from model.fileio import atomic_write_json
 
 COPY_DIR = "copy.coart"
@@ -53,10 +54,7 @@ class RecoveryCopy:
 
 
 def recovery_dir() -> Path:
-    if os.environ.get("COART_DATA_DIR"):
-        return Path(os.environ["COART_DATA_DIR"]) / "recovery"
-    base = os.environ.get("XDG_DATA_HOME") or Path.home() / ".local" / "share"
-    return Path(base) / "coart-studio" / "recovery"
+    return user_dir("data") / "recovery"   # model.userdirs: the per-user folders of every OS
 
 
 def slot_for(project_path: str | os.PathLike | None, uid: str = "") -> Path:

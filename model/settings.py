@@ -1,7 +1,7 @@
 """Application settings (not project settings): ``settings.json`` in the per-user config folder.
 
-Folder: ``$COART_CONFIG_DIR`` if set, else ``$XDG_CONFIG_HOME/coart-studio``, else
-``~/.config/coart-studio``. Pure Python, no Qt: the GUI turns ``window_geometry`` /
+Folder: ``$COART_CONFIG_DIR`` if set, else the system's per-user config folder
+(model.userdirs). Pure Python, no Qt: the GUI turns ``window_geometry`` /
 ``window_state`` (bytes, stored as base64) into QByteArray itself.
 
 Start-up is never blocked: ``load_settings()`` never raises. A file that is not valid JSON or
@@ -23,6 +23,7 @@ from pathlib import Path
 
 from model.errors import CoartError
 from model.fileio import atomic_write_json
+from model.userdirs import user_dir
 
 SETTINGS_FILE = "settings.json"
 MAX_RECENT = 10
@@ -33,10 +34,7 @@ class SettingsError(CoartError):
 
 
 def config_dir() -> Path:
-    if os.environ.get("COART_CONFIG_DIR"):
-        return Path(os.environ["COART_CONFIG_DIR"])
-    base = os.environ.get("XDG_CONFIG_HOME") or Path.home() / ".config"
-    return Path(base) / "coart-studio"
+    return user_dir("config")
 
 
 def settings_path() -> Path:

@@ -77,3 +77,21 @@ def test_unwritable_settings_raise_a_settings_error(config_home):
     config_home.write_text("a file where the folder should be")
     with pytest.raises(app_settings.SettingsError, match="could not save the settings"):
         save_settings(AppSettings())
+
+
+def test_per_user_folders_follow_each_system():
+    from pathlib import Path
+
+    from model.userdirs import user_dir
+    linux = {"HOME": "/home/a"}
+    assert user_dir("config", platform="linux", environ=linux) == Path("/home/a/.config/coart-studio")
+    assert user_dir("cache", platform="linux", environ={**linux, "XDG_CACHE_HOME": "/c"}) \
+        == Path("/c/coart-studio")
+    mac = {"HOME": "/Users/a"}
+    assert user_dir("data", platform="darwin", environ=mac) \
+        == Path("/Users/a/Library/Application Support/coart-studio")
+    assert user_dir("cache", platform="darwin", environ=mac) == Path("/Users/a/Library/Caches/coart-studio")
+    win = {"USERPROFILE": "C:/Users/a", "APPDATA": "C:/R", "LOCALAPPDATA": "C:/L"}
+    assert user_dir("config", platform="win32", environ=win) == Path("C:/R/coart-studio")
+    assert user_dir("cache", platform="win32", environ=win) == Path("C:/L/coart-studio/Cache")
+    assert user_dir("data", platform="win32", environ={**win, "COART_DATA_DIR": "/x"}) == Path("/x")
