@@ -175,3 +175,11 @@ def test_train_validate_prints_cross_validated_accuracy_per_cr(session, trained)
     assert "cross-validated accuracy" in line
     accuracy = float(line.split("cross-validated accuracy ")[1].split(",")[0])
     assert 0.5 < accuracy <= 1.0
+
+
+def test_cli_method_choices_are_the_engines():
+    from app.cli import build_parser
+    from model.training import METHODS
+    train = build_parser()._subparsers._group_actions[0].choices["train"]
+    method = next(a for a in train._actions if a.dest == "method")
+    assert tuple(method.choices) == METHODS

@@ -36,7 +36,8 @@ from app.pages.capture_commands import (RecordCalibrationCommand, SeedLedsComman
                                         led_params_command, project_seeds)
 from model.calibration import (COUNTDOWN_SECONDS, Prompt, bright_blobs, calibration_script,
                                display_threshold, prompt_at, proposed_labels, script_length)
-from model.registration import LedRegistrar, Registrar, Track, registrar_for, track_frames
+from model.registration import (STATUSES, LedRegistrar, Registrar, Track, registrar_for,
+                                track_frames)
 from app.workers import Worker
 from model.errors import CoartError, SourceError
 from model.frames import FrameSource, open_source, write_video
@@ -613,7 +614,7 @@ class CapturePage(Page):
             return
         self.track = result
         self.strip.setStatuses(result.statuses)
-        counts = {s: result.statuses.count(s) for s in ("tracked", "redetected", "seeded", "lost")}
+        counts = {s: result.statuses.count(s) for s in STATUSES}
         self.track_summary.setText(", ".join(f"{n} {s}" for s, n in counts.items() if n))
         self.track_progress.setValue(self.track_progress.maximum())
         self._draw_frame()
