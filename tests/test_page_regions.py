@@ -243,7 +243,7 @@ def test_without_labels_the_page_says_what_to_do(qtbot, tmp_path):
     assert "Labels page" in page.note_label.text()
 
 
-def test_in_the_main_window_undo_is_the_windows_stack(qtbot, project):
+def test_in_the_main_window_undo_is_the_windows_stack(qtbot, project, tmp_path):
     window = MainWindow(AppSettings())
     qtbot.addWidget(window)
     window.show()
@@ -256,4 +256,9 @@ def test_in_the_main_window_undo_is_the_windows_stack(qtbot, project):
     assert window.page_tabs["regions"].badge.text() == "1 muscle without a CR, 1 template problem"
     window.undo_stack.undo()
     assert window.page_tabs["regions"].badge.text() == "ready"
-    page.grab().save("/tmp/page_regions.png")
+    out = tmp_path / "page_regions.png"
+    assert page.grab().save(str(out))
+    from PySide6.QtGui import QImage
+    shot = QImage(str(out))
+    colours = {shot.pixel(x, y) for x in range(0, shot.width(), 9) for y in range(0, shot.height(), 9)}
+    assert len(colours) > 50   # the neutral frame, the colour-mapped difference and the polygons

@@ -68,7 +68,7 @@ def test_many_updates_leave_the_last_state_shown(qtbot, bars):
     assert bars.bars()["CR8"] == BarState(-1, 0, 0.0)
 
 
-def test_screenshot(qtbot):
+def test_screenshot(qtbot, tmp_path):
     bars = StateBars([("CR0", (0,)), ("CR1", (1, 3)), ("CR2", (2,)), ("CR3", (4, 6)),
                       ("CR4", (5, 7)), ("CR5", (9, 11, 13)), ("CR6", (10, 12, 14)),
                       ("CR7", (8,)), ("CR8", (15,))])
@@ -77,4 +77,11 @@ def test_screenshot(qtbot):
     bars.show()
     state = frame_state(m0=0.2, m3=0.55, m6=1.0, m7=0.9, m9=0.7, m10=0.65, m15=0.3)
     bars.set_state(state, [(0, 1), (3, 3), (-1, 0), (6, 4), (7, 4), (9, 3), (10, 3), (-1, 0), (15, 2)])
-    bars.grab().save("/tmp/widgets2_state_bars.png")
+    out = tmp_path / "state_bars.png"
+    assert bars.grab().save(str(out))
+    from PySide6.QtGui import QImage
+    shot = QImage(str(out))
+    track = bars.track_rect("CR6")   # zygomatic right at 0.65: filled at 30 %, empty at 90 %
+    y = track.top() + 2
+    assert shot.pixelColor(track.left() + int(track.width() * 0.3), y).getRgb()[:3] == muscle_colour(10)
+    assert shot.pixelColor(track.left() + int(track.width() * 0.9), y).getRgb()[:3] != muscle_colour(10)

@@ -101,7 +101,7 @@ def test_relayout_keeps_existing_thumbnails(qtbot, grid):
     assert grid.states() == [("CR5", 9, 1), ("CR5", 9, 2), ("CR5", 11, 1), ("CR5", 11, 2)]
 
 
-def test_screenshot(qtbot, grid):
+def test_screenshot(qtbot, grid, tmp_path):
     rng = np.random.default_rng(0)
     for region, muscles in REGIONS:
         for m in muscles:
@@ -112,7 +112,22 @@ def test_screenshot(qtbot, grid):
                     grid.set_thumbnail(region, m, level, img)
     grid.select("CR5", 11, 2)
     grid.surface.setFocus()
-    grid.grab().save("/tmp/widgets2_state_grid.png")
+    out = tmp_path / "state_grid.png"
+    assert grid.grab().save(str(out))
+    from PySide6.QtGui import QImage
+    shot = QImage(str(out))
+    states = grid.states()
+    filled = [s for s in states if grid.is_filled(*s)]
+    empty = [s for s in states if not grid.is_filled(*s)]
+    assert filled and empty
+
+    def centre(state):
+        rect = grid.cell_rect(*state)
+        point = grid.surface.mapTo(grid, rect.center())
+        return shot.pixelColor(point.x(), point.y()).getRgb()[:3]
+    # every empty cell looks alike; a filled one shows its thumbnail instead
+    assert len({centre(s) for s in empty}) == 1
+    assert any(centre(s) != centre(empty[0]) for s in filled)
 
 
 def test_right_click_selects_and_a_dropped_file_names_its_cell(qtbot, grid, tmp_path):

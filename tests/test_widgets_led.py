@@ -58,12 +58,16 @@ def test_backspace_takes_back_a_click_and_escape_cancels(qtbot, view):
     assert seeds == [] and overlay.leds() is None
 
 
-def test_seeding_screenshot_shows_prompt(qtbot, view):
+def test_seeding_screenshot_shows_prompt(qtbot, view, tmp_path):
     overlay = LedOverlay(view)
+    before = view.grab().toImage()
     overlay.startSeeding()
     click(qtbot, view, *SAMPLE_LEDS[0])
     assert "LED 2 of 4: TR" in overlay.promptText()
-    view.grab().save("/tmp/widgets_led_seeding.png")
+    out = tmp_path / "led_seeding.png"
+    assert view.grab().save(str(out))
+    from PySide6.QtGui import QImage
+    assert QImage(str(out)).convertToFormat(before.format()) != before   # prompt and marker drawn
 
 
 def test_markers_follow_points_and_status(view):

@@ -198,7 +198,7 @@ def test_compositing_core():
     assert centres[:, 0].tolist() == [2.0, 5.0, 8.0] and carried == pytest.approx(2.0)
 
 
-def test_screenshot(qtbot, canvas):
+def test_screenshot(qtbot, canvas, tmp_path):
     yy, xx = np.mgrid[0:H, 0:W]
     neutral = np.full((H, W), 235, np.uint8)
     neutral[(xx - 40) ** 2 / 900 + (yy - 30) ** 2 / 500 < 1] = 120
@@ -212,7 +212,14 @@ def test_screenshot(qtbot, canvas):
     canvas.set_brush_size(16)
     drag(qtbot, canvas, [(25, 18), (55, 18)])
     qtbot.mouseMove(canvas, at(canvas, 65, 15))
-    canvas.grab().save("/tmp/widgets2_paint_canvas.png")
+    out = tmp_path / "paint_canvas.png"
+    assert canvas.grab().save(str(out))
+    from PySide6.QtGui import QImage
+    shot = QImage(str(out))
+    red = shot.pixelColor(at(canvas, 40, 44))     # on the red stroke
+    paper = shot.pixelColor(at(canvas, 70, 55))   # the neutral drawing's light paper
+    assert red.red() > red.green() + 80 and red.red() > red.blue() + 80
+    assert min(paper.red(), paper.green(), paper.blue()) > 150
 
 
 def test_nothing_to_commit_or_pick_outside_the_layer(qtbot, canvas):

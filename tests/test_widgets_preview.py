@@ -101,7 +101,7 @@ def test_output_window_full_screen_and_escape(qtbot):
         window.show_on_screen(7)
 
 
-def test_screenshot(qtbot, pane):
+def test_screenshot(qtbot, pane, tmp_path):
     yy, xx = np.mgrid[0:120, 0:160]
     rgba = np.zeros((120, 160, 4), np.uint8)
     rgba[..., 0] = xx * 255 // 160
@@ -115,4 +115,10 @@ def test_screenshot(qtbot, pane):
         pane.set_image(rgba)
         pane.repaint()
         qtbot.wait(16)
-    pane.grab().save("/tmp/widgets2_preview.png")
+    out = tmp_path / "preview.png"
+    assert pane.grab().save(str(out))
+    from PySide6.QtGui import QImage
+    shot = QImage(str(out))
+    rect = pane.image_rect()
+    middle = shot.pixelColor(int(rect.center().x()), int(rect.center().y())).getRgb()[:3]
+    assert abs(middle[0] - 127) < 12 and abs(middle[1] - 127) < 12 and abs(middle[2] - 160) < 12

@@ -100,11 +100,18 @@ def test_dragged_rect_geometry():
     assert dragged_rect((10, 10, 20, 20), frozenset("lrtb"), -50, 500, (100, 100)) == (0, 80, 20, 20)
 
 
-def test_screenshot(qtbot, editor):
+def test_screenshot(qtbot, editor, tmp_path):
     yy, xx = np.mgrid[0:H, 0:W]
     drawing = np.zeros((H, W, 4), np.uint8)
     face = (xx - 100) ** 2 / 70 ** 2 + (yy - 75) ** 2 / 70 ** 2 < 1
     drawing[face] = (250, 215, 170, 255)
     editor.set_image(drawing)
     editor.select("CR5")
-    editor.grab().save("/tmp/widgets2_rect_editor.png")
+    out = tmp_path / "rect_editor.png"
+    assert editor.grab().save(str(out))
+    from PySide6.QtGui import QImage
+    shot = QImage(str(out))
+    outside = editor.image_to_widget(5, 5)        # transparent corner of the drawing
+    skin = editor.image_to_widget(100, 20)        # on the face, outside every rectangle
+    assert shot.pixelColor(int(skin.x()), int(skin.y())).getRgb()[:3] != \
+        shot.pixelColor(int(outside.x()), int(outside.y())).getRgb()[:3]
