@@ -19,13 +19,9 @@ dropped.
 """
 from __future__ import annotations
 
-import threading
 import time
-from collections.abc import Iterator
-from dataclasses import dataclass
 from pathlib import Path
 
-import numpy as np
 from PySide6.QtCore import QThread, Qt, Signal, Slot
 from PySide6.QtWidgets import (QApplication, QCheckBox, QComboBox, QFileDialog, QGroupBox,
                                QHBoxLayout, QLabel, QListWidget, QListWidgetItem, QMenu,
@@ -33,14 +29,14 @@ from PySide6.QtWidgets import (QApplication, QCheckBox, QComboBox, QFileDialog, 
                                QWidget)
 
 from app.pages.base import Page
+from app.pages.perform_live import AnalysisFeed, LiveResult, LiveThread, ReplayFeed
 from app.pages.character_commands import library_for
 from app.pages.perform_commands import AddTakeCommand, DeleteTakeCommand
 from app.workers import Worker, run_with_progress
-from model.character import BUNDLED_DIR, Character, bundled_characters, level_of, load_character
-from model.compositor import Compositor
-from model.errors import CancelledError, CoartError, SourceError
-from model.takes import (LED_STATUSES, Take, TakeRecorder, encode_take, info_for, list_takes, load_take,
-                         write_take_csv, write_take_json)
+from model.character import BUNDLED_DIR, Character, bundled_characters, load_character
+from model.errors import CoartError, SourceError
+from model.take_export import export_take, finish_take
+from model.takes import Take, list_takes, load_take
 from widgets.common import CHECKED_BUTTON_STYLE
 from widgets.image_view import ImageView
 from widgets.led_overlay import LedOverlay
@@ -53,282 +49,6 @@ EXPORTS = (("mp4", "Video (mp4)…"), ("png", "PNG sequence with alpha…"), ("g
            ("csv", "States CSV…"), ("json", "States JSON…"))
 READOUT_INTERVAL_S = 0.25          # relaying out the readout text every frame costs time
 VIDEO_FILTER = "Videos (*.mp4 *.avi *.mov *.mkv);;All files (*)"
-
-
-# ---- what the analysis thread hands over (no Qt) -------------------------------------------
-
-@dataclass
-class LiveResult:
-    index: int                       # frame index in the source / take
-    frame: np.ndarray | None         # grayscale input (None: a take recorded without frames)
-    normalised: np.ndarray | None    # float32 normalised frame, None when LEDs were lost
-    state: np.ndarray                # float32 (16,)
-    region_levels: list[tuple[int, int]]   # (muscle, level) per CR in template order
-    leds: np.ndarray | None
-    led_status: str | None
-    composite: np.ndarray            # RGBA character
-    read_time: float                 # perf_counter() when the frame was read
-
-
-class AnalysisFeed:
-    """Frames of a video or camera, analysed with the project's Analyzer."""
-
-    paced = True                     # False for a live camera: take frames as they come
-
-    def __init__(self, project, spec, loop: bool = True):
-        self.project, self.spec, self.loop = project, spec, loop
-        self.source = self.analyzer = None
-        self.fps = 30.0
-
-    def open(self) -> None:
-        """In the analysis thread: open the source, build the analyzer (TrainingError when a
-        CR is untrained)."""
-        from model.frames import CameraSource, open_source
-        self.analyzer = self.project.analyzer()
-        self.source = open_source(self.spec, working_size=tuple(self.project.template.frame_size))
-        self.fps = self.source.fps or 30.0
-        self.paced = not isinstance(self.source, CameraSource)
-        self.regions = self.project.template.names()
-
-    def frames(self) -> Iterator[tuple[int, np.ndarray]]:
-        while True:
-            count = 0
-            frames = iter(self.source) if self.paced else _newest_frames(self.source)
-            for count, img in enumerate(frames, start=1):
-                yield count - 1, img
-            if not (self.loop and self.paced and count):
-                return
-            self.analyzer.reset()
-
-    def process(self, index: int, img: np.ndarray, levels: int):
-        result = self.analyzer.analyze_frame(img, index)
-        pairs = [(s.muscle, level_of(s.intensity, levels) if s.muscle >= 0 else 0)
-                 for s in (result.regions[n] for n in self.regions)]
-        normalised = None if result.led_status == "lost" else self.analyzer.last_normalised
-        return (result.state, pairs, self.analyzer.tracker.last_points, result.led_status,
-                normalised)
-
-    def close(self) -> None:
-        if self.source is not None:
-            self.source.close()
-
-
-class ReplayFeed:
-    """A recorded take, frame by frame at its fps (once)."""
-
-    paced = True
-
-    def __init__(self, take: Take):
-        self.take = take
-        self.fps = take.fps
-
-    def open(self) -> None:
-        pass
-
-    def frames(self) -> Iterator[tuple[int, np.ndarray | None]]:
-        frames = self.take.frames
-        for i in range(len(self.take)):
-            yield i, None if frames is None else frames[i]
-
-    def process(self, index: int, img, levels: int):
-        take = self.take
-        state = take.states[index]
-        pairs = [(m, level_of(float(state[m]), levels) if m >= 0 else 0)
-                 for m in take.region_muscles[index].tolist()]
-        return state, pairs, None, LED_STATUSES[int(take.led_status[index])], None
-
-    def close(self) -> None:
-        pass
-
-
-def _newest_frames(source) -> Iterator[np.ndarray]:
-    """A live camera through a grabber thread that keeps only the newest frame: frames that
-    arrive while the analysis is busy are dropped instead of queueing in the driver."""
-    newest: list[np.ndarray] = []
-    arrived = threading.Condition()
-    done = threading.Event()
-
-    def grab() -> None:
-        try:
-            for frame in source:
-                with arrived:
-                    newest[:] = [frame]
-                    arrived.notify()
-                if done.is_set():
-                    return
-        finally:
-            done.set()
-            with arrived:
-                arrived.notify()
-
-    grabber = threading.Thread(target=grab, name="camera grabber", daemon=True)
-    grabber.start()
-    try:
-        while True:
-            with arrived:
-                while not newest and not done.is_set():
-                    arrived.wait()
-                if not newest:
-                    return
-                frame = newest.pop()
-            yield frame
-    finally:
-        done.set()
-
-
-class LiveThread(QThread):
-    """Analysis and compositing off the GUI thread; see the module docstring."""
-
-    resultReady = Signal()
-    failed = Signal(object)          # the exception
-    ended = Signal()                 # the source ran out (a take, a non-looping video)
-
-    def __init__(self, feed, character: Character, speed: float | None):
-        super().__init__()
-        self.feed = feed
-        self.speed = speed
-        self._lock = threading.Lock()
-        self._compositor = None
-        self._pending_character: Character | None = character
-        self._result: LiveResult | None = None
-        self._gui_waiting = False        # a resultReady is on its way to the GUI
-        self._stop = threading.Event()
-        self._paused = threading.Event()
-        self._taken = threading.Event()      # the GUI took the newest result
-        self._taken.set()
-        self._recorder: TakeRecorder | None = None
-        self.processed = 0
-        self.skipped = 0
-
-    # -- GUI side ---------------------------------------------------------------------------
-    def set_character(self, character: Character) -> None:
-        """Composite with `character` from the next frame (a snapshot: later edits of the
-        original need another call)."""
-        with self._lock:
-            self._pending_character = character.duplicate(character.name)
-
-    def take_result(self) -> LiveResult | None:
-        with self._lock:
-            result, self._result = self._result, None
-            self._gui_waiting = False
-            self._taken.set()
-        return result
-
-    @property
-    def paused(self) -> bool:
-        return self._paused.is_set()
-
-    def set_paused(self, paused: bool) -> None:
-        if paused:
-            self._paused.set()
-        else:
-            self._paused.clear()
-
-    def start_recording(self, regions, keep_frames: bool) -> None:
-        with self._lock:
-            self._recorder = TakeRecorder(regions, self.feed.fps, keep_frames)
-
-    def stop_recording(self) -> TakeRecorder | None:
-        with self._lock:
-            recorder, self._recorder = self._recorder, None
-        return recorder
-
-    def stop(self) -> None:
-        self._stop.set()
-        self.wait()
-
-    # -- thread side ------------------------------------------------------------------------
-    def run(self) -> None:
-        try:
-            self.feed.open()
-            self._loop()
-        except CancelledError:
-            pass
-        except Exception as err:      # shown by the page: a CoartError as a message
-            self.failed.emit(err)
-        finally:
-            self.feed.close()
-
-    def _loop(self) -> None:
-        start, position = time.perf_counter(), 0
-        for index, img in self.feed.frames():
-            if self._stop.is_set():
-                return
-            if self._paused.is_set():
-                self._wait_while_paused()
-                start, position = time.perf_counter(), 0   # resume from here, unhurried
-            position += 1
-            if self.speed is None:
-                # As fast as possible, but no faster than the GUI shows: analysing frames
-                # nobody sees would only take the GIL and a core from the GUI thread.
-                if not self._wait_for_gui():
-                    return
-            elif self.feed.paced:
-                lateness = (time.perf_counter() - start) * self.feed.fps * self.speed - position
-                if lateness > 1.0:          # more than a frame behind: skip, do not queue
-                    self.skipped += 1
-                    continue
-                if lateness < 0 and self._stop.wait(-lateness / (self.feed.fps * self.speed)):
-                    return
-            self._process(index, img)
-        self.ended.emit()
-
-    def _wait_for_gui(self) -> bool:
-        """Until the GUI has taken the last result; False when asked to stop meanwhile."""
-        while not self._taken.wait(0.05):
-            if self._stop.is_set():
-                return False
-        return not self._stop.is_set()
-
-    def _wait_while_paused(self) -> None:
-        while self._paused.is_set() and not self._stop.wait(0.02):
-            pass
-
-    def _process(self, index: int, img) -> None:
-        read_time = time.perf_counter()
-        with self._lock:
-            character, self._pending_character = self._pending_character, None
-        if character is not None:
-            self._compositor = Compositor(character)
-        state, pairs, leds, status, normalised = self.feed.process(
-            index, img, self._compositor.character.levels)
-        composite = self._compositor.composite(state)
-        result = LiveResult(index, img, normalised, state, pairs, leds, status, composite,
-                            read_time)
-        with self._lock:
-            if self._recorder is not None:
-                self._recorder.append(state, [m for m, _ in pairs], status or "lost",
-                                      img if self._recorder.keep_frames else None)
-            self._result = result
-            self._taken.clear()
-            notify, self._gui_waiting = not self._gui_waiting, True
-        self.processed += 1
-        if notify:
-            self.resultReady.emit()
-
-
-# ---- jobs for workers (no Qt) ---------------------------------------------------------------
-
-def finish_take(recorder: TakeRecorder, name: str):
-    """(TakeInfo, npz bytes) of a finished recording: slow with frames, run in a worker."""
-    take = recorder.take(name)
-    return info_for(take), encode_take(take)
-
-
-def export_take(project, take: Take, character: Character, kind: str, out: Path, *,
-                progress=None, cancel=None) -> Path:
-    """Write a take as mp4 / PNG folder / GIF (rendered with `character`) or states CSV/JSON."""
-    if kind == "csv":
-        write_take_csv(take, out, project.template)
-    elif kind == "json":
-        write_take_json(take, out)
-    else:
-        from model.render import render_take
-        render_take(project, character, out, states=take.states, fps=take.fps,
-                    progress=progress, cancel=cancel)
-    if progress is not None:
-        progress(1.0, f"wrote {out}")
-    return out
 
 
 class PerformDialogs:

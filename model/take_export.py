@@ -1,0 +1,29 @@
+"""Jobs of the Perform page's workers, Qt-free: finishing a recorded take and exporting one."""
+from __future__ import annotations
+
+from pathlib import Path
+
+from model.character import Character
+from model.takes import Take, TakeRecorder, encode_take, info_for, write_take_csv, write_take_json
+
+
+def finish_take(recorder: TakeRecorder, name: str):
+    """(TakeInfo, npz bytes) of a finished recording: slow with frames, run in a worker."""
+    take = recorder.take(name)
+    return info_for(take), encode_take(take)
+
+
+def export_take(project, take: Take, character: Character, kind: str, out: Path, *,
+                progress=None, cancel=None) -> Path:
+    """Write a take as mp4 / PNG folder / GIF (rendered with `character`) or states CSV/JSON."""
+    if kind == "csv":
+        write_take_csv(take, out, project.template)
+    elif kind == "json":
+        write_take_json(take, out)
+    else:
+        from model.render import render_take
+        render_take(project, character, out, states=take.states, fps=take.fps,
+                    progress=progress, cancel=cancel)
+    if progress is not None:
+        progress(1.0, f"wrote {out}")
+    return out
