@@ -21,6 +21,7 @@ from PySide6.QtCore import QPointF, QRect, QRectF, Qt, Signal
 from PySide6.QtGui import QColor, QImage, QPainter, QPen
 from PySide6.QtWidgets import QWidget
 
+from model.imaging import composite_over, erase  # noqa: F401 (the canvas's blends)
 from widgets.preview import as_display_array, checkerboard_pixmap, fit_rect, qimage_from_array
 
 TOOLS = ("brush", "eraser", "picker")
@@ -64,29 +65,6 @@ def stamp_dab(coverage: np.ndarray, cx: float, cy: float, diameter: float,
     weight = t * t * (3.0 - 2.0 * t)            # smoothstep: soft shoulder, no hard ring
     np.maximum(coverage[y0:y1, x0:x1], weight, out=coverage[y0:y1, x0:x1])
     return (x0, y0, x1, y1)
-
-
-def composite_over(base: np.ndarray, rgb: np.ndarray, alpha: np.ndarray) -> np.ndarray:
-    """Straight-alpha 'over': paint colour `rgb` (3,) with per-pixel `alpha` (h, w) in [0, 1]
-    over `base` (h, w, 4) uint8. Pixels with alpha 0 come back bit-identical."""
-    base_f = base.astype(np.float32) / 255.0
-    dst_a = base_f[..., 3]
-    out_a = alpha + dst_a * (1.0 - alpha)
-    safe_a = np.where(out_a > 0, out_a, 1.0)
-    out_rgb = (rgb[None, None, :] * alpha[..., None]
-               + base_f[..., :3] * (dst_a * (1.0 - alpha))[..., None]) / safe_a[..., None]
-    out = np.empty_like(base)
-    out[..., :3] = np.rint(np.clip(out_rgb, 0.0, 1.0) * 255.0)
-    out[..., 3] = np.rint(np.clip(out_a, 0.0, 1.0) * 255.0)
-    return np.where((alpha > 0)[..., None], out, base)
-
-
-def erase(base: np.ndarray, strength: np.ndarray) -> np.ndarray:
-    """Lower alpha by `strength` (h, w) in [0, 1] (1 = fully transparent); colour is kept."""
-    out = base.copy()
-    new_alpha = np.rint(base[..., 3].astype(np.float32) * (1.0 - strength))
-    out[..., 3] = np.where(strength > 0, new_alpha, base[..., 3]).astype(np.uint8)
-    return out
 
 
 def dab_centres(start: np.ndarray, end: np.ndarray, spacing: float,

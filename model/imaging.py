@@ -1,0 +1,29 @@
+"""Pixel blending shared by the studio (Qt-free): straight-alpha "over" of a colour through a
+per-pixel coverage, and erasing. RGBA images are uint8 (h, w, 4), straight (not premultiplied)
+alpha, as in the character format."""
+from __future__ import annotations
+
+import numpy as np
+
+
+def composite_over(base: np.ndarray, rgb: np.ndarray, alpha: np.ndarray) -> np.ndarray:
+    """Straight-alpha 'over': paint colour `rgb` (3,) with per-pixel `alpha` (h, w) in [0, 1]
+    over `base` (h, w, 4) uint8. Pixels with alpha 0 come back bit-identical."""
+    base_f = base.astype(np.float32) / 255.0
+    dst_a = base_f[..., 3]
+    out_a = alpha + dst_a * (1.0 - alpha)
+    safe_a = np.where(out_a > 0, out_a, 1.0)
+    out_rgb = (rgb[None, None, :] * alpha[..., None]
+               + base_f[..., :3] * (dst_a * (1.0 - alpha))[..., None]) / safe_a[..., None]
+    out = np.empty_like(base)
+    out[..., :3] = np.rint(np.clip(out_rgb, 0.0, 1.0) * 255.0)
+    out[..., 3] = np.rint(np.clip(out_a, 0.0, 1.0) * 255.0)
+    return np.where((alpha > 0)[..., None], out, base)
+
+
+def erase(base: np.ndarray, strength: np.ndarray) -> np.ndarray:
+    """Lower alpha by `strength` (h, w) in [0, 1] (1 = fully transparent); colour is kept."""
+    out = base.copy()
+    new_alpha = np.rint(base[..., 3].astype(np.float32) * (1.0 - strength))
+    out[..., 3] = np.where(strength > 0, new_alpha, base[..., 3]).astype(np.uint8)
+    return out
