@@ -10,6 +10,8 @@ from model.takes import TakeInfo, add_encoded_take, delete_take, restore_take
 
 
 class AddTakeCommand(ProjectCommand):
+    aspects = ("takes",)
+
     def __init__(self, project, info: TakeInfo, data: bytes):
         super().__init__(project, f"Record {info.name}")
         self.info, self.data = info, data
@@ -22,6 +24,8 @@ class AddTakeCommand(ProjectCommand):
 
 
 class DeleteTakeCommand(ProjectCommand):
+    aspects = ("takes",)
+
     def __init__(self, project, info: TakeInfo):
         super().__init__(project, f"Delete {info.name}")
         self.info = info
