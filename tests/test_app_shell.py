@@ -636,3 +636,27 @@ def test_opening_another_document_starts_a_fresh_history_and_refreshes_pages_onc
     assert refreshed_with == [other]
     assert window.undo_stack.count() == 0 and not window.is_dirty()
     assert window.windowTitle() == "bob — CoArt Studio"
+
+
+def test_an_edit_refreshes_the_shown_page_now_and_hidden_pages_when_shown(window, project, qtbot):
+    window.set_project(project)
+    counts = {key: 0 for key in window.pages}
+    for key, page in window.pages.items():
+        original = page.refresh
+        page.refresh = (lambda k=key, f=original: (counts.__setitem__(k, counts[k] + 1), f()))
+    type_up(qtbot, window)                       # the Capture page is shown
+    assert counts["capture"] == 1 and counts["train"] == 0
+    assert window.pages["train"].stale
+    window.show_page("train")
+    assert counts["train"] == 1 and not window.pages["train"].stale
+    assert page_spin(window).value() == 1
+
+
+def test_a_page_ignores_aspects_it_does_not_show(window, project, qtbot):
+    window.set_project(project)
+    page = window.pages["regions"]
+    page.aspects = frozenset({"template"})
+    project.mark_dirty("takes")
+    assert not page.stale
+    project.mark_dirty("template")
+    assert page.stale
