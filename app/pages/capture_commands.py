@@ -18,7 +18,7 @@ import numpy as np
 from app.commands import ProjectCommand, SetValueCommand
 from model.labels import Labels
 from model.leds import LedParams
-from model.project import LED_SEEDS_KEY as SEEDS_KEY
+from model.project import LED_SEEDS_KEY as SEEDS_KEY  # noqa: F401 (the key, for tests)
 
 
 def neutral_frame(project: Any) -> int:

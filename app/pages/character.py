@@ -38,8 +38,8 @@ from app.pages.character_commands import (NEUTRAL_TARGET, AddCharacterCommand,
                                           target_image)
 from app.workers import Worker, run_with_progress
 from model.character import (BUNDLED_DIR, Character, State, bundled_characters,
-                             load_character, read_png_rgba, to_rgba)
-from model.character_editing import (actor_training_frame, neighbour_level, place_image,
+                             load_character, read_png_rgba)
+from model.character_editing import (actor_training_frame, neighbour_level,
                                      sample_for_import, state_preview)
 from model.errors import CoartError
 from widgets.common import CHECKED_BUTTON_STYLE

@@ -18,11 +18,7 @@ projected to 2-D (widgets.plots.SignatureScatter, coloured by muscle, sized by i
 from __future__ import annotations
 
 import copy
-import json
-import math
-from dataclasses import dataclass, field
-from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 from PySide6.QtCore import QObject, Qt, Signal, Slot
