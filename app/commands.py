@@ -138,4 +138,6 @@ class SetValueCommand(ProjectCommand):
         self.new = other.new
         self._revision_after = other._revision_after  # the document's state is the other's
         self.setObsolete(values_equal(self.old, self.new))
+        if self.isObsolete() and self.project.changes == self._revision_after:
+            self.project.restore_revision(self._revision_before)  # dragged back to the start
         return True

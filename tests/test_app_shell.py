@@ -660,3 +660,13 @@ def test_a_page_ignores_aspects_it_does_not_show(window, project, qtbot):
     assert not page.stale
     project.mark_dirty("template")
     assert page.stale
+
+
+def test_a_drag_back_to_where_it_started_leaves_no_step_and_no_unsaved_mark(window, project, qtbot):
+    window.set_project(project)
+    type_up(qtbot, window, times=2)
+    spin = page_spin(window)
+    for _ in range(2):
+        qtbot.keyClick(spin, Qt.Key.Key_Down)
+    assert brightness(project) == 0 and window.undo_stack.count() == 0
+    assert not window.is_dirty() and window.windowTitle() == "actor — CoArt Studio"
