@@ -24,7 +24,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from PySide6.QtCore import QObject, Qt, QTimer, Signal, Slot
+from PySide6.QtCore import Qt, QTimer, Slot
 from PySide6.QtGui import QKeySequence, QShortcut
 from PySide6.QtWidgets import (QCheckBox, QFileDialog, QFormLayout, QGroupBox, QHBoxLayout,
                                QLabel, QProgressBar, QPushButton, QSizePolicy, QSlider, QSpinBox,
@@ -34,14 +34,14 @@ from app.commands import new_interaction_key
 from app.pages.base import Page
 from app.pages.capture_commands import (RecordCalibrationCommand, SeedLedsCommand,
                                         led_params_command, project_seeds)
-from model.calibration import (COUNTDOWN_SECONDS, Prompt, bright_blobs, calibration_script,
-                               display_threshold, prompt_at, proposed_labels, script_length)
-from model.registration import (STATUSES, LedRegistrar, Registrar, Track, registrar_for,
-                                track_frames)
+from app.pages.capture_session import CalibrationRun, track_source, write_recording
 from app.workers import Worker
-from model.errors import CoartError, SourceError
-from model.frames import FrameSource, open_source, write_video
-from model.leds import LedParams, LedTracker, detect_leds, refine_seed
+from model.calibration import (COUNTDOWN_SECONDS, Prompt, bright_blobs, calibration_script,
+                               display_threshold, proposed_labels)
+from model.errors import CoartError
+from model.frames import FrameSource, open_source
+from model.leds import LedParams, refine_seed
+from model.registration import (STATUSES, LedRegistrar, Registrar, Track, registrar_for)
 from widgets.image_view import ImageView
 from widgets.led_overlay import LedOverlay
 from widgets.status_strip import StatusStrip
@@ -52,62 +52,6 @@ AREA_MIN_RANGE = (1, 100)     # 0.01 % .. 1 %
 AREA_MAX_RANGE = (10, 400)    # 0.1 % .. 4 %
 RETRACK_DELAY_MS = 400    # after the last parameter change, before tracking the video again
 MASK_COLORMAP = "viridis"
-
-
-class CalibrationRun(QObject):
-    """The guided session's clock: every tick records one frame from the camera and advances
-    the script by one frame. `interval_ms` is one frame period for a real camera; tests run it
-    faster with a video standing in for the camera."""
-
-    prompt_changed = Signal(object, int)   # (Prompt, frames left in this step)
-    finished = Signal(object)              # the recorded frames, uint8 (n, h, w)
-
-    def __init__(self, source: FrameSource, script: list[Prompt], interval_ms: int,
-                 parent: QObject | None = None):
-        super().__init__(parent)
-        self.source = source
-        self.script = script
-        self.total = script_length(script)
-        self.frames: list[np.ndarray] = []
-        self.timer = QTimer(self)
-        self.timer.setInterval(max(1, int(interval_ms)))
-        self.timer.timeout.connect(self._tick)
-
-    def start(self) -> None:
-        self.timer.start()
-
-    def stop(self) -> None:
-        """End early: the complete steps recorded so far are kept."""
-        self.timer.stop()
-        self.finished.emit(self._recording())
-
-    def _recording(self) -> np.ndarray:
-        return np.stack(self.frames) if self.frames else np.zeros((0, 1, 1), np.uint8)
-
-    @Slot()
-    def _tick(self) -> None:
-        try:
-            frame = self.source.read(len(self.frames))
-        except SourceError:
-            self.stop()  # the camera went away: keep what was recorded
-            return
-        self.frames.append(frame)
-        n = len(self.frames)
-        if n >= self.total:
-            self.timer.stop()
-            self.finished.emit(self._recording())
-            return
-        prompt = prompt_at(self.script, n)
-        self.prompt_changed.emit(prompt, prompt.end - n + 1)
-
-
-def write_recording(frames: np.ndarray, fps: float, folder: Path, params: LedParams,
-                    neutral: int) -> tuple[Path, np.ndarray | None]:
-    """Save a recorded session as an mp4; (path, LEDs of its neutral frame or None)."""
-    folder.mkdir(parents=True, exist_ok=True)
-    path = folder / "calibration.mp4"
-    write_video(path, frames, fps)
-    return path, detect_leds(frames[neutral], params)
 
 
 def slider(lo: int, hi: int) -> QSlider:
@@ -129,7 +73,7 @@ class CapturePage(Page):
         self.frame_index = 0
         self.frame: np.ndarray | None = None
         self.track: Track | None = None
-        self._live = LedTracker()
+        self._live: Registrar = LedRegistrar()
         self._live_index: int | None = None
         self._view_seeds: dict[int, np.ndarray] = {}   # seeds on a source that is not the project's
         self._track_worker: Worker | None = None
@@ -420,14 +364,13 @@ class CapturePage(Page):
             return (None if np.isnan(pts).any() else pts), status
         restart = self._live_index is None or (not self.is_live()
                                                and self.frame_index != self._live_index + 1)
-        seed = self._seed_at(self.frame_index)
-        if restart or seed is not None:
-            self._live = LedTracker(self._params(), seed)
-        try:
-            result = self._live.update(self.frame)
-        except CoartError:  # a stored seed no blob fits any more (parameters changed)
-            self._live = LedTracker(self._params())
-            result = self._live.update(self.frame)
+        seeded = self._seed_at(self.frame_index) is not None
+        if restart or seeded:
+            self._live = self._registrar()   # the project's seeds on its video
+        result = self._live.update(self.frame, self.frame_index)
+        if result.points is None and seeded:  # a stored seed no blob fits (parameters changed)
+            self._live = LedRegistrar(self._params())
+            result = self._live.update(self.frame, self.frame_index)
         self._live_index = self.frame_index
         return result.points, result.status
 
@@ -586,7 +529,7 @@ class CapturePage(Page):
         self._track_generation += 1
         generation = self._track_generation
         spec = self.source_spec if isinstance(self.source_spec, (str, Path)) else self.source
-        worker = Worker(_track_source, spec, self._working_size(), self._registrar())
+        worker = Worker(track_source, spec, self._working_size(), self._registrar())
         worker.signals.progress.connect(
             lambda f, _t: self.track_progress.setValue(round(f * self.track_progress.maximum())))
         worker.signals.returned.connect(lambda result: self._on_tracked(result, generation))
@@ -772,16 +715,3 @@ class CapturePage(Page):
         if (self.isVisible() and self.source is not None and self.track is None
                 and self._track_worker is None and not self.is_live()):
             self.start_tracking()
-
-
-def _track_source(spec: Any, working_size: tuple[int, int], registrar: Registrar, *,
-                  progress=None, cancel=None) -> Track:
-    """Worker body: register every frame of `spec`, opened here so the GUI's own reader is
-    untouched."""
-    source = open_source(spec, working_size=working_size)
-    try:
-        return track_frames(registrar, iter(source), count=len(source), progress=progress,
-                            cancel=cancel)
-    finally:
-        if source is not spec:
-            source.close()
