@@ -36,7 +36,7 @@ def coart(*args) -> subprocess.CompletedProcess:
 
 
 def assert_one_line_error(out: subprocess.CompletedProcess, *needles: str) -> None:
-    assert out.returncode != 0, out.stdout + out.stderr
+    assert out.returncode == 2, out.stdout + out.stderr   # bad input: exit 2 (README)
     assert "Traceback" not in out.stderr, out.stderr
     lines = [ln for ln in out.stderr.splitlines() if ln.strip()]
     assert len(lines) == 1, out.stderr
