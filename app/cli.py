@@ -12,7 +12,7 @@ import sys
 from model.errors import CoartError
 
 EXIT_BAD_INPUT = 2
-SUBCOMMANDS = ("new", "train", "analyze", "populate", "render", "track", "bench")
+SUBCOMMANDS = ("new", "train", "analyze", "populate", "render", "track", "propose", "bench")
 
 
 def has_display() -> bool:
@@ -102,6 +102,13 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("project")
     s.add_argument("video")
     s.add_argument("--out", required=True, help="CSV: frame,status,confidence,x0,y0,...,x3,y3")
+
+    s = sub.add_parser("propose", help="propose P/A/N segments from the calibration video's "
+                                       "motion energy")
+    s.add_argument("project")
+    s.add_argument("--out", help="write the proposal to this labels.json instead of the project")
+    s.add_argument("--replace", action="store_true",
+                   help="replace the project's existing labels with the proposal")
 
     s = sub.add_parser("bench", help="per-stage timings on the demo session")
     s.add_argument("--json", action="store_true")

@@ -43,18 +43,21 @@ def cmd_train(args, progress_for) -> int:
         regions = args.region
         if args.retrain_damaged and project.damaged_regions and regions:
             regions = sorted(set(regions) | set(project.damaged_regions))
-        project.train(method=args.method, regions=regions, progress=progress_for("train"))
-        reports = (project.validate(regions, progress=progress_for("validate"))
-                   if args.validate else {})
+        # The training service: a CR that cannot be trained is reported, the others are kept.
+        outcome = project.train(method=args.method, regions=regions, validate=args.validate,
+                                progress=progress_for("train"))
         project.save()   # rewrites a damaged file even when the retrained model is identical
     finally:
         project.close()
     for name, summary in sorted(project.training_summary().items()):
-        report = reports.get(name)
+        report = outcome.reports.get(name)
         if report is not None:
             summary += (f"; cross-validated accuracy {_figure(report['accuracy'])}, "
                         f"intensity error {_figure(report['intensity_mae'])}")
-        _say(f"{name}: {summary}")
+        _say(f"{name}: {outcome.failures[name] if name in outcome.failures else summary}")
+    if outcome.failures:
+        raise CoartError(f"{len(outcome.failures)} CR(s) not trained: "
+                         + "; ".join(outcome.failure_lines()))
     return 0
 
 
@@ -204,6 +207,39 @@ def cmd_render(args, progress_for) -> int:
     _say(f"wrote {result.out}: {result.frames} frames ({result.kind}, "
          f"{result.size[0]}x{result.size[1]}, {result.fps:g} fps)")
     return 0
+
+
+def cmd_propose(args, progress_for) -> int:
+    from model.project import Project
+    from model.segmentation import propose_labels
+
+    saving = args.out is None   # into the project: hold its lock from open to save
+    project = Project.open(args.project, lock=saving)
+    try:
+        if saving and project.labels is not None and not args.replace:
+            raise CoartError(f"{args.project}: already has labels; write the proposal elsewhere "
+                             "with --out labels.json, or --replace them")
+        labels = propose_labels(project, progress=progress_for("propose"))
+        if saving:
+            project.set_labels(labels)
+            project.save()
+            where = f"{args.project} (labels)"
+        else:
+            out = Path(args.out)
+            _refuse_project_file(out, project)
+            labels.save(out)
+            where = str(out)
+    finally:
+        project.close()
+    takes = sum(s.phase == "positive" for s in labels.segments)
+    _say(f"wrote {where}: {len(labels.segments)} segments in {takes} takes, neutral frame "
+         f"{labels.neutral_frame}; check them on the Labels page")
+    return 0
+
+
+def _refuse_project_file(out: Path, project) -> None:
+    if project.path is not None and out.resolve().is_relative_to(Path(project.path).resolve()):
+        raise CoartError(f"{out}: inside the project folder; write the labels elsewhere")
 
 
 def cmd_bench(args, progress_for) -> int:

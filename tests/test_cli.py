@@ -36,7 +36,7 @@ def coart(*args) -> subprocess.CompletedProcess:
 
 
 def assert_one_line_error(out: subprocess.CompletedProcess, *needles: str) -> None:
-    assert out.returncode != 0, out.stdout + out.stderr
+    assert out.returncode == 2, out.stdout + out.stderr   # bad input: exit 2 (README)
     assert "Traceback" not in out.stderr, out.stderr
     lines = [ln for ln in out.stderr.splitlines() if ln.strip()]
     assert len(lines) == 1, out.stderr
@@ -251,3 +251,9 @@ def test_bad_seed_leds_and_a_track_output_inside_the_project(hidden_led_session,
     assert not (tmp_path / "p.coart").exists()
     out = coart("track", trained, folder / "perf.mp4", "--out", trained / "status.csv")
     assert_one_line_error(out, "inside the project")
+def test_cli_method_choices_are_the_engines():
+    from app.cli import build_parser
+    from model.training import METHODS
+    train = build_parser()._subparsers._group_actions[0].choices["train"]
+    method = next(a for a in train._actions if a.dest == "method")
+    assert tuple(method.choices) == METHODS

@@ -24,7 +24,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from PySide6.QtCore import QObject, Qt, QTimer, Signal, Slot
+from PySide6.QtCore import Qt, QTimer, Slot
 from PySide6.QtGui import QKeySequence, QShortcut
 from PySide6.QtWidgets import (QCheckBox, QFileDialog, QFormLayout, QGroupBox, QHBoxLayout,
                                QLabel, QProgressBar, QPushButton, QSizePolicy, QSlider, QSpinBox,
@@ -34,13 +34,14 @@ from app.commands import new_interaction_key
 from app.pages.base import Page
 from app.pages.capture_commands import (RecordCalibrationCommand, SeedLedsCommand,
                                         led_params_command, neutral_frame, project_seeds)
-from app.pages.capture_session import (COUNTDOWN_SECONDS, Prompt, TrackResult, bright_blobs, calibration_script,
-                                       display_threshold, prompt_at, proposed_labels,
-                                       script_length, seeds_by_frame, track_frames)
+from app.pages.capture_session import CalibrationRun, track_source, write_recording
 from app.workers import Worker
-from model.errors import CoartError, SourceError
+from model.calibration import (COUNTDOWN_SECONDS, Prompt, bright_blobs, calibration_script,
+                               display_threshold, proposed_labels)
+from model.errors import CoartError
 from model.frames import FrameSource, open_source
-from model.leds import LedParams, LedTracker, detect_leds, reference_from_clicks
+from model.leds import LedParams, reference_from_clicks
+from model.registration import (STATUSES, LedRegistrar, Registrar, Track, registrar_for)
 from widgets.image_view import ImageView
 from widgets.led_overlay import LedOverlay
 from widgets.status_strip import StatusStrip
@@ -53,64 +54,6 @@ RETRACK_DELAY_MS = 400    # after the last parameter change, before tracking the
 MASK_COLORMAP = "viridis"
 
 
-class CalibrationRun(QObject):
-    """The guided session's clock: every tick records one frame from the camera and advances
-    the script by one frame. `interval_ms` is one frame period for a real camera; tests run it
-    faster with a video standing in for the camera."""
-
-    prompt_changed = Signal(object, int)   # (Prompt, frames left in this step)
-    finished = Signal(object)              # the recorded frames, uint8 (n, h, w)
-
-    def __init__(self, source: FrameSource, script: list[Prompt], interval_ms: int,
-                 parent: QObject | None = None):
-        super().__init__(parent)
-        self.source = source
-        self.script = script
-        self.total = script_length(script)
-        self.frames: list[np.ndarray] = []
-        self.timer = QTimer(self)
-        self.timer.setInterval(max(1, int(interval_ms)))
-        self.timer.timeout.connect(self._tick)
-
-    def start(self) -> None:
-        self.timer.start()
-
-    def stop(self) -> None:
-        """End early: the complete steps recorded so far are kept."""
-        self.timer.stop()
-        self.finished.emit(self._recording())
-
-    def _recording(self) -> np.ndarray:
-        return np.stack(self.frames) if self.frames else np.zeros((0, 1, 1), np.uint8)
-
-    @Slot()
-    def _tick(self) -> None:
-        try:
-            frame = self.source.read(len(self.frames))
-        except SourceError:
-            self.stop()  # the camera went away: keep what was recorded
-            return
-        self.frames.append(frame)
-        n = len(self.frames)
-        if n >= self.total:
-            self.timer.stop()
-            self.finished.emit(self._recording())
-            return
-        prompt = prompt_at(self.script, n)
-        self.prompt_changed.emit(prompt, prompt.end - n + 1)
-
-
-def write_recording(frames: np.ndarray, fps: float, folder: Path, params: LedParams,
-                    neutral: int) -> tuple[Path, np.ndarray | None]:
-    """Save a recorded session lossless (FFV1 .mkv: training must see the camera's pixels, not
-    a lossy re-encoding); (path, LEDs of its neutral frame or None)."""
-    from model.video_av import write_lossless_video
-    folder.mkdir(parents=True, exist_ok=True)
-    path = folder / "calibration.mkv"
-    write_lossless_video(path, frames, fps)
-    return path, detect_leds(frames[neutral], params)
-
-
 def slider(lo: int, hi: int) -> QSlider:
     s = QSlider(Qt.Orientation.Horizontal)
     s.setRange(lo, hi)
@@ -119,6 +62,7 @@ def slider(lo: int, hi: int) -> QSlider:
 
 class CapturePage(Page):
     title = "Capture"
+    aspects = frozenset({"video", "leds", "labels"})
 
     def __init__(self, parent: QWidget | None = None):
         super().__init__(parent)
@@ -128,8 +72,8 @@ class CapturePage(Page):
         self._project_video: Path | None = None
         self.frame_index = 0
         self.frame: np.ndarray | None = None
-        self.track: TrackResult | None = None
-        self._live = LedTracker()
+        self.track: Track | None = None
+        self._live: Registrar = LedRegistrar()
         self._live_index: int | None = None
         self._view_seeds: dict[int, np.ndarray] = {}   # seeds on a source that is not the project's
         self._track_worker: Worker | None = None
@@ -416,7 +360,7 @@ class CapturePage(Page):
     def _seed_at(self, index: int) -> np.ndarray | None:
         if not self.showing_project_video or self.project is None:
             return self._view_seeds.get(index)
-        return seeds_by_frame(project_seeds(self.project)).get(index)
+        return self.project.led_seeds().get(index)
 
     def _leds_now(self) -> tuple[np.ndarray | None, str]:
         """LEDs of the current frame: from the whole-video tracking when done, else from the
@@ -427,14 +371,13 @@ class CapturePage(Page):
             return (None if np.isnan(pts).any() else pts), status
         restart = self._live_index is None or (not self.is_live()
                                                and self.frame_index != self._live_index + 1)
-        seed = self._seed_at(self.frame_index)
-        if restart or seed is not None:
-            self._live = LedTracker(self._params(), seed)
-        try:
-            result = self._live.update(self.frame)
-        except CoartError:  # a stored seed no blob fits any more (parameters changed)
-            self._live = LedTracker(self._params())
-            result = self._live.update(self.frame)
+        seeded = self._seed_at(self.frame_index) is not None
+        if restart or seeded:
+            self._live = self._registrar()   # the project's seeds on its video
+        result = self._live.update(self.frame, self.frame_index)
+        if result.points is None and seeded:  # a stored seed no blob fits (parameters changed)
+            self._live = LedRegistrar(self._params())
+            result = self._live.update(self.frame, self.frame_index)
         self._live_index = self.frame_index
         return result.points, result.status
 
@@ -510,7 +453,13 @@ class CapturePage(Page):
             self._draw_frame()
             return
         if self.showing_project_video and self.undo_stack is not None:
-            if self.project is not None and self.frame_index == neutral_frame(self.project):
+            try:
+                self.project.checked_seed(self.frame_index, points)  # the model's rule
+            except CoartError as err:
+                self.report_error("Seeding failed", err)
+                self._draw_frame()
+                return
+            if self.frame_index == neutral_frame(self.project):
                 self.leds_prompt.hide()
             self.undo_stack.push(SeedLedsCommand(self.project, self.frame_index, points))
         else:  # another video or a camera: only this view's tracker starts from the seed
@@ -581,10 +530,11 @@ class CapturePage(Page):
         self.area_value.setText(f"LED size {params.area_min:.2%} – {params.area_max:.2%} of the image")
 
     # ---- whole-video tracking ------------------------------------------------------------------
-    def _tracking_inputs(self) -> tuple:
-        seeds = (seeds_by_frame(project_seeds(self.project)) if self.showing_project_video
-                 else dict(self._view_seeds))
-        return self._params(), seeds
+    def _registrar(self) -> Registrar:
+        """The project's registration (its seeds) on its video; this view's seeds elsewhere."""
+        if self.showing_project_video:
+            return registrar_for(self.project)
+        return LedRegistrar(self._params(), dict(self._view_seeds))
 
     def start_tracking(self) -> None:
         if self.source is None or self.is_live():
@@ -593,9 +543,8 @@ class CapturePage(Page):
         self.retrack_timer.stop()
         self._track_generation += 1
         generation = self._track_generation
-        params, seeds = self._tracking_inputs()
         spec = self.source_spec if isinstance(self.source_spec, (str, Path)) else self.source
-        worker = Worker(_track_source, spec, self._working_size(), params, seeds)
+        worker = Worker(track_source, spec, self._working_size(), self._registrar())
         worker.signals.progress.connect(
             lambda f, _t: self.track_progress.setValue(round(f * self.track_progress.maximum())))
         worker.signals.returned.connect(lambda result: self._on_tracked(result, generation))
@@ -618,12 +567,12 @@ class CapturePage(Page):
         self.track_cancel.setEnabled(False)
         self.track_button.setEnabled(self.source is not None and not self.is_live())
 
-    def _on_tracked(self, result: TrackResult, generation: int) -> None:
+    def _on_tracked(self, result: Track, generation: int) -> None:
         if generation != self._track_generation:
             return
         self.track = result
         self.strip.setStatuses(result.statuses)
-        counts = {s: result.statuses.count(s) for s in ("tracked", "redetected", "seeded", "lost")}
+        counts = {s: result.statuses.count(s) for s in STATUSES}
         self.track_summary.setText(", ".join(f"{n} {s}" for s, n in counts.items() if n))
         self.track_progress.setValue(self.track_progress.maximum())
         self._draw_frame()
@@ -746,6 +695,10 @@ class CapturePage(Page):
         self._project_video = None
         self.track = None
         super().set_project(project, undo_stack)
+        try:
+            project.check_led_seeds()
+        except CoartError as err:   # a damaged seed is skipped by tracking; say so once
+            self.report_error("Stored LED seeds", err)
 
     def refresh(self) -> None:
         if self.project is None:
@@ -791,15 +744,3 @@ class CapturePage(Page):
         if (self.isVisible() and self.source is not None and self.track is None
                 and self._track_worker is None and not self.is_live()):
             self.start_tracking()
-
-
-def _track_source(spec: Any, working_size: tuple[int, int], params: LedParams,
-                  seeds: dict[int, np.ndarray], *, progress=None, cancel=None) -> TrackResult:
-    """Worker body: track every frame of `spec`, opened here so the GUI's own reader is untouched."""
-    source = open_source(spec, working_size=working_size)
-    try:
-        return track_frames(iter(source), params, seeds, len(source), progress=progress,
-                            cancel=cancel)
-    finally:
-        if source is not spec:
-            source.close()
