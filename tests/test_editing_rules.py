@@ -207,8 +207,13 @@ def strict_leds(project: Project) -> np.ndarray:
     with project.training_source() as source:
         leds = detect_leds(source.read(22), project.led_params)
     params = project.led_params
+    # No lowered floor for soft LEDs and no bounds learned from the reference: the paper's
+    # area window alone, which these LEDs fail.
     project.set_led_params(type(params).from_dict({**params.to_dict(),
-                                                   "area_min": params.area_max * 0.99}))
+                                                   "area_min": params.area_max * 0.99,
+                                                   "find_area_factor": 1.0,
+                                                   "reference_level": None,
+                                                   "reference_area": None}))
     return leds
 
 
