@@ -217,25 +217,30 @@ def _segment_problems(i: int, s: Segment, n_frames: int, region_names: set[str])
 
 
 def training_frames(labels: Labels, region: Region, template: Template, *,
-                    n_frames: int | None = None, include_apex: bool = False,
+                    n_frames: int | None = None, phases: tuple[str, ...] = PHASES,
                     neutral_max: int = NEUTRAL_MAX,
                     foreign_ratio: float = FOREIGN_NEUTRAL_RATIO) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """The frames a CR is trained on, with their labels.
 
     Returns (frames int64, muscle int16 (-1 = neutral), intensity float32, take int16):
-    - for each muscle of the region, the positive frames of its gesture's takes that hold for
-      this region, the j-th of k getting intensity j/k (and, with include_apex, apex frames at 1.0);
+    - for each muscle of the region, the frames of the `phases` (default all: positive, apex,
+      negative) of its gesture's takes that hold for this region, with the intensities
+      interpolated between the states bracketing each segment (segment_intensities: a rise
+      from 0 to 1.0 at its last frame, the apex at 1.0, a fall from 1.0 to 0 just past its end);
     - quiet neutral frames: the labelled neutral frame plus frames at least NEUTRAL_MARGIN away
-      from every segment, evenly subsampled to at most `neutral_max`;
+      from every segment, evenly subsampled to at most `neutral_max` x the neutral scale;
     - foreign neutral frames: frames of the apex and positive segments (the rise's second half)
       that do NOT hold for this region (another CR's gesture, or a side the `regions` override
       leaves out), at least NEUTRAL_MARGIN away from this region's own segments, evenly
-      subsampled to at most `foreign_ratio` times the region's muscle frames. Why: under the
-      single-active-muscle model (DESIGN §1) a CR is neutral while only its neighbour's muscle
-      works, and that neighbour's spill over the CR border is what quiet frames cannot teach.
-      Measured (real-face bench, ICA, neutral false positives): base 0.040 -> 0.032, mirror
-      0.028 -> 0.023, subtle 0.004 -> 0.002, accuracy unchanged; a ratio of 1.0 lowers the
-      synthetic held-out accuracy (faint frames voted neutral) for no further gain.
+      subsampled to at most `foreign_ratio` x the region's positive frames x the neutral scale.
+      Why: under the single-active-muscle model (DESIGN §1) a CR is neutral while only its
+      neighbour's muscle works, and that neighbour's spill over the CR border is what quiet
+      frames cannot teach. Measured (real-face bench, ICA, neutral false positives): base
+      0.040 -> 0.032, mirror 0.028 -> 0.023, subtle 0.004 -> 0.002, accuracy unchanged; a ratio
+      of 1.0 lowers the synthetic held-out accuracy (faint frames voted neutral).
+    The neutral scale (neutral_scale) keeps the neutral share of the nearest-neighbour vote
+    where it was tuned on positive frames alone: the vote between neutral and a faint muscle is
+    decided by the faint samples near neutral, and falls add as many of those as rises.
     Neutral frames have intensity 0, muscle -1. Take ids number this region's takes in time
     order; each neutral frame gets the id of the take nearest in time so that every
     cross-validation fold also holds out some neutral frames.
@@ -243,6 +248,7 @@ def training_frames(labels: Labels, region: Region, template: Template, *,
     """
     own = labels.segments_for(region, template)
     rows: list[tuple[np.ndarray, int, np.ndarray, int]] = []
+    positive_rows: list[np.ndarray] = []
     take_centres: list[float] = []
     for take in labels.takes(own):
         muscle = _muscle_of_take(take[0].gesture, region)
@@ -251,15 +257,16 @@ def training_frames(labels: Labels, region: Region, template: Template, *,
         take_id = len(take_centres)
         take_centres.append(float(np.mean([(s.start + s.end) / 2 for s in take])))
         for s in take:
-            frames = s.frames()
+            if s.phase in phases and s.start <= s.end:
+                rows.append((s.frames(), muscle, segment_intensities(s), take_id))
             if s.phase == "positive":
-                rows.append((frames, muscle, np.arange(1, len(frames) + 1) / len(frames), take_id))
-            elif s.phase == "apex" and include_apex:
-                rows.append((frames, muscle, np.ones(len(frames)), take_id))
-    n_muscle_frames = sum(len(r[0]) for r in rows)
+                positive_rows.append(segment_intensities(s))
+    scale = neutral_scale([r[2] for r in rows], positive_rows)
+    n_positive = sum(len(r) for r in positive_rows)
     foreign = _foreign_neutral_frames(labels, region, template, own,
-                                      int(round(foreign_ratio * n_muscle_frames)))
-    neutral = np.concatenate([_neutral_frames(labels, n_frames, neutral_max), foreign])
+                                      int(round(foreign_ratio * n_positive * scale)))
+    neutral = np.concatenate([_neutral_frames(labels, n_frames, int(round(neutral_max * scale))),
+                              foreign])
     if take_centres:
         centres = np.array(take_centres)
         neutral_take = np.abs(neutral[:, None] - centres[None, :]).argmin(axis=1)
@@ -270,6 +277,31 @@ def training_frames(labels: Labels, region: Region, template: Template, *,
     intensity = np.concatenate([r[2] for r in rows] + [np.zeros(len(neutral))])
     take = np.concatenate([np.full(len(r[0]), r[3]) for r in rows] + [neutral_take])
     return frames, muscle.astype(np.int16), intensity.astype(np.float32), take.astype(np.int16)
+
+
+def segment_intensities(segment: Segment) -> np.ndarray:
+    """Intensity of each frame of a segment, interpolated between the states that bracket it
+    (DESIGN §1): a positive rises from 0 before its first frame to 1.0 at its last (the paper's
+    j-th of k at j/k, also when no apex follows); an apex holds 1.0; a negative falls from 1.0
+    before its first frame (also without an apex before it) to 0 just past its last."""
+    k = segment.end - segment.start + 1
+    j = np.arange(1, k + 1, dtype=np.float64)
+    if segment.phase == "positive":
+        return j / k
+    if segment.phase == "negative":
+        return (k + 1 - j) / (k + 1)
+    return np.ones(k)
+
+
+FAINT = 0.5  # muscle samples below this intensity are the ones a neutral frame competes with
+
+
+def neutral_scale(muscle_intensities: list[np.ndarray], positive_intensities: list[np.ndarray]) -> float:
+    """How many times more faint (< FAINT) muscle samples the CR has than its positive
+    segments alone give (at least 1): the neutral budgets grow by it."""
+    def faint(rows):
+        return sum(int((r < FAINT).sum()) for r in rows)
+    return max(1.0, faint(muscle_intensities) / max(faint(positive_intensities), 1))
 
 
 def _muscle_of_take(gesture: str, region: Region) -> int | None:

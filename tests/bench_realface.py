@@ -3,6 +3,11 @@ held-out benchmark drives the engine: `coart new/train/analyze` on mp4 files, th
 is scored against the ground truth.
 
     .venv/bin/python -m tests.bench_realface [--methods ica,pca,pixels] [--configs base,hard,mirror]
+                                             [--labels engine|technician]
+
+--labels technician trains on labels as a person marks a real session (tests/realface.py
+calibration: eased rises and falls, segment edges a few frames off the true phases); the default
+"engine" labels are exactly the engine's own linear rule.
 
 Scores per configuration and method:
 - accuracy: over every CR and frame where the CR's true largest intensity > ACTIVE, the share
@@ -28,7 +33,7 @@ import numpy as np
 
 from app.cli import main as coart_main
 from model.analysis import read_states_csv
-from tests.realface import REGION_MUSCLES, FaceRig, calibration, performance, write_bench_files
+from tests.realface import LABELLINGS, REGION_MUSCLES, FaceRig, calibration, performance, write_bench_files
 
 ACTIVE = 0.25
 
@@ -82,9 +87,10 @@ def lost_frames(csv_path: Path) -> np.ndarray:
         return np.array([row["led_status"] == "lost" for row in csv.DictReader(f)])
 
 
-def run_config(config: Config, methods: list[str], folder: Path) -> list[tuple[str, dict, float]]:
+def run_config(config: Config, methods: list[str], folder: Path, labelling: str = "engine"
+               ) -> list[tuple[str, dict, float]]:
     rig = FaceRig(**config.rig)
-    calib = calibration(rig, seed=config.seed - 1, sway=config.sway)
+    calib = calibration(rig, seed=config.seed - 1, sway=config.sway, labelling=labelling)
     perf = performance(rig, seed=config.seed, sway=config.sway, light_change=config.light_change,
                        noise_sigma=config.noise_sigma)
     files = write_bench_files(folder / config.name, rig, calib, perf)
@@ -106,13 +112,16 @@ def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--methods", default="ica,pca,pixels")
     parser.add_argument("--configs", default=",".join(CONFIGS))
+    parser.add_argument("--labels", default="engine", choices=LABELLINGS,
+                        help="how the calibration is labelled (default: engine)")
     parser.add_argument("--keep", help="write the files into this folder instead of a temporary one")
     args = parser.parse_args(argv)
     print(f"{'config':8} {'method':7} {'accuracy':>8} {'MAE':>6} {'neutFP':>6} {'lost':>4} {'time s':>6}")
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(args.keep or tmp)
         for name in args.configs.split(","):
-            for method, s, seconds in run_config(CONFIGS[name], args.methods.split(","), folder):
+            for method, s, seconds in run_config(CONFIGS[name], args.methods.split(","), folder,
+                                                  args.labels):
                 print(f"{name:8} {method:7} {s['accuracy']:8.3f} {s['mae']:6.3f} "
                       f"{s['neutral_fp']:6.3f} {s['lost']:4d} {seconds:6.1f}", flush=True)
 

@@ -22,7 +22,8 @@ mirrored (left and right muscles swap sides with the face) or re-framed (a simil
 frame centre) - the second configurations that check a fix is not tuned to one photo.
 ``rig.render(state, pose=HeadPose(), lighting=Light(), rng=None, noise_sigma=0.0) -> uint8 (240, 320)``.
 ``rig.regions() -> regions.json dict``; ``rig.leds(pose) -> (4, 2)`` TL, TR, BL, BR.
-``calibration(rig, seed, reps=6, sway=1.0, noise_sigma=1.5) -> Session(frames, truth, labels, poses)``
+``calibration(rig, seed, reps=6, sway=1.0, noise_sigma=1.5, labelling="engine") -> Session(frames, truth, labels, poses)``
+(labelling "technician": eased rises and falls, segment edges a few frames off, as a person marks them)
 ``performance(rig, seed, n_frames=500, sway=1.0, light_change=1.0, noise_sigma=2.5) -> Session``
 (labels None): every CR runs its own random schedule, one muscle per CR at a time.
 ``write_bench_files(folder, ...)``: TRAIN.mp4, labels.json, regions.json, PERF.mp4, truth.npy.
@@ -356,10 +357,23 @@ def _sway(n: int, rng: np.random.Generator, roll: float, shift: float, zoom: flo
     return [HeadPose(float(a), float(b), float(c), float(1.0 + d)) for a, b, c, d in zip(r, x, y, s)]
 
 
+LABELLINGS = ("engine", "technician")
+TECHNICIAN_EDGE_ERROR = 3   # frames a technician's segment edge may sit off the true one
+
+
 def calibration(rig: FaceRig, seed: int = 0, reps: int = 6, sway: float = 1.0,
-                noise_sigma: float = 1.5) -> Session:
-    """Nine gestures x `reps` takes; positive = rise (frame j of k at j/k), apex = hold at 1,
-    negative = fall; neutral gaps between takes; frame 0 neutral at the identity pose."""
+                noise_sigma: float = 1.5, labelling: str = "engine") -> Session:
+    """Nine gestures x `reps` takes; positive = rise, apex = hold at 1, negative = fall; neutral
+    gaps between takes; frame 0 neutral at the identity pose.
+
+    labelling "engine": the rise is linear (frame j of k at j/k, the fall likewise) and the
+    segments are exactly the true phases - what the engine's own rule assumes.
+    labelling "technician": what a person marking a real session gives - each rise and fall is
+    eased (a random mix of a power curve and a smoothstep, so not linear in the frame) and each
+    of a take's four edges (onset, apex start, apex end, offset) is marked up to
+    TECHNICIAN_EDGE_ERROR frames off the true one, the bands staying back to back."""
+    if labelling not in LABELLINGS:
+        raise ValueError(f"labelling must be one of {LABELLINGS}, got {labelling!r}")
     rng = np.random.default_rng(seed)
     rows = [np.zeros((12, N_MUSCLES), np.float32)]
     segments, start = [], 12
@@ -367,20 +381,46 @@ def calibration(rig: FaceRig, seed: int = 0, reps: int = 6, sway: float = 1.0,
         muscles = list(muscles_of_gesture(gesture))
         for _ in range(reps):
             rise, hold, fall = (int(rng.integers(lo, hi)) for lo, hi in ((7, 15), (5, 11), (7, 15)))
-            levels = np.concatenate([np.arange(1, rise + 1) / rise, np.ones(hold),
-                                     np.arange(fall, 0, -1) / (fall + 1)])
+            if labelling == "technician":
+                levels = np.concatenate([_eased(np.arange(1, rise + 1) / rise, rng), np.ones(hold),
+                                         _eased(np.arange(fall, 0, -1) / (fall + 1), rng)])
+            else:
+                levels = np.concatenate([np.arange(1, rise + 1) / rise, np.ones(hold),
+                                         np.arange(fall, 0, -1) / (fall + 1)])
             take = np.zeros((len(levels), N_MUSCLES), np.float32)
             take[:, muscles] = levels[:, None]
-            gap = int(rng.integers(6, 12))
+            # Marked edges may close the gap by 2 x the edge error; keep the marked takes apart
+            # (labels.py reads back-to-back bands as one take).
+            gap = int(rng.integers(6, 12)) + (3 if labelling == "technician" else 0)
             rows += [take, np.zeros((gap, N_MUSCLES), np.float32)]
-            for phase, length in (("positive", rise), ("apex", hold), ("negative", fall)):
-                segments.append({"gesture": gesture, "phase": phase, "start": start, "end": start + length - 1})
-                start += length
-            start += gap
+            edges = np.cumsum([start, rise, hold, fall])   # onset, apex, fall, one past the offset
+            if labelling == "technician":
+                edges = _marked_edges(edges, rng)
+            for phase, a, b in zip(("positive", "apex", "negative"), edges[:-1], edges[1:]):
+                segments.append({"gesture": gesture, "phase": phase, "start": int(a), "end": int(b) - 1})
+            start += rise + hold + fall + gap
     truth = np.concatenate(rows)
     poses = _sway(len(truth), rng, 1.5 * sway, 2.0 * sway, 0.01 * sway)
     frames = np.stack([rig.render(s, p, Light(), rng, noise_sigma) for s, p in zip(truth, poses)])
     return Session(frames, truth, {"neutral_frame": 0, "segments": segments}, poses)
+
+
+def _eased(u: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """u in [0, 1] through a random monotone ease: (1 - w) u^p + w smoothstep(u)."""
+    p, w = rng.uniform(0.6, 1.8), rng.uniform(0.0, 1.0)
+    return ((1.0 - w) * u ** p + w * _smoothstep(u)).astype(np.float32)
+
+
+def _marked_edges(edges: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """A take's true edges (onset, apex, fall, past the offset) as a person marks them: each
+    off by up to TECHNICIAN_EDGE_ERROR frames, every band keeping at least one frame (the
+    positive two)."""
+    e = TECHNICIAN_EDGE_ERROR
+    marked = edges + rng.integers(-e, e + 1, size=4)
+    marked[1] = max(marked[1], marked[0] + 2)
+    marked[2] = max(marked[2], marked[1] + 1)
+    marked[3] = max(marked[3], marked[2] + 1)
+    return marked
 
 
 def _region_events(rng: np.random.Generator, n: int, muscles: list[int], lead_in: int) -> np.ndarray:
