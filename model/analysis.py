@@ -23,6 +23,9 @@ similarity; intensity can be smoothed exponentially. It is off by default (`DEFA
 on held-out synthetic performances it lowered active-CR accuracy (onsets are delayed by the
 hold) without reducing neutral false positives; a project can turn it on with the setting
 "stabilisation": true.
+
+`NeutralMedian` (setting "neutral_median", off by default: measured worse, see the class) is a
+causal 3-frame median of the CR states against one-frame neutral false positives.
 """
 from __future__ import annotations
 
@@ -72,6 +75,39 @@ class Stabiliser:
     hold_frames: int = 2      # frames a new muscle must win in a row before the CR switches
     margin: float = 0.05      # ... unless it beats the current muscle by this cosine similarity
     smoothing: float = 0.0    # intensity ← s·previous + (1−s)·new, while the muscle stays
+
+
+class NeutralMedian:
+    """A causal 3-frame median of each CR's state, against one-frame neutral false positives:
+    a CR is active when its latest active muscle won at least two of the last three tracked
+    frames, with the median of the three intensities of that muscle (0 where another or no
+    muscle was active). Onsets come one frame later. Vectorised over the CRs. Off by default
+    (setting "neutral_median"): measured on the real-face bench it *raises* neutral false
+    positives (0.022 -> 0.036 base: a CR stays on one frame past each offset) and intensity MAE
+    (0.033 -> 0.056: the lag), the isolated false positives it removes being rare."""
+
+    FRAMES = 3
+
+    def __init__(self, n_regions: int):
+        self.muscle = np.full((self.FRAMES, n_regions), -1, np.int64)
+        self.intensity = np.zeros((self.FRAMES, n_regions))
+
+    def reset(self) -> None:
+        self.muscle[...] = -1
+        self.intensity[...] = 0.0
+
+    def __call__(self, states: list[RegionState]) -> list[RegionState]:
+        self.muscle = np.roll(self.muscle, -1, axis=0)
+        self.intensity = np.roll(self.intensity, -1, axis=0)
+        self.muscle[-1] = [s.muscle for s in states]
+        self.intensity[-1] = [s.intensity for s in states]
+        active = self.muscle >= 0
+        latest = np.where(active[-1], self.muscle[-1], np.where(active[-2], self.muscle[-2], -1))
+        same = self.muscle == latest[None, :]
+        level = np.median(np.where(same, self.intensity, 0.0), axis=0)
+        keep = (same.sum(axis=0) >= 2) & (latest >= 0)
+        return [RegionState(int(m), float(i), s.distance) if k else RegionState(-1, 0.0, s.distance)
+                for m, i, k, s in zip(latest.tolist(), level.tolist(), keep.tolist(), states)]
 
 
 PADDING = -2  # muscle label of the padding in _AllRegions' per-CR rows (-1 is neutral)
@@ -221,7 +257,7 @@ class _AllRegions:
 class Analyzer:
     def __init__(self, reference_leds, template: Template, models: dict[str, RegionModel],
                  led_params: LedParams | None = None, laplacian_ksize: int | None = None,
-                 stabilise: Stabiliser | None = DEFAULT_STABILISER):
+                 stabilise: Stabiliser | None = DEFAULT_STABILISER, neutral_median: bool = False):
         """`laplacian_ksize` defaults to the one the models were trained with; a different
         one raises TrainingError (the CRs must be retrained)."""
         self.template = template
@@ -255,6 +291,7 @@ class Analyzer:
         self._last_normalised: np.ndarray | None = None
         self._warped_box: np.ndarray | None = None  # the folded path's, until last_normalised is read
         self._previous = {n: NEUTRAL_STATE for n in self.region_names}
+        self.median = NeutralMedian(len(self.region_names)) if neutral_median else None
 
     @staticmethod
     def _check_models(template: Template, models: dict[str, RegionModel],
@@ -284,12 +321,15 @@ class Analyzer:
         stabilise = Stabiliser() if project.settings.get("stabilisation", False) else DEFAULT_STABILISER
         ksize = project.settings.get("laplacian_ksize")
         return cls(project.led_reference, project.template, project.models, project.led_params,
-                   int(ksize) if ksize is not None else None, stabilise)
+                   int(ksize) if ksize is not None else None, stabilise,
+                   bool(project.settings.get("neutral_median", False)))
 
     def reset(self) -> None:
         """Forget the tracker and the temporal state, e.g. before a new video."""
         self.tracker.reset()
         self.classifier.reset()
+        if self.median is not None:
+            self.median.reset()
         self._previous = {n: NEUTRAL_STATE for n in self.region_names}
 
     def analyze_frame(self, img: np.ndarray, index: int = 0) -> FrameResult:
@@ -330,8 +370,11 @@ class Analyzer:
         return self._last_normalised
 
     def classify_features(self, pixels: np.ndarray) -> dict[str, RegionState]:
-        """Each CR's state from features(); advances the stabiliser when one is set."""
-        return dict(zip(self.region_names, self.classifier.classify(pixels, self.stabiliser)))
+        """Each CR's state from features(); advances the stabiliser and the median when set."""
+        states = self.classifier.classify(pixels, self.stabiliser)
+        if self.median is not None:
+            states = self.median(states)
+        return dict(zip(self.region_names, states))
 
     @property
     def region_slices(self) -> dict[str, slice]:

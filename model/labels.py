@@ -328,11 +328,11 @@ def _neutral_frames(labels: Labels, n_frames: int | None, neutral_max: int) -> n
 
 def _foreign_neutral_frames(labels: Labels, region: Region, template: Template,
                             own: list[Segment], limit: int) -> np.ndarray:
-    """Frames of positive/apex segments that do not hold for `region`, away from its own
+    """Frames of segments that do not hold for `region` (their spilling part), away from its own
     segments (a one-sided label of the other side may overlap this side's take), at most
     `limit`, spread evenly over time so that every foreign gesture is represented."""
     foreign = [s for s in labels.segments
-               if s.gesture in GESTURES and s.phase in ("positive", "apex") and s.start <= s.end
+               if s.gesture in GESTURES and s.phase in PHASES and s.start <= s.end
                and region.name not in labels.scope(s, template)]
     if not foreign or limit <= 0:
         return np.zeros(0, np.int64)
@@ -347,7 +347,12 @@ def _foreign_neutral_frames(labels: Labels, region: Region, template: Template,
 
 def _spilling_frames(segment: Segment) -> np.ndarray:
     """The frames of a foreign segment whose muscle is at least half on: the apex, the second
-    half of a positive. Why: a rise's first frames look like the quiet face, already taught by
-    the quiet neutral frames, and crowd out this CR's own faint first frames in the vote."""
+    half of a positive, the first half of a negative. Why: a rise's first frames (a fall's
+    last) look like the quiet face, already taught by the quiet neutral frames, and crowd out
+    this CR's own faint frames in the vote."""
     frames = segment.frames()
-    return frames[len(frames) // 2:] if segment.phase == "positive" else frames
+    if segment.phase == "positive":
+        return frames[len(frames) // 2:]
+    if segment.phase == "negative":
+        return frames[:(len(frames) + 1) // 2]
+    return frames

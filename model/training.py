@@ -26,6 +26,11 @@ together. Measured: accuracy 0.939 -> 0.964, intensity MAE 0.064 -> 0.042.
 `Descriptor` is the one implementation used by training and analysis, and the model records
 the Laplacian size, blur and feather it was trained with, so analysis sees the same features.
 
+Labels: every labelled phase is trained on (model.labels.training_frames), and train_region
+re-reads each muscle frame's intensity from the face, as its position between the neutral and
+the apex states (face_intensities), because a technician's segment edges and the time-linear
+staircase between them are not the face's own curve.
+
 k is one (the face common to all frames) plus the number of principal components explaining
 VARIANCE_KEPT of the frames' variation about their mean, capped by K_MAX and the training frames.
 """
@@ -169,25 +174,33 @@ class RegionModel:
 
 
 def nearest_signatures_state(similarity: np.ndarray, muscle: np.ndarray, intensity: np.ndarray,
-                             k: int = NEIGHBOURS) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+                             k: int = NEIGHBOURS,
+                             pair_similarity: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None
+                             ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """CR states from the cosine similarities (n, n_sig) of n descriptors to unit training
     signatures labelled, per row, by `muscle` / `intensity` (n, n_sig); a muscle label below -1
     marks padding, whose similarity must be -inf. Returns (muscle, intensity, similarity of the
     nearest signature), one per row.
 
     The nearest signature picks the muscle (DESIGN §1). Among the k nearest, the CR is neutral
-    when most of them are neutral, and the intensity is the inverse-squared-distance weighted mean over
-    those of the winning muscle. Why: the first frames of a positive segment (intensity 1/k)
-    look almost neutral, so a noisy neutral frame - or a neighbour's muscle spilling over the CR
-    border, which calibration cannot show apart - often lands on one of them, while a majority
-    of k rarely does; and k neighbours smooth the j/k staircase of a single take. Measured on the
-    real-face bench (CLI, ICA): neutral false positives 0.035 -> 0.014, intensity error 0.037 ->
-    0.032, accuracy unchanged (details in the report of this change)."""
+    when most of them are neutral. Why: the first frames of a positive segment look almost
+    neutral, so a noisy neutral frame - or a neighbour's muscle spilling over the CR border,
+    which calibration cannot show apart - often lands on one of them, while a majority of k
+    rarely does. Measured on the real-face bench (CLI, ICA): neutral false positives 0.035 ->
+    0.014, accuracy unchanged.
+
+    Intensity: the inverse-squared-distance weighted mean over the k nearest of the winning
+    muscle; with `pair_similarity(a, b)` (the cosine similarity of the signatures in columns a
+    and b of each row), the position along the muscle's own path instead (path_intensity).
+    The Analyzer and classify_batch use the weighted mean: since the training intensities are
+    read from the face (face_intensities) they are no staircase any more, and the path reading
+    measured 0.001-0.003 worse MAE on every real-face configuration."""
     n_rows, n_signatures = similarity.shape
     k = min(k, n_signatures)
     flat_similarity, flat_muscle = similarity.ravel(), muscle.ravel()
     row_offset = np.arange(n_rows) * n_signatures
-    nearest = row_offset + similarity.argmax(axis=1)
+    nearest_column = similarity.argmax(axis=1)
+    nearest = row_offset + nearest_column
     winner = flat_muscle[nearest]
     # The k nearest are those at least as similar as the k-th (np.partition of the values is
     # several times faster than np.argpartition on short rows); the rest works on those few,
@@ -201,10 +214,35 @@ def nearest_signatures_state(similarity: np.ndarray, muscle: np.ndarray, intensi
     weight = same_muscle / (1.0 + SIMILARITY_FLOOR - flat_similarity[near])
     mean_intensity = (np.add.reduceat(weight * intensity.ravel()[near], row_start)
                       / np.add.reduceat(weight, row_start))
+    if pair_similarity is not None:
+        mean_intensity = path_intensity(similarity, muscle, intensity, nearest_column, winner,
+                                        mean_intensity, pair_similarity)
     n_neutral = np.add.reduceat(near_muscle == -1, row_start, dtype=np.int32)
     state_muscle = np.where(n_neutral > k // 2, -1, winner)
     return (state_muscle, np.where(state_muscle >= 0, mean_intensity, 0.0),
             flat_similarity[nearest])
+
+
+def path_intensity(similarity: np.ndarray, muscle: np.ndarray, intensity: np.ndarray,
+                   nearest: np.ndarray, winner: np.ndarray, fallback: np.ndarray,
+                   pair_similarity: Callable[[np.ndarray, np.ndarray], np.ndarray]) -> np.ndarray:
+    """Intensity read as a position along the winning muscle's path through signature space:
+    K projected onto the chord from the nearest signature a to the nearest other signature b of
+    the same muscle, t = (K − a)·(b − a)/‖b − a‖² clipped to [0, 1], intensity i_a + t (i_b − i_a).
+    With unit vectors everything comes from similarities: (K − a)·(b − a) = K·b − K·a + 1 − a·b
+    and ‖b − a‖² = 2 − 2 a·b. Why: where the label staircase is coarser than the face (few
+    takes, fast rises) the nearest labels alone quantise the intensity. Rows without a second
+    signature of the muscle keep `fallback`. A few numpy calls on the whole (n, n_sig) block."""
+    rows = np.arange(len(similarity))
+    own = np.where(muscle == winner[:, None], similarity, -np.inf)
+    own[rows, nearest] = -np.inf
+    second = own.argmax(axis=1)
+    to_second = own[rows, second]
+    a_b = pair_similarity(nearest, second)
+    chord = np.maximum(2.0 - 2.0 * a_b, EPS)
+    t = np.clip((to_second - similarity[rows, nearest] + 1.0 - a_b) / chord, 0.0, 1.0)
+    i_a, i_b = intensity[rows, nearest], intensity[rows, second]
+    return np.where(np.isfinite(to_second), i_a + t * (i_b - i_a), fallback)
 
 
 def _typed(d: dict, key: str, dtype, ndim: int, where: str) -> np.ndarray:
@@ -247,24 +285,34 @@ def fit_basis(C: np.ndarray, method: str, k: int, seed: int = 0) -> np.ndarray:
 
 
 APEX_LABEL = 0.999      # a training label at least this high is the muscle's apex state
-FACE_NEUTRAL = 0.05     # a labelled muscle frame whose face sits this close to neutral is neutral
+# A labelled muscle frame whose face sits this close to neutral is a neutral sample. Measured
+# (real-face bench, ICA): 0.05 -> 0.07 -> 0.1: neutral false positives base 0.027/0.018/0.006,
+# mirror 0.023/0.022/0.007, frames of true intensity <= 0.25 recognised 0.77/0.73/0.57;
+# the synthetic held-out accuracy over every active frame 0.941/0.915/0.877.
+FACE_NEUTRAL = 0.07
+FACE_GAMMAS = np.linspace(0.5, 2.5, 81)  # exponents tried to straighten the chord (face_intensities)
 
 
 def face_intensities(X: np.ndarray, muscle: np.ndarray, intensity: np.ndarray, take: np.ndarray
                      ) -> tuple[np.ndarray, np.ndarray]:
-    """Training labels re-read from the face: (muscle int16, intensity float32).
+    """Training labels re-read from the face: (muscle int16, intensity float32). The rows of a
+    take must be in time order (as training_frames gives them).
 
     The label staircase interpolates linearly in *time* between the states that bracket a
     segment (0 -> 1.0 -> 0), but a real rise eases in and out and a technician's segment edges
     sit a few frames off the true onset, apex and offset. The bracketing states themselves are
-    sure: neutral, and the apex held at 1.0. So each muscle frame's intensity is its position
-    between them in descriptor space, t = (x - n)·(a - n) / ‖a - n‖² clipped to [0, 1], with n
-    the mean neutral vector and a the mean apex (label 1.0) vector of the frame's own take
-    (of all the muscle's takes when the take has none). A labelled frame whose face is still at
-    neutral (t < FACE_NEUTRAL: marked before the onset or after the offset) becomes a neutral
-    sample. Measured on the photographed face with technician-style labels (eased curves, edges
-    up to 3 frames off): training-label error against the truth 0.100 -> 0.029; with labels that
-    are exactly linear 0.000 -> 0.031 (the face is not exactly linear in the muscle)."""
+    sure: neutral, and the apex held at 1.0. So each muscle frame is placed between them in
+    descriptor space: its chord position c = (x - n)·(a - n) / ‖a - n‖² clipped to [0, 1], with n
+    the mean neutral vector and a the mean apex (label 1.0) vector of the frame's own take (of
+    all the muscle's takes when the take has none). The chord saturates (a wrinkle moved by a few
+    pixels stops looking more different), while the path's arc length grows with the motion; so
+    the intensity is c^γ, one γ per muscle fitted to the arc-length fractions of its rises and
+    falls (neutral -> frames in time order -> apex). A labelled frame whose face is still at
+    neutral (c < FACE_NEUTRAL: marked before the onset or after the offset) becomes a neutral
+    sample. Measured, training-label error against the truth (photographed face, technician-style
+    labels: eased curves, edges up to 3 frames off): time-linear labels 0.100, chord 0.029,
+    c^γ 0.030; with labels exactly linear in time (the generators' own rule): 0.000, 0.031, 0.028
+    (synthetic actor 0.000, 0.037, 0.028)."""
     muscle = np.asarray(muscle, np.int16).copy()
     intensity = np.asarray(intensity, np.float32).copy()
     neutral = muscle < 0
@@ -276,18 +324,41 @@ def face_intensities(X: np.ndarray, muscle: np.ndarray, intensity: np.ndarray, t
         apex_of_muscle = own & (intensity >= APEX_LABEL)
         if not apex_of_muscle.any():
             continue
+        chord = np.zeros(len(X))
+        arc = np.full(len(X), np.nan)
         for t in np.unique(take[own]):
-            rows = own & (take == t)
-            apex = rows & (intensity >= APEX_LABEL)
-            direction = X[apex if apex.any() else apex_of_muscle].astype(np.float64).mean(axis=0) - n
+            rows = np.flatnonzero(own & (take == t))
+            apex = intensity[rows] >= APEX_LABEL
+            a = X[rows[apex] if apex.any() else apex_of_muscle].astype(np.float64).mean(axis=0)
+            direction = a - n
             scale = float(direction @ direction)
             if scale <= EPS:
+                chord[rows] = intensity[rows]
                 continue
-            position = np.clip((X[rows].astype(np.float64) - n) @ direction / scale, 0.0, 1.0)
-            intensity[rows] = position
-        still = own & (intensity < FACE_NEUTRAL)
+            chord[rows] = np.clip((X[rows].astype(np.float64) - n) @ direction / scale, 0.0, 1.0)
+            if apex.any():
+                first, last = np.flatnonzero(apex)[[0, -1]]
+                arc[rows[:first]] = _arc_fractions(X, rows[:first], n, a)
+                arc[rows[last + 1:][::-1]] = _arc_fractions(X, rows[last + 1:][::-1], n, a)
+        fit = own & np.isfinite(arc) & (chord >= FACE_NEUTRAL)
+        gamma = 1.0
+        if fit.sum() >= 3:
+            misfit = ((chord[fit][None, :] ** FACE_GAMMAS[:, None] - arc[fit][None, :]) ** 2).sum(axis=1)
+            gamma = float(FACE_GAMMAS[int(misfit.argmin())])
+        intensity[own] = chord[own] ** gamma
+        still = own & (chord < FACE_NEUTRAL)
         muscle[still], intensity[still] = -1, 0.0
     return muscle, intensity
+
+
+def _arc_fractions(X: np.ndarray, rows: np.ndarray, neutral: np.ndarray, apex: np.ndarray) -> np.ndarray:
+    """Arc length from neutral to each of `rows` along neutral -> rows -> apex, as a fraction
+    of the whole path."""
+    if len(rows) == 0:
+        return np.zeros(0)
+    path = np.vstack([neutral, X[rows].astype(np.float64), apex])
+    length = np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=1))
+    return length[:-1] / max(length[-1], EPS)
 
 
 def train_region(region: Region | str, X: np.ndarray, muscle: np.ndarray, intensity: np.ndarray,

@@ -18,20 +18,26 @@ from model.training import train_all
 from model.warp import PoseNormaliser
 
 
-def score(results, truth, template):
+CLEAR = 0.25  # tests/bench_realface.py's ACTIVE: a CR this far on is clearly active
+
+
+def score(results, truth, template, active_above=0.0):
+    """(accuracy over CR-frames whose true intensity > active_above, intensity MAE over active
+    muscles, neutral false positives)."""
     hits = total = false_positives = neutral_total = 0
     for region in template.regions:
         muscles = np.array(region.muscles)
         t = truth[:, muscles]
-        active = (t > 0).any(axis=1)
+        active = t.max(axis=1) > active_above
         true_muscle = muscles[t.argmax(axis=1)]
         predicted = np.array([r.regions[region.name].muscle for r in results])
         hits += int((predicted[active] == true_muscle[active]).sum())
         total += int(active.sum())
-        false_positives += int((predicted[~active] >= 0).sum())
-        neutral_total += int((~active).sum())
+        neutral = t.max(axis=1) == 0
+        false_positives += int((predicted[neutral] >= 0).sum())
+        neutral_total += int(neutral.sum())
     states = np.stack([r.state for r in results])
-    active_muscles = truth > 0
+    active_muscles = truth > active_above
     return (hits / total, float(np.abs(states[active_muscles] - truth[active_muscles]).mean()),
             false_positives / neutral_total)
 
@@ -56,8 +62,10 @@ def test_held_out_performance_is_recognised(trained):
     assert all(np.count_nonzero(r.state[list(reg.muscles)]) <= 1
                for r in results for reg in template.regions)
     accuracy, mae, neutral_fp = score(results, performance.truth, template)
+    clear_accuracy, clear_mae, _ = score(results, performance.truth, template, CLEAR)
     print(f"held-out performance: active-CR accuracy {accuracy:.3f}, intensity MAE {mae:.3f}, "
-          f"neutral false positives {neutral_fp:.3f}")
+          f"neutral false positives {neutral_fp:.3f}; above {CLEAR}: accuracy "
+          f"{clear_accuracy:.3f}, MAE {clear_mae:.3f}")
     assert accuracy >= 0.95
     assert mae <= 0.08
     assert neutral_fp <= 0.01

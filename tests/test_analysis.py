@@ -230,3 +230,24 @@ def test_pixels_models_gather_and_classify_like_the_training_descriptor():
         assert state.muscle == muscle and state.intensity == pytest.approx(intensity, abs=1e-4)
         assert state.distance == pytest.approx(distance, abs=1e-4)
     assert result.regions["L"].muscle == 11 and analyzer.last_normalised.shape == (H, W)
+
+
+def test_neutral_median_drops_a_one_frame_false_positive_and_delays_onsets_by_one():
+    from model.analysis import NeutralMedian, RegionState
+    median = NeutralMedian(2)
+    # CR 0: neutral, a one-frame blip, neutral, then an onset held; CR 1: steadily active.
+    cr0 = [(-1, 0.0), (9, 0.3), (-1, 0.0), (11, 0.4), (11, 0.6), (11, 0.8)]
+    out = [median([RegionState(m, i, 0.1), RegionState(10, 0.5, 0.2)]) for m, i in cr0]
+    assert [s[0].muscle for s in out] == [-1, -1, -1, -1, 11, 11]
+    assert out[5][0].intensity == pytest.approx(0.6) and out[5][0].distance == 0.1
+    assert [s[1].muscle for s in out] == [-1, 10, 10, 10, 10, 10]
+    median.reset()
+    assert median([RegionState(9, 0.5, 0.1), RegionState(-1, 0.0, 0.1)])[0].muscle == -1
+
+
+def test_the_neutral_median_setting_reaches_the_analyzer(models):
+    sequence = np.stack([render({})] * 2 + [render({9: 1.0})] * 3)
+    plain = Analyzer(LEDS, TEMPLATE, models, stabilise=None).analyze_source(sequence)
+    filtered = Analyzer(LEDS, TEMPLATE, models, stabilise=None, neutral_median=True).analyze_source(sequence)
+    assert [r.regions["L"].muscle for r in plain] == [-1, -1, 9, 9, 9]
+    assert [r.regions["L"].muscle for r in filtered] == [-1, -1, -1, 9, 9]

@@ -89,7 +89,8 @@ def test_one_sided_labels_of_one_gesture_may_overlap_in_time():
 def test_training_frames_positive_ramp_neutral_and_takes():
     labels = Labels(0, smile_take(20) + smile_take(100) + [Segment("frown", "positive", 60, 64)])
     cr5 = TEMPLATE.region("CR5")
-    frames, muscle, intensity, take = training_frames(labels, cr5, TEMPLATE, n_frames=200)
+    frames, muscle, intensity, take = training_frames(labels, cr5, TEMPLATE, n_frames=200,
+                                                      phases=("positive",))
     smile = muscle == 9
     assert frames[smile].tolist() == list(range(20, 30)) + list(range(100, 110))
     assert np.allclose(intensity[smile][:10], np.arange(1, 11) / 10)
@@ -102,14 +103,42 @@ def test_training_frames_positive_ramp_neutral_and_takes():
         assert not any(a <= f <= b for a, b in busy), f
     assert sorted(set(take[~neutral].tolist())) == [0, 1, 2]  # takes numbered in time order
     assert take[frames == 199][0] == 2 and take[frames == 0][0] == 0  # nearest take
-    with_apex = training_frames(labels, cr5, TEMPLATE, n_frames=200, include_apex=True)
+    with_apex = training_frames(labels, cr5, TEMPLATE, n_frames=200, phases=("positive", "apex"))
     assert (with_apex[1] == 9).sum() == 30 and with_apex[2][with_apex[1] == 9].max() == 1.0
+
+
+def test_every_labelled_phase_is_trained_on_with_bracketed_intensities():
+    """Rise from 0 to 1.0 at its last frame, apex 1.0, fall from 1.0 to 0 just past its end; a
+    fall with no apex before it still starts from 1.0."""
+    lone_fall = [Segment("frown", "negative", 160, 163)]
+    labels = Labels(0, smile_take(20, rise=4, hold=3, fall=4) + lone_fall)
+    frames, muscle, intensity, take = training_frames(labels, TEMPLATE.region("CR5"), TEMPLATE,
+                                                      n_frames=200)
+    smile = muscle == 9
+    assert frames[smile].tolist() == list(range(20, 31))
+    assert np.allclose(intensity[smile], [0.25, 0.5, 0.75, 1, 1, 1, 1, 0.8, 0.6, 0.4, 0.2])
+    frown = muscle == 13
+    assert frames[frown].tolist() == [160, 161, 162, 163]
+    assert np.allclose(intensity[frown], [0.8, 0.6, 0.4, 0.2]) and take[frown][0] != take[smile][0]
+
+
+def test_neutral_budgets_grow_with_the_faint_samples():
+    """Falls add faint samples near neutral as rises do: the neutral frames grow with them, so
+    the neutral share of the vote stays what it was with positive frames alone."""
+    labels = Labels(0, [s for start in range(20, 2000, 40) for s in smile_take(start, 8, 4, 8)])
+    region = TEMPLATE.region("CR5")
+    rise = training_frames(labels, region, TEMPLATE, n_frames=2100, phases=("positive",), neutral_max=100)
+    every = training_frames(labels, region, TEMPLATE, n_frames=2100, neutral_max=100)
+    assert (rise[1] == -1).sum() == 100
+    faint = lambda f: ((f[1] >= 0) & (f[2] < 0.5)).sum()
+    assert (faint(rise), faint(every)) == (50 * 3, 50 * (3 + 4))   # 1/8..3/8; 4/9..1/9
+    assert (every[1] == -1).sum() == round(100 * 7 / 3)
 
 
 def test_override_restricts_training_to_the_named_side():
     labels = Labels(0, smile_take(20, regions=("CR6",)))
     assert not (training_frames(labels, TEMPLATE.region("CR5"), TEMPLATE, n_frames=80)[1] >= 0).any()
-    assert (training_frames(labels, TEMPLATE.region("CR6"), TEMPLATE, n_frames=80)[1] == 10).sum() == 10
+    assert (training_frames(labels, TEMPLATE.region("CR6"), TEMPLATE, n_frames=80)[1] == 10).sum() == 23
 
 
 def test_other_crs_gestures_give_balanced_neutral_frames_with_take_ids():
@@ -118,7 +147,8 @@ def test_other_crs_gestures_give_balanced_neutral_frames_with_take_ids():
     frown = [Segment("frown", "positive", 150, 159, ("CR6",)), Segment("frown", "apex", 160, 169, ("CR6",))]
     labels = Labels(0, smile_take(20) + smile_take(100) + snarl + frown)
     frames, muscle, intensity, take = training_frames(labels, TEMPLATE.region("CR5"), TEMPLATE,
-                                                      n_frames=200, neutral_max=0, foreign_ratio=0.5)
+                                                      n_frames=200, neutral_max=0, foreign_ratio=0.5,
+                                                      phases=("positive",))
     foreign = frames[(muscle == -1) & (frames > 0)]
     assert len(foreign) == (muscle == 9).sum() // 2
     spill = list(range(65, 80)) + list(range(155, 170))  # apex and the rise's second half
@@ -134,8 +164,9 @@ def test_foreign_frames_overlapping_own_segments_stay_out():
     # One-sided smiles overlapping in time: CR5's own take masks the CR6-only take for CR5.
     labels = Labels(0, smile_take(20, regions=("CR5",)) + smile_take(23, hold=30, regions=("CR6",)))
     frames, muscle, *_ = training_frames(labels, TEMPLATE.region("CR5"), TEMPLATE, n_frames=100,
-                                         neutral_max=0, foreign_ratio=10.0)
+                                         neutral_max=0, foreign_ratio=10.0, phases=("positive",))
     foreign = frames[(muscle == -1) & (frames > 0)]
-    assert foreign.tolist() == list(range(42 + 2 + 1, 63))  # the CR6 apex past CR5's take
+    # The CR6 apex past CR5's take and the first half of its fall.
+    assert foreign.tolist() == list(range(42 + 2 + 1, 67))
     assert training_frames(labels, TEMPLATE.region("CR5"), TEMPLATE, n_frames=100, neutral_max=0,
                            foreign_ratio=0.0)[0].tolist()[-1] == 0  # ratio 0: quiet frames only

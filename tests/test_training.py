@@ -105,3 +105,46 @@ def test_a_hand_seeded_frame_restarts_tracking_from_the_clicks():
     assert np.abs(result.points - actor.led_positions()).max() < 0.6
     nowhere = np.array([[5.0, 5.0], [15.0, 5.0], [5.0, 15.0], [15.0, 15.0]])
     assert _track(LedTracker(), img, nowhere).status == "lost"
+
+
+def test_face_intensities_follow_the_face_not_the_labelled_timing():
+    """An eased rise and fall labelled by a technician: edges two frames off the true ones,
+    intensities linear in time. Re-read from the face they follow the true curve, and the
+    frames marked before the true onset (the face still neutral) become neutral samples."""
+    from model.training import face_intensities
+    rng = np.random.default_rng(3)
+    neutral_vec, pattern = rng.normal(size=N_PIX), rng.normal(size=N_PIX)
+    u = np.arange(1, 11) / 10
+    truth = np.concatenate([np.zeros(2), u * u * (3 - 2 * u), np.ones(5), (1 - u) ** 1.5])
+    labelled = np.concatenate([np.arange(1, 11) / 10, np.ones(5), (10 - np.arange(1, 13) + 1) / 13])
+    X = np.vstack([neutral_vec + s * pattern for s in truth] + [neutral_vec] * 20)
+    X += rng.normal(scale=0.02, size=X.shape)
+    muscle = np.r_[np.full(27, 9), np.full(20, -1)].astype(np.int16)
+    intensity = np.r_[labelled[:27], np.zeros(20)].astype(np.float32)
+    take = np.zeros(47, np.int16)
+    face_muscle, face_intensity = face_intensities(X, muscle, intensity, take)
+    own = face_muscle == 9
+    assert np.abs(intensity[:27] - truth[:27]).mean() > 0.1          # the labels are off...
+    assert np.abs(face_intensity[own] - truth[:27][own[:27]]).mean() < 0.03   # ... the face is not
+    assert face_muscle[:2].tolist() == [-1, -1] and face_intensity[:2].tolist() == [0, 0]
+    assert (face_muscle[27:] == -1).all()
+
+
+def test_path_intensity_reads_the_position_between_the_two_nearest_samples():
+    """Signatures of one muscle along a quarter circle at intensities 0.2 and 0.6; a descriptor
+    a quarter of the way from the first to the second (then normalised) reads about 0.3, not
+    the nearest label 0.2."""
+    from model.training import nearest_signatures_state
+    angles = np.array([0.0, 0.4, 1.2, 1.5])
+    signatures = np.stack([np.cos(angles), np.sin(angles)], axis=1)
+    muscle = np.array([[-1, 9, 9, 11]], np.int16)
+    intensity = np.array([[0.0, 0.2, 0.6, 1.0]], np.float32)
+    point = signatures[1] + 0.25 * (signatures[2] - signatures[1])
+    descriptor = point / np.linalg.norm(point)
+    similarity = (signatures @ descriptor)[None, :]
+    pairs = lambda a, b: np.einsum("ij,ij->i", signatures[a], signatures[b])
+    state_muscle, state_intensity, _ = nearest_signatures_state(similarity, muscle, intensity, k=3,
+                                                                pair_similarity=pairs)
+    assert state_muscle.tolist() == [9] and state_intensity[0] == pytest.approx(0.3, abs=0.01)
+    _, weighted, _ = nearest_signatures_state(similarity, muscle, intensity, k=3)
+    assert 0.2 < weighted[0] < 0.6
