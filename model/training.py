@@ -286,10 +286,15 @@ def fit_basis(C: np.ndarray, method: str, k: int, seed: int = 0) -> np.ndarray:
 
 APEX_LABEL = 0.999      # a training label at least this high is the muscle's apex state
 # A labelled muscle frame whose face sits this close to neutral is a neutral sample. Measured
-# (real-face bench, ICA): 0.05 -> 0.07 -> 0.1: neutral false positives base 0.027/0.018/0.006,
-# mirror 0.023/0.022/0.007, frames of true intensity <= 0.25 recognised 0.77/0.73/0.57;
-# the synthetic held-out accuracy over every active frame 0.941/0.915/0.877.
+# (real-face bench, ICA, before FACE_REACH): 0.05 / 0.07 / 0.1: neutral false positives base
+# 0.027/0.018/0.006, mirror 0.023/0.022/0.007; frames of true intensity <= 0.25 recognised
+# 0.77/0.73/0.57; the synthetic held-out accuracy over every active frame 0.941/0.915/0.877.
 FACE_NEUTRAL = 0.07
+# The face moves a label by at most this much: a muscle whose path through descriptor space
+# bends (the synthetic blink first moves across the chord, its chord position stays 0 up to
+# intensity 0.4) would otherwise lose its faint half to neutral. A technician's label is rarely
+# further off than this (3 frames of a 12-frame rise).
+FACE_REACH = 0.25
 FACE_GAMMAS = np.linspace(0.5, 2.5, 81)  # exponents tried to straighten the chord (face_intensities)
 
 
@@ -307,9 +312,9 @@ def face_intensities(X: np.ndarray, muscle: np.ndarray, intensity: np.ndarray, t
     all the muscle's takes when the take has none). The chord saturates (a wrinkle moved by a few
     pixels stops looking more different), while the path's arc length grows with the motion; so
     the intensity is c^γ, one γ per muscle fitted to the arc-length fractions of its rises and
-    falls (neutral -> frames in time order -> apex). A labelled frame whose face is still at
-    neutral (c < FACE_NEUTRAL: marked before the onset or after the offset) becomes a neutral
-    sample. Measured, training-label error against the truth (photographed face, technician-style
+    falls (neutral -> frames in time order -> apex), kept within FACE_REACH of the label. A
+    labelled frame whose face is still at neutral (below FACE_NEUTRAL: marked before the onset
+    or after the offset) becomes a neutral sample. Measured, training-label error against the truth (photographed face, technician-style
     labels: eased curves, edges up to 3 frames off): time-linear labels 0.100, chord 0.029,
     c^γ 0.030; with labels exactly linear in time (the generators' own rule): 0.000, 0.031, 0.028
     (synthetic actor 0.000, 0.037, 0.028)."""
@@ -345,8 +350,9 @@ def face_intensities(X: np.ndarray, muscle: np.ndarray, intensity: np.ndarray, t
         if fit.sum() >= 3:
             misfit = ((chord[fit][None, :] ** FACE_GAMMAS[:, None] - arc[fit][None, :]) ** 2).sum(axis=1)
             gamma = float(FACE_GAMMAS[int(misfit.argmin())])
-        intensity[own] = chord[own] ** gamma
-        still = own & (chord < FACE_NEUTRAL)
+        face = chord[own] ** gamma
+        intensity[own] = np.clip(face, intensity[own] - FACE_REACH, intensity[own] + FACE_REACH)
+        still = own & (intensity < FACE_NEUTRAL)
         muscle[still], intensity[still] = -1, 0.0
     return muscle, intensity
 

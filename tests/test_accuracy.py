@@ -66,6 +66,10 @@ def test_held_out_performance_is_recognised(trained):
     print(f"held-out performance: active-CR accuracy {accuracy:.3f}, intensity MAE {mae:.3f}, "
           f"neutral false positives {neutral_fp:.3f}; above {CLEAR}: accuracy "
           f"{clear_accuracy:.3f}, MAE {clear_mae:.3f}")
-    assert accuracy >= 0.95
-    assert mae <= 0.08
+    # The training intensities are read from the face, not from this generator's exact
+    # time-linear labels (model.training.face_intensities): the faintest onset frames (true
+    # intensity <= 0.1) fall to neutral more often, clearly active frames stay recognised.
+    assert accuracy >= 0.9
+    assert clear_accuracy >= 0.99
+    assert mae <= 0.05
     assert neutral_fp <= 0.01
