@@ -49,8 +49,9 @@ DEFAULT_SETTINGS: dict[str, Any] = {
     "method": "ica",           # basis used by train(): ica | pca | pixels
     "stabilisation": False,    # temporal stabilisation of CR states (off: measured, analysis.py)
     "feather_width": 10,       # px over which a sample's mask falls from 1 to 0 (compositing)
-    "neutral_median": False,   # 3-frame median of CR states (off: measured, analysis.NeutralMedian)
 }
+# Optional settings, absent by default: "neutral_median" (bool, a 3-frame median of the CR
+# states, off: measured worse, model.analysis.NeutralMedian).
 VIDEO_KEY = "media/session"
 CHARACTERS_DIR = "characters"
 REPORTS_KEY = "train_reports"  # extra: {CR: cross-validation report}, see validation_report
@@ -557,7 +558,7 @@ def _decode_settings(value) -> dict:
         raise ProjectLoadError(f"settings: method must be one of {', '.join(METHODS)}")
     if type(settings["stabilisation"]) is not bool:
         raise ProjectLoadError("settings: stabilisation must be true or false")
-    if type(settings["neutral_median"]) is not bool:
+    if type(settings.get("neutral_median", False)) is not bool:
         raise ProjectLoadError("settings: neutral_median must be true or false")
     width = settings["feather_width"]
     if type(width) not in (int, float) or not 0 <= width <= 1000:
