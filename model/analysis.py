@@ -82,9 +82,10 @@ class NeutralMedian:
     a CR is active when its latest active muscle won at least two of the last three tracked
     frames, with the median of the three intensities of that muscle (0 where another or no
     muscle was active). Onsets come one frame later. Vectorised over the CRs. Off by default
-    (setting "neutral_median"): measured on the real-face bench it *raises* neutral false
-    positives (0.022 -> 0.036 base: a CR stays on one frame past each offset) and intensity MAE
-    (0.033 -> 0.056: the lag), the isolated false positives it removes being rare."""
+    (setting "neutral_median"): measured on the real-face bench (ICA, engine labels) it *raises*
+    neutral false positives (base 0.014 -> 0.025, mirror 0.015 -> 0.029, subtle 0.004 -> 0.017:
+    a CR stays on one frame past each offset) and intensity MAE (base 0.033 -> 0.056: the lag);
+    the isolated false positives it removes are rare."""
 
     FRAMES = 3
 

@@ -314,7 +314,8 @@ def face_intensities(X: np.ndarray, muscle: np.ndarray, intensity: np.ndarray, t
     the intensity is c^γ, one γ per muscle fitted to the arc-length fractions of its rises and
     falls (neutral -> frames in time order -> apex), kept within FACE_REACH of the label. A
     labelled frame whose face is still at neutral (below FACE_NEUTRAL: marked before the onset
-    or after the offset) becomes a neutral sample. Measured, training-label error against the truth (photographed face, technician-style
+    or after the offset) becomes a neutral sample. Measured (before FACE_REACH), training-label
+    error against the truth (photographed face, technician-style
     labels: eased curves, edges up to 3 frames off): time-linear labels 0.100, chord 0.029,
     c^γ 0.030; with labels exactly linear in time (the generators' own rule): 0.000, 0.031, 0.028
     (synthetic actor 0.000, 0.037, 0.028)."""
