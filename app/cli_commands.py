@@ -18,15 +18,18 @@ def cmd_new(args, progress_for) -> int:
     from model.regions import Template
 
     target = Path(args.project)
+    # Project.create builds beside the target and renames at the end (all-or-nothing)
     if target.exists() and not args.force:
         raise CoartError(f"{target}: already exists (use --force to replace it)")
     labels = Labels.load(args.labels) if args.labels else None
     regions = Template.load(args.regions) if args.regions else None
     project = Project.create(target, args.video, labels=labels, regions=regions,
-                             copy_video=not args.link_video, overwrite=args.force)
+                             copy_video=not args.link_video, overwrite=args.force,
+                             led_seeds=args.seed_leds, registration=args.registration)
     n = len(project.template.regions)
     _say(f"created {target}: {n} CRs, "
-         f"{'labels loaded' if project.labels else 'no labels yet (add them before training)'}")
+         f"{'labels loaded' if project.labels else 'no labels yet (add them before training)'}"
+         + (", LEDs seeded by hand" if args.seed_leds else ""))
     return 0
 
 
@@ -34,19 +37,27 @@ def cmd_train(args, progress_for) -> int:
     from model.project import Project
 
     # A damaged file is refused (one line naming it) unless the user asks to retrain over it.
-    project = Project.open(args.project, strict=not args.retrain_damaged)
-    regions = args.region
-    if args.retrain_damaged and project.damaged_regions and regions:
-        regions = sorted(set(regions) | set(project.damaged_regions))
-    project.train(method=args.method, regions=regions, progress=progress_for("train"))
-    reports = project.validate(regions, progress=progress_for("validate")) if args.validate else {}
-    project.save()
+    # The lock is held from open to save, so no other writer's work can be lost in between.
+    project = Project.open(args.project, strict=not args.retrain_damaged, lock=True)
+    try:
+        regions = args.region
+        if args.retrain_damaged and project.damaged_regions and regions:
+            regions = sorted(set(regions) | set(project.damaged_regions))
+        # The training service: a CR that cannot be trained is reported, the others are kept.
+        outcome = project.train(method=args.method, regions=regions, validate=args.validate,
+                                progress=progress_for("train"))
+        project.save()   # rewrites a damaged file even when the retrained model is identical
+    finally:
+        project.close()
     for name, summary in sorted(project.training_summary().items()):
-        report = reports.get(name)
+        report = outcome.reports.get(name)
         if report is not None:
             summary += (f"; cross-validated accuracy {_figure(report['accuracy'])}, "
                         f"intensity error {_figure(report['intensity_mae'])}")
-        _say(f"{name}: {summary}")
+        _say(f"{name}: {outcome.failures[name] if name in outcome.failures else summary}")
+    if outcome.failures:
+        raise CoartError(f"{len(outcome.failures)} CR(s) not trained: "
+                         + "; ".join(outcome.failure_lines()))
     return 0
 
 
@@ -58,28 +69,121 @@ def cmd_analyze(args, progress_for) -> int:
     from model.analysis import write_states_csv
     from model.frames import open_source
     from model.project import Project
+    from model.registration import is_session_video, registrar_for
+    from model.vmc import parse_osc_target
 
+    if args.realtime and not args.osc:
+        raise CoartError("--realtime paces the OSC output: give --osc HOST:PORT too")
+    target = parse_osc_target(args.osc) if args.osc else None
     project = Project.open(args.project)
     analyzer = project.analyzer()
+    if is_session_video(project, args.video):  # the technician's seeds are frames of this video
+        analyzer.registrar = registrar_for(project)
     source = open_source(args.video, working_size=tuple(project.template.frame_size))
+    fps = source.fps or 30.0
+    sender = None
     try:
-        results = analyzer.analyze_source(source, progress=progress_for("analyze"))
+        if target is not None:
+            sender = _vmc_sender(target, project, args.osc_map)
+        if sender is None:
+            results = analyzer.analyze_source(source, progress=progress_for("analyze"))
+        else:
+            results = _analyze_sending(analyzer, source, sender, fps if args.realtime else None,
+                                       progress_for("analyze"))
     finally:
         source.close()
-    write_states_csv(args.out, results, project.template)
+        if sender is not None:
+            sender.close()
+    if args.format == "csv":
+        write_states_csv(args.out, results, project.template)
+    else:
+        from model.openface import write_openface
+        write_openface(args.out, results, fps, "openface" if args.format == "openface" else "json")
     lost = sum(r.led_status == "lost" for r in results)
+    filled = sum(r.led_status == "interpolated" for r in results)
     _say(f"wrote {args.out}: {len(results)} frames"
-         + (f", {lost} with LEDs lost (flagged)" if lost else ""))
+         + (f", {lost} with LEDs lost (flagged)" if lost else "")
+         + (f", {filled} interpolated across short gaps" if filled else "")
+         + (f"; sent {sender.frames_sent} VMC frames to {args.osc}" if sender is not None else ""))
     return 0
+
+
+def _vmc_sender(target: tuple[str, int], project, mapping_file):
+    from model.vmc import VmcSender, load_mapping
+
+    return VmcSender(*target, load_mapping(project, mapping_file))
+
+
+def _analyze_sending(analyzer, source, sender, realtime_fps, progress):
+    """Analyse frame by frame, sending each as it is analysed (paced when realtime_fps)."""
+    from model.vmc import FramePacer
+
+    pacer = FramePacer(realtime_fps) if realtime_fps else None
+    total = len(source)
+    results = []
+    for i, img in enumerate(source):
+        result = analyzer.analyze_frame(img, i)
+        if pacer is not None:
+            pacer.wait(i)
+        sender.send_frame(result.state)
+        results.append(result)
+        if i % 25 == 0:
+            progress(i / max(total, 1), f"frame {i}/{total}")
+    progress(1.0, "analysed")
+    return results
+
+
+def cmd_track(args, progress_for) -> int:
+    import numpy as np
+
+    from model.fileio import atomic_write_bytes
+    from model.frames import open_source
+    from model.project import Project
+    from model.registration import is_session_video, track_video
+
+    project = Project.open(args.project)
+    _refuse_output(Path(args.out), project, [Path(args.video)])
+    source = open_source(args.video, working_size=tuple(project.template.frame_size))
+    try:
+        track = track_video(project, source, seeds=is_session_video(project, args.video),
+                            max_gap=None, progress=progress_for("track"))
+    finally:
+        source.close()
+    lines = ["frame,status,confidence," + ",".join(f"x{k},y{k}" for k in range(4))]
+    for i in range(len(track)):
+        pts = track.points[i].ravel()
+        coords = ",".join("" if not np.isfinite(v) else f"{v:.3f}" for v in pts)
+        lines.append(f"{i},{track.statuses[i]},{track.confidence[i]:.2f},{coords}")
+    atomic_write_bytes(args.out, ("\n".join(lines) + "\n").encode("utf-8"))
+    counts = {s: track.statuses.count(s) for s in dict.fromkeys(track.statuses)}
+    _say(f"wrote {args.out}: {len(track)} frames, "
+         + ", ".join(f"{n} {s}" for s, n in counts.items()))
+    return 0
+
+
+def _refuse_output(out: Path, project, inputs: list[Path]) -> None:
+    """An output that is an input, a file inside the project, a symlink or a special file."""
+    if out.is_symlink() or (out.exists() and not out.is_file()):
+        raise CoartError(f"{out}: refusing to write over a symlink or a special file")
+    resolved = out.resolve()
+    for source in inputs:
+        if source.exists() and resolved == source.resolve():
+            raise CoartError(f"{out}: is an input; choose another output name")
+    if project.path is not None and Path(project.path).resolve() in resolved.parents:
+        raise CoartError(f"{out}: is inside the project {project.path}; write it elsewhere")
 
 
 def cmd_populate(args, progress_for) -> int:
     from model.populate import populate_character
     from model.project import Project
 
-    project = Project.open(args.project)
-    character = populate_character(project, args.character, progress=progress_for("populate"))
-    project.save()
+    project = Project.open(args.project, lock=True)
+    try:
+        character = populate_character(project, args.character, force=args.force,
+                                       progress=progress_for("populate"))
+        project.save()
+    finally:
+        project.close()
     filled = sum(character.fill_count(r.name)[0] for r in project.template.regions)
     total = sum(character.fill_count(r.name)[1] for r in project.template.regions)
     _say(f"character {character.name!r}: {filled} of {total} states filled from the calibration video")
@@ -89,18 +193,53 @@ def cmd_populate(args, progress_for) -> int:
 
 
 def cmd_render(args, progress_for) -> int:
+    from model.background import parse_background, parse_size
     from model.project import Project
     from model.render import render_take
 
     if not args.video and not args.states:
         raise CoartError("render needs a VIDEO to analyse or --states STATES.csv")
+    size, background = parse_size(args.size), parse_background(args.background, default=None)
     project = Project.open(args.project)
     result = render_take(project, args.character, args.out, video=args.video, states=args.states,
-                         side_by_side=args.side_by_side, fps=args.fps,
-                         progress=progress_for("render"))
+                         side_by_side=args.side_by_side, fps=args.fps, size=size,
+                         background=background, progress=progress_for("render"))
     _say(f"wrote {result.out}: {result.frames} frames ({result.kind}, "
          f"{result.size[0]}x{result.size[1]}, {result.fps:g} fps)")
     return 0
+
+
+def cmd_propose(args, progress_for) -> int:
+    from model.project import Project
+    from model.segmentation import propose_labels
+
+    saving = args.out is None   # into the project: hold its lock from open to save
+    project = Project.open(args.project, lock=saving)
+    try:
+        if saving and project.labels is not None and not args.replace:
+            raise CoartError(f"{args.project}: already has labels; write the proposal elsewhere "
+                             "with --out labels.json, or --replace them")
+        labels = propose_labels(project, progress=progress_for("propose"))
+        if saving:
+            project.set_labels(labels)
+            project.save()
+            where = f"{args.project} (labels)"
+        else:
+            out = Path(args.out)
+            _refuse_project_file(out, project)
+            labels.save(out)
+            where = str(out)
+    finally:
+        project.close()
+    takes = sum(s.phase == "positive" for s in labels.segments)
+    _say(f"wrote {where}: {len(labels.segments)} segments in {takes} takes, neutral frame "
+         f"{labels.neutral_frame}; check them on the Labels page")
+    return 0
+
+
+def _refuse_project_file(out: Path, project) -> None:
+    if project.path is not None and out.resolve().is_relative_to(Path(project.path).resolve()):
+        raise CoartError(f"{out}: inside the project folder; write the labels elsewhere")
 
 
 def cmd_bench(args, progress_for) -> int:

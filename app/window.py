@@ -1,9 +1,10 @@
 """The studio's main window: six pages in workflow order, File/Edit menus, undo history, the
 unsaved-changes mark, the close prompt, recent files and geometry, autosave.
 
-Unsaved = the undo stack is away from its clean index, or a page changed the project outside
-the stack (training results) since the last save. Undoing back to the saved state therefore
-clears the mark, as in every editor.
+Unsaved = the document's own ``dirty`` (one source of truth): every edit gives the project a
+new revision, and undo/redo restore the revision of the state they return to, so undoing back
+to the saved state clears the mark, as in every editor. Pages refresh themselves from the
+document's change events (app.pages.base); the window only updates the title and the badges.
 """
 from __future__ import annotations
 
@@ -29,6 +30,10 @@ PROJECT_SUFFIX = ".coart"
 LABELS_FILTER = "Labels (*.json)"
 TEMPLATE_FILTER = "CR templates (*.json)"
 VIDEO_FILTER = "Videos (*.mp4 *.avi *.mov *.mkv);;All files (*)"
+REGISTRATION_CHOICES = {   # model.registration's methods, as the New Project dialog offers them
+    "LED glasses (the four IR LEDs)": "leds",
+    "No glasses (markerless: the face alone, any webcam)": "markerless",
+}
 
 
 class Dialogs:
@@ -64,12 +69,29 @@ class Dialogs:
         path, _ = QFileDialog.getOpenFileName(parent, title, "", file_filter)
         return Path(path) if path else None
 
+    def choose_registration(self, parent: QWidget) -> str | None:
+        """How a new project registers its frames: "leds", "markerless" or None (cancelled)."""
+        from PySide6.QtWidgets import QInputDialog
+        labels = list(REGISTRATION_CHOICES)
+        item, ok = QInputDialog.getItem(parent, "New project", "Register the face with:", labels,
+                                        0, False)
+        return REGISTRATION_CHOICES[item] if ok else None
+
     def save_file(self, parent: QWidget, title: str, file_filter: str) -> Path | None:
         path, _ = QFileDialog.getSaveFileName(parent, title, "", file_filter)
         return Path(path) if path else None
 
     def show_error(self, parent: QWidget, title: str, message: str) -> None:
         QMessageBox.critical(parent, title, message)
+
+    def ask_open_read_only(self, parent: QWidget, name: str, holder: str) -> bool:
+        """The project is being written by another program: open it read-only?"""
+        answer = QMessageBox.question(
+            parent, APP_NAME, f"“{name}” is in use by {holder}.\n\nOpen it read-only? "
+            "(You can look and edit, and Save As elsewhere.)",
+            QMessageBox.StandardButton.Open | QMessageBox.StandardButton.Cancel,
+            QMessageBox.StandardButton.Open)
+        return answer == QMessageBox.StandardButton.Open
 
 
 class PageTab(QWidget):
@@ -108,7 +130,6 @@ class MainWindow(QMainWindow):
         self.settings = settings
         self.dialogs = dialogs or Dialogs()
         self.project: Any = None
-        self._modified_outside_stack = False
         self._switching_project = False
         self.undo_stack = QUndoStack(self)
         self.setObjectName("MainWindow")
@@ -130,9 +151,7 @@ class MainWindow(QMainWindow):
                                    prompt=recovery_prompt, store=recovery_store)
         self.autosaver.warning.connect(lambda text: self.statusBar().showMessage(text))
 
-        self.undo_stack.indexChanged.connect(self._on_stack_changed)
         self.undo_stack.cleanChanged.connect(self.update_title)
-        self.project_changed.connect(self._refresh_pages)
         self._rebuild_recent_menu()
         self._restore_geometry()
         self._set_project_actions_enabled(False)
@@ -219,12 +238,6 @@ class MainWindow(QMainWindow):
             needs = page.needs() if self.project is not None else "no project"
             self.page_tabs[key].set_needs(needs)
 
-    @Slot()
-    def _refresh_pages(self) -> None:
-        for page in self.pages.values():
-            page.refresh()
-        self.update_badges()
-
     # -- the document -----------------------------------------------------------------------
     def set_project(self, project: Any, *, unsaved: bool = False) -> None:
         """Show `project` on every page with a fresh history. `unsaved` marks a document that
@@ -232,8 +245,12 @@ class MainWindow(QMainWindow):
         self._switching_project = True  # clearing the history must not refresh the old pages
         self.undo_stack.clear()
         self._switching_project = False
+        if self.project is not None and self.project is not project:
+            self.project.events.disconnect(self._on_document_changed)
         self.project = project
-        self._modified_outside_stack = unsaved
+        project.events.connect(self._on_document_changed)
+        if unsaved and not project.dirty:
+            project.mark_dirty()
         for page in self.pages.values():
             page.set_project(project, self.undo_stack)
         self._set_project_actions_enabled(True)
@@ -246,8 +263,7 @@ class MainWindow(QMainWindow):
         return Path(path).stem if path else "Untitled"
 
     def is_dirty(self) -> bool:
-        return self.project is not None and (not self.undo_stack.isClean()
-                                              or self._modified_outside_stack)
+        return self.project is not None and self.project.dirty
 
     @Slot()
     def update_title(self) -> None:
@@ -257,17 +273,18 @@ class MainWindow(QMainWindow):
         mark = "*" if self.is_dirty() else ""
         self.setWindowTitle(f"{self.project_name()}{mark} — {APP_NAME}")
 
-    @Slot()
-    def _on_stack_changed(self) -> None:
+    def _on_document_changed(self, aspects: frozenset) -> None:
         if self._switching_project:
             return
         self.update_title()
-        self.project_changed.emit()
+        if aspects:
+            self.update_badges()
 
     @Slot()
     def _on_page_modified_project(self) -> None:
-        self._modified_outside_stack = True
-        self.update_title()
+        """A page changed the project outside the undo stack: every aspect may have changed."""
+        from model.events import ASPECTS
+        self.project.mark_dirty(*ASPECTS)
         self.project_changed.emit()
 
     def _set_project_actions_enabled(self, enabled: bool) -> None:
@@ -275,8 +292,7 @@ class MainWindow(QMainWindow):
             action.setEnabled(enabled)
 
     def _mark_saved(self) -> None:
-        self.undo_stack.setClean()
-        self._modified_outside_stack = False
+        self.undo_stack.setClean()   # the history's saved mark; the document knows it is clean
         self.autosaver.discard_recovery(saved=True)
         self.update_title()
 
@@ -286,10 +302,14 @@ class MainWindow(QMainWindow):
         opened. A newer recovery copy of it is offered first."""
         if not self.maybe_save_changes():
             return False
+        from model import lock
         from model.project import Project
         path = Path(path)
+        holder = lock.holder(path)
+        if holder is not None and not self.dialogs.ask_open_read_only(self, path.name, holder):
+            return False
         try:
-            project = Project.open(path)
+            project = Project.open(path, read_only=holder is not None)
         except CoartError as err:
             if not path.exists():  # a recent entry that has gone: forget it
                 self.settings.remove_recent(path)
@@ -302,9 +322,11 @@ class MainWindow(QMainWindow):
         except CoartError as err:
             self.show_error("Cannot recover", err)  # the saved project opens instead
             recovered = None
+        if recovered is not None:
+            recovered.read_only = project.read_only
         self.set_project(recovered or project, unsaved=recovered is not None)
         self._remember_recent(path)
-        self.statusBar().showMessage(f"Opened {path}", 5000)
+        self.statusBar().showMessage(f"Opened {path}" + (" read-only" if holder else ""), 5000)
         return True
 
     def open_project_dialog(self) -> None:
@@ -318,11 +340,16 @@ class MainWindow(QMainWindow):
         video = self.dialogs.open_file(self, "Calibration video for the new project", VIDEO_FILTER)
         if video is None:
             return
+        registration = self.dialogs.choose_registration(self)
+        if registration is None:
+            return
         target = self.dialogs.save_project_path(self, str(video.with_suffix(PROJECT_SUFFIX)))
         if target is None:
             return
         from model.project import Project
-        worker = Worker(Project.create, target, video, callbacks=False)
+        # Always created: when the neutral frame's LEDs are not found, Capture asks for them.
+        worker = Worker(Project.create, target, video, registration=registration, callbacks=False,
+                        require_leds=False)
         worker.signals.returned.connect(lambda project: self._on_created(project, target))
         worker.signals.errored.connect(lambda err: self.show_exception("Cannot create project", err))
         run_with_progress(worker, f"Creating {target.name}", self)
@@ -330,6 +357,9 @@ class MainWindow(QMainWindow):
     def _on_created(self, project: Any, path: Path) -> None:
         self.set_project(project)
         self._remember_recent(path)
+        if getattr(project, "led_reference", None) is None and "capture" in self.pages:
+            self.show_page("capture")
+            self.pages["capture"].ask_for_leds()
 
     def save(self) -> bool:
         if self.project is None:
@@ -381,7 +411,6 @@ class MainWindow(QMainWindow):
     def _import_document(self, attribute: str, title: str, file_filter: str,
                          load: Callable[[Path], Any]) -> None:
         """Replace project.<attribute> with a loaded file, as one undoable command."""
-        from app.commands import SetValueCommand
         path = self.dialogs.open_file(self, title, file_filter)
         if path is None:
             return
@@ -390,10 +419,16 @@ class MainWindow(QMainWindow):
         except CoartError as err:
             self.show_error(title, err)
             return
-        project = self.project
-        self.undo_stack.push(SetValueCommand.from_getter(
-            project, lambda: getattr(project, attribute),
-            lambda value: setattr(project, attribute, value), new, f"{title} {path.name}"))
+        self.undo_stack.push(self._replace_command(attribute, new, f"{title} {path.name}"))
+
+    def _replace_command(self, attribute: str, new: Any, text: str):
+        """One undoable command replacing the labels or the template through the model's rule
+        (a loaded template keeps the models of the CRs it leaves unchanged)."""
+        if attribute == "template":
+            from app.pages.regions_commands import TemplateEditCommand
+            return TemplateEditCommand(self.project, new, text)
+        from app.pages.labels_commands import LabelsEditCommand
+        return LabelsEditCommand(self.project, new, text)
 
     def export_labels(self) -> None:
         if self.project.labels is None:

@@ -13,6 +13,7 @@ import platform
 import time
 from collections.abc import Callable
 from contextlib import contextmanager
+from pathlib import Path
 
 import numpy as np
 
@@ -72,6 +73,57 @@ def _time_stages(analyzer, frames: np.ndarray) -> tuple[dict[str, list[int]], li
         times["classification"].append(t3 - t2)
         tracked.append((img, leds.points))
     return times, tracked
+
+
+def _without_leds(img: np.ndarray, points: np.ndarray, which=range(4)) -> np.ndarray:
+    """The frame with the LEDs `which` painted over by the skin around them (switched off)."""
+    import cv2
+    out = img.copy()
+    for k in which:
+        x, y = (int(round(v)) for v in points[k])
+        ring = img[max(y - 16, 0):y + 17, max(x - 16, 0):x + 17]
+        cv2.circle(out, (x, y), 13, int(np.percentile(ring, 25)), -1)
+    return out
+
+
+def _time_registration(analyzer, tracked: list) -> dict:
+    """Per frame: a tracked frame (the registrar following its prediction), a failed
+    re-acquisition with every LED off and with one of the four off (the frame is lost either
+    way; the learned-bounds path, not the occasional full search), and the registrar's whole
+    update through a blackout (which includes that full search every FULL_SEARCH_EVERY frames)."""
+    from model.registration import LedRegistrar
+    clock = time.perf_counter_ns
+    times = {"tracked_frame": [], "reacquire_failed_dark": [], "reacquire_failed_one_off": [],
+             "lost_frame_update": []}
+    registrar = analyzer.registrar
+    if not isinstance(registrar, LedRegistrar):
+        return {}
+    tracker = registrar.tracker
+    registrar.reset()
+    for i, (img, _) in enumerate(tracked):
+        t0 = clock()
+        r = registrar.update(img, i)
+        if r.status == "tracked":
+            times["tracked_frame"].append(clock() - t0)
+    if tracker.bounds is None:
+        return {k: _stats(v) for k, v in times.items() if v}
+    dark = [_without_leds(img, pts) for img, pts in tracked]
+    one_off = [_without_leds(img, pts, [1]) for img, pts in tracked]
+    for key, frames in (("reacquire_failed_dark", dark), ("reacquire_failed_one_off", one_off)):
+        for img in frames:
+            tracker.reset()
+            t0 = clock()
+            found = tracker.reacquire(img)
+            if found is None:
+                times[key].append(clock() - t0)
+    registrar.reset()
+    registrar.update(tracked[0][0], 0)
+    for i, img in enumerate(dark, start=1):
+        t0 = clock()
+        r = registrar.update(img, i)
+        if r.status == "lost":
+            times["lost_frame_update"].append(clock() - t0)
+    return {k: _stats(v) for k, v in times.items() if v}
 
 
 def _time_total(analyzer, frames: np.ndarray) -> tuple[list[int], list]:
@@ -146,6 +198,37 @@ def _time_composite(project, results) -> dict:
     return stats
 
 
+FACE_PHOTO = Path(__file__).resolve().parents[1] / "resources" / "face_photo.png"
+
+
+def _time_markerless(n_frames: int) -> dict:
+    """The markerless registration per frame on a photographed face without glasses
+    (resources/face_photo.png: NASA's public-domain portrait of Eileen Collins, as in
+    tests/data) swaying by a few degrees, pixels and per cent, with camera noise: the demo's
+    synthetic actor has no hair line or textured outline to register on."""
+    import cv2
+
+    from model.markerless import FaceReference, MarkerlessRegistrar
+    photo = cv2.imread(str(FACE_PHOTO), cv2.IMREAD_GRAYSCALE)
+    rng = np.random.default_rng(0)
+    h, w = photo.shape
+    t = np.arange(n_frames) / 60.0
+    frames = []
+    for s in t:
+        pose = cv2.getRotationMatrix2D((w / 2, h / 2), 3.0 * np.sin(2 * s), 1.0 + 0.02 * np.sin(s))
+        pose[:, 2] += (5.0 * np.sin(1.3 * s), 3.0 * np.sin(0.7 * s))
+        frame = cv2.warpAffine(photo, pose, (w, h), borderMode=cv2.BORDER_REFLECT).astype(np.float32)
+        frames.append(np.clip(frame + rng.normal(0, 2.0, frame.shape), 0, 255).astype(np.uint8))
+    registrar = MarkerlessRegistrar(FaceReference.from_neutral(photo))
+    clock = time.perf_counter_ns
+    samples, lost = [], 0
+    for img in frames:
+        t0 = clock()
+        lost += registrar.update(img).status == "lost"
+        samples.append(clock() - t0)
+    return {**_stats(samples), "frames": n_frames, "lost_frames": int(lost)}
+
+
 def _time_training(project) -> float:
     t0 = time.perf_counter()
     project.train()
@@ -169,10 +252,13 @@ def run_bench(n_frames: int = 400, sklearn_frames: int = 100, progress: Progress
         say(0.1, "timing the stages")
         stage_times, tracked = _time_stages(analyzer, frames)
         total_times, results = _time_total(analyzer, frames)
+        registration = _time_registration(analyzer, tracked)
         say(0.3, "timing compositing")
         composite = _time_composite(project, results)
         say(0.4, "timing the scikit-learn path")
         sk = _sklearn_path(project, tracked, sklearn_frames)
+        say(0.5, "timing the markerless registration")
+        markerless = _time_markerless(n_frames)
         say(0.6, "timing training")
         train_s = _time_training(project)   # retrains in memory; the demo on disk is kept
     stages = {k: _stats(v) for k, v in stage_times.items()}
@@ -186,6 +272,7 @@ def run_bench(n_frames: int = 400, sklearn_frames: int = 100, progress: Progress
         "frames": int(len(frames)), "frame_size": list(size),
         "regions": len(project.template.regions), "threads": 1,
         "stages": stages, "total": total,
+        "registration": {**registration, "markerless": markerless},
         "composite": composite,
         "analysis_plus_composite_median_ms": total["median_ms"] + composite["median_ms"],
         "sklearn": {"classification": sk["classification"], "frames": sk["frames"],
@@ -200,11 +287,20 @@ def run_bench(n_frames: int = 400, sklearn_frames: int = 100, progress: Progress
     }
 
 
+REGISTRATION_LABELS = {"tracked_frame": "tracked frame", "reacquire_failed_dark": "re-acquire, all off",
+                       "reacquire_failed_one_off": "re-acquire, one off",
+                       "lost_frame_update": "lost frame (update)"}
+
+
 def format_report(r: dict) -> str:
     s = r["stages"]
     lines = [f"coart bench — demo performance, {r['frames']} frames, {r['frame_size'][0]}x"
              f"{r['frame_size'][1]}, {r['regions']} CRs, {r['threads']} thread (medians, ms/frame)",
              f"  LED tracking          {s['led_tracking']['median_ms']:8.3f}",
+             *(f"    {REGISTRATION_LABELS.get(name, name):20}{v['median_ms']:8.3f}"
+               for name, v in r.get("registration", {}).items() if name != "markerless"),
+             f"  markerless registr.   {r['registration']['markerless']['median_ms']:8.3f}"
+             f"  (photographed face, {r['registration']['markerless']['lost_frames']} lost)",
              f"  normalisation         {s['normalisation']['median_ms']:8.3f}",
              f"  classification (all)  {s['classification']['median_ms']:8.3f}",
              f"  total analysis        {r['total']['median_ms']:8.3f}",

@@ -274,7 +274,7 @@ def test_character_folders_travel_with_save_as(trained, tmp_path):
     assert (bob / "samples" / "CR5_x_1.png").read_bytes() == b"png"  # left alone by the save
     project.save(tmp_path / "copy.coart")
     assert (tmp_path / "copy.coart" / "characters" / "bob" / "samples" / "CR5_x_1.png").is_file()
-    assert project.characters() == ["bob"]
+    assert project.characters() == []                  # unreadable: not a character of it
 
 
 def test_takes_stored_by_other_modules_round_trip(trained, tmp_path):
@@ -292,8 +292,8 @@ def test_golden_project_format_1_fixture_loads():
     assert project.problems == [] and project.untrained_regions() == ["CR6"]
     assert project.template.names() == ["CR5", "CR6"]
     assert project.labels.segments[0].gesture == "smile"
-    assert project.settings == {"laplacian_ksize": 3, "method": "ica", "stabilisation": True,
-                                "feather_width": 10}
+    stored = {"laplacian_ksize": 3, "method": "ica", "stabilisation": True, "feather_width": 10}
+    assert {k: project.settings[k] for k in stored} == stored  # later settings take defaults
     model = project.models["CR5"]
     assert model.method == "pca" and model.muscle.dtype == np.int16
     assert (model.laplacian_ksize, model.blur, model.feather_width) == (3, 0.0, 0.0)  # as trained

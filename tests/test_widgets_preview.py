@@ -1,5 +1,4 @@
 """PreviewPane and OutputWindow (offscreen): pixels shown, aspect, speed, full screen."""
-import time
 
 import numpy as np
 import pytest
@@ -55,7 +54,7 @@ def test_rgba_shows_checkerboard_through_transparency_and_gray_is_stretched(pane
     assert shot.pixelColor(int(rect.right()) - 1, int(rect.center().y())).getRgb()[:3] == (255,) * 3
 
 
-def test_uint8_frames_are_not_copied_and_update_fast(pane):
+def test_uint8_frames_are_not_copied(pane):
     frame = np.zeros((240, 320, 4), np.uint8)
     pane.set_image(frame)
     assert np.shares_memory(pane.image(), frame)
@@ -63,14 +62,12 @@ def test_uint8_frames_are_not_copied_and_update_fast(pane):
     pane.set_show_fps(True)
     rng = np.random.default_rng(0)
     frames = [rng.integers(0, 256, (240, 320, 4), dtype=np.uint8) for _ in range(4)]
-    count = 120
-    start = time.perf_counter()
-    for i in range(count):
+    # How fast: tests/bench_gui.py. Here: each new frame is shown without a copy.
+    for i in range(12):
         pane.set_image(frames[i % 4])
         pane.repaint()
-    per_frame = (time.perf_counter() - start) / count
-    assert per_frame < 1 / 60, f"{per_frame * 1000:.1f} ms per frame"
-    assert pane.fps() > 60
+        assert np.shares_memory(pane.image(), frames[i % 4])
+    assert pane.fps() > 0
 
 
 def test_caption_is_drawn(pane):
@@ -104,7 +101,7 @@ def test_output_window_full_screen_and_escape(qtbot):
         window.show_on_screen(7)
 
 
-def test_screenshot(qtbot, pane):
+def test_screenshot(qtbot, pane, tmp_path):
     yy, xx = np.mgrid[0:120, 0:160]
     rgba = np.zeros((120, 160, 4), np.uint8)
     rgba[..., 0] = xx * 255 // 160
@@ -118,4 +115,10 @@ def test_screenshot(qtbot, pane):
         pane.set_image(rgba)
         pane.repaint()
         qtbot.wait(16)
-    pane.grab().save("/tmp/widgets2_preview.png")
+    out = tmp_path / "preview.png"
+    assert pane.grab().save(str(out))
+    from PySide6.QtGui import QImage
+    shot = QImage(str(out))
+    rect = pane.image_rect()
+    middle = shot.pixelColor(int(rect.center().x()), int(rect.center().y())).getRgb()[:3]
+    assert abs(middle[0] - 127) < 12 and abs(middle[1] - 127) < 12 and abs(middle[2] - 160) < 12
