@@ -79,6 +79,8 @@ DEFAULT_SETTINGS: dict[str, Any] = {
     "lost_ease_s": 0.5,        # ... eases to neutral over this long (analysis)
     "registration": "leds",    # how frames are registered: leds | markerless (model.registration)
 }
+# Optional settings, absent by default: "neutral_median" (bool, a 3-frame median of the CR
+# states, off: measured worse, model.analysis.NeutralMedian).
 VIDEO_KEY = "media/session"
 CHARACTERS_DIR = "characters"
 DERIVED_MARK = "written_from_project"   # in a character.json this module wrote after a save
@@ -1166,6 +1168,8 @@ def _decode_settings(value) -> dict:
         raise ProjectLoadError(f"settings: method must be one of {', '.join(METHODS)}")
     if type(settings["stabilisation"]) is not bool:
         raise ProjectLoadError("settings: stabilisation must be true or false")
+    if type(settings.get("neutral_median", False)) is not bool:
+        raise ProjectLoadError("settings: neutral_median must be true or false")
     width = settings["feather_width"]
     if type(width) not in (int, float) or not 0 <= width <= 1000:
         raise ProjectLoadError(f"settings: feather_width must be a number 0..1000, got {width!r}")

@@ -3,6 +3,11 @@ held-out benchmark drives the engine: `coart new/train/analyze` on mp4 files, th
 is scored against the ground truth.
 
     .venv/bin/python -m tests.bench_realface [--methods ica,pca,pixels] [--configs base,hard,mirror]
+                                             [--labels engine|technician]
+
+--labels technician trains on labels as a person marks a real session (tests/realface.py
+calibration: eased rises and falls, segment edges a few frames off the true phases); the default
+"engine" labels are exactly the engine's own linear rule.
 
 Scores per configuration and method:
 - accuracy: over every CR and frame where the CR's true largest intensity > ACTIVE, the share
@@ -34,7 +39,7 @@ import numpy as np
 
 from app.cli import main as coart_main
 from model.analysis import read_states_csv
-from tests.realface import REGION_MUSCLES, FaceRig, calibration, performance, write_bench_files
+from tests.realface import LABELLINGS, REGION_MUSCLES, FaceRig, calibration, performance, write_bench_files
 
 ACTIVE = 0.25
 
@@ -103,9 +108,10 @@ def lost_frames(csv_path: Path) -> np.ndarray:
         return np.array([row["led_status"] == "lost" for row in csv.DictReader(f)])
 
 
-def run_config(config: Config, methods: list[str], folder: Path) -> list[tuple[str, dict, float]]:
+def run_config(config: Config, methods: list[str], folder: Path, labelling: str = "engine"
+               ) -> list[tuple[str, dict, float]]:
     rig = FaceRig(**config.rig)
-    calib = calibration(rig, seed=config.seed - 1, sway=config.sway,
+    calib = calibration(rig, seed=config.seed - 1, sway=config.sway, labelling=labelling,
                         hidden_at_start=config.hidden_at_start)
     perf = performance(rig, seed=config.seed, sway=config.sway, light_change=config.light_change,
                        noise_sigma=config.noise_sigma, dark=config.dark)
@@ -132,6 +138,8 @@ def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--methods", default="ica,pca,pixels")
     parser.add_argument("--configs", default=",".join(CONFIGS))
+    parser.add_argument("--labels", default="engine", choices=LABELLINGS,
+                        help="how the calibration is labelled (default: engine)")
     parser.add_argument("--keep", help="write the files into this folder instead of a temporary one")
     args = parser.parse_args(argv)
     print(f"{'config':8} {'method':7} {'accuracy':>8} {'MAE':>6} {'neutFP':>6} {'lost':>4} "
@@ -140,7 +148,7 @@ def main(argv=None) -> None:
         folder = Path(args.keep or tmp)
         for name in args.configs.split(","):
             try:
-                rows = run_config(CONFIGS[name], args.methods.split(","), folder)
+                rows = run_config(CONFIGS[name], args.methods.split(","), folder, args.labels)
             except RuntimeError as err:  # e.g. coart new cannot find the LEDs: a result too
                 print(f"{name:8} failed: {err}", flush=True)
                 continue
