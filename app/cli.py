@@ -16,7 +16,7 @@ EXIT_BAD_INPUT = 2
 # OpenCV's own warnings (e.g. "Failed to write frame" on a full disk) would add lines to the
 # one-line errors; our checks report those failures themselves.
 os.environ.setdefault("OPENCV_LOG_LEVEL", "OFF")
-SUBCOMMANDS = ("new", "train", "analyze", "populate", "render", "bench")
+SUBCOMMANDS = ("new", "train", "analyze", "populate", "render", "track", "propose", "bench")
 
 
 def has_display() -> bool:
@@ -91,6 +91,11 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--regions")
     s.add_argument("--link-video", action="store_true", help="reference the video instead of copying it")
     s.add_argument("--force", action="store_true", help="replace an existing project folder")
+    s.add_argument("--seed-leds", metavar='"x,y x,y x,y x,y"',
+                   help="the four LEDs clicked on the neutral frame (TL TR BL BR, video pixels), "
+                        "when they are not found there (e.g. one is hidden)")
+    s.add_argument("--registration", choices=("leds", "markerless"), default="leds",
+                   help="how frames are registered: the glasses' four LEDs, or the face alone")
 
     s = sub.add_parser("train", help="train every CR of a project")
     s.add_argument("project")
@@ -105,10 +110,18 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("project")
     s.add_argument("video")
     s.add_argument("--out", required=True)
+    s.add_argument("--format", choices=("csv", "openface", "json"), default="csv",
+                   help="states CSV (default), OpenFace 2 action-unit CSV, or JSON lines")
+    s.add_argument("--osc", metavar="HOST:PORT",
+                   help="also send each frame as VMC blendshapes (OSC over UDP)")
+    s.add_argument("--realtime", action="store_true", help="with --osc: pace at the video's frame rate")
+    s.add_argument("--osc-map", metavar="MAP.json", help="with --osc: muscle -> blendshape mapping override")
 
     s = sub.add_parser("populate", help="build a character from the actor's calibration video")
     s.add_argument("project")
     s.add_argument("--character", required=True)
+    s.add_argument("--force", action="store_true",
+                   help="replace the project's character of that name (else refused)")
 
     s = sub.add_parser("render", help="render a performance with a character")
     s.add_argument("project")
@@ -120,6 +133,21 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--fps", type=fps_argument)
     s.add_argument("--force", action="store_true",
                    help="replace an earlier PNG sequence in the --out folder (only our frames)")
+    s.add_argument("--size", metavar="WxH", help="output frame size (aspect kept, margin = background)")
+    s.add_argument("--background", metavar="'#RRGGBB'|transparent",
+                   help="fill of the character's transparent surround (transparent: .mov/.webm/PNG)")
+
+    s = sub.add_parser("track", help="registration status of every frame of a video")
+    s.add_argument("project")
+    s.add_argument("video")
+    s.add_argument("--out", required=True, help="CSV: frame,status,confidence,x0,y0,...,x3,y3")
+
+    s = sub.add_parser("propose", help="propose P/A/N segments from the calibration video's "
+                                       "motion energy")
+    s.add_argument("project")
+    s.add_argument("--out", help="write the proposal to this labels.json instead of the project")
+    s.add_argument("--replace", action="store_true",
+                   help="replace the project's existing labels with the proposal")
 
     s = sub.add_parser("bench", help="per-stage timings on the demo session")
     s.add_argument("--json", action="store_true")

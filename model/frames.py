@@ -22,7 +22,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from model.errors import CancelledError, SourceError
+from model.errors import SourceError
 from model.fileio import (MAX_IMAGE_PIXELS, TOO_MANY_PIXELS, check_regular_file, image_size,
                           read_regular_bytes, too_many_pixels)
 
@@ -331,19 +331,6 @@ def open_source(spec: str | os.PathLike | int | np.ndarray | FrameSource,
     return VideoFileSource(path, working_size)
 
 
-def _as_bgr(frame: np.ndarray) -> np.ndarray:
-    frame = np.asarray(frame)
-    if frame.dtype != np.uint8:
-        frame = np.clip(frame, 0, 255).astype(np.uint8)
-    if frame.ndim == 2:
-        return cv2.cvtColor(frame, cv2.COLOR_GRAY2BGR)
-    if frame.ndim == 3 and frame.shape[2] == 3:
-        return cv2.cvtColor(frame, cv2.COLOR_RGB2BGR)
-    if frame.ndim == 3 and frame.shape[2] == 4:
-        return cv2.cvtColor(frame, cv2.COLOR_RGBA2BGR)
-    raise SourceError(f"cannot write a frame of shape {frame.shape} to a video")
-
-
 def check_fps(fps: object, what: str = "fps") -> float:
     """`fps` as a float when it is a finite rate in (0, MAX_FPS]; SourceError otherwise."""
     try:
@@ -357,61 +344,37 @@ def check_fps(fps: object, what: str = "fps") -> float:
 
 def count_video_frames(path: str | os.PathLike) -> int:
     """Frames a video file really holds (decoded, not the container's claim); 0 if unreadable."""
-    cap = cv2.VideoCapture(str(path))
+    import av
     try:
-        if not cap.isOpened():
-            return 0
-        n = 0
-        while cap.grab():
-            n += 1
-        return n
-    finally:
-        cap.release()
+        with av.open(str(path)) as container:
+            if not container.streams.video:
+                return 0
+            return sum(1 for _ in container.decode(video=0))
+    except (av.FFmpegError, OSError, ValueError):
+        return 0
 
 
 def write_video(path: str | os.PathLike, frames: Iterable[np.ndarray], fps: float, *,
-                cancel: Callable[[], bool] | None = None, verify: bool = True) -> int:
-    """THE video writer of the project: gray (H, W) or RGB(A) frames as an mp4 ('mp4v').
+                cancel: Callable[[], bool] | None = None, verify: bool = True,
+                audio_source: str | os.PathLike | None = None, alpha: bool | None = None) -> int:
+    """THE video writer of the project: gray (H, W), RGB or RGBA frames through FFmpeg (PyAV,
+    model.video_av): .mp4 H.264 yuv420p, .mov ProRes (4444 with alpha), .webm VP9 (with
+    alpha), .mkv FFV1 lossless; `alpha` None keeps it where the format can. With
+    `audio_source`, that video's sound is carried along in sync.
 
     Written to a temporary name beside `path` (model.outputs.atomic_file), reopened and its
-    frames counted (a full disk makes OpenCV drop frames silently), then renamed over `path`.
-    On any error or cancel nothing is left and an earlier file at `path` is untouched.
-    Returns the number of frames written. Raises SourceError / OutputError, CancelledError."""
+    frames counted (a full disk can leave a truncated file), then renamed over `path`. On any
+    error or cancel nothing is left and an earlier file at `path` is untouched. Returns the
+    number of frames written. Raises RenderError / OutputError, CancelledError."""
     from model.outputs import OutputError, atomic_file
+    from model.video_av import write_video_av
     path = Path(path)
     fps = check_fps(fps)
     with atomic_file(path, make_parents=True) as tmp:
-        n = _write_frames(tmp, path, frames, fps, cancel)
+        n = write_video_av(tmp, frames, fps, alpha=alpha, audio_source=audio_source, cancel=cancel)
         if verify:
             found = count_video_frames(tmp)
             if found != n:
                 raise OutputError(f"{path}: the video could not be written completely ({found} of "
                                   f"{n} frames readable back; is the disk full?); nothing was changed")
     return n
-
-
-def _write_frames(tmp: Path, path: Path, frames: Iterable[np.ndarray], fps: float,
-                  cancel: Callable[[], bool] | None) -> int:
-    writer = None
-    size = None
-    n = 0
-    try:
-        for n, frame in enumerate(frames):
-            if cancel is not None and n % 16 == 0 and cancel():
-                raise CancelledError(f"writing {path} cancelled; nothing was written")
-            bgr = _as_bgr(frame)
-            if writer is None:
-                size = (bgr.shape[1], bgr.shape[0])
-                writer = cv2.VideoWriter(str(tmp), cv2.VideoWriter_fourcc(*"mp4v"), float(fps), size)
-                if not writer.isOpened():
-                    raise SourceError(f"cannot write video {path} (mp4v at {size[0]}x{size[1]})")
-            elif (bgr.shape[1], bgr.shape[0]) != size:
-                raise SourceError(f"frame {n} for video {path} is {bgr.shape[1]}x{bgr.shape[0]}, "
-                                  f"earlier frames are {size[0]}x{size[1]}")
-            writer.write(bgr)
-        if writer is None:
-            raise SourceError(f"no frames to write to video {path}")
-        return n + 1
-    finally:
-        if writer is not None:
-            writer.release()

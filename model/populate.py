@@ -16,7 +16,7 @@ import numpy as np
 from model.character import DEFAULT_LEVELS, Character, level_centre
 from model.errors import CancelledError, CharacterError, LabelError, LedError
 from model.labels import training_frames
-from model.leds import LedTracker
+from model.registration import registrar_for
 from model.warp import PoseNormaliser
 
 # Frames tried per state, nearest label first, in case the nearest lost its LEDs.
@@ -46,19 +46,25 @@ def _as_rgb(gray: np.ndarray) -> np.ndarray:
 
 
 def populate_character(project, name: str, *, levels: int = DEFAULT_LEVELS, path: str | Path | None = None,
+                       add: bool = True, force: bool = False,
                        progress: Callable[[float, str], None] | None = None,
                        cancel: Callable[[], bool] | None = None) -> Character:
-    """Build and save the video-reconstruction character `name` of `project`.
+    """Build the video-reconstruction character `name` of `project`.
 
-    Saved to `path`, or to the project's characters/NAME folder. States whose gesture has no
-    labelled positive frames (or whose candidate frames all lost their LEDs) stay empty; the
-    compositor's fallback covers them. Returns the character (its `problems` lists the gaps).
+    With `path` it is written there as a standalone character folder; else, with `add`, it
+    becomes a character of the project (saved with the project's next save, in its
+    transaction). An existing character of that name is a CharacterError unless `force`
+    (checked before any work). `add=False` only builds it (the GUI adds it as one undo step).
+    States whose gesture has no labelled positive frames (or whose candidate frames all lost
+    their LEDs) stay empty; the compositor's fallback covers them. Returns the character (its
+    `problems` lists the gaps).
     """
     if project.labels is None:
         raise LabelError(f"{project.path or 'project'}: no labels; label the calibration video first")
     if project.led_reference is None:
         raise LedError(f"{project.path or 'project'}: no LED reference (LEDs of the neutral frame)")
-    target = Path(path) if path is not None else _project_folder(project, name)
+    if path is None:
+        _check_name(project, name, replacing=force or not add)
     template = project.template
     size = tuple(template.frame_size)
     normaliser = PoseNormaliser(project.led_reference, size)
@@ -67,7 +73,7 @@ def populate_character(project, name: str, *, levels: int = DEFAULT_LEVELS, path
         n_frames = len(source)
         plan = plan_samples(project, n_frames, levels)
         wanted = {project.labels.neutral_frame} | {f for frames in plan.values() for f in frames}
-        warped = _warp_frames(source, wanted, normaliser, project.led_params, progress, cancel)
+        warped = _warp_frames(source, wanted, normaliser, registrar_for(project), progress, cancel)
     finally:
         source.close()
     neutral = warped.get(project.labels.neutral_frame)
@@ -88,25 +94,28 @@ def populate_character(project, name: str, *, levels: int = DEFAULT_LEVELS, path
         x, y, w, h = rects[state[0]]
         sample = np.concatenate([_as_rgb(warped[frame][y:y + h, x:x + w]), masks[state[0]][:, :, None]], axis=2)
         ch.set_sample(*state, sample)
-    ch.save(target)
+    if path is not None:
+        ch.save(Path(path))
+    elif add:
+        project.add_character(ch, replace=force)
     if progress is not None:
-        progress(1.0, f"character {name} saved")
+        progress(1.0, f"character {name} ready")
     return ch
 
 
-def _project_folder(project, name: str) -> Path:
-    if project.path is None:
-        raise CharacterError(f"character {name!r}: save the project first (it has no folder yet)")
-    if not name or "/" in name or "\\" in name or name.startswith("."):
+def _check_name(project, name: str, *, replacing: bool) -> None:
+    if not isinstance(name, str) or not name or "/" in name or "\\" in name or name.startswith("."):
         raise CharacterError(f"character name {name!r} must be a plain folder name")
-    return Path(project.path) / "characters" / name
+    if name in project.character_names() and not replacing:
+        raise CharacterError(f"{project.path or 'the project'}: already has a character "
+                             f"{name!r}; not overwriting it (use --force to replace it)")
+    project.check_character_name(name, replacing=True)
 
 
-def _warp_frames(source, wanted: set[int], normaliser: PoseNormaliser, led_params,
+def _warp_frames(source, wanted: set[int], normaliser: PoseNormaliser, registrar,
                  progress, cancel) -> dict[int, np.ndarray]:
-    """Track the LEDs sequentially through the video (as training does) and keep the
-    pose-normalised wanted frames whose LEDs were found."""
-    tracker = LedTracker(led_params)
+    """Register the session video sequentially (as training does: the project's registrar,
+    with the technician's seeds) and keep the pose-normalised wanted frames that registered."""
     last = max(wanted)
     warped = {}
     for i, img in enumerate(source):
@@ -114,7 +123,7 @@ def _warp_frames(source, wanted: set[int], normaliser: PoseNormaliser, led_param
             break
         if cancel is not None and cancel():
             raise CancelledError("populating the character cancelled")
-        result = tracker.update(img)
+        result = registrar.update(img, i)
         if i in wanted and result.points is not None:
             warped[i] = normaliser.warp(img, result.points)
         if progress is not None and i % 50 == 0:

@@ -13,8 +13,23 @@ What a project holds: the CR template, the labels, the LED parameters and the LE
 (the four LED positions on the neutral frame, the pose every frame is warped onto), the settings
 (``laplacian_ksize``, ``method``, ``stabilisation``, ``feather_width``), the trained models (one
 ``.npz`` per CR, no pickle) and the session video(s) — copied into ``media/`` by default, or
-referenced by absolute path with ``copy_video=False``. Characters live in ``characters/NAME/`` as
-folders written by model/character.py; a save-as carries them along.
+referenced by absolute path with ``copy_video=False``.
+
+Characters are a sub-document (``add_character``/``remove_character``/``rename_character``,
+``character(name)``): saved in the project's own transaction as content-addressed PNGs under
+``characters/FOLDER/`` (FOLDER is the name made file-safe), the character manifests inside the
+project manifest, so a save writes all of a project's characters or none. After the commit each
+folder gets a derived ``character.json`` naming its current files, so an artist can open the
+folder in Krita or use it as a standalone character; a PNG painted over in place is noticed
+(checksum) and kept as the new drawing. Projects of the older layout (plain character folders,
+nothing about them in the manifest) are read from those folders and migrate on the next save.
+Characters load lazily (the PNGs are decoded when first asked for).
+
+One writer at a time: ``save`` holds the project's lock (model/lock.py) and refuses when the
+manifest on disk is no longer the one this document was read from (another program saved it);
+``open(..., lock=True)`` holds the lock until ``close()`` (CLI commands that save).
+``create`` builds the project in a hidden folder beside the target and renames it into place,
+so an interrupted ``create`` leaves nothing that blocks a rerun.
 
 Opening never fails because of one damaged file: a damaged model is listed in ``problems`` and
 its CR in ``damaged_regions`` and ``untrained_regions()`` (retrain it); a damaged video is
@@ -22,25 +37,35 @@ listed and ``training_source()`` names it. Anything wrong with the manifest itse
 ProjectLoadError naming ``project.json``.
 
 Editing: change the attributes (the GUI's undo commands do) and call ``mark_dirty()``; ``dirty``
-is true until the next save, ``changes`` counts edits. Other modules keep their own data in a
+is true until the next save (or while a character differs from its saved state), ``changes``
+counts edits. Other modules keep their own data in a
 project through ``extra`` (JSON, e.g. a list of takes) and ``put_asset``/``read_asset`` (binary
 files under ``takes/``; keys like ``takes/take1.npz``).
 """
 from __future__ import annotations
 
+import copy
+import os
+import secrets
+import shutil
 import uuid
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable
 
 import numpy as np
 
-from model import storage
-from model.errors import (CoartError, LabelError, LedError, ProjectLoadError, ProjectSaveError,
-                          SourceError, TrainingError)
-from model.fileio import npz_bytes
+from model import editing, lock, storage
+from model.character import MANIFEST as CHARACTER_MANIFEST
+from model.character import Character
+from model.errors import (CharacterError, CoartError, LabelError, LedError, ProjectLoadError,
+                          ProjectSaveError, RegionError, SourceError, TrainingError)
+from model.events import DocumentEvents
+from model.fileio import atomic_write_json, npz_bytes
 from model.labels import Labels
-from model.leds import LedParams, detect_leds
+from model.leds import LedParams, detect_leds, learn_bounds, reference_from_clicks
 from model.regions import Template, load_default_template
+from model.registration import METHODS as REGISTRATIONS, registrar_for
 from model.training import METHODS, RegionModel
 
 DOCUMENT_KIND = "coart-studio-project"
@@ -49,14 +74,29 @@ DEFAULT_SETTINGS: dict[str, Any] = {
     "method": "ica",           # basis used by train(): ica | pca | pixels
     "stabilisation": False,    # temporal stabilisation of CR states (off: measured, analysis.py)
     "feather_width": 10,       # px over which a sample's mask falls from 1 to 0 (compositing)
+    "max_interpolated_gap": 10,  # offline: longest gap of lost frames interpolated (registration)
+    "lost_hold_s": 0.5,        # live: a lost frame holds the last state this long, then ...
+    "lost_ease_s": 0.5,        # ... eases to neutral over this long (analysis)
+    "registration": "leds",    # how frames are registered: leds | markerless (model.registration)
 }
+# Optional settings, absent by default: "neutral_median" (bool, a 3-frame median of the CR
+# states, off: measured worse, model.analysis.NeutralMedian).
 VIDEO_KEY = "media/session"
 CHARACTERS_DIR = "characters"
+DERIVED_MARK = "written_from_project"   # in a character.json this module wrote after a save
 REPORTS_KEY = "train_reports"  # extra: {CR: cross-validation report}, see validation_report
 LED_SEEDS_KEY = "led_seeds"   # extra: {frame: [[x, y] x 4]} clicked on the Capture page
 
 Progress = Callable[[float, str], None] | None
 Cancel = Callable[[], bool] | None
+
+
+@dataclass
+class _StoredCharacter:
+    """A character of the opened project not decoded yet: its document entry and its files."""
+    entry: dict                                # {"folder", "manifest", "files": {rel: key}}
+    files: dict[str, storage.AssetData]        # asset key -> stored file
+    paths: dict[str, Path]                     # asset key -> file on disk (damaged ones too)
 
 
 class Project:
@@ -82,19 +122,38 @@ class Project:
         self._encoded_models: dict[str, tuple[RegionModel, storage.AssetData]] = {}
         self._copy_hooks: list[Callable[[Path], None]] = []
         self._released: dict[str, bytes] = {}   # assets no longer saved, kept for undo
+        self._characters: dict[str, Character | _StoredCharacter] = {}
+        # per character object: its encoded files, by array identity (rel -> (array, data))
+        self._character_files: dict[int, dict[str, tuple[Any, storage.AssetData]]] = {}
+        self._saved_characters: dict[str, tuple[int, int]] = {}  # name -> (id, revision)
+        self.notes: list[str] = []              # things noticed when opening, not problems
+        self.read_only = False                  # opened while another writer held it
+        self._manifest_sha: str | None = None   # the manifest this document was read from
+        self._lock_folder: Path | None = None   # held from open(lock=True) until close()
+        self.save_warnings: list[str] = []      # what the last save could not tidy up
 
     # ---- creating and opening ------------------------------------------------------------------
     @classmethod
     def create(cls, path, video, labels=None, regions=None, copy_video: bool = True, *,
-               overwrite: bool = False, led_params: LedParams | None = None) -> "Project":
+               overwrite: bool = False, led_params: LedParams | None = None,
+               led_seeds=None, require_leds: bool = True,
+               registration: str = "leds") -> "Project":
         """A new project from a calibration video, saved to ``path``.
 
         ``labels``/``regions`` are objects or paths to labels.json / regions.json (default
-        template when None). The LEDs are detected on the neutral frame to set the pose
-        reference (LedError if they cannot be found). A video file is copied into media/
-        (``copy_video``); an image folder is always referenced by its absolute path.
+        template when None). The LEDs of the neutral frame set the pose reference and teach
+        the tracker what this session's LEDs look like (LedParams' learned bounds): detected,
+        or from ``led_seeds``, the technician's four clicks (TL TR BL BR, pixels of the neutral
+        frame; kept as that frame's seed, as the Capture page does). When they are not found,
+        LedError names the nearest frame where four were (unless ``require_leds`` is False:
+        then the project has no reference yet and the Capture page asks for the clicks). A
+        video file is copied into media/ (``copy_video``); an image folder is always referenced
+        by its absolute path. With ``registration="markerless"`` the face's box on the neutral
+        frame sets the reference instead (model.markerless; NoFaceError without a face).
         """
         from model.frames import open_source
+        if registration not in REGISTRATIONS:
+            raise CoartError(f"unknown registration {registration!r} (use {', '.join(REGISTRATIONS)})")
         path = Path(path)
         if path.exists() and not overwrite:
             raise ProjectSaveError(f"{path}: already exists; choose another name or overwrite it")
@@ -111,20 +170,109 @@ class Project:
                 raise LabelError(f"neutral frame {neutral} is past the end of {video} "
                                  f"({n_frames} frames)")
             params = led_params or LedParams()
-            leds = detect_leds(source.read(neutral), params)
+            neutral_img = source.read(neutral)
+            face = None
+            if registration == "markerless":
+                from model.markerless import neutral_reference
+                leds, face = neutral_reference(neutral_img, template, frame=neutral,
+                                               where=f"neutral frame {neutral} of {video}")
+            elif led_seeds is not None:
+                led_seeds = parse_led_seeds(led_seeds)
+                leds, params = _reference_from_seeds(neutral_img, led_seeds, params)
+            else:
+                leds = detect_leds(neutral_img, params)
+                if leds is not None:
+                    params = learn_bounds(neutral_img, leds, params)
+                elif require_leds:
+                    raise LedError(_leds_not_found(source, neutral, video, params))
         finally:
             source.close()
-        if leds is None:
-            raise LedError(f"LEDs not found in neutral frame {neutral} of {video}")
-        project = cls(template, labels, led_params=params, led_reference=leds)
+        project = cls(template, labels, led_params=params, led_reference=leds,
+                      settings={"registration": registration})
+        if led_seeds is not None:
+            project.extra[LED_SEEDS_KEY] = {str(neutral): led_seeds.tolist()}
+        if face is not None:
+            from model.markerless import EXTRA_KEY
+            project.extra[EXTRA_KEY] = face
         project.set_session_video(video, copy_video=copy_video)
-        project.save(path)
+        project._save_new(path, overwrite=overwrite)
         return project
 
+    def _save_new(self, path: Path, *, overwrite: bool) -> None:
+        """All-or-nothing: build in a hidden folder beside ``path``, then rename it into place
+        (replacing an existing project only with ``overwrite``, under its lock)."""
+        path = Path(path).absolute()
+        _remove_stale_builds(path)
+        build = path.with_name(f".{path.name}.new-{secrets.token_hex(4)}")
+        try:
+            self.save(build)
+            lock.acquire(build, "creating")
+            try:
+                _move_into_place(build, path, overwrite=overwrite)
+                lock.rekey(build, path)
+            finally:
+                lock.release(path if not build.exists() else build)
+        except BaseException:
+            shutil.rmtree(build, ignore_errors=True)
+            self.path = None
+            raise
+        self.path = path
+        self._adopt_moved_files(build, path)
+
+    def _adopt_moved_files(self, old: Path, new: Path) -> None:
+        def moved(data):
+            if isinstance(data, storage.FileAsset) and old in data.path.parents:
+                return storage.FileAsset(new / data.path.relative_to(old), data.sha256, data.size)
+            return data
+        self._assets = {k: moved(v) for k, v in self._assets.items()}
+        self._encoded_models = {n: (m, moved(d)) for n, (m, d) in self._encoded_models.items()}
+        self._character_files = {i: {rel: (a, moved(d)) for rel, (a, d) in files.items()}
+                                 for i, files in self._character_files.items()}
+
     @classmethod
-    def open(cls, path, *, strict: bool = False) -> "Project":
+    def open(cls, path, *, strict: bool = False, lock: bool = False,
+             read_only: bool = False) -> "Project":
         """Open a project folder. A damaged file is listed in ``problems`` and the rest opens;
-        with ``strict`` (scripts, the CLI) the first such problem is a ProjectLoadError."""
+        with ``strict`` (scripts, the CLI) the first such problem is a ProjectLoadError.
+        ``lock``: hold the writers' lock until ``close()`` (ProjectLockedError naming the
+        holder if another process has it), for a command that opens, works and saves.
+        ``read_only``: this document refuses to save over its folder (save as elsewhere)."""
+        folder = Path(path)
+        if folder.name == storage.MANIFEST:
+            folder = folder.parent
+        if lock and storage.is_project_folder(folder):
+            _acquire_lock(folder)
+        try:
+            project = cls._open(folder, strict)
+        except BaseException:
+            if lock:
+                _release_lock(folder)
+            raise
+        if lock:
+            project._lock_folder = folder
+        project.read_only = read_only
+        return project
+
+    @property
+    def base_manifest_sha(self) -> str | None:
+        """sha256 of the manifest this document was read from (or last saved as)."""
+        return self._manifest_sha
+
+    def attach_to(self, path, base_manifest_sha: str | None) -> None:
+        """Make this document (a recovery copy) the unsaved version of the project at ``path``,
+        based on the manifest ``base_manifest_sha``: a save refuses if that project has been
+        saved by someone else since."""
+        self.path = Path(path) if path is not None else None
+        self._manifest_sha = base_manifest_sha
+
+    def close(self) -> None:
+        """Release the writers' lock taken by ``open(..., lock=True)``."""
+        if self._lock_folder is not None:
+            _release_lock(self._lock_folder)
+            self._lock_folder = None
+
+    @classmethod
+    def _open(cls, path: Path, strict: bool) -> "Project":
         loaded = storage.load_project(path)
         manifest = loaded.folder / storage.MANIFEST
         try:
@@ -137,6 +285,8 @@ class Project:
             raise ProjectLoadError(f"{manifest}: corrupt project document "
                                    f"({type(err).__name__}: {err})") from err
         project._attach_files(loaded)
+        project._attach_characters(loaded)
+        project._manifest_sha = loaded.manifest_sha
         if strict and project.problems:
             raise ProjectLoadError(project.problems[0])
         return project
@@ -162,6 +312,64 @@ class Project:
         for key in doc.get("extra_assets", []):
             if key in loaded.assets:
                 self._assets[key] = loaded.file_asset(key)
+
+    def _attach_characters(self, loaded: storage.LoadedProject) -> None:
+        entries = loaded.document.get("characters")
+        if entries is None:  # the older layout: plain folders the manifest knows nothing of
+            self._adopt_legacy_characters(loaded.folder)
+            return
+        manifest = loaded.folder / storage.MANIFEST
+        for name, entry in entries.items():
+            for key in entry["files"].values():
+                if key not in loaded.paths:
+                    raise ProjectLoadError(f"{manifest}: character {name[:80]!r} names asset "
+                                           f"{key[:80]!r}, which the manifest lacks")
+            files = {key: loaded.file_asset(key) for key in entry["files"].values()
+                     if key in loaded.assets}
+            paths = {key: loaded.folder / loaded.paths[key] for key in entry["files"].values()}
+            stored = _StoredCharacter(entry, files, paths)
+            self._characters[name] = stored
+            if len(files) < len(entry["files"]):
+                self._settle_damaged_character(name, stored, manifest)
+
+    def _settle_damaged_character(self, name: str, stored: _StoredCharacter, manifest: Path) -> None:
+        """A character with a file whose checksum no longer matches: decode it now. A PNG that
+        still decodes was painted over outside the studio and is kept (saved anew next time);
+        one that does not is dropped from the character and stays listed in ``problems``."""
+        try:
+            character = self.character(name)
+        except CharacterError as err:
+            self.problems.append(f"{manifest}: character {name!r} cannot be read ({err})")
+            return
+        damaged = {str(stored.paths[k]) for k in stored.entry["files"].values()
+                   if k not in stored.files}
+        unreadable = {str(p).split(":")[0] for p in character.problems}
+        for line in list(self.problems):
+            path = line.split(": ")[0]
+            if path in damaged and path not in unreadable:
+                self.problems.remove(line)
+                self.notes.append(f"{path}: changed outside CoArt Studio since the last save; "
+                                  f"kept as the new drawing of character {name!r}")
+        character.revision += 1  # its files are rewritten (under new names) at the next save
+
+    def _adopt_legacy_characters(self, folder: Path) -> None:
+        root = folder / CHARACTERS_DIR
+        if root.is_symlink() or not root.is_dir():
+            return
+        for sub in sorted(root.iterdir()):
+            if sub.is_symlink() or not (sub / CHARACTER_MANIFEST).is_file():
+                continue
+            try:
+                character = Character.load(sub)
+            except CharacterError as err:
+                self.problems.append(f"{sub}: character not readable ({err}); left as it is")
+                continue
+            character.path = None
+            if character.name != sub.name:
+                character.name = sub.name  # the folder name is how it was known
+            self._characters[sub.name] = character
+            self._saved_characters[sub.name] = (id(character), character.revision)
+            self.notes.extend(character.problems)
 
     def _attach_model(self, loaded: storage.LoadedProject, name: str, key: str) -> None:
         if key in loaded.damaged:
@@ -195,10 +403,20 @@ class Project:
         target = Path(path) if path is not None else self.path
         if target is None:
             raise ProjectSaveError("this project has never been saved: give it a path")
-        result, model_keys = self._write(target, backups=storage.DEFAULT_BACKUPS)
-        self._adopt_saved_files(result, model_keys)
+        same = self.path is not None and _same_folder(target, self.path)
+        if self.read_only and same:
+            raise ProjectSaveError(f"{target}: opened read-only (another program was writing "
+                                   "it); save it under another name")
+        expect = self._manifest_sha if same else storage.ANY_MANIFEST
+        result, model_keys, characters = self._write(target, backups=storage.DEFAULT_BACKUPS,
+                                                     expect=expect)
+        self._adopt_saved_files(result, model_keys, characters)
         self.path = target
+        self._manifest_sha = result.manifest_sha
         self._saved_changes = self.changes
+        self._saved_characters = {n: (id(c), c.revision) for n, c in self._characters.items()
+                                  if isinstance(c, Character)}
+        self.save_warnings = result.warnings
 
     def save_copy(self, path, *, backups: int = 0) -> storage.SaveResult:
         """Write a full copy elsewhere (recovery) without changing ``path`` or ``dirty``,
@@ -218,11 +436,14 @@ class Project:
         if hook not in self._copy_hooks:
             self._copy_hooks.append(hook)
 
-    def _write(self, target: Path, *, backups: int) -> tuple[storage.SaveResult, dict[str, str]]:
+    def _write(self, target: Path, *, backups: int, expect=storage.ANY_MANIFEST):
         document, assets = self._encode()
-        carry = self._character_folders(target)
-        result = storage.save_project(target, document, assets, backups=backups, carry=carry)
-        return result, document["models"]
+        result = storage.save_project(target, document, assets, backups=backups,
+                                      expect_manifest=expect,
+                                      carry=self._foreign_character_folders(target, document))
+        result.warnings.extend(_write_character_manifests(target, document["characters"],
+                                                          result))
+        return result, document["models"], document["characters"]
 
     def _encode(self) -> tuple[dict, dict[str, storage.AssetData]]:
         assets: dict[str, storage.AssetData] = {}
@@ -242,6 +463,7 @@ class Project:
                 video_entries.append({"path": source})
         extra_keys = sorted(k for k in self._assets if k.startswith("takes/"))
         assets.update({k: self._assets[k] for k in extra_keys})
+        characters = self._encode_characters(assets)
         document = {
             "kind": DOCUMENT_KIND,
             "uid": self.uid,
@@ -254,19 +476,68 @@ class Project:
             "models": model_keys,
             "extra": self.extra,
             "extra_assets": extra_keys,
+            "characters": characters,
         }
         return document, assets
+
+    def _foreign_character_folders(self, target: Path, document: dict) -> dict[str, Path]:
+        """Folders under characters/ that are not this document's characters (unreadable or
+        put there by hand): a save-as carries them along untouched."""
+        if self.path is None or _same_folder(target, self.path):
+            return {}
+        root = self.path / CHARACTERS_DIR
+        if root.is_symlink() or not root.is_dir():
+            return {}
+        mine = {e["folder"] for e in document["characters"].values()}
+        return {f"{CHARACTERS_DIR}/{d.name}": d for d in sorted(root.iterdir())
+                if d.is_dir() and not d.is_symlink() and f"{CHARACTERS_DIR}/{d.name}" not in mine}
+
+    def _encode_characters(self, assets: dict) -> dict:
+        """Each character's document entry; its files are added to ``assets``."""
+        entries, taken = {}, set()
+        for name in sorted(self._characters):
+            folder = _free_folder(name, taken)
+            item = self._characters[name]
+            if isinstance(item, _StoredCharacter):
+                manifest = item.entry["manifest"]
+                files = {rel: _outside_edit_or(item.files[key])
+                         for rel, key in item.entry["files"].items() if key in item.files}
+            else:
+                manifest, files = self._character_assets(item)
+            keys = {rel: f"{folder}/{_safe_rel(rel, i)}" for i, rel in enumerate(sorted(files))}
+            assets.update({keys[rel]: data for rel, data in files.items()})
+            entries[name] = {"folder": folder, "manifest": manifest, "files": keys}
+        return entries
+
+    def _character_assets(self, character: Character) -> tuple[dict, dict]:
+        """The manifest and files of a loaded character; a PNG is encoded once per image
+        object, so saving after one paint stroke encodes one sample."""
+        from model.character import NEUTRAL_FILE, SAMPLES_DIR, png_bytes, sample_filename
+        cache = self._character_files.setdefault(id(character), {})
+        images = {NEUTRAL_FILE: character.neutral}
+        for (region, muscle, level), img in character.samples.items():
+            images[f"{SAMPLES_DIR}/{sample_filename(region, muscle, level)}"] = img
+        files = {}
+        for rel, img in images.items():
+            hit = cache.get(rel)
+            if hit is None or hit[0] is not img or _damaged_since(hit[1]):
+                hit = cache[rel] = (img, png_bytes(img))
+            files[rel] = hit[1]
+        for rel in set(cache) - set(images):
+            del cache[rel]
+        return character.manifest(), files
 
     def _model_asset(self, name: str) -> storage.AssetData:
         """Encoded once per model object: an unchanged model is not re-encoded or rewritten."""
         model = self.models[name]
         cached = self._encoded_models.get(name)
-        if cached is None or cached[0] is not model:
+        if cached is None or cached[0] is not model or _damaged_since(cached[1]):
             cached = (model, npz_bytes(model.to_arrays()))
             self._encoded_models[name] = cached
         return cached[1]
 
-    def _adopt_saved_files(self, result: storage.SaveResult, model_keys: dict[str, str]) -> None:
+    def _adopt_saved_files(self, result: storage.SaveResult, model_keys: dict[str, str],
+                           characters: dict) -> None:
         """Point every asset at its stored file, so the next save copies nothing unchanged."""
         stored = {k: storage.FileAsset(result.folder / r.path, r.sha256, r.size)
                   for k, r in result.assets.items()}
@@ -274,22 +545,236 @@ class Project:
             self._assets[key] = stored[key]
         for name, key in model_keys.items():
             self._encoded_models[name] = (self.models[name], stored[key])
-
-    def _character_folders(self, target: Path) -> dict[str, Path]:
-        if self.path is None or target.resolve() == self.path.resolve():
-            return {}
-        root = self.path / CHARACTERS_DIR
-        if not root.is_dir():
-            return {}
-        return {f"{CHARACTERS_DIR}/{d.name}": d for d in sorted(root.iterdir()) if d.is_dir()}
+        for name, entry in characters.items():
+            item = self._characters[name]
+            if isinstance(item, _StoredCharacter):
+                item.entry = entry
+                item.files = {key: stored[key] for key in entry["files"].values()}
+                item.paths = {key: stored[key].path for key in entry["files"].values()}
+            else:
+                cache = self._character_files.get(id(item), {})
+                for rel, key in entry["files"].items():
+                    if rel in cache:
+                        cache[rel] = (cache[rel][0], stored[key])
 
     # ---- editing ---------------------------------------------------------------------------
-    def mark_dirty(self) -> None:
-        self.changes += 1
+    # Every rule of editing lives in these methods, so the studio's undo commands (which only
+    # call them and ``restore``), the CLI and scripts obey the same rules. Each edit announces
+    # what changed through ``events`` (model.events).
+    @property
+    def events(self) -> DocumentEvents:
+        events = self.__dict__.get("_events")
+        if events is None:
+            events = self.__dict__["_events"] = DocumentEvents()
+        return events
+
+    def mark_dirty(self, *aspects: str) -> None:
+        """An edit happened (of ``aspects``, see model.events; none named: of something only
+        its own module shows). ``changes`` becomes a revision never used before."""
+        self._last_revision = max(getattr(self, "_last_revision", 0), self.changes) + 1
+        self.changes = self._last_revision
+        self.events.emit(aspects)
+
+    def restore_revision(self, revision: int) -> None:
+        """Undo/redo brought the document back to the state it had at ``revision`` (so undoing
+        back to the saved state makes it clean again)."""
+        self.changes = int(revision)
+        self.events.emit(())
 
     @property
     def dirty(self) -> bool:
-        return self.changes != self._saved_changes
+        """The one answer to "unsaved changes": an edit since the last save, or a character
+        that differs from its saved state."""
+        return self.changes != self._saved_changes or any(
+            self.character_unsaved(n) for n, c in self._characters.items()
+            if isinstance(c, Character))
+
+    def snapshot(self, *aspects: str) -> dict:
+        """A copy of the parts of the document behind ``aspects`` (template, labels, models,
+        leds, settings, video), the inverse of any edit of them: ``restore(snapshot)``."""
+        state: dict[str, Any] = {}
+        if "template" in aspects:
+            state["template"] = editing.copy_template(self.template)
+        if "labels" in aspects:
+            state["labels"] = editing.copy_labels(self.labels)
+        if "models" in aspects:
+            state["models"] = (dict(self.models), list(self.damaged_regions),
+                               copy.deepcopy(self.extra.get(REPORTS_KEY)))
+        if "leds" in aspects:
+            state["leds"] = (self.led_params, None if self.led_reference is None
+                             else self.led_reference.copy(),
+                             copy.deepcopy(self.extra.get(LED_SEEDS_KEY)))
+        if "settings" in aspects:
+            state["settings"] = dict(self.settings)
+        if "video" in aspects:
+            state["video"] = self.session_video_state()
+        return state
+
+    def restore(self, state: dict) -> None:
+        if "video" in state:
+            self.restore_session_video(state["video"])
+        if "template" in state:
+            self.template = editing.copy_template(state["template"])
+        if "labels" in state:
+            self.labels = editing.copy_labels(state["labels"])
+        if "models" in state:
+            models, damaged, reports = state["models"]
+            self.models = dict(models)
+            self.damaged_regions = list(damaged)
+            self._set_extra(REPORTS_KEY, copy.deepcopy(reports))
+        if "leds" in state:
+            params, reference, seeds = state["leds"]
+            self.led_params = params
+            self.led_reference = None if reference is None else reference.copy()
+            self._set_extra(LED_SEEDS_KEY, copy.deepcopy(seeds))
+        if "settings" in state:
+            self.settings.clear()
+            self.settings.update(state["settings"])
+        self.mark_dirty(*state)
+
+    def _set_extra(self, key: str, value) -> None:
+        if value is None:
+            self.extra.pop(key, None)
+        else:
+            self.extra[key] = value
+
+    def replace_template(self, template: Template, renames: dict[str, str] | None = None
+                         ) -> list[str]:
+        """Make a copy of ``template`` the CR template. ``renames`` maps old CR names to new
+        ones. A CR whose polygon or muscles changed loses its model (and report); a renamed CR
+        keeps its model, report and the labels' per-CR overrides under the new name. Returns
+        the CRs whose model was dropped. Template problems (Template.problems) are shown, not
+        refused: a technician edits through unfinished states."""
+        if not isinstance(template, Template):
+            raise RegionError(f"a CR template must be a Template, got {type(template).__name__}")
+        renames = dict(renames or {})
+        kept = editing.surviving_names(self.template, template, self.models, renames)
+        dropped = sorted(set(self.models) - set(kept.values()))
+        reports = self.extra.get(REPORTS_KEY)
+        self.models = {new: self.models[old] for new, old in kept.items()}
+        if reports is not None:
+            self.extra[REPORTS_KEY] = {new: reports[old] for new, old in kept.items()
+                                       if old in reports}
+        names = set(template.names())
+        self.damaged_regions = [renames.get(n, n) for n in self.damaged_regions
+                                if renames.get(n, n) in names and renames.get(n, n) not in kept]
+        self.template = editing.copy_template(template)
+        aspects = ["template", "models"]
+        if renames:
+            self.labels = editing.renamed_labels(self.labels, renames)
+            aspects.append("labels")
+        self.mark_dirty(*aspects)
+        return dropped
+
+    def models_dropped_by(self, template: Template, renames: dict[str, str] | None = None
+                          ) -> list[str]:
+        """The CRs whose model ``replace_template(template, renames)`` would drop."""
+        kept = editing.surviving_names(self.template, template, self.models, dict(renames or {}))
+        return sorted(set(self.models) - set(kept.values()))
+
+    def set_labels(self, labels: Labels | None) -> None:
+        """Make a copy of ``labels`` the labels (problems are reported by Labels.validate,
+        not refused: a technician edits through invalid states)."""
+        self.labels = editing.copy_labels(labels)
+        self.mark_dirty("labels")
+
+    def set_led_params(self, params: LedParams) -> None:
+        if not isinstance(params, LedParams):
+            raise LedError(f"LED parameters must be LedParams, got {type(params).__name__}")
+        self.led_params = params
+        self.mark_dirty("leds")
+
+    def set_setting(self, key: str, value) -> None:
+        """Change one setting (DEFAULT_SETTINGS), validated: CoartError naming it."""
+        if key not in DEFAULT_SETTINGS:
+            raise CoartError(f"unknown setting {key!r} (settings are "
+                             f"{', '.join(DEFAULT_SETTINGS)})")
+        try:
+            checked = _decode_settings({**self.settings, key: value})
+        except ProjectLoadError as err:
+            raise CoartError(str(err)) from None
+        self.settings[key] = checked[key]
+        self.mark_dirty("settings")
+
+    def seed_leds(self, frame: int, points) -> None:
+        """The technician's four clicked LEDs (TL, TR, BL, BR) on ``frame`` of the session
+        video: tracking restarts from them there; on the neutral frame they are also the LED
+        reference (the pose every frame is warped onto). LedError for a bad seed."""
+        frame, pts = self.checked_seed(frame, points)
+        seeds = copy.deepcopy(self.extra.get(LED_SEEDS_KEY)) or {}
+        if not isinstance(seeds, dict):
+            seeds = {}
+        seeds[str(frame)] = pts.tolist()
+        self.extra[LED_SEEDS_KEY] = seeds
+        if frame == (self.labels.neutral_frame if self.labels is not None else 0):
+            self.led_reference = pts.copy()
+        self.mark_dirty("leds")
+
+    def checked_seed(self, frame, points) -> tuple[int, np.ndarray]:
+        try:
+            frame = int(frame)
+            pts = np.asarray(points, np.float64)
+        except (TypeError, ValueError):
+            raise LedError(f"LED seed on frame {frame!r}: not a frame number and four "
+                           "[x, y] points") from None
+        w, h = self.template.frame_size
+        if frame < 0:
+            raise LedError(f"LED seed on frame {frame}: frames start at 0")
+        if pts.shape != (4, 2) or not np.isfinite(pts).all():
+            raise LedError(f"LED seed on frame {frame}: needs four finite [x, y] points "
+                           f"(TL, TR, BL, BR), got shape {pts.shape}")
+        if (pts < 0).any() or (pts[:, 0] > w).any() or (pts[:, 1] > h).any():
+            raise LedError(f"LED seed on frame {frame}: a point lies outside the {w}x{h} frame")
+        return frame, pts
+
+    def check_led_seeds(self) -> None:
+        """LedError naming the first malformed stored seed (led_seeds() skips them)."""
+        seeds = self.extra.get(LED_SEEDS_KEY)
+        if seeds is None:
+            return
+        if not isinstance(seeds, dict):
+            raise LedError(f"{self.path or 'project'}: led_seeds must map frames to four "
+                           f"[x, y] points, got {type(seeds).__name__}")
+        for frame, points in seeds.items():
+            try:
+                self.checked_seed(frame, points)
+            except LedError as err:
+                raise LedError(f"{self.path or 'project'}: stored {err}; seed that frame "
+                               "again") from None
+
+    def replace_session(self, video, labels: Labels | None = None,
+                        led_reference: np.ndarray | None = None, *,
+                        copy_video: bool = True) -> None:
+        """A new calibration video (a recorded session) with its labels and LED reference.
+        The models, their reports and the seeds belonged to the old video: they go."""
+        if led_reference is not None:
+            led_reference = np.asarray(led_reference, np.float64)
+            if led_reference.shape != (4, 2) or not np.isfinite(led_reference).all():
+                raise LedError("the LED reference must be four finite [x, y] points")
+        self.set_session_video(video, copy_video=copy_video)
+        self.labels = editing.copy_labels(labels)
+        self.led_reference = led_reference
+        self.models = {}
+        self.damaged_regions = []
+        self.extra.pop(REPORTS_KEY, None)
+        self.extra.pop(LED_SEEDS_KEY, None)
+        self.mark_dirty("video", "labels", "leds", "models")
+
+    def replace_models(self, models: dict[str, RegionModel],
+                       reports: dict[str, dict] | None = None) -> None:
+        """Newly trained models (and their cross-validation reports) replace those of the same
+        CRs; a retrained CR is no longer damaged, and a model without a new report loses the
+        old one (it described another model)."""
+        unknown = sorted(set(models) - set(self.template.names()))
+        if unknown:
+            raise TrainingError(f"models for unknown CR(s) {', '.join(unknown)}")
+        self.models = {**self.models, **models}
+        old_reports = self.extra.get(REPORTS_KEY) or {}
+        new_reports = {k: v for k, v in old_reports.items() if k not in models}
+        new_reports.update(copy.deepcopy(reports or {}))
+        self._set_extra(REPORTS_KEY, new_reports or None)
+        self.damaged_regions = [n for n in self.damaged_regions if n not in models]
+        self.mark_dirty("models")
 
     def put_asset(self, key: str, data: bytes) -> None:
         """Store a binary file of another module (a take) under ``takes/``; saved with the project."""
@@ -329,12 +814,89 @@ class Project:
                 raise ProjectLoadError(f"{data.path}: cannot read ({err.strerror})") from err
         return data
 
+    # ---- characters (a sub-document saved in the project's transaction) ---------------------
+    def character_names(self) -> list[str]:
+        return sorted(self._characters)
+
     def characters(self) -> list[str]:
-        """Names of the character folders stored in this project."""
-        root = self.path / CHARACTERS_DIR if self.path is not None else None
-        if root is None or not root.is_dir():
-            return []
-        return sorted(d.name for d in root.iterdir() if (d / "character.json").is_file())
+        """Names of the project's characters."""
+        return self.character_names()
+
+    def character(self, name: str) -> Character:
+        """The character ``name``, decoded from the project's files the first time."""
+        item = self._characters.get(name)
+        if item is None:
+            raise CharacterError(f"{self.path or 'the project'}: no character {name!r}")
+        if isinstance(item, Character):
+            return item
+        character = self._decode_character(name, item)
+        self._characters[name] = character
+        self._saved_characters[name] = (id(character), character.revision)
+        return character
+
+    def _decode_character(self, name: str, stored: _StoredCharacter) -> Character:
+        files = stored.entry["files"]
+        where = f"{self.path / storage.MANIFEST if self.path else 'project'}: character {name!r}"
+
+        def file_for(rel: str) -> Path:
+            if rel not in files:
+                raise CharacterError(f"{where}: names file {rel!r}, which the project lacks")
+            return stored.paths[files[rel]]
+        character = Character.from_manifest(stored.entry["manifest"], file_for, where)
+        character.name = name
+        cache = self._character_files.setdefault(id(character), {})
+        images = {"neutral.png": character.neutral}
+        from model.character import SAMPLES_DIR, sample_filename
+        for (region, muscle, level), img in character.samples.items():
+            images[f"{SAMPLES_DIR}/{sample_filename(region, muscle, level)}"] = img
+        for rel, img in images.items():  # unchanged images are saved by reference, not re-encoded
+            key = files.get(rel)
+            if key in stored.files:
+                cache[rel] = (img, stored.files[key])
+        return character
+
+    def check_character_name(self, name: str, *, replacing: bool = False) -> None:
+        """CharacterError unless ``name`` can name a new character of this project (or, with
+        ``replacing``, any character)."""
+        if not isinstance(name, str) or not name.strip() or "/" in name or "\\" in name \
+                or name.startswith(".") or len(name) > 100 or "\x00" in name:
+            raise CharacterError(f"character name {str(name)[:80]!r} must be a plain folder name "
+                                 "(not empty, no slash, not starting with a dot, at most 100 "
+                                 "characters)")
+        if name in self._characters and not replacing:
+            raise CharacterError(f"the project already has a character {name!r} (replace it "
+                                 "explicitly, e.g. populate --force)")
+
+    def add_character(self, character: Character, *, replace: bool = False) -> Character | None:
+        """Add ``character`` under its name; with ``replace`` an existing one of that name is
+        replaced and returned (for undo), else that is a CharacterError."""
+        self.check_character_name(character.name, replacing=replace)
+        old = self.character(character.name) if character.name in self._characters else None
+        character.path = None   # the project's now: never written back to where it came from
+        self._characters[character.name] = character
+        self.mark_dirty()
+        return old
+
+    def remove_character(self, name: str) -> Character:
+        character = self.character(name)
+        del self._characters[name]
+        self.mark_dirty()
+        return character
+
+    def rename_character(self, old: str, new: str) -> None:
+        self.check_character_name(new)
+        character = self.character(old)
+        character.rename(new)
+        del self._characters[old]
+        self._characters[new] = character
+        self.mark_dirty()
+
+    def character_unsaved(self, name: str) -> bool:
+        """True when ``name`` differs from the saved project (new, edited or renamed)."""
+        item = self._characters.get(name)
+        if item is None or isinstance(item, _StoredCharacter):
+            return False
+        return self._saved_characters.get(name) != (id(item), item.revision)
 
     # ---- engine ----------------------------------------------------------------------------
     @property
@@ -409,7 +971,7 @@ class Project:
     def led_seeds(self) -> dict[int, np.ndarray]:
         """Frames of the session video whose LEDs the technician clicked (Capture page), as
         frame -> (4, 2); malformed entries are ignored (the seed is an aid, not a requirement)."""
-        return parse_led_seeds(self.extra.get(LED_SEEDS_KEY))
+        return parse_stored_seeds(self.extra.get(LED_SEEDS_KEY))
 
     def _training_normaliser(self):
         from model.warp import PoseNormaliser
@@ -427,29 +989,26 @@ class Project:
             return collect_training_data(source, self.template, self.labels,
                                          self._training_normaliser(), regions,
                                          led_params=self.led_params, led_seeds=self.led_seeds(),
+                                         registrar=registrar_for(self),
                                          progress=progress, cancel=cancel)
         finally:
             source.close()
 
-    def train(self, method: str | None = None, regions=None, *, progress: Progress = None,
-              cancel: Cancel = None) -> None:
-        """Train every CR (or those named in ``regions``) and keep the models."""
-        from model.training import train_all
+    def train(self, method: str | None = None, regions=None, *, validate: bool = False,
+              progress: Progress = None, cancel: Cancel = None):
+        """Train every CR (or those named in ``regions``) and keep the models (and, with
+        ``validate``, their cross-validation reports). A CR that cannot be trained does not
+        stop the others: the returned model.trainer.TrainingOutcome lists it in ``failures``."""
+        from model.trainer import TrainingInputs, train_regions
         method = method or self.settings["method"]
         if method not in METHODS:
             raise TrainingError(f"unknown training method {method!r} (use {', '.join(METHODS)})")
         self._check_trainable(regions)
-        source = self.training_source()
-        try:
-            self.labels.check(len(source), self.template)
-            models = train_all(source, self.template, self.labels, self._training_normaliser(),
-                               method, regions, led_params=self.led_params,
-                               led_seeds=self.led_seeds(), progress=progress, cancel=cancel)
-        finally:
-            source.close()
-        self.models.update(models)
-        self.damaged_regions = [n for n in self.damaged_regions if n not in models]
-        self.mark_dirty()
+        outcome = train_regions(TrainingInputs.from_project(self), method, regions,
+                                validate=validate, progress=progress, cancel=cancel)
+        if outcome.models:
+            self.replace_models(outcome.models, outcome.reports)
+        return outcome
 
     def validate(self, regions=None, *, progress: Progress = None, cancel: Cancel = None) -> dict:
         """Leave-one-take-out cross-validation of every trained CR (or those named), with each
@@ -464,7 +1023,7 @@ class Project:
                 progress(0.5 + 0.5 * j / max(len(names), 1), f"cross-validating {name}")
             reports[name] = validation_report(data[name], self.models[name].method, cancel=cancel)
         self.extra[REPORTS_KEY] = reports
-        self.mark_dirty()
+        self.mark_dirty("models")
         return {n: reports[n] for n in names}
 
     def training_summary(self) -> dict[str, str]:
@@ -497,12 +1056,64 @@ class Project:
         return Analyzer.from_project(self)
 
 
+# ---- the LED reference ------------------------------------------------------------------------
+
+# How far `create` looks for a frame with four LEDs to suggest when the neutral frame has none.
+NEAREST_LEDS_SEARCH = 300
+
+
+def _reference_from_seeds(img: np.ndarray, seeds, params: LedParams) -> tuple[np.ndarray, LedParams]:
+    """The reference LEDs from four clicks on the neutral frame (each snapped to its blob when
+    one is there; a hidden LED stays where it was clicked) and the bounds learned from the
+    LEDs that were visible."""
+    clicks = parse_led_seeds(seeds)
+    points, found = reference_from_clicks(img, clicks, params)
+    return points, learn_bounds(img, points, params, visible=found) if found.any() else params
+
+
+def parse_led_seeds(seeds) -> np.ndarray:
+    """Four (x, y) clicks, TL TR BL BR: an array-like or the text "x,y x,y x,y x,y"."""
+    if isinstance(seeds, str):
+        try:
+            seeds = [[float(v) for v in pair.split(",")] for pair in seeds.replace(";", " ").split()]
+        except ValueError:
+            raise LedError(f"LED seeds {seeds!r}: expected four x,y pairs, e.g. "
+                           f"\"86,82 234,88 86,112 234,118\" (TL TR BL BR)") from None
+    try:
+        points = np.asarray(seeds, np.float64)
+    except (TypeError, ValueError):
+        points = np.zeros(0)
+    if points.shape != (4, 2) or not np.isfinite(points).all():
+        raise LedError(f"LED seeds need four x,y pairs (TL TR BL BR), got {np.asarray(seeds, dtype=object).tolist()!r}")
+    return points
+
+
+def _leds_not_found(source, neutral: int, video, params: LedParams) -> str:
+    """The message when the neutral frame's LEDs are not found: the nearest frame (within
+    NEAREST_LEDS_SEARCH) where four were, and how to seed them."""
+    nearest = None
+    stop = min(len(source), neutral + NEAREST_LEDS_SEARCH + 1)
+    start = max(0, neutral - NEAREST_LEDS_SEARCH)
+    for i in range(start, stop):  # in order: a video decodes onwards without seeking
+        if i == neutral:
+            continue
+        if detect_leds(source.read(i), params) is not None and (nearest is None or abs(i - neutral) < abs(nearest - neutral)):
+            nearest = i
+        if nearest is not None and i > neutral and i - neutral >= abs(nearest - neutral):
+            break
+    where = (f"; four LEDs were found in frame {nearest}" if nearest is not None
+             else f"; none were found within {NEAREST_LEDS_SEARCH} frames of it")
+    return (f"LEDs not found in neutral frame {neutral} of {video}{where}; click them: "
+            f"--seed-leds \"x,y x,y x,y x,y\" (TL TR BL BR, pixels of frame {neutral}), "
+            f"or New Project in the studio and Seed LEDs on the Capture page")
+
+
 # ---- decoding (every check names the field; the caller adds the file) -------------------------
 
 MAX_SEED_FRAME = 10_000_000
 
 
-def parse_led_seeds(raw) -> dict[int, np.ndarray]:
+def parse_stored_seeds(raw) -> dict[int, np.ndarray]:
     """extra["led_seeds"] ({"frame": [[x, y] x4]}) as {frame: (4, 2) float64}; anything
     malformed (not a mapping, a bad frame key, not four finite points) is skipped, never raised."""
     seeds: dict[int, np.ndarray] = {}
@@ -570,9 +1181,13 @@ def _decode_settings(value) -> dict:
         raise ProjectLoadError(f"settings: method must be one of {', '.join(METHODS)}")
     if type(settings["stabilisation"]) is not bool:
         raise ProjectLoadError("settings: stabilisation must be true or false")
+    if type(settings.get("neutral_median", False)) is not bool:
+        raise ProjectLoadError("settings: neutral_median must be true or false")
     width = settings["feather_width"]
     if type(width) not in (int, float) or not 0 <= width <= 1000:
         raise ProjectLoadError(f"settings: feather_width must be a number 0..1000, got {width!r}")
+    if settings["registration"] not in REGISTRATIONS:
+        raise ProjectLoadError(f"settings: registration must be one of {', '.join(REGISTRATIONS)}")
     return settings
 
 
@@ -586,6 +1201,20 @@ def _check_references(doc: dict) -> None:
         raise ProjectLoadError("videos must be a list of {\"asset\"|\"path\"|\"missing\": NAME}")
     if not (isinstance(extra_assets, list) and all(isinstance(k, str) for k in extra_assets)):
         raise ProjectLoadError("extra_assets must be a list of asset names")
+    characters = doc.get("characters")
+    if characters is None:
+        return
+    if not isinstance(characters, dict):
+        raise ProjectLoadError("characters must map names to character entries")
+    for name, entry in characters.items():
+        if not (isinstance(entry, dict) and isinstance(entry.get("folder"), str)
+                and isinstance(entry.get("manifest"), dict)
+                and isinstance(entry.get("files"), dict)
+                and all(isinstance(r, str) and isinstance(k, str)
+                        and k.startswith(entry["folder"] + "/")
+                        for r, k in entry["files"].items())):
+            raise ProjectLoadError(f"character {name[:80]!r}: needs a folder, a manifest and "
+                                   "files inside that folder")
 
 
 def _safe_name(name: str, index: int) -> str:
@@ -607,3 +1236,141 @@ def _as_labels(labels) -> Labels | None:
         return labels
     return Labels.load(labels)
 
+
+
+# ---- characters on disk ----------------------------------------------------------------------
+
+def _free_folder(name: str, taken: set[str]) -> str:
+    """``characters/NAME`` with NAME made a safe file name, unique among ``taken``."""
+    safe = "".join(c if _plain_char(c) else "_" for c in name)[:60].lstrip(".-")
+    safe = safe or "character"
+    folder, n = f"{CHARACTERS_DIR}/{safe}", 2
+    while folder in taken:
+        folder, n = f"{CHARACTERS_DIR}/{safe}_{n}", n + 1
+    taken.add(folder)
+    return folder
+
+
+def _plain_char(c: str) -> bool:
+    return (c.isascii() and c.isalnum()) or c in "-_."
+
+
+def _safe_rel(rel: str, index: int) -> str:
+    parts = []
+    for part in rel.split("/"):
+        safe = "".join(c if _plain_char(c) else "_" for c in part)
+        parts.append(safe if safe and (safe[0].isalnum() or safe[0] == "_") else f"_{safe}")
+    return "/".join(parts) or f"file{index}"
+
+
+def _write_character_manifests(folder: Path, characters: dict, result: storage.SaveResult) -> list[str]:
+    """After a committed save: each character folder's character.json names its current files
+    (for artists' tools and standalone use; the project manifest is what counts)."""
+    warnings = []
+    refs = result.assets
+    for name, entry in characters.items():
+        manifest = dict(entry["manifest"])
+        root = entry["folder"]
+        local = {rel: refs[key].path[len(root) + 1:] for rel, key in entry["files"].items()}
+        manifest["neutral"] = local.get(manifest.get("neutral"), manifest.get("neutral"))
+        manifest["samples"] = {
+            region: {muscle: {level: local.get(rel, rel) for level, rel in by_level.items()}
+                     for muscle, by_level in by_muscle.items()}
+            for region, by_muscle in manifest.get("samples", {}).items()}
+        manifest[DERIVED_MARK] = True
+        path = folder / root / CHARACTER_MANIFEST
+        try:
+            if storage._not_plain(path, allow_dir=False) is None:
+                atomic_write_json(path, manifest)
+        except OSError as err:
+            warnings.append(f"{path}: could not write ({err.strerror})")
+    warnings.extend(_drop_stale_character_manifests(folder, {e["folder"] for e in characters.values()}))
+    return warnings
+
+
+def _drop_stale_character_manifests(folder: Path, current: set[str]) -> list[str]:
+    """A removed or renamed character's old folder loses the character.json this module
+    wrote (the files it named go with the storage clean-up once no backup needs them)."""
+    root = folder / CHARACTERS_DIR
+    if root.is_symlink() or not root.is_dir():
+        return []
+    warnings = []
+    for sub in root.iterdir():
+        path = sub / CHARACTER_MANIFEST
+        if f"{CHARACTERS_DIR}/{sub.name}" in current or sub.is_symlink() \
+                or storage._not_plain(path, allow_dir=False) or not path.is_file():
+            continue
+        try:
+            import json
+            if json.loads(path.read_text(encoding="utf-8")).get(DERIVED_MARK) is True:
+                path.unlink()
+                if not any(sub.iterdir()):
+                    sub.rmdir()
+        except (OSError, ValueError, AttributeError) as err:
+            warnings.append(f"{path}: could not tidy ({err})")
+    return warnings
+
+
+def _damaged_since(data: storage.AssetData) -> bool:
+    """A stored file that no longer verifies: re-encode it from memory (a save repairs)."""
+    return (isinstance(data, storage.FileAsset) and data.sha256 is not None
+            and not storage.file_intact(data.path, data.sha256))
+
+
+def _outside_edit_or(data: storage.AssetData) -> storage.AssetData:
+    """A character file of a not-yet-decoded character that changed on disk since it was
+    opened was painted over outside the studio: save what is there now (hashed afresh)."""
+    if _damaged_since(data):
+        return storage.FileAsset(data.path)
+    return data
+
+
+def _same_folder(a: Path, b: Path) -> bool:
+    try:
+        return os.path.realpath(a) == os.path.realpath(b)
+    except OSError:
+        return False
+
+
+def _acquire_lock(folder: Path) -> None:
+    lock.acquire(folder, "open for writing")
+
+
+def _release_lock(folder: Path) -> None:
+    lock.release(folder)
+
+
+def _remove_stale_builds(path: Path) -> None:
+    """Hidden folders left beside ``path`` by an interrupted create (nobody holds them)."""
+    for pattern in (f".{path.name}.new-*", f".{path.name}.old-*"):
+        for stale in path.parent.glob(pattern):
+            if stale.is_dir() and not stale.is_symlink() and lock.holder(stale) is None:
+                shutil.rmtree(stale, ignore_errors=True)
+
+
+def _looks_like_interrupted_create(path: Path) -> bool:
+    """A folder with no manifest holding only what a save writes (an older, interrupted
+    create): safe to replace with --force."""
+    allowed = set(storage.ASSET_DIRS) | {storage.BACKUP_DIR, lock.LOCK_FILE}
+    try:
+        return all(p.name in allowed or p.name.endswith(".tmp") for p in path.iterdir())
+    except OSError:
+        return False
+
+
+def _move_into_place(build: Path, path: Path, *, overwrite: bool) -> None:
+    if not os.path.lexists(path):
+        os.rename(build, path)
+        return
+    if not overwrite:
+        raise ProjectSaveError(f"{path}: already exists; choose another name or overwrite it")
+    if path.is_symlink() or not path.is_dir():
+        raise ProjectSaveError(f"{path}: exists and is not a folder; not replacing it")
+    if not storage.is_project_folder(path):
+        if not _looks_like_interrupted_create(path):
+            raise ProjectSaveError(f"{path}: is not a CoArt project; not replacing it")
+    old = path.with_name(f".{path.name}.old-{secrets.token_hex(4)}")
+    with lock.holding(path, "replacing"):
+        os.rename(path, old)
+        os.rename(build, path)
+    shutil.rmtree(old, ignore_errors=True)

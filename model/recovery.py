@@ -30,6 +30,7 @@ from datetime import datetime
 from pathlib import Path
 
 from model.errors import ProjectLoadError, ProjectSaveError
+from model.userdirs import user_dir
 from model.fileio import atomic_write_json
 
 COPY_DIR = "copy.coart"
@@ -53,10 +54,7 @@ class RecoveryCopy:
 
 
 def recovery_dir() -> Path:
-    if os.environ.get("COART_DATA_DIR"):
-        return Path(os.environ["COART_DATA_DIR"]) / "recovery"
-    base = os.environ.get("XDG_DATA_HOME") or Path.home() / ".local" / "share"
-    return Path(base) / "coart-studio" / "recovery"
+    return user_dir("data") / "recovery"   # model.userdirs: the per-user folders of every OS
 
 
 def slot_for(project_path: str | os.PathLike | None, uid: str = "") -> Path:
@@ -78,7 +76,8 @@ def write_recovery(project, *, kind: str = "autosave") -> Path:
         project.save_copy(copy)
         atomic_write_json(slot / ORIGIN_FILE, {
             "project_path": None if project.path is None else str(Path(project.path).resolve()),
-            "saved_at": time.time(), "kind": kind})
+            "saved_at": time.time(), "kind": kind,
+            "base_manifest_sha": getattr(project, "base_manifest_sha", None)})
     except ProjectSaveError as err:
         raise RecoveryError(f"recovery copy not written: {err}") from err
     except OSError as err:
@@ -133,9 +132,27 @@ def load_recovery(found: RecoveryCopy):
         project = Project.open(found.copy_path)
     except ProjectLoadError as err:
         raise ProjectLoadError(f"the recovery copy cannot be opened: {err}") from err
-    project.path = found.project_path
+    project.attach_to(found.project_path, _base_of(found))
     project.mark_dirty()
     return project
+
+
+def _base_of(found: RecoveryCopy) -> str | None:
+    """The manifest the copy's work was based on; an older copy without it is taken as based
+    on the project as it is now (the behaviour before writers were checked)."""
+    try:
+        origin = json.loads((found.folder / ORIGIN_FILE).read_text(encoding="utf-8"))
+        if "base_manifest_sha" in origin:
+            return origin["base_manifest_sha"]
+    except (OSError, ValueError, AttributeError):
+        pass
+    if found.project_path is None:
+        return None
+    try:
+        from model.storage import MANIFEST, sha256_bytes
+        return sha256_bytes((found.project_path / MANIFEST).read_bytes())
+    except OSError:
+        return None
 
 
 def discard(project) -> None:

@@ -1,4 +1,4 @@
-"""Rendering a performance with a character: mp4, a PNG sequence with alpha, or a GIF.
+"""Rendering a performance with a character: H.264 mp4, ProRes 4444 mov or VP9 webm (with\nalpha), a PNG sequence with alpha, or a GIF.
 
 The states come from analysing a video with the project's Analyzer, or from a recorded states
 CSV (re-render a take with another character). Side by side puts the input frame, its
@@ -17,20 +17,17 @@ from PIL import GifImagePlugin, Image
 from model.catalogue import MUSCLES
 from model.character import Character, level_centre, load_character
 from model.compositor import DEFAULT_FEATHER, Compositor
-from model.errors import CancelledError, CoartError
+from model.errors import CancelledError, RenderError
 from model.frames import check_fps, write_video
-from model.leds import LedTracker
 from model.outputs import FRAME_NAME, OutputError, atomic_file, atomic_frames_folder, check_output_target
+from model.registration import is_session_video, registrar_for
+from model.video_av import GIF_MIN_DELAY_CS, VIDEO_SUFFIXES, frame_rate
 from model.warp import PoseNormaliser
 
 DEFAULT_FPS = 30.0
 BACKGROUND = (255, 255, 255)     # what transparent character pixels become in mp4/GIF/side-by-side
 Progress = Callable[[float, str], None] | None
 Cancel = Callable[[], bool] | None
-
-
-class RenderError(CoartError):
-    """An output that cannot be written, or a render request that does not make sense."""
 
 
 @dataclass
@@ -42,17 +39,22 @@ class RenderResult:
     fps: float
 
 
+VIDEO_KINDS = tuple(sfx.lstrip(".") for sfx in VIDEO_SUFFIXES if sfx != ".mkv")   # mp4 mov webm
+FILE_KINDS = (*VIDEO_KINDS, "gif")
+
+
 def output_kind(out: str | Path) -> str:
-    """By suffix (.mp4, .gif); "png" for a folder: a path ending in a slash or without a
-    suffix, or an existing folder whose suffix is not a video's (so "x.gif/" is a folder and
-    an existing folder "x.gif" is refused as a GIF target, not silently filled with PNGs)."""
+    """By suffix (.mp4, .mov, .webm, .gif); "png" for a folder: a path ending in a slash or
+    without a suffix, or an existing folder whose suffix is not a video's (so "x.gif/" is a
+    folder and an existing folder "x.gif" is refused as a GIF target, not silently filled)."""
     text = str(out)
     p = Path(text)
     kind = p.suffix.lower().lstrip(".")
-    if text.endswith(("/", "\\")) or kind == "" or (kind not in ("mp4", "gif") and p.is_dir()):
+    if text.endswith(("/", "\\")) or kind == "" or (kind not in FILE_KINDS and p.is_dir()):
         return "png"
-    if kind not in ("mp4", "gif"):
-        raise RenderError(f"{out}: unknown output type {p.suffix!r}; use .mp4, .gif or a folder for PNGs")
+    if kind not in FILE_KINDS:
+        raise RenderError(f"{out}: unknown output type {p.suffix!r}; use .mp4, .mov, .webm, .gif "
+                          "or a folder for PNGs")
     return kind
 
 
@@ -99,28 +101,40 @@ def write_png_sequence(target: str | Path, frames: Iterable[np.ndarray], *, forc
     return count
 
 
-def write_mp4(target: str | Path, frames: Iterable[np.ndarray], fps: float) -> int:
-    """RGBA frames flattened over the background, through the project's one video writer."""
-    return write_video(target, (flatten(rgba) for rgba in frames), fps)
+def write_movie(target: str | Path, frames: Iterable[np.ndarray], fps: float, *,
+                audio_source=None) -> int:
+    """RGBA frames through the project's one video writer (model.frames.write_video): H.264
+    mp4 flattened over white, ProRes 4444 mov / VP9 webm keeping alpha; the source video's
+    sound when `audio_source` has any."""
+    return write_video(target, frames, fps, audio_source=audio_source)
 
 
 def write_gif(target: str | Path, frames: Iterable[np.ndarray], fps: float) -> int:
     """RGBA frames as a looping GIF, written frame by frame (bounded memory at any length).
 
-    Every frame is quantised to the first frame's palette (stable colours, one global colour
-    table), so each frame is encoded and written as soon as it is made. Verified by reopening
-    and counting the frames before the rename."""
-    duration = max(20, round(1000.0 / fps))
-    count = 0
+    GIF delays are centiseconds: frame i starts at the centisecond nearest i / fps, so the
+    delays (30/40 ms alternating at 30 fps) sum to the take's duration; a frame that would last
+    under GIF_MIN_DELAY_CS is dropped (above 50 fps). Each frame is written once the next one
+    fixes its delay. Every frame is quantised to the first frame's palette (stable colours, one
+    global colour table). Verified by reopening and counting the frames before the rename.
+    Returns the number of input frames."""
+    rate = float(frame_rate(fps))
+    count = written = 0
     with atomic_file(target) as tmp:
         with open(tmp, "wb") as f:
             palette = size = None
+            held = None   # (indexed frame, start in cs) waiting for its delay
+
+            def emit(indexed, delay_cs: int) -> None:
+                nonlocal written
+                f.write(b"".join(GifImagePlugin.getdata(indexed, duration=10 * delay_cs)))
+                written += 1
+
             for rgba in frames:
                 img = Image.fromarray(flatten(rgba), "RGB")
                 if palette is None:
                     palette, size = img.quantize(colors=255), img.size
-                    header, _ = GifImagePlugin.getheader(palette.copy(),
-                                                         info={"loop": 0, "duration": duration})
+                    header, _ = GifImagePlugin.getheader(palette.copy(), info={"loop": 0})
                     f.write(b"".join(header))
                     indexed = palette
                 elif img.size != size:
@@ -128,19 +142,26 @@ def write_gif(target: str | Path, frames: Iterable[np.ndarray], fps: float) -> i
                                       f"earlier frames are {size[0]}x{size[1]}")
                 else:
                     indexed = img.quantize(palette=palette)
-                f.write(b"".join(GifImagePlugin.getdata(indexed, duration=duration)))
+                start = round(count * 100.0 / rate)
                 count += 1
-            if count == 0:
+                if held is not None:
+                    if start - held[1] < GIF_MIN_DELAY_CS:
+                        continue            # too short to show: the held frame lasts longer
+                    emit(held[0], start - held[1])
+                held = (indexed, start)
+            if held is None:
                 raise RenderError(f"{target}: no frames to write")
+            end = max(round(count * 100.0 / rate), held[1] + GIF_MIN_DELAY_CS)
+            emit(held[0], end - held[1])
             f.write(b";")
         try:
             with Image.open(tmp) as check:
                 found = check.n_frames
         except (OSError, ValueError, SyntaxError):
             found = 0
-        if found != count:
+        if found != written:
             raise OutputError(f"{target}: the GIF could not be written completely ({found} of "
-                              f"{count} frames readable back); nothing was changed")
+                              f"{written} frames readable back); nothing was changed")
     return count
 
 
@@ -149,11 +170,13 @@ def write_gif(target: str | Path, frames: Iterable[np.ndarray], fps: float) -> i
 def _analysed_states(project, source) -> Iterator[tuple[np.ndarray, np.ndarray, np.ndarray | None]]:
     """(frame, state, pose-normalised frame or None) per frame of a video, analysed live."""
     analyzer = project.analyzer()
+    if is_session_video(project, source):  # the technician's seeds are frames of this video
+        analyzer.registrar = registrar_for(project)
     display = PoseNormaliser(project.led_reference, tuple(project.template.frame_size))
-    for i, img in enumerate(source):
-        result = analyzer.analyze_frame(img, i)
-        leds = analyzer.tracker.last_points
-        yield img, result.state, (display.warp(img, leds) if result.led_status != "lost" and leds is not None else None)
+    # Offline, as `coart analyze` does: short gaps interpolated, the frames' own registration.
+    for img, result in analyzer.iter_analysis(iter(source)):
+        points = result.points
+        yield img, result.state, (display.warp(img, points) if points is not None else None)
 
 
 def _recorded_states(project, states: np.ndarray, source) -> Iterator[tuple[np.ndarray | None, np.ndarray, np.ndarray | None]]:
@@ -162,19 +185,21 @@ def _recorded_states(project, states: np.ndarray, source) -> Iterator[tuple[np.n
         for s in states:
             yield None, s, None
         return
-    tracker = LedTracker(project.led_params)
+    # The technician's seeds are frames of the session video: only there do they apply.
+    registrar = registrar_for(project, seeds=is_session_video(project, source))
     display = PoseNormaliser(project.led_reference, tuple(project.template.frame_size))
-    for s, img in zip(states, source):
-        result = tracker.update(img)
+    for i, (s, img) in enumerate(zip(states, source)):
+        result = registrar.update(img, i)
         yield img, s, (display.warp(img, result.points) if result.points is not None else None)
 
 
 def render_take(project, character: Character | str | Path, out: str | Path, *, video=None,
                 states: str | Path | np.ndarray | None = None, side_by_side: bool = False,
                 fps: float | None = None, feather: int = DEFAULT_FEATHER, force: bool = False,
+                size: tuple[int, int] | None = None, background=None,
                 progress: Progress = None, cancel: Cancel = None) -> RenderResult:
     """Render a performance with `character` (a Character, or a name/folder resolved through
-    `project`) to `out` (.mp4, .gif or a folder of RGBA PNGs).
+    `project`) to `out` (.mp4, .mov, .webm, .gif or a folder of RGBA PNGs).
 
     The states are `states` (a states CSV path or an (n, 16) array) when given, else the
     analysis of `video` with the project's Analyzer. Side by side needs the video. `project`
@@ -182,13 +207,20 @@ def render_take(project, character: Character | str | Path, out: str | Path, *, 
     `out` is checked first (model.outputs.check_output_target: never an input, the session
     video, a file inside a project, a symlink or a special file) and written atomically: on
     error or cancel nothing is left and an earlier output is untouched. A PNG folder must be
-    new or empty; `force` replaces one holding only an earlier sequence."""
+    new or empty; `force` replaces one holding only an earlier sequence.
+    `size` (w, h) fits each frame (aspect kept); `background` (model.background.Background)
+    fills the character's transparent surround, or keeps it (transparent: PNG, .mov, .webm).
+    Rendered from a video, a movie output carries that video's sound."""
     from model.analysis import read_states_csv
+    from model.background import fill_surround, fit_frame
     from model.frames import open_source
 
-    kind = output_kind(out)
+    kind, out_size = output_kind(out), size
     if fps is not None:
         fps = check_fps(fps, "--fps")
+    if background is not None and background.transparent and kind not in ("png", "mov", "webm"):
+        raise RenderError(f"{out}: a transparent background needs alpha: write .mov, .webm or "
+                          "PNG frames (a folder)")
     if states is None and video is None:
         raise RenderError("nothing to render: give a video to analyse or a states CSV")
     if side_by_side and video is None:
@@ -225,6 +257,7 @@ def render_take(project, character: Character | str | Path, out: str | Path, *, 
                 frame = compositor.composite(state)
                 if side_by_side:
                     frame = side_by_side_frame(img, normalised, frame)
+                frame = fill_surround(fit_frame(frame, out_size), background)
                 size = (frame.shape[1], frame.shape[0])
                 yield frame
                 if progress is not None and count % 10 == 0:
@@ -235,7 +268,7 @@ def render_take(project, character: Character | str | Path, out: str | Path, *, 
         elif kind == "gif":
             count = write_gif(target, rendered(), rate)
         else:
-            count = write_mp4(target, rendered(), rate)
+            count = write_movie(target, rendered(), rate, audio_source=video)
     finally:
         if source is not None:
             source.close()

@@ -26,6 +26,11 @@ together. Measured: accuracy 0.939 -> 0.964, intensity MAE 0.064 -> 0.042.
 `Descriptor` is the one implementation used by training and analysis, and the model records
 the Laplacian size, blur and feather it was trained with, so analysis sees the same features.
 
+Labels: every labelled phase is trained on (model.labels.training_frames), and train_region
+re-reads each muscle frame's intensity from the face, as its position between the neutral and
+the apex states (face_intensities), because a technician's segment edges and the time-linear
+staircase between them are not the face's own curve.
+
 k is one (the face common to all frames) plus the number of principal components explaining
 VARIANCE_KEPT of the frames' variation about their mean, capped by K_MAX and the training frames.
 """
@@ -41,12 +46,13 @@ from sklearn.decomposition import FastICA
 from sklearn.exceptions import ConvergenceWarning
 from threadpoolctl import threadpool_limits
 
-from model.catalogue import MUSCLES
-from model.errors import CancelledError, LedError, TrainingError
+from model.catalogue import MUSCLES, PHASES
+from model.errors import CancelledError, TrainingError
 from model.fileio import json_safe
 from model.labels import Labels, training_frames
-from model.leds import LedParams, LedResult, LedTracker
+from model.leds import LedParams
 from model.regions import Region, Template
+from model.registration import LedRegistrar
 from model.warp import PoseNormaliser
 
 METHODS = ("ica", "pca", "pixels")
@@ -169,25 +175,33 @@ class RegionModel:
 
 
 def nearest_signatures_state(similarity: np.ndarray, muscle: np.ndarray, intensity: np.ndarray,
-                             k: int = NEIGHBOURS) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+                             k: int = NEIGHBOURS,
+                             pair_similarity: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None
+                             ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """CR states from the cosine similarities (n, n_sig) of n descriptors to unit training
     signatures labelled, per row, by `muscle` / `intensity` (n, n_sig); a muscle label below -1
     marks padding, whose similarity must be -inf. Returns (muscle, intensity, similarity of the
     nearest signature), one per row.
 
     The nearest signature picks the muscle (DESIGN §1). Among the k nearest, the CR is neutral
-    when most of them are neutral, and the intensity is the inverse-squared-distance weighted mean over
-    those of the winning muscle. Why: the first frames of a positive segment (intensity 1/k)
-    look almost neutral, so a noisy neutral frame - or a neighbour's muscle spilling over the CR
-    border, which calibration cannot show apart - often lands on one of them, while a majority
-    of k rarely does; and k neighbours smooth the j/k staircase of a single take. Measured on the
-    real-face bench (CLI, ICA): neutral false positives 0.035 -> 0.014, intensity error 0.037 ->
-    0.032, accuracy unchanged (details in the report of this change)."""
+    when most of them are neutral. Why: the first frames of a positive segment look almost
+    neutral, so a noisy neutral frame - or a neighbour's muscle spilling over the CR border,
+    which calibration cannot show apart - often lands on one of them, while a majority of k
+    rarely does. Measured on the real-face bench (CLI, ICA): neutral false positives 0.035 ->
+    0.014, accuracy unchanged.
+
+    Intensity: the inverse-squared-distance weighted mean over the k nearest of the winning
+    muscle; with `pair_similarity(a, b)` (the cosine similarity of the signatures in columns a
+    and b of each row), the position along the muscle's own path instead (path_intensity).
+    The Analyzer and classify_batch use the weighted mean: since the training intensities are
+    read from the face (face_intensities) they are no staircase any more, and the path reading
+    measured 0.001-0.003 worse MAE on every real-face configuration."""
     n_rows, n_signatures = similarity.shape
     k = min(k, n_signatures)
     flat_similarity, flat_muscle = similarity.ravel(), muscle.ravel()
     row_offset = np.arange(n_rows) * n_signatures
-    nearest = row_offset + similarity.argmax(axis=1)
+    nearest_column = similarity.argmax(axis=1)
+    nearest = row_offset + nearest_column
     winner = flat_muscle[nearest]
     # The k nearest are those at least as similar as the k-th (np.partition of the values is
     # several times faster than np.argpartition on short rows); the rest works on those few,
@@ -201,10 +215,35 @@ def nearest_signatures_state(similarity: np.ndarray, muscle: np.ndarray, intensi
     weight = same_muscle / (1.0 + SIMILARITY_FLOOR - flat_similarity[near])
     mean_intensity = (np.add.reduceat(weight * intensity.ravel()[near], row_start)
                       / np.add.reduceat(weight, row_start))
+    if pair_similarity is not None:
+        mean_intensity = path_intensity(similarity, muscle, intensity, nearest_column, winner,
+                                        mean_intensity, pair_similarity)
     n_neutral = np.add.reduceat(near_muscle == -1, row_start, dtype=np.int32)
     state_muscle = np.where(n_neutral > k // 2, -1, winner)
     return (state_muscle, np.where(state_muscle >= 0, mean_intensity, 0.0),
             flat_similarity[nearest])
+
+
+def path_intensity(similarity: np.ndarray, muscle: np.ndarray, intensity: np.ndarray,
+                   nearest: np.ndarray, winner: np.ndarray, fallback: np.ndarray,
+                   pair_similarity: Callable[[np.ndarray, np.ndarray], np.ndarray]) -> np.ndarray:
+    """Intensity read as a position along the winning muscle's path through signature space:
+    K projected onto the chord from the nearest signature a to the nearest other signature b of
+    the same muscle, t = (K − a)·(b − a)/‖b − a‖² clipped to [0, 1], intensity i_a + t (i_b − i_a).
+    With unit vectors everything comes from similarities: (K − a)·(b − a) = K·b − K·a + 1 − a·b
+    and ‖b − a‖² = 2 − 2 a·b. Why: where the label staircase is coarser than the face (few
+    takes, fast rises) the nearest labels alone quantise the intensity. Rows without a second
+    signature of the muscle keep `fallback`. A few numpy calls on the whole (n, n_sig) block."""
+    rows = np.arange(len(similarity))
+    own = np.where(muscle == winner[:, None], similarity, -np.inf)
+    own[rows, nearest] = -np.inf
+    second = own.argmax(axis=1)
+    to_second = own[rows, second]
+    a_b = pair_similarity(nearest, second)
+    chord = np.maximum(2.0 - 2.0 * a_b, EPS)
+    t = np.clip((to_second - similarity[rows, nearest] + 1.0 - a_b) / chord, 0.0, 1.0)
+    i_a, i_b = intensity[rows, nearest], intensity[rows, second]
+    return np.where(np.isfinite(to_second), i_a + t * (i_b - i_a), fallback)
 
 
 def _typed(d: dict, key: str, dtype, ndim: int, where: str) -> np.ndarray:
@@ -246,13 +285,100 @@ def fit_basis(C: np.ndarray, method: str, k: int, seed: int = 0) -> np.ndarray:
         return ica.fit_transform(C)
 
 
+APEX_LABEL = 0.999      # a training label at least this high is the muscle's apex state
+# A labelled muscle frame whose face sits this close to neutral is a neutral sample. Measured
+# (real-face bench, ICA, before FACE_REACH): 0.05 / 0.07 / 0.1: neutral false positives base
+# 0.027/0.018/0.006, mirror 0.023/0.022/0.007; frames of true intensity <= 0.25 recognised
+# 0.77/0.73/0.57; the synthetic held-out accuracy over every active frame 0.941/0.915/0.877.
+FACE_NEUTRAL = 0.07
+# The face moves a label by at most this much: a muscle whose path through descriptor space
+# bends (the synthetic blink first moves across the chord, its chord position stays 0 up to
+# intensity 0.4) would otherwise lose its faint half to neutral. A technician's label is rarely
+# further off than this (3 frames of a 12-frame rise).
+FACE_REACH = 0.25
+FACE_GAMMAS = np.linspace(0.5, 2.5, 81)  # exponents tried to straighten the chord (face_intensities)
+
+
+def face_intensities(X: np.ndarray, muscle: np.ndarray, intensity: np.ndarray, take: np.ndarray
+                     ) -> tuple[np.ndarray, np.ndarray]:
+    """Training labels re-read from the face: (muscle int16, intensity float32). The rows of a
+    take must be in time order (as training_frames gives them).
+
+    The label staircase interpolates linearly in *time* between the states that bracket a
+    segment (0 -> 1.0 -> 0), but a real rise eases in and out and a technician's segment edges
+    sit a few frames off the true onset, apex and offset. The bracketing states themselves are
+    sure: neutral, and the apex held at 1.0. So each muscle frame is placed between them in
+    descriptor space: its chord position c = (x - n)·(a - n) / ‖a - n‖² clipped to [0, 1], with n
+    the mean neutral vector and a the mean apex (label 1.0) vector of the frame's own take (of
+    all the muscle's takes when the take has none). The chord saturates (a wrinkle moved by a few
+    pixels stops looking more different), while the path's arc length grows with the motion; so
+    the intensity is c^γ, one γ per muscle fitted to the arc-length fractions of its rises and
+    falls (neutral -> frames in time order -> apex), kept within FACE_REACH of the label. A
+    labelled frame whose face is still at neutral (below FACE_NEUTRAL: marked before the onset
+    or after the offset) becomes a neutral sample. Measured (before FACE_REACH), training-label
+    error against the truth (photographed face, technician-style
+    labels: eased curves, edges up to 3 frames off): time-linear labels 0.100, chord 0.029,
+    c^γ 0.030; with labels exactly linear in time (the generators' own rule): 0.000, 0.031, 0.028
+    (synthetic actor 0.000, 0.037, 0.028)."""
+    muscle = np.asarray(muscle, np.int16).copy()
+    intensity = np.asarray(intensity, np.float32).copy()
+    neutral = muscle < 0
+    if not neutral.any():
+        return muscle, intensity
+    n = X[neutral].astype(np.float64).mean(axis=0)
+    for m in np.unique(muscle[~neutral]):
+        own = muscle == m
+        apex_of_muscle = own & (intensity >= APEX_LABEL)
+        if not apex_of_muscle.any():
+            continue
+        chord = np.zeros(len(X))
+        arc = np.full(len(X), np.nan)
+        for t in np.unique(take[own]):
+            rows = np.flatnonzero(own & (take == t))
+            apex = intensity[rows] >= APEX_LABEL
+            a = X[rows[apex] if apex.any() else apex_of_muscle].astype(np.float64).mean(axis=0)
+            direction = a - n
+            scale = float(direction @ direction)
+            if scale <= EPS:
+                chord[rows] = intensity[rows]
+                continue
+            chord[rows] = np.clip((X[rows].astype(np.float64) - n) @ direction / scale, 0.0, 1.0)
+            if apex.any():
+                first, last = np.flatnonzero(apex)[[0, -1]]
+                arc[rows[:first]] = _arc_fractions(X, rows[:first], n, a)
+                arc[rows[last + 1:][::-1]] = _arc_fractions(X, rows[last + 1:][::-1], n, a)
+        fit = own & np.isfinite(arc) & (chord >= FACE_NEUTRAL)
+        gamma = 1.0
+        if fit.sum() >= 3:
+            misfit = ((chord[fit][None, :] ** FACE_GAMMAS[:, None] - arc[fit][None, :]) ** 2).sum(axis=1)
+            gamma = float(FACE_GAMMAS[int(misfit.argmin())])
+        face = chord[own] ** gamma
+        intensity[own] = np.clip(face, intensity[own] - FACE_REACH, intensity[own] + FACE_REACH)
+        still = own & (intensity < FACE_NEUTRAL)
+        muscle[still], intensity[still] = -1, 0.0
+    return muscle, intensity
+
+
+def _arc_fractions(X: np.ndarray, rows: np.ndarray, neutral: np.ndarray, apex: np.ndarray) -> np.ndarray:
+    """Arc length from neutral to each of `rows` along neutral -> rows -> apex, as a fraction
+    of the whole path."""
+    if len(rows) == 0:
+        return np.zeros(0)
+    path = np.vstack([neutral, X[rows].astype(np.float64), apex])
+    length = np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=1))
+    return length[:-1] / max(length[-1], EPS)
+
+
 def train_region(region: Region | str, X: np.ndarray, muscle: np.ndarray, intensity: np.ndarray,
                  take: np.ndarray, method: str = "ica", seed: int = 0,
                  pixel_index: np.ndarray | None = None, k: int | None = None,
                  frame_size: tuple[int, int] = (320, 240), laplacian_ksize: int = 3,
-                 blur: float = DESCRIPTOR_BLUR, feather_width: float = FEATHER_WIDTH) -> RegionModel:
+                 blur: float = DESCRIPTOR_BLUR, feather_width: float = FEATHER_WIDTH,
+                 from_face: bool = True) -> RegionModel:
     """Train one CR from X (n_train, n_pix): rows are the training frames' pixel vectors.
 
+    With `from_face` the labels are first re-read from the face (face_intensities): the
+    model's intensities are the frames' positions between neutral and apex.
     Without `pixel_index`, a Region's own pixel_index(frame_size) is used. `k` overrides the
     variance criterion (ignored for "pixels"). `laplacian_ksize`, `blur` and `feather_width`
     record the descriptor X was computed with.
@@ -269,6 +395,8 @@ def train_region(region: Region | str, X: np.ndarray, muscle: np.ndarray, intens
     if not (muscle >= 0).any():
         raise TrainingError(f"region {name}: no positive frames to train on (label a positive "
                             f"segment of one of its gestures)")
+    if from_face:
+        muscle, intensity = face_intensities(X, muscle, intensity, take)
     if pixel_index is None:
         if not isinstance(region, Region):
             raise TrainingError(f"region {name}: pixel_index is required")
@@ -361,11 +489,14 @@ class TrainingData:
 
 def collect_training_data(source, template: Template, labels: Labels, normaliser,
                           regions: Iterable[str] | None = None, *, led_params=None,
-                          include_apex: bool = False, blur: float = DESCRIPTOR_BLUR,
-                          feather_width: float = FEATHER_WIDTH, led_seeds=None,
+                          phases: tuple[str, ...] = PHASES, blur: float = DESCRIPTOR_BLUR,
+                          feather_width: float = FEATHER_WIDTH, led_seeds=None, registrar=None,
                           progress: Progress = None, cancel: Cancel = None) -> dict[str, TrainingData]:
-    """Track the LEDs through the calibration video once (sequentially, so the tracker can
-    predict), compute the descriptor of only the frames some CR needs, gather each CR's vectors.
+    """Register the calibration video once (sequentially, so the tracker can predict), compute
+    the descriptor of only the frames some CR needs, gather each CR's vectors.
+
+    `registrar` (model.registration, e.g. `registrar_for(project)`) defaults to LED tracking
+    with `led_params` and the technician's `led_seeds` (frame -> four clicks).
 
     `normaliser` supplies the reference LEDs and the Laplacian size; the descriptor box is
     always the union of the CR boxes (+ blur margin), exactly as in analysis.
@@ -377,7 +508,7 @@ def collect_training_data(source, template: Template, labels: Labels, normaliser
     plan = {}
     for r in selected:
         frames, muscle, intensity, take = training_frames(labels, r, template, n_frames=n_frames,
-                                                          include_apex=include_apex)
+                                                          phases=phases)
         index = r.pixel_index(template.frame_size)
         plan[r.name] = (frames, muscle, intensity, take, index, descriptor.box_index(index),
                         descriptor.pixel_weights(r))
@@ -387,13 +518,13 @@ def collect_training_data(source, template: Template, labels: Labels, normaliser
             rows_of_frame.setdefault(f, []).append((name, row))
     X = {name: np.zeros((len(p[0]), p[4].size), np.float32) for name, p in plan.items()}
     found = {name: np.zeros(len(p[0]), bool) for name, p in plan.items()}
-    tracker = LedTracker(led_params or LedParams())
-    seeds = {int(f): np.asarray(p, np.float64) for f, p in (led_seeds or {}).items()}
+    # `registrar` (model.registration) decides how frames are registered; else the LEDs.
+    registrar = registrar or LedRegistrar(led_params or LedParams(), led_seeds)
     last = max(rows_of_frame, default=-1)
     for i, img in enumerate(_frames_of(source, last + 1)):
         if cancel is not None and cancel():
             raise CancelledError("training cancelled")
-        result = _track(tracker, img, seeds.get(i))
+        result = registrar.update(img, i)
         needed = rows_of_frame.get(i)
         if needed and result.points is not None:
             box = descriptor.compute(img, result.points)[1].ravel()
@@ -410,18 +541,6 @@ def collect_training_data(source, template: Template, labels: Labels, normaliser
                                   laplacian_ksize=descriptor.laplacian_ksize, blur=descriptor.blur,
                                   feather_width=descriptor.feather_width)
     return data
-
-
-def _track(tracker: LedTracker, img: np.ndarray, seed: np.ndarray | None) -> LedResult:
-    """One frame's LEDs; a frame the technician seeded by hand restarts the track from the
-    clicks (a seed with no blob near it counts as a lost frame)."""
-    if seed is None:
-        return tracker.update(img)
-    tracker.reset(seed)
-    try:
-        return tracker.update(img)
-    except LedError:
-        return LedResult(None, "lost")
 
 
 def _frames_of(source, count: int) -> Iterable[np.ndarray]:
@@ -441,14 +560,16 @@ def _select_regions(template: Template, regions: Iterable[str] | None) -> list[R
 
 
 def train_all(source, template: Template, labels: Labels, normaliser, method: str = "ica",
-              regions: Iterable[str] | None = None, *, led_params=None, include_apex: bool = False,
-              blur: float = DESCRIPTOR_BLUR, seed: int = 0, led_seeds=None,
+              regions: Iterable[str] | None = None, *, led_params=None,
+              phases: tuple[str, ...] = PHASES,
+              blur: float = DESCRIPTOR_BLUR, seed: int = 0, led_seeds=None, registrar=None,
               progress: Progress = None, cancel: Cancel = None) -> dict[str, RegionModel]:
     """Train every (or the selected) CR; LED tracking is done once and shared by all CRs.
     `led_seeds` maps frame -> four clicked LED positions (the Capture page's manual seeds)."""
     data = collect_training_data(source, template, labels, normaliser, regions,
-                                 led_params=led_params, include_apex=include_apex, blur=blur,
-                                 led_seeds=led_seeds, progress=progress, cancel=cancel)
+                                 led_params=led_params, phases=phases, blur=blur,
+                                 led_seeds=led_seeds, registrar=registrar, progress=progress,
+                                 cancel=cancel)
     models = {}
     for j, (name, d) in enumerate(data.items()):
         if cancel is not None and cancel():

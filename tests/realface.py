@@ -22,7 +22,8 @@ mirrored (left and right muscles swap sides with the face) or re-framed (a simil
 frame centre) - the second configurations that check a fix is not tuned to one photo.
 ``rig.render(state, pose=HeadPose(), lighting=Light(), rng=None, noise_sigma=0.0) -> uint8 (240, 320)``.
 ``rig.regions() -> regions.json dict``; ``rig.leds(pose) -> (4, 2)`` TL, TR, BL, BR.
-``calibration(rig, seed, reps=6, sway=1.0, noise_sigma=1.5) -> Session(frames, truth, labels, poses)``
+``calibration(rig, seed, reps=6, sway=1.0, noise_sigma=1.5, labelling="engine") -> Session(frames, truth, labels, poses)``
+(labelling "technician": eased rises and falls, segment edges a few frames off, as a person marks them)
 ``performance(rig, seed, n_frames=500, sway=1.0, light_change=1.0, noise_sigma=2.5) -> Session``
 (labels None): every CR runs its own random schedule, one muscle per CR at a time.
 ``write_bench_files(folder, ...)``: TRAIN.mp4, labels.json, regions.json, PERF.mp4, truth.npy.
@@ -245,7 +246,15 @@ class FaceRig:
     """The photo with its landmarks, CR polygons, LEDs and the 16 muscle fields."""
 
     def __init__(self, mirror: bool = False, zoom: float = 1.0, shift: tuple[float, float] = (0.0, 0.0),
-                 response: float = 1.0, strength: float = 1.0, seed: int = 0):
+                 response: float = 1.0, strength: float = 1.0, seed: int = 0,
+                 led_sigma: float = LED_SIGMA, led_gain: float = 1.5,
+                 bright_skin: tuple[int, float, float, float, float] | None = None,
+                 glasses: bool = True):
+        """`led_sigma`, `led_gain`: the LED blob (alpha = min(1, gain * gaussian)); a lower gain
+        gives a smaller saturated core and softer edges. `bright_skin` = (LED index, dx, dy,
+        brightness, sigma): a glowing patch of skin (a lit cheek, a sweaty highlight) next to
+        that LED, in the photo, so it moves with the face. `glasses=False`: no LEDs at all
+        (markerless registration)."""
         photo = cv2.imread(str(PHOTO), cv2.IMREAD_GRAYSCALE)
         if photo is None or (photo.shape[1], photo.shape[0]) != SIZE:
             raise FileNotFoundError(f"{PHOTO}: missing or not {SIZE[0]}x{SIZE[1]}")
@@ -268,7 +277,14 @@ class FaceRig:
         self.polygons = {k: move(v) for k, v in polygons.items()}
         self.led_centres = move(leds)
         self.zoom, self.response, self.strength = float(zoom), float(response), float(strength)
+        self.led_sigma, self.led_gain = float(led_sigma), float(led_gain)
+        self.draw_leds = glasses   # False: no LED glasses (markerless registration)
         ys, xs = np.mgrid[0:SIZE[1], 0:SIZE[0]].astype(np.float32)
+        if bright_skin is not None:
+            led, dx, dy, brightness, spread = bright_skin
+            cx, cy = self.led_centres[led] + (dx, dy)
+            glow = brightness * _gauss(xs, ys, (cx, cy), spread)
+            self.photo = np.minimum(self.photo + glow, 250.0).astype(np.float32)
         self._grid = (xs, ys)
         rng = np.random.default_rng(seed)
         self._fields = [self._build(m, xs, ys, rng) for m in range(N_MUSCLES)]
@@ -314,30 +330,35 @@ class FaceRig:
         return face * (1.0 + shade)
 
     def render(self, state, pose: HeadPose = HeadPose(), lighting: Light = Light(),
-               rng: np.random.Generator | None = None, noise_sigma: float = 0.0) -> np.ndarray:
+               rng: np.random.Generator | None = None, noise_sigma: float = 0.0,
+               hidden: tuple[int, ...] = ()) -> np.ndarray:
+        """`hidden`: indices of LEDs not drawn (occluded, switched off)."""
         face = cv2.warpAffine(self.expression(state), self._pose_matrix(pose), SIZE,
                               flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REFLECT)
         xs, ys = self._grid
         gain = lighting.gain * (1.0 + lighting.gradient_x * (xs - CENTRE[0]) / CENTRE[0]
                                 + lighting.gradient_y * (ys - CENTRE[1]) / CENTRE[1])
         frame = face * gain
-        self._lay_leds(frame, pose)
+        if self.draw_leds:
+            self._lay_leds(frame, pose, hidden)
         frame = cv2.GaussianBlur(frame, (0, 0), 0.5)   # camera optics
         if rng is not None and noise_sigma > 0:
             frame += rng.normal(0.0, noise_sigma, frame.shape).astype(np.float32)
         return np.clip(frame + 0.5, 0, 255).astype(np.uint8)
 
-    def _lay_leds(self, frame: np.ndarray, pose: HeadPose) -> None:
-        sigma = LED_SIGMA * pose.scale * self.zoom
+    def _lay_leds(self, frame: np.ndarray, pose: HeadPose, hidden: tuple[int, ...] = ()) -> None:
+        sigma = self.led_sigma * pose.scale * self.zoom
         reach = int(np.ceil(3.5 * sigma))
         xs, ys = self._grid
-        for x, y in self.leds(pose):
+        for k, (x, y) in enumerate(self.leds(pose)):
+            if k in hidden:
+                continue
             x0, x1 = max(int(x) - reach, 0), min(int(x) + reach + 1, SIZE[0])
             y0, y1 = max(int(y) - reach, 0), min(int(y) + reach + 1, SIZE[1])
             if x0 >= x1 or y0 >= y1:
                 continue
             g = np.exp(-0.5 * ((xs[y0:y1, x0:x1] - x) ** 2 + (ys[y0:y1, x0:x1] - y) ** 2) / sigma ** 2)
-            alpha = np.minimum(1.5 * g, 1.0)
+            alpha = np.minimum(self.led_gain * g, 1.0)
             frame[y0:y1, x0:x1] += alpha * (LED_LEVEL - frame[y0:y1, x0:x1])
 
 
@@ -356,10 +377,26 @@ def _sway(n: int, rng: np.random.Generator, roll: float, shift: float, zoom: flo
     return [HeadPose(float(a), float(b), float(c), float(1.0 + d)) for a, b, c, d in zip(r, x, y, s)]
 
 
+LABELLINGS = ("engine", "technician")
+TECHNICIAN_EDGE_ERROR = 3   # frames a technician's segment edge may sit off the true one
+
+
 def calibration(rig: FaceRig, seed: int = 0, reps: int = 6, sway: float = 1.0,
-                noise_sigma: float = 1.5) -> Session:
-    """Nine gestures x `reps` takes; positive = rise (frame j of k at j/k), apex = hold at 1,
-    negative = fall; neutral gaps between takes; frame 0 neutral at the identity pose."""
+                noise_sigma: float = 1.5, labelling: str = "engine",
+                hidden_at_start: tuple[int, int] | None = None) -> Session:
+    """Nine gestures x `reps` takes; positive = rise, apex = hold at 1, negative = fall; neutral
+    gaps between takes; frame 0 neutral at the identity pose.
+
+    labelling "engine": the rise is linear (frame j of k at j/k, the fall likewise) and the
+    segments are exactly the true phases - what the engine's own rule assumes.
+    labelling "technician": what a person marking a real session gives - each rise and fall is
+    eased (a random mix of a power curve and a smoothstep, so not linear in the frame) and each
+    of a take's four edges (onset, apex start, apex end, offset) is marked up to
+    TECHNICIAN_EDGE_ERROR frames off the true one, the bands staying back to back.
+    `hidden_at_start` = (LED index, frames): that LED is occluded on the first frames (the
+    neutral frame among them), so the project must be created from seeds."""
+    if labelling not in LABELLINGS:
+        raise ValueError(f"labelling must be one of {LABELLINGS}, got {labelling!r}")
     rng = np.random.default_rng(seed)
     rows = [np.zeros((12, N_MUSCLES), np.float32)]
     segments, start = [], 12
@@ -367,20 +404,51 @@ def calibration(rig: FaceRig, seed: int = 0, reps: int = 6, sway: float = 1.0,
         muscles = list(muscles_of_gesture(gesture))
         for _ in range(reps):
             rise, hold, fall = (int(rng.integers(lo, hi)) for lo, hi in ((7, 15), (5, 11), (7, 15)))
-            levels = np.concatenate([np.arange(1, rise + 1) / rise, np.ones(hold),
-                                     np.arange(fall, 0, -1) / (fall + 1)])
+            if labelling == "technician":
+                levels = np.concatenate([_eased(np.arange(1, rise + 1) / rise, rng), np.ones(hold),
+                                         _eased(np.arange(fall, 0, -1) / (fall + 1), rng)])
+            else:
+                levels = np.concatenate([np.arange(1, rise + 1) / rise, np.ones(hold),
+                                         np.arange(fall, 0, -1) / (fall + 1)])
             take = np.zeros((len(levels), N_MUSCLES), np.float32)
             take[:, muscles] = levels[:, None]
-            gap = int(rng.integers(6, 12))
+            # Marked edges may close the gap by 2 x the edge error; keep the marked takes apart
+            # (labels.py reads back-to-back bands as one take).
+            gap = int(rng.integers(6, 12)) + (3 if labelling == "technician" else 0)
             rows += [take, np.zeros((gap, N_MUSCLES), np.float32)]
-            for phase, length in (("positive", rise), ("apex", hold), ("negative", fall)):
-                segments.append({"gesture": gesture, "phase": phase, "start": start, "end": start + length - 1})
-                start += length
-            start += gap
+            edges = np.cumsum([start, rise, hold, fall])   # onset, apex, fall, one past the offset
+            if labelling == "technician":
+                edges = _marked_edges(edges, rng)
+            for phase, a, b in zip(("positive", "apex", "negative"), edges[:-1], edges[1:]):
+                segments.append({"gesture": gesture, "phase": phase, "start": int(a), "end": int(b) - 1})
+            start += rise + hold + fall + gap
     truth = np.concatenate(rows)
     poses = _sway(len(truth), rng, 1.5 * sway, 2.0 * sway, 0.01 * sway)
-    frames = np.stack([rig.render(s, p, Light(), rng, noise_sigma) for s, p in zip(truth, poses)])
+    hide = [()] * len(truth)
+    if hidden_at_start is not None:
+        led, count = hidden_at_start
+        hide[:count] = [(led,)] * count
+    frames = np.stack([rig.render(s, p, Light(), rng, noise_sigma, h)
+                       for s, p, h in zip(truth, poses, hide)])
     return Session(frames, truth, {"neutral_frame": 0, "segments": segments}, poses)
+
+
+def _eased(u: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """u in [0, 1] through a random monotone ease: (1 - w) u^p + w smoothstep(u)."""
+    p, w = rng.uniform(0.6, 1.8), rng.uniform(0.0, 1.0)
+    return ((1.0 - w) * u ** p + w * _smoothstep(u)).astype(np.float32)
+
+
+def _marked_edges(edges: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """A take's true edges (onset, apex, fall, past the offset) as a person marks them: each
+    off by up to TECHNICIAN_EDGE_ERROR frames, every band keeping at least one frame (the
+    positive two)."""
+    e = TECHNICIAN_EDGE_ERROR
+    marked = edges + rng.integers(-e, e + 1, size=4)
+    marked[1] = max(marked[1], marked[0] + 2)
+    marked[2] = max(marked[2], marked[1] + 1)
+    marked[3] = max(marked[3], marked[2] + 1)
+    return marked
 
 
 def _region_events(rng: np.random.Generator, n: int, muscles: list[int], lead_in: int) -> np.ndarray:
@@ -397,9 +465,11 @@ def _region_events(rng: np.random.Generator, n: int, muscles: list[int], lead_in
 
 
 def performance(rig: FaceRig, seed: int = 1, n_frames: int = 500, sway: float = 1.0,
-                light_change: float = 1.0, noise_sigma: float = 2.5) -> Session:
+                light_change: float = 1.0, noise_sigma: float = 2.5,
+                dark: tuple[int, int] | None = None) -> Session:
     """Random gestures in every CR at once (one muscle per CR), head sway of a few degrees and
-    pixels, and from the middle on a fade to a dimmer, side-lit gain."""
+    pixels, and from the middle on a fade to a dimmer, side-lit gain. `dark` = (start, stop):
+    every LED is off on those frames (a blackout)."""
     rng = np.random.default_rng(seed)
     lead_in = 10
     truth = sum(_region_events(rng, n_frames, ms, lead_in) for ms in REGION_MUSCLES.values())
@@ -407,7 +477,11 @@ def performance(rig: FaceRig, seed: int = 1, n_frames: int = 500, sway: float = 
     poses[:lead_in] = [HeadPose()] * lead_in
     fade = _smoothstep((np.arange(n_frames) - n_frames // 2) / 40.0) * light_change
     lights = [Light(1.0 - 0.2 * k, 0.15 * k, -0.06 * k) for k in fade]
-    frames = np.stack([rig.render(s, p, li, rng, noise_sigma) for s, p, li in zip(truth, poses, lights)])
+    off = np.zeros(n_frames, bool)
+    if dark is not None:
+        off[dark[0]:dark[1]] = True
+    frames = np.stack([rig.render(s, p, li, rng, noise_sigma, (0, 1, 2, 3) if o else ())
+                       for s, p, li, o in zip(truth, poses, lights, off)])
     return Session(frames, truth.astype(np.float32), None, poses)
 
 

@@ -18,7 +18,7 @@ from model.errors import CoartError, LabelError, RegionError, SourceError
 from model.fileio import JsonLimitError, NpzError, load_npz, npz_bytes, parse_json, read_image, read_json
 from model.frames import open_source
 from model.labels import Labels, Segment
-from model.project import parse_led_seeds
+from model.project import parse_stored_seeds as parse_led_seeds
 from model.regions import Template, load_default_template
 from model.takes import Take, TakeError, add_take, load_take
 from tests.test_cli import assert_one_line_error, coart

@@ -52,7 +52,7 @@ def test_seed_leds_by_clicks_sets_the_reference_and_undo_restores(qtbot, window)
     page, project = window.pages["capture"], window.project
     original = project.led_reference.copy()
     project.led_reference = None
-    window._refresh_pages()
+    project.mark_dirty("leds")
     assert page.needs() == "LED reference missing"
     qtbot.mouseClick(page.seed_button, Qt.MouseButton.LeftButton)
     assert page.overlay.isSeeding()
@@ -169,8 +169,37 @@ def test_guided_session_records_the_training_video_and_proposes_labels(qtbot, wi
                         ("positive", 35, 39), ("apex", 40, 44), ("negative", 45, 49)]
     assert project.labels.neutral_frame == 5
     assert project.video_path() != old_video and len(page.source) == 50
+    assert project.video_path().suffix == ".mkv"       # stored lossless (FFV1), not re-encoded
     assert page.showing_project_video and project.led_reference is not None
     stack.undo()
     assert project.video_path() == old_video and project.labels.to_dict() == old_labels
     stack.redo()
     assert len(project.labels.segments) == 6
+
+
+def test_malformed_stored_seeds_show_one_message_and_the_page_works(qtbot, tmp_path, session):
+    """Issue 10: a damaged led_seeds entry in the project no longer crashes the page."""
+    from app.pages.base import Page
+    from app.window import MainWindow
+    from model.settings import AppSettings
+    from tests.capture_train_helpers import DiscardOnClose
+
+    class Recording(DiscardOnClose):
+        errors: list[str] = []
+
+        def show_error(self, parent, title, message):
+            self.errors.append(f"{title}: {message}")
+
+    project = make_smile_project(tmp_path, *session)
+    project.extra[SEEDS_KEY] = {"3": [[1, 2]], "zero": "x"}
+    win = MainWindow(AppSettings(), dialogs=Recording(),
+                     page_factory=lambda k: CapturePage() if k == "capture" else Page())
+    qtbot.addWidget(win)
+    win.set_project(project)
+    win.show()
+    page = win.pages["capture"]
+    assert len(win.dialogs.errors) == 1 and "Stored LED seeds" in win.dialogs.errors[0]
+    assert "seed that frame again" in win.dialogs.errors[0]
+    qtbot.waitUntil(lambda: page._track_worker is None and page.track is not None, timeout=20000)
+    assert page.track.statuses[3] != "seeded"   # the damaged seed was skipped
+    page.cancel_tracking()

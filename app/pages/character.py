@@ -12,39 +12,38 @@ grid cell, or paste) with scale and offset, and a live composite of the selected
 
 Characters: the project's own (``PROJECT/characters/``) and the bundled ones (copied into the
 project when chosen); new (from an image or blank), duplicate, rename, populate from the
-training video (a worker with progress and Cancel). Every edit is one undo command
-(app/pages/character_commands.py); characters are written to the project's folder right after
-the project is saved (see CharacterLibrary), so File ▸ Save covers them.
+training video (a worker with progress and Cancel; populating over an existing character asks
+first and is one undo step). Every edit is one undo command (app/pages/character_commands.py);
+characters are a sub-document of the project, saved by File ▸ Save in the project's own
+transaction.
 """
 from __future__ import annotations
 
-import shutil
-import tempfile
 from pathlib import Path
 
-import cv2
 import numpy as np
 from PySide6.QtCore import Qt, Slot
 from PySide6.QtGui import QColor, QImage
 from PySide6.QtWidgets import (QApplication, QButtonGroup, QColorDialog, QComboBox,
                                QDoubleSpinBox, QFileDialog, QFormLayout, QGroupBox, QHBoxLayout,
-                               QInputDialog, QLabel, QMenu, QPushButton, QSlider, QSpinBox,
+                               QInputDialog, QLabel, QMenu, QMessageBox, QPushButton, QSlider,
+                               QSpinBox,
                                QSplitter, QStackedWidget, QVBoxLayout, QWidget)
 
 from app.pages.base import Page
 from app.pages.character_commands import (NEUTRAL_TARGET, AddCharacterCommand,
                                           CharacterLibrary, PaintStrokeCommand,
-                                          RenameCharacterCommand, SetRectCommand,
+                                          RenameCharacterCommand, ReplaceCharacterCommand,
+                                          SetRectCommand,
                                           SetSampleCommand, describe_target, library_for,
                                           target_image)
 from app.workers import Worker, run_with_progress
-from model.character import (BUNDLED_DIR, Character, State, bundled_characters, level_centre,
-                             load_character, read_png_rgba, to_rgba)
-from model.compositor import Compositor
+from model.character import (BUNDLED_DIR, Character, State, bundled_characters,
+                             load_character, read_png_rgba)
+from model.character_editing import (actor_training_frame, neighbour_level,
+                                     sample_for_import, state_preview)
 from model.errors import CoartError
-from model.leds import detect_leds
-from model.populate import plan_samples
-from model.warp import PoseNormaliser
+from widgets.common import CHECKED_BUTTON_STYLE
 from widgets.paint_canvas import PaintCanvas
 from widgets.preview import PreviewPane
 from widgets.rect_editor import RectEditor
@@ -53,88 +52,8 @@ from widgets.state_grid import StateGrid
 IMAGE_FILTER = "Images (*.png *.jpg *.jpeg *.bmp *.tif *.tiff);;All files (*)"
 BUNDLED_SUFFIX = " (bundled)"
 BLANK_COLOUR = (255, 255, 255)
-CHECKED_BUTTON_STYLE = "QPushButton:checked { background: #3d6fb6; color: white; }"
 ONIONS = (("neutral", "Neutral drawing", 40), ("actor", "Actor's training frame", 35),
           ("neighbour", "Neighbouring level", 25))
-
-
-# ---- pixels for the page (no Qt) ------------------------------------------------------------
-
-def place_image(image: np.ndarray, width: int, height: int, scale: float = 1.0,
-                offset: tuple[float, float] = (0.0, 0.0)) -> np.ndarray:
-    """`image` (any uint8 gray/RGB/RGBA) fitted into a width x height RGBA sample, aspect kept,
-    times `scale`, centred and moved by `offset` pixels; outside it is transparent. Colours are
-    resampled premultiplied so edges do not darken."""
-    rgba = to_rgba(image, "imported image").astype(np.float32)
-    h, w = rgba.shape[:2]
-    fit = min(width / w, height / h) * scale
-    # Pixel centres sit at +0.5: the half-pixel term keeps the scaled picture centred.
-    dx = (width - w * fit) / 2 + offset[0] + 0.5 * (fit - 1)
-    dy = (height - h * fit) / 2 + offset[1] + 0.5 * (fit - 1)
-    matrix = np.array([[fit, 0, dx], [0, fit, dy]], np.float32)
-    alpha = rgba[:, :, 3:4] / 255.0
-    premultiplied = np.concatenate([rgba[:, :, :3] * alpha, rgba[:, :, 3:4]], axis=2)
-    warped = cv2.warpAffine(premultiplied, matrix, (width, height), flags=cv2.INTER_LINEAR,
-                            borderMode=cv2.BORDER_CONSTANT, borderValue=(0, 0, 0, 0))
-    a = warped[:, :, 3:4] / 255.0
-    rgb = np.divide(warped[:, :, :3], a, out=np.zeros_like(warped[:, :, :3]), where=a > 0)
-    out = np.concatenate([rgb, warped[:, :, 3:4]], axis=2)
-    return np.clip(np.rint(out), 0, 255).astype(np.uint8)
-
-
-def sample_for_import(character: Character, state: State, image: np.ndarray, scale: float,
-                      offset: tuple[float, float]) -> np.ndarray:
-    """An imported image as the state's sample: a picture the size of the whole drawing is cut
-    to the CR's rectangle (the character format's convention), anything else is placed."""
-    x, y, w, h = character.rects[state[0]]
-    if image.shape[:2] == character.neutral.shape[:2]:
-        return to_rgba(image, "imported image")[y:y + h, x:x + w].copy()
-    return place_image(image, w, h, scale, offset)
-
-
-def state_preview(character: Character, state: State) -> np.ndarray:
-    """The character composited with the state's muscle at its level's centre intensity. Only
-    that muscle's samples are built into the compositor: it is rebuilt after every stroke."""
-    region, muscle, level = state
-    samples = {s: img for s, img in character.samples.items() if s[:2] == (region, muscle)}
-    one_muscle = Character(character.name, character.regions, character.neutral,
-                           character.rects, character.levels, samples)
-    vector = np.zeros(16, np.float32)
-    vector[muscle] = level_centre(level, character.levels)
-    return Compositor(one_muscle).composite(vector)
-
-
-def neighbour_level(character: Character, state: State) -> np.ndarray | None:
-    """The sample of the level below (else above) the state's, if painted."""
-    region, muscle, level = state
-    for other in (level - 1, level + 1):
-        sample = character.samples.get((region, muscle, other))
-        if sample is not None:
-            return sample
-    return None
-
-
-def actor_training_frame(project, levels: int, state: State) -> np.ndarray | None:
-    """The actor's pose-normalised training frame for a state, cut to the CR's box in the
-    template frame (what populate would use), or None without labels or usable frames. Slow
-    (seeks the calibration video): run it in a worker."""
-    if project.labels is None or project.led_reference is None:
-        return None
-    region = project.template.region(state[0])
-    source = project.training_source()
-    try:
-        plan = plan_samples(project, len(source), levels)
-        normaliser = PoseNormaliser(project.led_reference, tuple(project.template.frame_size))
-        for index in plan.get(state, []):
-            img = source.read(index)
-            leds = detect_leds(img, project.led_params)
-            if leds is not None:
-                x0, y0, x1, y1 = region.bbox(tuple(project.template.frame_size))
-                return np.clip(np.rint(normaliser.warp(img, leds)[y0:y1, x0:x1]), 0, 255) \
-                    .astype(np.uint8)
-    finally:
-        source.close()
-    return None
 
 
 def qimage_to_rgba(image: QImage) -> np.ndarray:
@@ -151,6 +70,12 @@ class CharacterDialogs:
         text, ok = QInputDialog.getText(parent, title, label, text=default)
         return text.strip() if ok and text.strip() else None
 
+    def confirm(self, parent: QWidget, title: str, question: str) -> bool:
+        answer = QMessageBox.question(parent, title, question,
+                                      QMessageBox.StandardButton.Yes | QMessageBox.StandardButton.No,
+                                      QMessageBox.StandardButton.No)
+        return answer == QMessageBox.StandardButton.Yes
+
     def open_image(self, parent: QWidget, title: str) -> Path | None:
         path, _ = QFileDialog.getOpenFileName(parent, title, "", IMAGE_FILTER)
         return Path(path) if path else None
@@ -165,6 +90,7 @@ class CharacterDialogs:
 
 class CharacterPage(Page):
     title = "Character"
+    aspects = frozenset({"characters", "template", "models", "video", "leds"})
 
     def __init__(self, parent: QWidget | None = None, dialogs: CharacterDialogs | None = None):
         super().__init__(parent)
@@ -365,13 +291,10 @@ class CharacterPage(Page):
 
     # -- the document -----------------------------------------------------------------------
     def set_project(self, project, undo_stack) -> None:
-        if self.undo_stack is not None:
-            self.undo_stack.cleanChanged.disconnect(self._on_clean_changed)
         self.library = library_for(project) if project is not None else None
         self.character_name = None
         self.target = None
         self._actor_frames.clear()
-        undo_stack.cleanChanged.connect(self._on_clean_changed)
         super().set_project(project, undo_stack)
 
     def character(self) -> Character | None:
@@ -696,8 +619,11 @@ class CharacterPage(Page):
         self._new_character(neutral)
 
     def new_blank(self) -> None:
+        # Transparent: whatever is not painted is surround, which an export's background fills.
         w, h = self.project.template.frame_size
-        self._new_character(np.full((h, w, 3), BLANK_COLOUR, np.uint8))
+        blank = np.zeros((h, w, 4), np.uint8)
+        blank[:, :, :3] = BLANK_COLOUR
+        self._new_character(blank)
 
     def _new_character(self, neutral: np.ndarray) -> None:
         name = self._ask_new_name("New character", "character")
@@ -746,42 +672,37 @@ class CharacterPage(Page):
         name = self._ask_new_name("Populate from training video", "actor")
         if name is None:
             return None
+        replace = name in self.library
         try:
-            self.library.check_new_name(name)
+            self.project.check_character_name(name, replacing=replace)
         except CoartError as err:
             self.report_error("Populate", err)
             return None
+        if replace and not self.dialogs.confirm(
+                self, "Populate from training video",
+                f"Replace the character “{name}” with one cut from the training video? "
+                "(Undo puts it back.)"):
+            return None
         from model.populate import populate_character
-        scratch = Path(tempfile.mkdtemp(prefix="coart-populate-"))
-        worker = Worker(populate_character, self.project, name, path=scratch / "character")
-        worker.signals.returned.connect(
-            lambda ch: self._add_character(ch, f"Populate {ch.name} from the training video"))
+        worker = Worker(populate_character, self.project, name, add=False, force=replace)
+        worker.signals.returned.connect(lambda ch: self._add_populated(ch, replace))
         worker.signals.errored.connect(lambda err: self.report_error("Populate", err))
         worker.signals.cancelled.connect(lambda: self.status_message.emit("Populate cancelled"))
-        worker.signals.finished.connect(lambda: self._on_populate_finished(scratch))
+        worker.signals.finished.connect(self._on_populate_finished)
         self._populate_worker = worker
         run_with_progress(worker, f"Populating {name} from the training video", self)
         return worker
 
-    def _on_populate_finished(self, scratch: Path) -> None:
+    def _add_populated(self, character: Character, replace: bool) -> None:
+        text = f"Populate {character.name} from the training video"
+        if not replace:
+            self._add_character(character, text)
+            return
+        self.character_name = character.name
+        self.target = None
+        self._push(ReplaceCharacterCommand(self.project, self.library, character, text))
+
+    def _on_populate_finished(self) -> None:
         # The character is in memory; it is written into the project with the next save.
-        shutil.rmtree(scratch, ignore_errors=True)
         self._populate_worker = None
 
-    # -- saving with the project ------------------------------------------------------------
-    @Slot(bool)
-    def _on_clean_changed(self, clean: bool) -> None:
-        """The window marks the stack clean right after a successful save (undoing back to
-        the saved state marks the project dirty again, so `dirty` tells the two apart)."""
-        if not clean or self.project is None or self.project.dirty or self.library is None:
-            return
-        try:
-            written = self.library.save()
-        except CoartError as err:
-            self.report_error("Saving characters", err)
-            self.announce_project_modified()   # keep the unsaved mark: nothing is lost
-            return
-        if written:
-            self.status_message.emit("Saved character" + ("s " if len(written) > 1 else " ")
-                                     + ", ".join(written))
-        self.refresh()
