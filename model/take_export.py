@@ -16,7 +16,11 @@ def finish_take(recorder: TakeRecorder, name: str):
 def export_take(project, take: Take, character: Character, kind: str, out: Path, *,
                 background=None, progress=None, cancel=None) -> Path:
     """Write a take as mp4 / PNG folder / GIF (rendered with `character`), states CSV/JSON or
-    OpenFace-style CSV / JSON lines."""
+    OpenFace-style CSV / JSON lines. The target is checked and written atomically by the model
+    (model.outputs)."""
+    if kind in ("csv", "json", "openface", "openface_json"):
+        from model.outputs import check_output_target
+        out = check_output_target(out, project=project)
     if kind == "csv":
         write_take_csv(take, out, project.template)
     elif kind in ("openface", "openface_json"):

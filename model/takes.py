@@ -19,7 +19,7 @@ every save (model/storage.py).
 
     rec = TakeRecorder(template.names(), fps=30.0)
     rec.append(state, region_muscles, "tracked", frame)      # per analysed frame
-    take = rec.take("take 1")
+    take = rec.take("take_1")
     info = add_take(project, take)
     again = load_take(project, info.id)
 """

@@ -205,24 +205,16 @@ def test_video_writer_verifies_the_frame_count(tmp_path, monkeypatch):
     target = tmp_path / "v.mp4"
     write_video(target, [np.zeros((48, 64), np.uint8)] * 3, 10)
     before = digest(target)
-    real_writer = cv2.VideoWriter
+    from model import video_av
+    real_write = video_av.VideoWriterAV.write
 
-    class DroppingWriter:          # what OpenCV does on a full disk: no error, frames lost
-        def __init__(self, *a):
-            self.inner, self.n = real_writer(*a), 0
+    def dropping_write(self, frame):   # a muxer that loses frames without an error
+        if self.count < 2:
+            real_write(self, frame)
+        else:
+            self.count += 1
 
-        def isOpened(self):  # noqa: N802
-            return self.inner.isOpened()
-
-        def write(self, frame):
-            self.n += 1
-            if self.n <= 2:
-                self.inner.write(frame)
-
-        def release(self):
-            self.inner.release()
-
-    monkeypatch.setattr(cv2, "VideoWriter", DroppingWriter)
+    monkeypatch.setattr(video_av.VideoWriterAV, "write", dropping_write)
     with pytest.raises(OutputError, match="2 of 10 frames"):
         write_video(target, [np.zeros((48, 64), np.uint8)] * 10, 10)
     assert digest(target) == before and listing(tmp_path) == ["v.mp4"]
