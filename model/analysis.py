@@ -127,6 +127,9 @@ DEFAULT_STABILISER = None  # measured: hysteresis lags onsets and lowers accurac
 DEFAULT_LOST_HOLD_S = 0.5    # live: a lost frame holds the last state this long ...
 DEFAULT_LOST_EASE_S = 0.5    # ... then eases to neutral over this long
 DEFAULT_FPS = 30.0
+# Offline, frames classified per GEMM: measured 100 -> 44 us/frame at 16; past ~64 the batch
+# leaves L2 and it slows again.
+OFFLINE_BATCH = 16
 
 
 class _RegionClassifier:
@@ -242,6 +245,32 @@ class _AllRegions:
         np.matmul(self.signatures, c[:, :, None], out=self.similarity[:, :, None])
         self.similarity += self.padding
         return self.similarity
+
+    def classify_batch(self, pixels: np.ndarray, stabiliser: Stabiliser | None
+                       ) -> list[list[RegionState]]:
+        """classify() of each row of `pixels` (frames, n_inputs), in order (the stabiliser's
+        state advances frame by frame as it would one frame at a time)."""
+        if not self.stacked:
+            return [self.classify(row, stabiliser) for row in pixels]
+        # Each frame's similarities come from the very calls of classify() (a GEMM over the
+        # batch rounds differently from a GEMV per frame, and the inverse-distance weights
+        # magnify that near an exact match: measured 3e-5 on intensities); the k-NN rule, the
+        # most numpy calls per frame, runs once on the whole batch, row by row the same.
+        n, (n_regions, n_signatures) = len(pixels), self.similarity.shape
+        similarity = np.empty((n, n_regions, n_signatures), np.float32)
+        for frame, row in zip(similarity, pixels):
+            frame[...] = self.similarities(row)
+        if stabiliser is not None:
+            return [[r.classify_stabilised(frame[row, :len(r.muscle)], stabiliser)
+                     for row, r in enumerate(self.regions)] for frame in similarity]
+        muscle, intensity, best = nearest_signatures_state(
+            similarity.reshape(n * n_regions, n_signatures),
+            np.broadcast_to(self.muscle, similarity.shape).reshape(-1, n_signatures),
+            np.broadcast_to(self.intensity, similarity.shape).reshape(-1, n_signatures))
+        distance = np.sqrt(np.maximum(2.0 - 2.0 * best, 0.0))
+        states = [RegionState(m, i, d) for m, i, d
+                  in zip(muscle.tolist(), intensity.tolist(), distance.tolist())]
+        return [states[f * n_regions:(f + 1) * n_regions] for f in range(n)]
 
     def _similarities_one_by_one(self, pixels: np.ndarray) -> np.ndarray:
         c = self.coefficients
@@ -392,18 +421,23 @@ class Analyzer:
             states = {n: (RegionState(s.muscle, s.intensity * fade, math.nan) if fade > 0
                           else NEUTRAL_STATE) for n, s in self._previous.items()}
             return FrameResult(index, state_vector(states.values()), reg.status, states, None, 0.0)
+        return self._tracked_result(index, reg, self.classify_features(self.features(img, reg.points)))
+
+    def _tracked_result(self, index: int, reg: FrameRegistration,
+                        states: dict[str, RegionState]) -> FrameResult:
         self._lost_run = 0
-        states = self.classify_features(self.features(img, reg.points))
         self._previous = states
         return FrameResult(index, state_vector(states.values()), reg.status, states, reg.points,
                            reg.confidence)
 
     def iter_analysis(self, frames: Iterable[np.ndarray], *, max_gap: int | None = None,
-                      cancel: Callable[[], bool] | None = None
+                      cancel: Callable[[], bool] | None = None, batch: int = OFFLINE_BATCH
                       ) -> Iterator[tuple[np.ndarray, FrameResult]]:
         """(frame, result) for every frame, in order, offline: gaps of at most `max_gap` (the
         analyzer's by default) lost frames are analysed on interpolated points; results come
-        at most that many frames late."""
+        at most that many frames late, plus `batch` frames: registration and warp run frame by
+        frame (tracking follows the previous frame), the classification of `batch` frames at
+        once (the same states as analyze_registered frame by frame, up to float32 rounding)."""
         gap = self.max_gap if max_gap is None else max_gap
 
         def registered():
@@ -413,8 +447,27 @@ class Analyzer:
                 self._check_frame(img, i)
                 yield (i, img), self.registrar.update(img, i)
 
+        pending: list[tuple[np.ndarray, int, FrameRegistration, np.ndarray | None]] = []
         for (i, img), reg in fill_gaps_stream(registered(), gap):
-            yield img, self.analyze_registered(img, i, reg)
+            pending.append((img, i, reg, None if reg.points is None else self.features(img, reg.points)))
+            if len(pending) >= max(int(batch), 1):
+                yield from self._classify_pending(pending)
+                pending = []
+        yield from self._classify_pending(pending)
+
+    def _classify_pending(self, pending: list) -> Iterator[tuple[np.ndarray, FrameResult]]:
+        """The results of frames whose features are computed, in order: the tracked ones
+        classified together, the lost ones holding the state before them."""
+        rows = [pixels for *_, pixels in pending if pixels is not None]
+        batched = iter(self.classifier.classify_batch(np.stack(rows), self.stabiliser) if rows else ())
+        for img, i, reg, pixels in pending:
+            if pixels is None:
+                yield img, self.analyze_registered(img, i, reg)
+                continue
+            states = next(batched)
+            if self.median is not None:
+                states = self.median(states)
+            yield img, self._tracked_result(i, reg, dict(zip(self.region_names, states)))
 
     # The two stages of a tracked frame, public so that `coart bench` can time them apart.
     def features(self, img: np.ndarray, leds: np.ndarray) -> np.ndarray:

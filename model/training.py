@@ -42,8 +42,6 @@ from dataclasses import dataclass
 
 import cv2
 import numpy as np
-from sklearn.decomposition import FastICA
-from sklearn.exceptions import ConvergenceWarning
 from threadpoolctl import threadpool_limits
 
 from model.catalogue import MUSCLES, PHASES
@@ -272,6 +270,9 @@ def fit_basis(C: np.ndarray, method: str, k: int, seed: int = 0) -> np.ndarray:
     if method == "pca":
         u, _, _ = np.linalg.svd(C - C.mean(axis=0, keepdims=True), full_matrices=False)
         return u[:, :k]
+    # Imported here: scikit-learn takes ~1 s to import and analysis never fits a basis.
+    from sklearn.decomposition import FastICA
+    from sklearn.exceptions import ConvergenceWarning
     # eigh whitening: far more samples (pixels) than features (frames), so the small
     # covariance's eigendecomposition beats an SVD of C (measured 3x on the nine CRs).
     ica = FastICA(n_components=k, whiten="unit-variance", whiten_solver="eigh",
