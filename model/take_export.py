@@ -14,10 +14,10 @@ def finish_take(recorder: TakeRecorder, name: str):
 
 
 def export_take(project, take: Take, character: Character, kind: str, out: Path, *,
-                background=None, progress=None, cancel=None) -> Path:
+                background=None, force: bool = False, progress=None, cancel=None) -> Path:
     """Write a take as mp4 / PNG folder / GIF (rendered with `character`), states CSV/JSON or
     OpenFace-style CSV / JSON lines. The target is checked and written atomically by the model
-    (model.outputs)."""
+    (model.outputs); `force` lets a PNG export replace an earlier sequence of ours."""
     if kind in ("csv", "json", "openface", "openface_json"):
         from model.outputs import check_output_target
         out = check_output_target(out, project=project)
@@ -32,7 +32,7 @@ def export_take(project, take: Take, character: Character, kind: str, out: Path,
     else:
         from model.render import render_take
         render_take(project, character, out, states=take.states, fps=take.fps,
-                    background=background, progress=progress, cancel=cancel)
+                    background=background, force=force, progress=progress, cancel=cancel)
     if progress is not None:
         progress(1.0, f"wrote {out}")
     return out

@@ -3,7 +3,7 @@ import cv2
 import numpy as np
 import pytest
 
-from model.errors import SourceError
+from model.errors import RenderError, SourceError
 from model.frames import (ArraySource, CameraSource, ImageFolderSource, VideoFileSource, open_source,
                           write_video)
 
@@ -159,9 +159,9 @@ def test_a_bad_image_inside_a_folder_names_the_file(tmp_path):
 
 
 def test_write_video_refuses_empty_and_mismatched_frames_leaving_nothing(tmp_path):
-    with pytest.raises(SourceError, match="no frames"):
+    with pytest.raises(RenderError, match="no frames"):
         write_video(tmp_path / "a.mp4", [], fps=30)
-    with pytest.raises(SourceError, match="frame 1"):
+    with pytest.raises(RenderError, match="frame 1"):
         write_video(tmp_path / "b.mp4", [np.zeros((240, 320), np.uint8), np.zeros((100, 100), np.uint8)], 30)
     assert list(tmp_path.iterdir()) == []
 

@@ -553,8 +553,10 @@ class PerformPage(Page):
 
         def job(*, progress, cancel):
             take = load_take(self.project, take_id)
+            # The user chose the target in a dialog: an earlier PNG sequence of ours there is
+            # replaced (a folder holding anything else is still refused).
             return export_take(self.project, take, snapshot, kind, out, background=background,
-                               progress=progress, cancel=cancel)
+                               force=True, progress=progress, cancel=cancel)
         return self._run(Worker(job), f"Exporting {info.name}",
                          lambda path: self.status_message.emit(f"Wrote {path}"))
 
