@@ -148,13 +148,14 @@ def _analyze_sending(analyzer, source, sender, realtime_fps, progress):
 def cmd_track(args, progress_for) -> int:
     import numpy as np
 
-    from model.fileio import atomic_write_bytes
     from model.frames import open_source
+    from model.outputs import atomic_file, check_output_target
     from model.project import Project
     from model.registration import is_session_video, track_video
 
     project = Project.open(args.project)
-    _refuse_output(Path(args.out), project, [Path(args.video)])
+    # Refused before any work: an input, the session video, a file inside a project, a symlink...
+    out = check_output_target(args.out, inputs=[args.video], project=project)
     source = open_source(args.video, working_size=tuple(project.template.frame_size))
     try:
         track = track_video(project, source, seeds=is_session_video(project, args.video),
@@ -166,23 +167,12 @@ def cmd_track(args, progress_for) -> int:
         pts = track.points[i].ravel()
         coords = ",".join("" if not np.isfinite(v) else f"{v:.3f}" for v in pts)
         lines.append(f"{i},{track.statuses[i]},{track.confidence[i]:.2f},{coords}")
-    atomic_write_bytes(args.out, ("\n".join(lines) + "\n").encode("utf-8"))
+    with atomic_file(out) as tmp:
+        tmp.write_text("\n".join(lines) + "\n", encoding="utf-8")
     counts = {s: track.statuses.count(s) for s in dict.fromkeys(track.statuses)}
     _say(f"wrote {args.out}: {len(track)} frames, "
          + ", ".join(f"{n} {s}" for s, n in counts.items()))
     return 0
-
-
-def _refuse_output(out: Path, project, inputs: list[Path]) -> None:
-    """An output that is an input, a file inside the project, a symlink or a special file."""
-    if out.is_symlink() or (out.exists() and not out.is_file()):
-        raise CoartError(f"{out}: refusing to write over a symlink or a special file")
-    resolved = out.resolve()
-    for source in inputs:
-        if source.exists() and resolved == source.resolve():
-            raise CoartError(f"{out}: is an input; choose another output name")
-    if project.path is not None and Path(project.path).resolve() in resolved.parents:
-        raise CoartError(f"{out}: is inside the project {project.path}; write it elsewhere")
 
 
 def cmd_populate(args, progress_for) -> int:
@@ -226,6 +216,7 @@ def cmd_render(args, progress_for) -> int:
 
 
 def cmd_propose(args, progress_for) -> int:
+    from model.outputs import atomic_file, check_output_target
     from model.project import Project
     from model.segmentation import propose_labels
 
@@ -241,9 +232,9 @@ def cmd_propose(args, progress_for) -> int:
             project.save()
             where = f"{args.project} (labels)"
         else:
-            out = Path(args.out)
-            _refuse_project_file(out, project)
-            labels.save(out)
+            out = check_output_target(args.out, project=project)
+            with atomic_file(out) as tmp:
+                labels.save(tmp)
             where = str(out)
     finally:
         project.close()
@@ -251,11 +242,6 @@ def cmd_propose(args, progress_for) -> int:
     _say(f"wrote {where}: {len(labels.segments)} segments in {takes} takes, neutral frame "
          f"{labels.neutral_frame}; check them on the Labels page")
     return 0
-
-
-def _refuse_project_file(out: Path, project) -> None:
-    if project.path is not None and out.resolve().is_relative_to(Path(project.path).resolve()):
-        raise CoartError(f"{out}: inside the project folder; write the labels elsewhere")
 
 
 def cmd_bench(args, progress_for) -> int:

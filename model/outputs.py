@@ -110,11 +110,11 @@ def check_output_target(path: str | os.PathLike, *, inputs: Iterable = (), proje
         raise OutputError(f"{target}: cannot write into the folder {parent} (read-only or no "
                           "permission)")
     real = _real(parent) / target.name
-    _refuse_inputs(target, real, info, _input_paths(inputs, project), folder)
-    inside = project_folder_of(real)
+    inside = project_folder_of(real)   # first: the plainest reason when it is one
     if inside is not None:
         raise OutputError(f"{target}: is inside the project {inside}; write outputs outside "
                           "project folders")
+    _refuse_inputs(target, real, info, _input_paths(inputs, project), folder)
     if folder and info is not None:
         _check_frames_folder(target, force)
     return real

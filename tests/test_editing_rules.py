@@ -262,7 +262,7 @@ def test_coart_propose_writes_labels_and_refuses_to_overwrite_silently(real_proj
     assert proposed.segments and proposed.to_dict() == propose_labels(real_project).to_dict()
     out = run_coart("propose", str(real_project.path), "--out",
                     str(real_project.path / "labels.json"))
-    assert out.returncode == 2 and "inside the project folder" in out.stderr
+    assert out.returncode == 2 and "inside the project" in out.stderr
 
 
 def test_coart_propose_replace_sets_the_project_labels(real_project):
