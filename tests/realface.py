@@ -38,7 +38,6 @@ import cv2
 import numpy as np
 
 from model.catalogue import GESTURES, N_MUSCLES, muscles_of_gesture
-from model.frames import write_video
 from model.synth import HeadPose
 
 PHOTO = Path(__file__).resolve().parent / "data" / "astronaut_face.png"
@@ -485,14 +484,26 @@ def performance(rig: FaceRig, seed: int = 1, n_frames: int = 500, sway: float = 
     return Session(frames, truth.astype(np.float32), None, poses)
 
 
+def write_outside_video(path: Path, frames: np.ndarray, fps: float) -> None:
+    """A video as another program gives it to us: OpenCV's own mp4v writer, not the studio's
+    (so the bench measures the engine on footage it did not encode itself)."""
+    h, w = frames.shape[1:3]
+    writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"mp4v"), float(fps), (w, h))
+    try:
+        for frame in frames:
+            writer.write(cv2.cvtColor(frame, cv2.COLOR_GRAY2BGR) if frame.ndim == 2 else frame)
+    finally:
+        writer.release()
+
+
 def write_bench_files(folder: Path, rig: FaceRig, calibration_session: Session,
                       performance_session: Session) -> dict[str, Path]:
     """The files a CLI benchmark gets: TRAIN.mp4, labels.json, regions.json, PERF.mp4 (+ truth)."""
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     paths = {name: folder / name for name in ("TRAIN.mp4", "labels.json", "regions.json", "PERF.mp4", "truth.npy")}
-    write_video(paths["TRAIN.mp4"], calibration_session.frames, FPS)
-    write_video(paths["PERF.mp4"], performance_session.frames, FPS)
+    write_outside_video(paths["TRAIN.mp4"], calibration_session.frames, FPS)
+    write_outside_video(paths["PERF.mp4"], performance_session.frames, FPS)
     paths["labels.json"].write_text(json.dumps(calibration_session.labels), encoding="utf-8")
     paths["regions.json"].write_text(json.dumps(rig.regions()), encoding="utf-8")
     np.save(paths["truth.npy"], performance_session.truth)
