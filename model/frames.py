@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import math
 import os
-import queue
 import re
 import threading
 from collections.abc import Callable, Iterable, Iterator
@@ -242,11 +241,6 @@ class VideoFileSource(FrameSource):
         return to_working_gray(frame, self.size, colour_order="BGR")
 
     def __iter__(self) -> Iterator[np.ndarray]:
-        # Decoded on a reader thread (cv2 releases the GIL while decoding and converting), so
-        # the frames' analysis overlaps the decoding of the next ones.
-        return read_ahead(self._decoded())
-
-    def _decoded(self) -> Iterator[np.ndarray]:
         # A capture of its own, so iterating does not disturb random access (and vice versa).
         cap = _open_capture(str(self._path), f"video {self._path}")
         try:
@@ -263,57 +257,6 @@ class VideoFileSource(FrameSource):
             if self._cap is not None:
                 self._cap.release()
                 self._cap = None
-
-
-READ_AHEAD = 8   # frames decoded ahead of the consumer (bounded memory)
-_END = object()
-
-
-def read_ahead(frames: Iterator[np.ndarray], depth: int = READ_AHEAD) -> Iterator[np.ndarray]:
-    """The items of `frames`, produced on a thread of their own at most `depth` ahead: the
-    same items in the same order, the producer's exception raised here, and the producer
-    stopped (its `finally` run) when this generator is closed early."""
-    ready: queue.Queue = queue.Queue(maxsize=depth)
-    stop = threading.Event()
-
-    def produce():
-        try:
-            for item in frames:
-                while not stop.is_set():
-                    try:
-                        ready.put(item, timeout=0.05)
-                        break
-                    except queue.Full:
-                        continue
-                if stop.is_set():
-                    break
-        except BaseException as err:  # handed to the consumer, which re-raises it
-            ready.put((_END, err))
-            return
-        finally:
-            close = getattr(frames, "close", None)
-            if close is not None and stop.is_set():
-                close()
-        ready.put((_END, None))
-
-    reader = threading.Thread(target=produce, name="frame-reader", daemon=True)
-    reader.start()
-    try:
-        while True:
-            item = ready.get()
-            if isinstance(item, tuple) and len(item) == 2 and item[0] is _END:
-                if item[1] is not None:
-                    raise item[1]
-                return
-            yield item
-    finally:
-        stop.set()
-        while reader.is_alive():
-            try:
-                ready.get(timeout=0.05)
-            except queue.Empty:
-                pass
-        reader.join()
 
 
 class CameraSource(FrameSource):

@@ -1,6 +1,5 @@
 """The offline fast path gives the states of frame-at-a-time analysis: classification in
-batches (Analyzer.iter_analysis) and decoding on a reader thread (VideoFileSource) change how
-fast, never what (issue 12)."""
+batches (Analyzer.iter_analysis) changes how fast, never what (issue 12)."""
 import math
 
 import numpy as np
@@ -76,37 +75,3 @@ def test_batched_analysis_keeps_the_temporal_options(demo, option):
     batched = analyzer.analyze_source(frames)
     assert_same_results(batched, single)
 
-
-def test_the_reader_thread_yields_the_decoded_frames_in_order(tmp_path):
-    import threading
-
-    from model.frames import VideoFileSource, write_video
-    rng = np.random.default_rng(3)
-    frames = [rng.integers(0, 255, (48, 64), dtype=np.uint8) for _ in range(40)]
-    path = tmp_path / "v.mkv"
-    write_video(path, frames, fps=25)
-    source = VideoFileSource(path, working_size=(64, 48))
-    read_one_by_one = [source.read(i) for i in range(len(source))]
-    iterated = list(source)
-    assert len(iterated) == len(read_one_by_one) == 40
-    assert all(np.array_equal(a, b) for a, b in zip(iterated, read_one_by_one))
-    # Stopping early stops the reader (no thread left behind decoding).
-    before = {t.ident for t in threading.enumerate()}
-    stream = iter(source)
-    next(stream)
-    stream.close()
-    assert not [t for t in threading.enumerate() if t.name == "frame-reader" and t.ident not in before]
-    source.close()
-
-
-def test_the_reader_thread_hands_on_the_decoder_error():
-    from model.frames import read_ahead
-
-    def failing():
-        yield np.zeros(2)
-        raise ValueError("broken frame 1")
-
-    stream = read_ahead(failing())
-    assert np.array_equal(next(stream), np.zeros(2))
-    with pytest.raises(ValueError, match="broken frame 1"):
-        next(stream)
