@@ -56,6 +56,7 @@ from model.warp import PoseNormaliser
 METHODS = ("ica", "pca", "pixels")
 VARIANCE_KEPT = 0.95
 K_MAX = 10
+CHOOSE_K_FRAMES = 1500   # frames choose_k reads at most (evenly spaced)
 ICA_MAX_ITER = 400
 DESCRIPTOR_BLUR = 2.0
 FEATHER_WIDTH = 16.0
@@ -256,7 +257,13 @@ def choose_k(C: np.ndarray, variance_kept: float = VARIANCE_KEPT, k_max: int = K
     """Basis size for C (n_pix x n_train): one component for the face common to every frame
     plus the principal components explaining `variance_kept` of how the frames differ from
     their mean (the common face dwarfs the expressions, so a plain variance criterion on C
-    would keep only it)."""
+    would keep only it).
+
+    Past CHOOSE_K_FRAMES frames the criterion is read on that many evenly spaced ones: the
+    Gram matrix grows with the square of the frames (9,000 frames: most of the training time)
+    while a spread sample shows the same few leading components."""
+    if C.shape[1] > CHOOSE_K_FRAMES:
+        C = C[:, np.linspace(0, C.shape[1] - 1, CHOOSE_K_FRAMES).round().astype(np.int64)]
     variation = C - C.mean(axis=1, keepdims=True)
     # Eigenvalues of the small (n_train x n_train) Gram matrix = squared singular values.
     eigenvalues = np.linalg.eigvalsh(variation.T @ variation)[::-1].clip(min=0)
