@@ -138,7 +138,7 @@ def _time_total(analyzer, frames: np.ndarray) -> tuple[list[int], list]:
     return samples, results
 
 
-def _sklearn_path(project, tracked: list, n_eval: int) -> dict:
+def _sklearn_path(project, tracked: list, n_eval: int, quick: bool = False) -> dict:
     """Per CR: FastICA fitted on the CR's training vectors (frames as samples, as a newcomer to
     scikit-learn would, with as many components as our model) and a 1-NN classifier on the
     normalised training codes; per frame, per CR, FastICA.transform + KNeighborsClassifier.predict
@@ -161,7 +161,10 @@ def _sklearn_path(project, tracked: list, n_eval: int) -> dict:
     for region in project.template.regions:
         d, model = data[region.name], project.models[region.name]
         k = max(1, min(model.signatures.shape[1], len(d.X)))
-        ica = FastICA(n_components=k, random_state=0, max_iter=200).fit(d.X)
+        # Quick (the suite's smoke test): fitted on a few frames; the per-frame cost timed
+        # below depends on the shapes only.
+        fit_on = d.X[:max(4 * k, 40)] if quick else d.X
+        ica = FastICA(n_components=k, random_state=0, max_iter=20 if quick else 200).fit(fit_on)
         codes = normalize(ica.transform(d.X))
         labels = d.muscle.astype(np.int64) * 1000 + np.round(d.intensity * 999).astype(np.int64)
         knn = KNeighborsClassifier(n_neighbors=1).fit(codes, labels)
@@ -229,13 +232,97 @@ def _time_markerless(n_frames: int) -> dict:
     return {**_stats(samples), "frames": n_frames, "lost_frames": int(lost)}
 
 
-def _time_training(project) -> float:
+def _time_training(project, regions=None) -> float:
     t0 = time.perf_counter()
-    project.train()
+    project.train(regions=regions)
     return time.perf_counter() - t0
 
 
-def run_bench(n_frames: int = 400, sklearn_frames: int = 100, progress: Progress = None) -> dict:
+def _time_offline(project, video, n_frames: int) -> dict:
+    """`coart analyze`'s own path per frame, decode included: the video opened and decoded,
+    each frame registered, gaps filled, classified in batches (Analyzer.iter_analysis). Mean
+    is the whole run over the frames; median the time between results (lumpy by batch)."""
+    import itertools
+
+    from model.frames import open_source
+    analyzer = project.analyzer()
+    clock = time.perf_counter_ns
+    t0 = clock()
+    source = open_source(video, working_size=tuple(project.template.frame_size))
+    try:
+        frames = itertools.islice(iter(source), n_frames)
+        gaps, last, n = [], clock(), 0
+        for _ in analyzer.iter_analysis(frames):
+            now = clock()
+            gaps.append(now - last)
+            last, n = now, n + 1
+    finally:
+        source.close()
+    total_ms = (clock() - t0) / 1e6
+    return {"mean_ms": total_ms / max(n, 1), "median_ms": float(np.median(gaps)) / 1e6,
+            "frames": n}
+
+
+def _time_startup(project_path: Path, video, frame_size, runs: int = 3) -> dict:
+    """Wall time of a whole `coart analyze` of a 10-frame video in a fresh process, one core,
+    one BLAS thread: the median of `runs`."""
+    import subprocess
+    import sys
+    import tempfile
+
+    from model.frames import write_video
+    frames = _load_frames(video, 10, frame_size)
+    env = {**os.environ, "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"}
+    one_core = getattr(os, "sched_getaffinity", None) and min(os.sched_getaffinity(0))
+    pin = (lambda: os.sched_setaffinity(0, {one_core})) if one_core is not None else None
+    with tempfile.TemporaryDirectory() as tmp:
+        clip = Path(tmp) / "ten.mp4"
+        write_video(clip, list(frames), fps=30)
+        command = [sys.executable, "-m", "app.cli", "analyze", str(project_path), str(clip),
+                   "--out", str(Path(tmp) / "states.csv")]
+        walls = []
+        for _ in range(runs):
+            t0 = time.perf_counter()
+            subprocess.run(command, env=env, preexec_fn=pin, check=True, capture_output=True,
+                           cwd=Path(__file__).resolve().parents[1])
+            walls.append(time.perf_counter() - t0)
+    return {"median_s": float(np.median(walls)), "runs": runs}
+
+
+def _time_training_at(project, n_frames: int) -> dict:
+    """All CRs trained on the demo's training vectors grown to `n_frames` calibration frames
+    (repeated with camera noise): seconds and peak traced memory of the training itself."""
+    import tracemalloc
+
+    from model.training import train_region
+    data = project.training_data()
+    with project.training_source() as calibration:
+        n_calibration = len(calibration)
+    copies = n_frames / n_calibration
+    rng = np.random.default_rng(0)
+    grown = {}
+    for region in project.template.regions:
+        d = data[region.name]
+        rows = np.resize(np.arange(len(d.X)), max(1, round(len(d.X) * copies)))
+        X = d.X[rows] + rng.normal(0, 1.0, (len(rows), d.X.shape[1])).astype(np.float32)
+        grown[region.name] = (X, d.muscle[rows], d.intensity[rows], d.take[rows], d.pixel_index)
+    tracemalloc.start()
+    t0 = time.perf_counter()
+    for region in project.template.regions:
+        X, muscle, intensity, take, pixel_index = grown[region.name]
+        train_region(region, X, muscle, intensity, take, pixel_index=pixel_index,
+                     frame_size=tuple(project.template.frame_size))
+    seconds = time.perf_counter() - t0
+    _, peak = tracemalloc.get_traced_memory()
+    tracemalloc.stop()
+    return {"frames": n_frames, "seconds": seconds, "peak_mb": peak / 2 ** 20}
+
+
+def run_bench(n_frames: int = 400, sklearn_frames: int = 100, progress: Progress = None, *,
+              quick: bool = False) -> dict:
+    """Every timing on the demo, one core. `quick` (the suite's smoke test): the scikit-learn
+    reference fitted on a few frames, training of one CR only, no start-up or scaled
+    training runs; the report has the same keys."""
     from model.demo import ensure_demo
     from model.demo_project import ensure_demo_project
     from model.errors import CoartError
@@ -261,11 +348,16 @@ def run_bench(n_frames: int = 400, sklearn_frames: int = 100, progress: Progress
         say(0.3, "timing compositing")
         composite = _time_composite(project, results)
         say(0.4, "timing the scikit-learn path")
-        sk = _sklearn_path(project, tracked, sklearn_frames)
+        sk = _sklearn_path(project, tracked, sklearn_frames, quick)
         say(0.5, "timing the markerless registration")
         markerless = _time_markerless(n_frames)
+        say(0.55, "timing the offline analysis (decode included)")
+        offline = _time_offline(project, paths.performance_video, n_frames)
         say(0.6, "timing training")
-        train_s = _time_training(project)   # retrains in memory; the demo on disk is kept
+        # Retrains in memory; the demo on disk is kept.
+        train_s = _time_training(project, [project.template.regions[0].name] if quick else None)
+        scaled = [] if quick else [_time_training_at(project, n) for n in (2500, 9000)]
+    startup = None if quick else _time_startup(project_path, paths.performance_video, size)
     stages = {k: _stats(v) for k, v in stage_times.items()}
     total = _stats(total_times)
     sk_total = (stages["led_tracking"]["median_ms"] + stages["normalisation"]["median_ms"]
@@ -285,7 +377,9 @@ def run_bench(n_frames: int = 400, sklearn_frames: int = 100, progress: Progress
         "speedup_vs_sklearn": {
             "classification": sk["classification"]["median_ms"] / stages["classification"]["median_ms"],
             "total": sk_total / total["median_ms"]},
-        "training": {"seconds": train_s, "calibration_frames": n_calib},
+        "training": {"seconds": train_s, "calibration_frames": n_calib,
+                     "regions": 1 if quick else len(project.template.regions), "scaled": scaled},
+        "offline": offline, "startup": startup,
         "lost_frames": int(sum(r.led_status == "lost" for r in results)),
         "machine": {"python": platform.python_version(), "cpu": platform.processor() or platform.machine(),
                     "cores": os.cpu_count()},
@@ -308,13 +402,20 @@ def format_report(r: dict) -> str:
              f"  (photographed face, {r['registration']['markerless']['lost_frames']} lost)",
              f"  normalisation         {s['normalisation']['median_ms']:8.3f}",
              f"  classification (all)  {s['classification']['median_ms']:8.3f}",
-             f"  total analysis        {r['total']['median_ms']:8.3f}",
+             f"  total analysis, live  {r['total']['median_ms']:8.3f}  (mean {r['total']['mean_ms']:.3f})",
+             f"  offline analyze, decode included: mean {r['offline']['mean_ms']:.3f}, "
+             f"median {r['offline']['median_ms']:.3f} ({r['offline']['frames']} frames, batched)",
              f"  composite ({r['composite']['character']})  {r['composite']['median_ms']:8.3f}",
              f"  analysis + composite  {r['analysis_plus_composite_median_ms']:8.3f}",
              f"  scikit-learn path: classification {r['sklearn']['classification']['median_ms']:.3f}, "
              f"total ≈ {r['sklearn']['total_median_ms_estimate']:.3f}",
              f"  speed-up vs scikit-learn: classification ×{r['speedup_vs_sklearn']['classification']:.1f}, "
              f"total ×{r['speedup_vs_sklearn']['total']:.1f}",
-             f"  training all CRs: {r['training']['seconds']:.2f} s for "
-             f"{r['training']['calibration_frames']} calibration frames"]
+             f"  training {'all CRs' if r['training']['regions'] > 1 else 'one CR'}: "
+             f"{r['training']['seconds']:.2f} s for {r['training']['calibration_frames']} "
+             f"calibration frames",
+             *(f"  training all CRs at {t['frames']} frames: {t['seconds']:.2f} s, peak "
+               f"{t['peak_mb']:.0f} MB traced" for t in r["training"]["scaled"])]
+    if r.get("startup"):
+        lines.append(f"  start-up, coart analyze of 10 frames: {r['startup']['median_s']:.2f} s wall")
     return "\n".join(lines)

@@ -56,7 +56,10 @@ from model.warp import PoseNormaliser
 METHODS = ("ica", "pca", "pixels")
 VARIANCE_KEPT = 0.95
 K_MAX = 10
-CHOOSE_K_FRAMES = 1500   # frames choose_k reads at most (evenly spaced)
+# Frames the basis is chosen and fitted on at most (evenly spaced; every frame still gets its
+# signature): choose_k's Gram matrix and FastICA's whitening grow with the square (and cube)
+# of the frames, and a spread sample spans the same few leading components.
+BASIS_FRAMES = 1200
 ICA_MAX_ITER = 400
 DESCRIPTOR_BLUR = 2.0
 FEATHER_WIDTH = 16.0
@@ -259,11 +262,8 @@ def choose_k(C: np.ndarray, variance_kept: float = VARIANCE_KEPT, k_max: int = K
     their mean (the common face dwarfs the expressions, so a plain variance criterion on C
     would keep only it).
 
-    Past CHOOSE_K_FRAMES frames the criterion is read on that many evenly spaced ones: the
-    Gram matrix grows with the square of the frames (9,000 frames: most of the training time)
-    while a spread sample shows the same few leading components."""
-    if C.shape[1] > CHOOSE_K_FRAMES:
-        C = C[:, np.linspace(0, C.shape[1] - 1, CHOOSE_K_FRAMES).round().astype(np.int64)]
+    Past BASIS_FRAMES frames the criterion is read on that many (basis_sample)."""
+    C = basis_sample(C)
     variation = C - C.mean(axis=1, keepdims=True)
     # Eigenvalues of the small (n_train x n_train) Gram matrix = squared singular values.
     eigenvalues = np.linalg.eigvalsh(variation.T @ variation)[::-1].clip(min=0)
@@ -272,8 +272,17 @@ def choose_k(C: np.ndarray, variance_kept: float = VARIANCE_KEPT, k_max: int = K
     return max(1, min(k, k_max, C.shape[1] - 1 if C.shape[1] > 1 else 1))
 
 
+def basis_sample(C: np.ndarray, most: int = BASIS_FRAMES) -> np.ndarray:
+    """C (n_pix x n_train) itself, or `most` of its frames evenly spaced when it has more."""
+    if C.shape[1] <= most:
+        return C
+    return C[:, np.linspace(0, C.shape[1] - 1, most).round().astype(np.int64)]
+
+
 def fit_basis(C: np.ndarray, method: str, k: int, seed: int = 0) -> np.ndarray:
-    """Basis images S (n_pix x k) of the data matrix C (n_pix x n_train)."""
+    """Basis images S (n_pix x k) of the data matrix C (n_pix x n_train), fitted on at most
+    BASIS_FRAMES of its frames (basis_sample)."""
+    C = basis_sample(C)
     if method == "pca":
         u, _, _ = np.linalg.svd(C - C.mean(axis=0, keepdims=True), full_matrices=False)
         return u[:, :k]

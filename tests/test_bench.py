@@ -1,17 +1,30 @@
 """`coart bench` runs end to end and reports every stage the targets are stated for (the
-figures themselves are read from the bench, not asserted: timings belong to benchmarks)."""
+figures themselves are read from the bench, not asserted: timings belong to benchmarks). The
+quick run keeps this smoke test short; the full one adds start-up and training at scale."""
+import copy
+
+import pytest
+
 from model.bench import format_report, run_bench
 
 
-def test_bench_reports_every_stage_and_the_scikit_learn_path():
-    report = run_bench(n_frames=30, sklearn_frames=5)
+@pytest.fixture(scope="module")
+def quick_report():
+    return run_bench(n_frames=30, sklearn_frames=5, quick=True)
+
+
+def test_bench_reports_every_stage_and_the_scikit_learn_path(quick_report):
+    report = quick_report
     for stage in ("led_tracking", "normalisation", "classification"):
         assert report["stages"][stage]["median_ms"] > 0
     assert report["total"]["median_ms"] > 0 and report["composite"]["median_ms"] > 0
     assert report["sklearn"]["frames"] == 5
     assert report["speedup_vs_sklearn"]["classification"] > 1
     assert report["training"]["calibration_frames"] > 1000 and report["training"]["seconds"] > 0
+    assert report["training"]["regions"] == 1 and report["training"]["scaled"] == []
     assert report["frames"] == 30 and report["regions"] == 9 and report["lost_frames"] == 0
+    assert report["offline"]["frames"] == 30 and report["offline"]["mean_ms"] > 0
+    assert report["offline"]["median_ms"] > 0 and report["startup"] is None
     for case in ("tracked_frame", "reacquire_failed_dark", "reacquire_failed_one_off",
                  "lost_frame_update"):  # the failed-detection cost (issue 9)
         assert report["registration"][case]["median_ms"] > 0
@@ -19,4 +32,13 @@ def test_bench_reports_every_stage_and_the_scikit_learn_path():
     assert report["registration"]["markerless"]["lost_frames"] == 0
     text = format_report(report)
     assert "total analysis" in text and "scikit-learn" in text and "re-acquire, all off" in text
-    assert "markerless" in text
+    assert "markerless" in text and "offline analyze, decode included" in text
+
+
+def test_the_full_report_formats_start_up_and_training_at_scale(quick_report):
+    report = copy.deepcopy(quick_report)
+    report["training"].update(regions=9, scaled=[{"frames": 9000, "seconds": 4.2, "peak_mb": 300.0}])
+    report["startup"] = {"median_s": 0.25, "runs": 3}
+    text = format_report(report)
+    assert "training all CRs at 9000 frames: 4.20 s, peak 300 MB" in text
+    assert "start-up, coart analyze of 10 frames: 0.25 s" in text

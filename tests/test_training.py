@@ -148,3 +148,14 @@ def test_path_intensity_reads_the_position_between_the_two_nearest_samples():
     assert state_muscle.tolist() == [9] and state_intensity[0] == pytest.approx(0.3, abs=0.01)
     _, weighted, _ = nearest_signatures_state(similarity, muscle, intensity, k=3)
     assert 0.2 < weighted[0] < 0.6
+
+
+def test_a_long_calibration_fits_its_basis_on_a_spread_sample_of_frames():
+    from model.training import BASIS_FRAMES, basis_sample, choose_k
+    rng = np.random.default_rng(1)
+    C = rng.normal(size=(50, BASIS_FRAMES + 300))
+    sample = basis_sample(C)
+    assert sample.shape == (50, BASIS_FRAMES)
+    assert np.array_equal(sample[:, 0], C[:, 0]) and np.array_equal(sample[:, -1], C[:, -1])
+    assert basis_sample(C[:, :100]).shape == (50, 100)   # a short one is used whole
+    assert choose_k(C) == choose_k(sample)
