@@ -68,7 +68,19 @@ def _figure(value) -> str:
     return "n/a" if value is None else f"{value:.3f}"
 
 
+def _one_compute_thread() -> None:
+    """One BLAS and one OpenCV thread for a headless analysis: its matrices are small, so more
+    threads only spin (the FFmpeg decoder keeps its own). BLAS reads the variables when numpy
+    is first imported, which has not happened yet here; a value the user set is kept."""
+    import os
+    for name in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+        os.environ.setdefault(name, "1")
+    import cv2
+    cv2.setNumThreads(1)
+
+
 def cmd_analyze(args, progress_for) -> int:
+    _one_compute_thread()
     from model.analysis import write_states_csv
     from model.frames import open_source
     from model.outputs import check_output_target
