@@ -241,7 +241,9 @@ def _time_training(project, regions=None) -> float:
 def _time_offline(project, video, n_frames: int) -> dict:
     """`coart analyze`'s own path per frame, decode included: the video opened and decoded,
     each frame registered, gaps filled, classified in batches (Analyzer.iter_analysis). Mean
-    is the whole run over the frames; median the time between results (lumpy by batch)."""
+    is the whole run over the frames; median that of each batch's frames (results come a
+    batch at a time, so the time between two results is no frame's cost)."""
+    from model.analysis import OFFLINE_BATCH
     import itertools
 
     from model.frames import open_source
@@ -259,7 +261,9 @@ def _time_offline(project, video, n_frames: int) -> dict:
     finally:
         source.close()
     total_ms = (clock() - t0) / 1e6
-    return {"mean_ms": total_ms / max(n, 1), "median_ms": float(np.median(gaps)) / 1e6,
+    per_batch = [sum(gaps[i:i + OFFLINE_BATCH]) / len(gaps[i:i + OFFLINE_BATCH])
+                 for i in range(0, len(gaps), OFFLINE_BATCH)]
+    return {"mean_ms": total_ms / max(n, 1), "median_ms": float(np.median(per_batch)) / 1e6,
             "frames": n}
 
 
