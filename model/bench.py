@@ -4,7 +4,10 @@ Every stage is timed per frame over the same in-memory frames of the demo perfor
 reported in milliseconds, and beside it the straightforward scikit-learn path (per CR per frame
 FastICA.transform + KNeighborsClassifier.predict) measured in the same run, so the ratio is not
 skewed by the machine's load at another moment. Training time is one full `Project.train` of the
-demo calibration session (all nine CRs).
+demo calibration session (all nine CRs); beside it, all CRs trained on the demo's training
+vectors grown to 2,500 and 9,000 calibration frames (repeated with noise: a proxy, not a
+recorded calibration). The offline line is `coart analyze`'s own path with decoding; start-up
+is a whole `coart analyze` of 10 frames in a fresh process.
 """
 from __future__ import annotations
 
