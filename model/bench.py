@@ -156,16 +156,17 @@ def _sklearn_path(project, tracked: list, n_eval: int, quick: bool = False) -> d
     from model.training import Descriptor
 
     warnings.simplefilter("ignore", ConvergenceWarning)
-    data = project.training_data()
+    # Quick (the suite's smoke test): one CR, fitted on a few frames; the per-frame cost
+    # timed below depends on the shapes only.
+    regions = project.template.regions[:1] if quick else project.template.regions
+    data = project.training_data([r.name for r in regions])
     some = next(iter(data.values()))
     descriptor = Descriptor(project.led_reference, project.template, some.laplacian_ksize,
                             some.blur, some.feather_width)
     pipelines = []
-    for region in project.template.regions:
+    for region in regions:
         d, model = data[region.name], project.models[region.name]
         k = max(1, min(model.signatures.shape[1], len(d.X)))
-        # Quick (the suite's smoke test): fitted on a few frames; the per-frame cost timed
-        # below depends on the shapes only.
         fit_on = d.X[:max(4 * k, 40)] if quick else d.X
         ica = FastICA(n_components=k, random_state=0, max_iter=20 if quick else 200).fit(fit_on)
         codes = normalize(ica.transform(d.X))
@@ -182,7 +183,7 @@ def _sklearn_path(project, tracked: list, n_eval: int, quick: bool = False) -> d
         for x, (_, _, ica, knn) in zip(vectors, pipelines):
             knn.predict(normalize(ica.transform(x[None, :])))
         samples.append(clock() - t0)
-    return {"classification": _stats(samples), "frames": len(samples)}
+    return {"classification": _stats(samples), "frames": len(samples), "regions": len(regions)}
 
 
 def _time_composite(project, results) -> dict:
@@ -328,7 +329,7 @@ def _time_training_at(project, n_frames: int) -> dict:
 def run_bench(n_frames: int = 400, sklearn_frames: int = 100, progress: Progress = None, *,
               quick: bool = False) -> dict:
     """Every timing on the demo, one core. `quick` (the suite's smoke test): the scikit-learn
-    reference fitted on a few frames, training of one CR only, no start-up or scaled
+    reference on one CR fitted on a few frames, training of one CR only, no start-up or scaled
     training runs; the report has the same keys."""
     from model.demo import ensure_demo
     from model.demo_project import ensure_demo_project
@@ -380,6 +381,7 @@ def run_bench(n_frames: int = 400, sklearn_frames: int = 100, progress: Progress
         "composite": composite,
         "analysis_plus_composite_median_ms": total["median_ms"] + composite["median_ms"],
         "sklearn": {"classification": sk["classification"], "frames": sk["frames"],
+                    "regions": sk["regions"],
                     "total_median_ms_estimate": sk_total},
         "speedup_vs_sklearn": {
             "classification": sk["classification"]["median_ms"] / stages["classification"]["median_ms"],
@@ -415,7 +417,9 @@ def format_report(r: dict) -> str:
              f"  composite ({r['composite']['character']})  {r['composite']['median_ms']:8.3f}",
              f"  analysis + composite  {r['analysis_plus_composite_median_ms']:8.3f}",
              f"  scikit-learn path: classification {r['sklearn']['classification']['median_ms']:.3f}, "
-             f"total ≈ {r['sklearn']['total_median_ms_estimate']:.3f}",
+             f"total ≈ {r['sklearn']['total_median_ms_estimate']:.3f}"
+             + (f"  (quick: {r['sklearn']['regions']} CR only)"
+                if r["sklearn"].get("regions", r["regions"]) < r["regions"] else ""),
              f"  speed-up vs scikit-learn: classification ×{r['speedup_vs_sklearn']['classification']:.1f}, "
              f"total ×{r['speedup_vs_sklearn']['total']:.1f}",
              f"  training {'all CRs' if r['training']['regions'] > 1 else 'one CR'}: "

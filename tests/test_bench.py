@@ -18,7 +18,7 @@ def test_bench_reports_every_stage_and_the_scikit_learn_path(quick_report):
     for stage in ("led_tracking", "normalisation", "classification"):
         assert report["stages"][stage]["median_ms"] > 0
     assert report["total"]["median_ms"] > 0 and report["composite"]["median_ms"] > 0
-    assert report["sklearn"]["frames"] == 5
+    assert report["sklearn"]["frames"] == 5 and report["sklearn"]["regions"] == 1
     assert report["speedup_vs_sklearn"]["classification"] > 1
     assert report["training"]["calibration_frames"] > 1000 and report["training"]["seconds"] > 0
     assert report["training"]["regions"] == 1 and report["training"]["scaled"] == []
