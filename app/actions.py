@@ -35,6 +35,9 @@ class WindowActions:
     redo: QAction
     history: QAction
     recent_menu: QMenu
+    shortcuts: QAction
+    walkthrough: QAction
+    about: QAction
 
     def project_actions(self) -> tuple[QAction, ...]:
         """Actions that need an open project."""
@@ -62,10 +65,15 @@ def create_actions(window, undo_stack: QUndoStack, toggle_history: QAction) -> W
     undo = undo_stack.createUndoAction(window, "&Undo")
     undo.setShortcut(QKeySequence(StandardKey.Undo))
     undo.setIcon(resource_icon("undo"))
+    # The window's own slots switch to the step's page and name it in the status bar.
+    undo.triggered.disconnect()
+    undo.triggered.connect(lambda _checked=False: window.undo_step())
     redo = undo_stack.createRedoAction(window, "&Redo")
     # Redo's standard key is Ctrl+Y on some platforms; keep Ctrl+Shift+Z working everywhere.
     redo.setShortcuts(_unique([QKeySequence(StandardKey.Redo), QKeySequence("Ctrl+Shift+Z")]))
     redo.setIcon(resource_icon("redo"))
+    redo.triggered.disconnect()
+    redo.triggered.connect(lambda _checked=False: window.redo_step())
     toggle_history.setText("&History")
     toggle_history.setShortcut(QKeySequence("Ctrl+H"))
     toggle_history.setStatusTip("Show the list of edits; click one to go back to it")
@@ -92,6 +100,13 @@ def create_actions(window, undo_stack: QUndoStack, toggle_history: QAction) -> W
         quit=_quit_action(window),
         undo=undo, redo=redo, history=toggle_history,
         recent_menu=QMenu("Open &Recent", window),
+        shortcuts=_action(window, "&Keyboard Shortcuts…", window.show_shortcuts,
+                          shortcut="Ctrl+/", tip="Every keyboard shortcut of the studio"),
+        walkthrough=_action(window, "&Walkthroughs…", window.show_walkthrough,
+                            shortcut=StandardKey.HelpContents,
+                            tip="The README's technician and artist walkthroughs"),
+        about=_action(window, "&About CoArt Studio", window.show_about,
+                      tip="Version of the studio and of the libraries it runs on"),
     )
 
 
@@ -126,3 +141,8 @@ def build_menus(menubar: QMenuBar, actions: WindowActions) -> None:
     edit_menu.addActions([actions.undo, actions.redo])
     edit_menu.addSeparator()
     edit_menu.addAction(actions.history)
+
+    help_menu = menubar.addMenu("&Help")
+    help_menu.addActions([actions.walkthrough, actions.shortcuts])
+    help_menu.addSeparator()
+    help_menu.addAction(actions.about)

@@ -68,6 +68,18 @@ def fps_argument(text: str) -> float:
 
 
 MAX_BENCH_FRAMES = 100_000
+MIN_WINDOW, MAX_WINDOW = 320, 8192
+
+
+def window_size_argument(text: str) -> tuple[int, int]:
+    try:
+        width, height = (int(part) for part in text.lower().split("x"))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a size like 1280x800") from None
+    if not (MIN_WINDOW <= width <= MAX_WINDOW and MIN_WINDOW <= height <= MAX_WINDOW):
+        raise argparse.ArgumentTypeError(
+            f"{text!r}: width and height must be {MIN_WINDOW} to {MAX_WINDOW} pixels")
+    return width, height
 
 
 def frame_count_argument(text: str) -> int:
@@ -156,6 +168,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--demo", action="store_true", help="open the GUI on the bundled demo")
     p.add_argument("--page", help="open on this page (capture, regions, labels, train, character, perform)")
     p.add_argument("--screenshot", help="render the window offscreen to this PNG and exit")
+    p.add_argument("--size", dest="window_size", type=window_size_argument, metavar="WxH",
+                   help="the window's size, e.g. 1280x800 (with --screenshot: the picture's)")
+    p.add_argument("--version", action="store_true", help="print the versions and exit")
     return p
 
 
@@ -202,7 +217,7 @@ def run_gui(args) -> int:
         return 1
     from app.main import run_gui as _run_gui  # Qt only from here on
     return _run_gui(project=getattr(args, "gui_project", None), demo=args.demo, page=args.page,
-                    screenshot=args.screenshot)
+                    screenshot=args.screenshot, size=args.window_size)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -217,6 +232,10 @@ def main(argv: list[str] | None = None) -> int:
     except SystemExit as done:    # -h, or a usage error already printed on one line
         return done.code if isinstance(done.code, int) else EXIT_BAD_INPUT
     args.gui_project = gui_project
+    if args.version:
+        from app.help import version_text
+        print(version_text())
+        return 0
     try:
         if args.command:
             return run_command(args)

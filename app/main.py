@@ -76,12 +76,18 @@ def install_excepthook(window: MainWindow) -> None:
         traceback.print_exception(exc_type, exc, tb, file=sys.stderr)
         if not shiboken6.isValid(window):  # during shutdown: nothing left to save or show
             return
-        saved_to = write_emergency_copy(window.autosaver.store, window.project)
+        unsaved = window.is_dirty()
+        # Nothing unsaved, nothing to recover: a copy would make the next start offer work
+        # that does not exist.
+        saved_to = write_emergency_copy(window.autosaver.store, window.project) if unsaved else None
         details = "".join(traceback.format_exception(exc_type, exc, tb))
         box = QMessageBox(QMessageBox.Icon.Critical, APP_NAME,
                           f"Something went wrong inside the studio: {exc}", parent=window)
-        box.setInformativeText(f"An emergency copy of your work was saved to {saved_to}."
-                               if saved_to else "No emergency copy could be written.")
+        if not unsaved:
+            box.setInformativeText("Nothing was unsaved, so no emergency copy was needed.")
+        else:
+            box.setInformativeText(f"An emergency copy of your work was saved to {saved_to}."
+                                   if saved_to else "No emergency copy could be written.")
         box.setDetailedText(details)
         box.open()  # not exec(): the hook must return to the running event loop
     sys.excepthook = hook
@@ -145,7 +151,7 @@ def start_demo_performance(window: MainWindow) -> None:
 
 
 def run_gui(project: str | None = None, demo: bool = False, page: str | None = None,
-            screenshot: str | None = None) -> int:
+            screenshot: str | None = None, size: tuple[int, int] | None = None) -> int:
     app = create_application()
     try:
         if screenshot:
@@ -158,6 +164,8 @@ def run_gui(project: str | None = None, demo: bool = False, page: str | None = N
         return EXIT_ERROR
     install_excepthook(window)
     app.aboutToQuit.connect(Worker.stop_all)
+    if size is not None:
+        window.resize(*size)
     window.show()
     try:
         return show_and_run(app, window, project, demo, page, screenshot)

@@ -14,9 +14,10 @@ from typing import Any, Callable
 
 from PySide6.QtCore import QByteArray, Qt, Signal, Slot
 from PySide6.QtGui import QCloseEvent, QGuiApplication, QUndoStack
-from PySide6.QtWidgets import (QDockWidget, QFileDialog, QHBoxLayout, QLabel, QListWidget,
-                               QListWidgetItem, QMainWindow, QMessageBox, QStackedWidget,
-                               QStatusBar, QUndoView, QVBoxLayout, QWidget)
+from PySide6.QtWidgets import (QDockWidget, QFileDialog, QFrame, QHBoxLayout, QLabel,
+                               QListWidget, QListWidgetItem, QMainWindow, QMessageBox,
+                               QScrollArea, QSizePolicy, QStackedWidget, QStatusBar, QUndoView,
+                               QVBoxLayout, QWidget)
 
 from app import actions as app_actions
 from app.autosave import Autosaver, RecoveryPrompt
@@ -26,6 +27,8 @@ from model.errors import CoartError
 from model.settings import AppSettings, save_settings
 
 APP_NAME = "CoArt Studio"
+SIDEBAR_WIDTH = 176   # with the pages scrolling below their minimum, the window fits 1280x800
+NO_PROJECT = "no project"
 PROJECT_SUFFIX = ".coart"
 LABELS_FILTER = "Labels (*.json)"
 TEMPLATE_FILTER = "CR templates (*.json)"
@@ -117,6 +120,20 @@ class PageTab(QWidget):
         self.badge.style().polish(self.badge)
 
 
+class PageUndoStack(QUndoStack):
+    """The window's history: each pushed command remembers the page it was made on
+    (`origin_page`), so undo can show that page and name the step."""
+
+    def __init__(self, window: "MainWindow"):
+        super().__init__(window)
+        self._window = window
+
+    def push(self, command) -> None:
+        if getattr(command, "origin_page", None) is None:
+            command.origin_page = self._window.current_page_key()
+        super().push(command)
+
+
 class MainWindow(QMainWindow):
     """The frame every page lives in. `settings` holds recent files, geometry, the autosave
     interval and the last page; `page_factory(key)` builds a page (tests inject stand-ins)."""
@@ -131,7 +148,7 @@ class MainWindow(QMainWindow):
         self.dialogs = dialogs or Dialogs()
         self.project: Any = None
         self._switching_project = False
-        self.undo_stack = QUndoStack(self)
+        self.undo_stack = PageUndoStack(self)
         self.setObjectName("MainWindow")
         self.setStatusBar(QStatusBar(self))
 
@@ -156,6 +173,7 @@ class MainWindow(QMainWindow):
         self._restore_geometry()
         self._set_project_actions_enabled(False)
         self.update_title()
+        self.update_badges()
         if self.settings.last_page in self.pages:
             self.show_page(self.settings.last_page)
         if self.settings.set_aside:
@@ -167,8 +185,16 @@ class MainWindow(QMainWindow):
     def _build_pages(self, keys: tuple[str, ...], page_factory: Callable[[str], Page]) -> None:
         self.sidebar = QListWidget()
         self.sidebar.setObjectName("pageList")
-        self.sidebar.setFixedWidth(210)
+        self.sidebar.setFixedWidth(SIDEBAR_WIDTH)
         self.stack = QStackedWidget()
+        self.stack.setObjectName("pageStack")
+        # Only the shown page's minimum counts (the others are Ignored), and a page wider or
+        # taller than the window scrolls instead of widening the window past the screen.
+        self.page_scroll = QScrollArea()
+        self.page_scroll.setObjectName("pageScroll")
+        self.page_scroll.setWidgetResizable(True)
+        self.page_scroll.setFrameShape(QFrame.Shape.NoFrame)
+        self.page_scroll.setWidget(self.stack)
         titles = dict(PAGES)
         for key in keys:
             page = page_factory(key)
@@ -193,7 +219,7 @@ class MainWindow(QMainWindow):
         layout.setContentsMargins(0, 0, 0, 0)
         layout.setSpacing(0)
         layout.addWidget(self.sidebar)
-        layout.addWidget(self.stack, 1)
+        layout.addWidget(self.page_scroll, 1)
         self.setCentralWidget(central)
         missing = [titles[key] for key, _ in PAGES if key not in self.pages]
         if missing:
@@ -208,7 +234,9 @@ class MainWindow(QMainWindow):
         view.setEmptyLabel("Opened")
         view.setCleanIcon(app_actions.resource_icon("save"))  # marks the saved state
         self.history_dock.setWidget(view)
-        self.history_dock.setMinimumWidth(220)  # wide enough to read "Move vertex 3 of CR5"
+        view.setMinimumWidth(200)  # wide enough to read "Move vertex 3 of CR5"
+        self.history_dock.setAllowedAreas(Qt.DockWidgetArea.RightDockWidgetArea
+                                          | Qt.DockWidgetArea.LeftDockWidgetArea)
         self.addDockWidget(Qt.DockWidgetArea.RightDockWidgetArea, self.history_dock)
         self.history_dock.hide()
 
@@ -229,14 +257,39 @@ class MainWindow(QMainWindow):
         if row < 0:
             return
         page = self.pages[self.sidebar.item(row).data(Qt.ItemDataRole.UserRole)]
+        for other in self.pages.values():
+            policy = QSizePolicy.Policy.Preferred if other is page else QSizePolicy.Policy.Ignored
+            other.setSizePolicy(policy, policy)
         self.stack.setCurrentWidget(page)
+        self.stack.updateGeometry()
         page.on_activated()
 
     @Slot()
     def update_badges(self) -> None:
         for key, page in self.pages.items():
-            needs = page.needs() if self.project is not None else "no project"
+            needs = page.needs() if self.project is not None else NO_PROJECT
             self.page_tabs[key].set_needs(needs)
+
+    # -- undo with feedback -----------------------------------------------------------------
+    def undo_step(self) -> None:
+        """Undo the last step, show the page it was made on and name it in the status bar."""
+        self._step(self.undo_stack.index() - 1, self.undo_stack.undo, "Undid")
+
+    def redo_step(self) -> None:
+        self._step(self.undo_stack.index(), self.undo_stack.redo, "Redid")
+
+    def _step(self, index: int, run: Callable[[], None], verb: str) -> None:
+        command = self.undo_stack.command(index) if 0 <= index < self.undo_stack.count() else None
+        if command is None:
+            self.statusBar().showMessage(
+                "Nothing to undo" if verb == "Undid" else "Nothing to redo", 3000)
+            return
+        page = getattr(command, "origin_page", None)
+        if page in self.pages and page != self.current_page_key():
+            self.show_page(page)
+        run()
+        where = f" on {self.page_tabs[page].title_label.text()}" if page in self.page_tabs else ""
+        self.statusBar().showMessage(f"{verb}: {command.text()}{where}", 6000)
 
     # -- the document -----------------------------------------------------------------------
     def set_project(self, project: Any, *, unsaved: bool = False) -> None:
@@ -461,6 +514,24 @@ class MainWindow(QMainWindow):
             self.show_error(title, err)
         else:
             sys.excepthook(type(err), err, err.__traceback__)
+
+    # -- help -------------------------------------------------------------------------------
+    def show_shortcuts(self) -> None:
+        from app.help import shortcuts_dialog
+        self._help_window = shortcuts_dialog(self, self.actions)
+        self._help_window.show()
+
+    def show_walkthrough(self) -> None:
+        from app.help import walkthrough_dialog
+        self._help_window = walkthrough_dialog(self)
+        self._help_window.show()
+
+    def show_about(self) -> None:
+        from app.help import about_text
+        box = QMessageBox(QMessageBox.Icon.NoIcon, f"About {APP_NAME}", about_text(), parent=self)
+        box.setObjectName("aboutBox")
+        box.open()
+        self._help_window = box
 
     # -- recent files and geometry ----------------------------------------------------------
     def _remember_recent(self, path: Path) -> None:

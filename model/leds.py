@@ -253,7 +253,12 @@ def automatic_thresholds(img: np.ndarray, levels: int) -> list[int]:
 def _blob_centroid(img: np.ndarray, mask: np.ndarray, x0: int, y0: int, threshold: int) -> tuple[float, float]:
     """Sub-pixel centre of a blob: moments of (I - threshold)+ restricted to its mask."""
     weights = np.where(mask, img.astype(np.float32) - threshold, 0.0).astype(np.float32)
-    m = cv2.moments(weights)  # every masked pixel is above the threshold, so m00 > 0
+    m = cv2.moments(weights)
+    if m["m00"] <= 0:  # a blob exactly at the threshold (e.g. saturated, threshold at the top)
+        ys, xs = np.nonzero(mask)
+        if len(xs) == 0:
+            return float(x0), float(y0)
+        return x0 + float(xs.mean()), y0 + float(ys.mean())
     return x0 + m["m10"] / m["m00"], y0 + m["m01"] / m["m00"]
 
 

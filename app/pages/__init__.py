@@ -14,8 +14,8 @@ from app.pages.base import Page
 # (key, sidebar title) in the order of the artist's and technician's day (DESIGN §6).
 PAGES: tuple[tuple[str, str], ...] = (
     ("capture", "Capture"),
+    ("labels", "Labels"),      # before Regions: ticking a CR's muscles needs the labels
     ("regions", "Regions"),
-    ("labels", "Labels"),
     ("train", "Train"),
     ("character", "Character"),
     ("perform", "Perform"),
