@@ -36,6 +36,7 @@ class WindowActions:
     history: QAction
     recent_menu: QMenu
     shortcuts: QAction
+    start_screen: QAction
     walkthrough: QAction
     about: QAction
 
@@ -100,6 +101,8 @@ def create_actions(window, undo_stack: QUndoStack, toggle_history: QAction) -> W
         quit=_quit_action(window),
         undo=undo, redo=redo, history=toggle_history,
         recent_menu=QMenu("Open &Recent", window),
+        start_screen=_action(window, "Start Scree&n", window.show_start_screen,
+                             tip="Recent projects, New, Open, the demo and the walkthroughs"),
         shortcuts=_action(window, "&Keyboard Shortcuts…", window.show_shortcuts,
                           shortcut="Ctrl+/", tip="Every keyboard shortcut of the studio"),
         walkthrough=_action(window, "&Walkthroughs…", window.show_walkthrough,
@@ -129,6 +132,7 @@ def build_menus(menubar: QMenuBar, actions: WindowActions) -> None:
     file_menu = menubar.addMenu("&File")
     file_menu.addActions([actions.new, actions.open])
     file_menu.addMenu(actions.recent_menu)
+    file_menu.addAction(actions.start_screen)
     file_menu.addSeparator()
     file_menu.addActions([actions.save, actions.save_as])
     file_menu.addSeparator()

@@ -100,8 +100,12 @@ def shortcuts_dialog(parent, actions):
     return dialog
 
 
-def walkthrough_dialog(parent):
-    """The README (its walkthroughs) in a browser window."""
+WALKTHROUGH_HEADINGS = {"technician": "The studio: from a fresh video to trained regions",
+                        "artist": "The studio: the puppet"}
+
+
+def walkthrough_dialog(parent, which: str | None = None):
+    """The README (its walkthroughs) in a browser window, scrolled to `which` if given."""
     from PySide6.QtWidgets import QDialog, QTextBrowser, QVBoxLayout
     dialog = QDialog(parent)
     dialog.setObjectName("walkthroughDialog")
@@ -113,6 +117,10 @@ def walkthrough_dialog(parent):
         browser.setMarkdown(README.read_text(encoding="utf-8"))
     except OSError:
         browser.setPlainText(f"The README is missing ({README}).")
+    if which in WALKTHROUGH_HEADINGS and browser.find(WALKTHROUGH_HEADINGS[which]):
+        cursor = browser.textCursor()
+        cursor.clearSelection()
+        browser.setTextCursor(cursor)
     layout = QVBoxLayout(dialog)
     layout.addWidget(browser)
     dialog.resize(760, 640)

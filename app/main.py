@@ -131,14 +131,16 @@ def grab_screenshot(window: MainWindow, out: str | Path) -> bool:
 def open_start_project(window: MainWindow, project: str | None, demo: bool) -> bool:
     """The project from the command line; else the demo on --demo; else the last project
     (offering its recovery copy if the last session ended badly); else, on first launch or
-    when the last project is gone, the demo."""
+    when the last project is gone, the start screen (False: nothing opened)."""
     if project:
         return window.open_project(project)
     last = next((p for p in window.settings.recent_files if Path(p).is_dir()), None)
     if last and not demo:
         return window.open_project(last)
-    path = build_demo_project(window)
-    return path is not None and window.open_project(path)
+    if not demo:
+        window.show_start_screen()
+        return False
+    return window.open_demo()
 
 
 def start_demo_performance(window: MainWindow) -> None:

@@ -170,12 +170,14 @@ class MainWindow(QMainWindow):
 
         self.undo_stack.cleanChanged.connect(self.update_title)
         self._rebuild_recent_menu()
+        self.show_start_screen()
         self._restore_geometry()
         self._set_project_actions_enabled(False)
         self.update_title()
         self.update_badges()
         if self.settings.last_page in self.pages:
             self.show_page(self.settings.last_page)
+        self.show_start_screen()  # showing the last page must not hide it
         if self.settings.set_aside:
             self.statusBar().showMessage(
                 f"The settings file was unreadable; it was moved to {self.settings.set_aside} "
@@ -219,7 +221,19 @@ class MainWindow(QMainWindow):
         layout.setContentsMargins(0, 0, 0, 0)
         layout.setSpacing(0)
         layout.addWidget(self.sidebar)
-        layout.addWidget(self.page_scroll, 1)
+        # While no project is open the page area shows the start screen instead.
+        from widgets.start_screen import StartScreen
+        self.start_screen = StartScreen()
+        self.start_screen.new_requested.connect(self.new_project)
+        self.start_screen.open_requested.connect(self.open_project_dialog)
+        self.start_screen.demo_requested.connect(self.open_demo)
+        self.start_screen.recent_chosen.connect(self.open_project)
+        self.start_screen.walkthrough_requested.connect(self.show_walkthrough)
+        self.content = QStackedWidget()
+        self.content.setObjectName("content")
+        self.content.addWidget(self.start_screen)
+        self.content.addWidget(self.page_scroll)
+        layout.addWidget(self.content, 1)
         self.setCentralWidget(central)
         missing = [titles[key] for key, _ in PAGES if key not in self.pages]
         if missing:
@@ -241,6 +255,14 @@ class MainWindow(QMainWindow):
         self.history_dock.hide()
 
     # -- pages ------------------------------------------------------------------------------
+    def show_start_screen(self) -> None:
+        """Recent projects, New, Open, the demo and the walkthroughs (File ▸ Start Screen)."""
+        self.start_screen.set_recent(self.settings.recent_files)
+        self.content.setCurrentWidget(self.start_screen)
+
+    def start_screen_shown(self) -> bool:
+        return self.content.currentWidget() is self.start_screen
+
     def current_page_key(self) -> str | None:
         item = self.sidebar.currentItem()
         return item.data(Qt.ItemDataRole.UserRole) if item else None
@@ -256,6 +278,7 @@ class MainWindow(QMainWindow):
     def _on_sidebar_row(self, row: int) -> None:
         if row < 0:
             return
+        self.content.setCurrentWidget(self.page_scroll)
         page = self.pages[self.sidebar.item(row).data(Qt.ItemDataRole.UserRole)]
         for other in self.pages.values():
             policy = QSizePolicy.Policy.Preferred if other is page else QSizePolicy.Policy.Ignored
@@ -306,6 +329,7 @@ class MainWindow(QMainWindow):
             project.mark_dirty()
         for page in self.pages.values():
             page.set_project(project, self.undo_stack)
+        self.content.setCurrentWidget(self.page_scroll)
         self._set_project_actions_enabled(True)
         self.update_badges()
         self.update_title()
@@ -386,6 +410,12 @@ class MainWindow(QMainWindow):
         path = self.dialogs.open_project_path(self, self.settings.last_folder)
         if path is not None:
             self.open_project(path)
+
+    def open_demo(self) -> bool:
+        """Build the bundled demo project if needed (behind a progress dialog) and open it."""
+        from app.main import build_demo_project
+        path = build_demo_project(self)
+        return path is not None and self.open_project(path)
 
     def new_project(self) -> None:
         if not self.maybe_save_changes():
@@ -521,9 +551,10 @@ class MainWindow(QMainWindow):
         self._help_window = shortcuts_dialog(self, self.actions)
         self._help_window.show()
 
-    def show_walkthrough(self) -> None:
+    def show_walkthrough(self, which: str | None = None) -> None:
+        """The README's walkthroughs; `which` ("technician", "artist") scrolls to that one."""
         from app.help import walkthrough_dialog
-        self._help_window = walkthrough_dialog(self)
+        self._help_window = walkthrough_dialog(self, which)
         self._help_window.show()
 
     def show_about(self) -> None:
@@ -547,6 +578,8 @@ class MainWindow(QMainWindow):
             action = menu.addAction(path)
             action.triggered.connect(lambda _checked=False, p=path: self.open_project(p))
         menu.setEnabled(not menu.isEmpty())
+        if hasattr(self, "start_screen") and self.start_screen_shown():
+            self.start_screen.set_recent(self.settings.recent_files)
 
     def _restore_geometry(self) -> None:
         geometry, state = self.settings.window_geometry, self.settings.window_state

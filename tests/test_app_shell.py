@@ -160,7 +160,7 @@ def type_up(qtbot, window, times: int = 1) -> None:
 def test_window_lists_six_pages_in_workflow_order(window):
     assert list(window.pages) == list(PAGE_KEYS)
     titles = [window.page_tabs[k].title_label.text() for k in PAGE_KEYS]
-    assert titles == ["Capture", "Regions", "Labels", "Train", "Character", "Perform"]
+    assert titles == ["Capture", "Labels", "Regions", "Train", "Character", "Perform"]
 
 
 def test_badges_show_what_each_page_needs(window, project, qtbot):
