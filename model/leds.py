@@ -253,13 +253,17 @@ def automatic_thresholds(img: np.ndarray, levels: int) -> list[int]:
 def _blob_centroid(img: np.ndarray, mask: np.ndarray, x0: int, y0: int, threshold: int) -> tuple[float, float]:
     """Sub-pixel centre of a blob: moments of (I - threshold)+ restricted to its mask."""
     weights = np.where(mask, img.astype(np.float32) - threshold, 0.0).astype(np.float32)
-    m = cv2.moments(weights)
-    if m["m00"] <= 0:  # a blob exactly at the threshold (e.g. saturated, threshold at the top)
+    # Summed here rather than with cv2.moments, which returns m00 = 0 for some tiny patches
+    # (2x2, 1x2 px: a high fixed threshold leaves blobs that small).
+    total = float(weights.sum(dtype=np.float64))
+    if total <= 0:  # no pixel above the threshold: the mask's plain centre
         ys, xs = np.nonzero(mask)
         if len(xs) == 0:
             return float(x0), float(y0)
         return x0 + float(xs.mean()), y0 + float(ys.mean())
-    return x0 + m["m10"] / m["m00"], y0 + m["m01"] / m["m00"]
+    ys, xs = np.indices(weights.shape)
+    return (x0 + float((xs * weights).sum(dtype=np.float64)) / total,
+            y0 + float((ys * weights).sum(dtype=np.float64)) / total)
 
 
 def _compactness(mask: np.ndarray) -> float:

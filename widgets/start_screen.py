@@ -92,8 +92,8 @@ class StartScreen(QWidget):
         self.recent_list = QListWidget()
         self.recent_list.setObjectName("recentProjects")
         self.recent_list.setIconSize(THUMBNAIL)
-        self.recent_list.setToolTip("Double-click (or Enter) to open a recent project")
-        self.recent_list.itemActivated.connect(
+        self.recent_list.setToolTip("Click a recent project to open it")
+        self.recent_list.itemClicked.connect(
             lambda item: self.recent_chosen.emit(item.data(Qt.ItemDataRole.UserRole)))
         self.no_recent = QLabel("No recent projects yet.")
         recent = QVBoxLayout()

@@ -477,10 +477,18 @@ class RegionsPage(Page):
             return
         muscle = int(item.data(Qt.ItemDataRole.UserRole))
         checked = item.checkState() == Qt.CheckState.Checked
+        previous_owner = next((r.name for r in self.project.template.regions
+                               if r.name != region.name and muscle in r.muscles), None)
         edited = with_muscle(self.project.template, region.name, muscle, checked)
         verb = "Assign" if checked else "Unassign"
-        self._push(edited, f"{verb} {MUSCLES[muscle].name} {'to' if checked else 'from'} "
-                           f"{region.name}")
+        name = MUSCLES[muscle].name
+        if checked and previous_owner:  # a muscle belongs to one CR: say it left the other
+            text = f"Move {name} from {previous_owner} to {region.name}"
+            self._push(edited, text)
+            self.status_message.emit(f"{name} moved out of {previous_owner} into {region.name} "
+                                     "(a muscle belongs to one CR)")
+            return
+        self._push(edited, f"{verb} {name} {'to' if checked else 'from'} {region.name}")
 
     def merge_overlapping(self) -> None:
         """Merge every group of overlapping polygons into one CR (model.regions.merge_rois)."""
