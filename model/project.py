@@ -85,6 +85,7 @@ VIDEO_KEY = "media/session"
 CHARACTERS_DIR = "characters"
 DERIVED_MARK = "written_from_project"   # in a character.json this module wrote after a save
 REPORTS_KEY = "train_reports"  # extra: {CR: cross-validation report}, see validation_report
+TRAINED_ON_KEY = "trained_on"  # extra: {CR: model.trainer.training_record of its model}
 LED_SEEDS_KEY = "led_seeds"   # extra: {frame: [[x, y] x 4]} clicked on the Capture page
 
 Progress = Callable[[float, str], None] | None
@@ -599,7 +600,8 @@ class Project:
             state["labels"] = editing.copy_labels(self.labels)
         if "models" in aspects:
             state["models"] = (dict(self.models), list(self.damaged_regions),
-                               copy.deepcopy(self.extra.get(REPORTS_KEY)))
+                               copy.deepcopy(self.extra.get(REPORTS_KEY)),
+                               copy.deepcopy(self.extra.get(TRAINED_ON_KEY)))
         if "leds" in aspects:
             state["leds"] = (self.led_params, None if self.led_reference is None
                              else self.led_reference.copy(),
@@ -618,10 +620,11 @@ class Project:
         if "labels" in state:
             self.labels = editing.copy_labels(state["labels"])
         if "models" in state:
-            models, damaged, reports = state["models"]
+            models, damaged, reports, trained_on = state["models"]
             self.models = dict(models)
             self.damaged_regions = list(damaged)
             self._set_extra(REPORTS_KEY, copy.deepcopy(reports))
+            self._set_extra(TRAINED_ON_KEY, copy.deepcopy(trained_on))
         if "leds" in state:
             params, reference, seeds = state["leds"]
             self.led_params = params
@@ -655,6 +658,10 @@ class Project:
         if reports is not None:
             self.extra[REPORTS_KEY] = {new: reports[old] for new, old in kept.items()
                                        if old in reports}
+        records = self.extra.get(TRAINED_ON_KEY)
+        if records is not None:
+            self.extra[TRAINED_ON_KEY] = {new: records[old] for new, old in kept.items()
+                                          if old in records}
         names = set(template.names())
         self.damaged_regions = [renames.get(n, n) for n in self.damaged_regions
                                 if renames.get(n, n) in names and renames.get(n, n) not in kept]
@@ -761,7 +768,8 @@ class Project:
         self.mark_dirty("video", "labels", "leds", "models")
 
     def replace_models(self, models: dict[str, RegionModel],
-                       reports: dict[str, dict] | None = None) -> None:
+                       reports: dict[str, dict] | None = None,
+                       trained_on: dict[str, dict] | None = None) -> None:
         """Newly trained models (and their cross-validation reports) replace those of the same
         CRs; a retrained CR is no longer damaged, and a model without a new report loses the
         old one (it described another model)."""
@@ -773,6 +781,11 @@ class Project:
         new_reports = {k: v for k, v in old_reports.items() if k not in models}
         new_reports.update(copy.deepcopy(reports or {}))
         self._set_extra(REPORTS_KEY, new_reports or None)
+        # What each new model was trained on (stale_regions); one without a record is never stale.
+        records = {k: v for k, v in (self.extra.get(TRAINED_ON_KEY) or {}).items()
+                   if k not in models}
+        records.update(copy.deepcopy(trained_on or {}))
+        self._set_extra(TRAINED_ON_KEY, records or None)
         self.damaged_regions = [n for n in self.damaged_regions if n not in models]
         self.mark_dirty("models")
 
@@ -1007,7 +1020,8 @@ class Project:
         outcome = train_regions(TrainingInputs.from_project(self), method, regions,
                                 validate=validate, progress=progress, cancel=cancel)
         if outcome.models:
-            self.replace_models(outcome.models, outcome.reports)
+            self.replace_models(outcome.models, outcome.reports,
+                                {name: outcome.inputs.record(name) for name in outcome.models})
         return outcome
 
     def validate(self, regions=None, *, progress: Progress = None, cancel: Cancel = None) -> dict:
@@ -1025,6 +1039,27 @@ class Project:
         self.extra[REPORTS_KEY] = reports
         self.mark_dirty("models")
         return {n: reports[n] for n in names}
+
+    def stale_regions(self) -> dict[str, str]:
+        """{CR: what changed since its model was trained} for the CRs whose model was trained
+        on other labels, polygon, registration or descriptor than the project's now (models
+        without a record of what they were trained on count as fresh)."""
+        from model.trainer import changed_since, training_record
+        records = self.extra.get(TRAINED_ON_KEY) or {}
+        stale = {}
+        for name in self.template.names():
+            record = records.get(name)
+            if name not in self.models or not isinstance(record, dict):
+                continue
+            current = training_record(
+                self.template, self.labels, name, led_params=self.led_params,
+                led_reference=self.led_reference, led_seeds=self.led_seeds(),
+                laplacian_ksize=int(self.settings["laplacian_ksize"]),
+                registration=self.settings.get("registration", "leds"))
+            changed = changed_since(record, current)
+            if changed:
+                stale[name] = ", ".join(changed)
+        return stale
 
     def training_summary(self) -> dict[str, str]:
         """One line per CR: how it is trained, or why it is not."""

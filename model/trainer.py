@@ -9,6 +9,7 @@ unnoticed (``fingerprint``).
 """
 from __future__ import annotations
 
+import hashlib
 import json
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -63,6 +64,55 @@ class TrainingInputs:
                            "ksize": self.laplacian_ksize, "registration": self.registration,
                            "seeds": {str(f): p.tolist() for f, p in self.led_seeds.items()}},
                           sort_keys=True, default=lambda o: np.asarray(o).tolist())
+
+
+    def record(self, name: str) -> dict[str, str]:
+        """What CR `name` was trained on, as digests (kept with its model: Project.stale_regions)."""
+        return training_record(self.template, self.labels, name, led_params=self.led_params,
+                               led_reference=self.led_reference, led_seeds=self.led_seeds,
+                               laplacian_ksize=self.laplacian_ksize,
+                               registration=self.registration)
+
+
+# What a model's record covers, and how a change of each part is named (Train, the sidebar).
+STALE_REASONS = {"labels": "labels changed", "region": "region changed",
+                 "registration": "LED registration changed",
+                 "descriptor": "descriptor settings changed"}
+
+
+def _digest(value: Any) -> str:
+    text = json.dumps(value, sort_keys=True, default=lambda o: np.asarray(o).tolist())
+    return hashlib.sha1(text.encode("utf-8")).hexdigest()[:16]
+
+
+def training_record(template: Template, labels: Labels | None, name: str, *, led_params: Any,
+                    led_reference: Any, led_seeds: dict, laplacian_ksize: int,
+                    registration: str) -> dict[str, str]:
+    """Digests of the parts of the project CR `name`'s training reads: the segments that apply
+    to it (per-CR overrides without their names, so a rename keeps the model fresh), its
+    polygon and muscles, the registration, the descriptor."""
+    region = template.region(name)
+    segments = [] if labels is None else [
+        {"gesture": s.gesture, "phase": s.phase, "start": s.start, "end": s.end}
+        for s in labels.segments if s.regions is None or name in s.regions]
+    return {
+        "labels": _digest({"neutral": None if labels is None else labels.neutral_frame,
+                           "segments": segments}),
+        "region": _digest({"polygon": region.polygon, "muscles": list(region.muscles),
+                           "frame_size": list(template.frame_size)}),
+        "registration": _digest({
+            "leds": None if led_params is None else led_params.to_dict(),
+            "reference": None if led_reference is None else np.asarray(led_reference).tolist(),
+            "seeds": {str(f): np.asarray(p).tolist() for f, p in (led_seeds or {}).items()},
+            "method": registration}),
+        "descriptor": _digest({"ksize": int(laplacian_ksize)}),
+    }
+
+
+def changed_since(record: dict, current: dict) -> list[str]:
+    """How `current` differs from a model's `record`, in words (empty: the model is fresh)."""
+    return [why for part, why in STALE_REASONS.items()
+            if part in record and record[part] != current.get(part)]
 
 
 @dataclass

@@ -22,6 +22,7 @@ from typing import Any
 
 import numpy as np
 from PySide6.QtCore import QObject, Qt, Signal, Slot
+from PySide6.QtGui import QColor
 from PySide6.QtWidgets import (QAbstractItemView, QComboBox, QHBoxLayout, QHeaderView, QLabel,
                                QProgressBar, QPushButton, QSplitter, QTableWidget,
                                QTableWidgetItem, QVBoxLayout, QWidget)
@@ -37,6 +38,7 @@ from model.training import METHODS, RegionModel
 from widgets.plots import ConfusionHeatmap, SignatureScatter, project_2d
 
 METHOD_TITLES = {"ica": "ICA (paper)", "pca": "PCA", "pixels": "raw pixels"}
+STALE_COLOUR = QColor("#f0b35a")
 COLUMNS = ("CR", "muscles", "model", "progress", "accuracy", "intensity err.")
 PROGRESS_COLUMN = 3
 
@@ -52,6 +54,26 @@ def report_for(project: Any, name: str) -> dict | None:
     return report
 
 
+def per_state_recall_precision(report: dict) -> list[tuple[str, float | None, float | None, int]]:
+    """(state, recall, precision, frames) of each state of a report's confusion matrix (rows =
+    true state, columns = predicted): the overall accuracy hides a muscle called neutral."""
+    confusion = np.asarray(report.get("confusion") or [], np.int64)
+    if confusion.ndim != 2 or confusion.size == 0:
+        return []
+    truth, predicted, hits = confusion.sum(axis=1), confusion.sum(axis=0), np.diag(confusion)
+    return [(state, hits[k] / truth[k] if truth[k] else None,
+             hits[k] / predicted[k] if predicted[k] else None, int(truth[k]))
+            for k, state in enumerate(report["states"])]
+
+
+def per_state_lines(report: dict) -> list[str]:
+    def pct(value):
+        return "—" if value is None else f"{value:.0%}"
+    return [f"  {state_title(state)}: recall {pct(recall)}, precision {pct(precision)} "
+            f"({frames} frames)"
+            for state, recall, precision, frames in per_state_recall_precision(report)]
+
+
 def state_title(state: str) -> str:
     return state.replace("_", " ")
 
@@ -61,15 +83,16 @@ class ReplaceModelsCommand(ProjectCommand):
     (``Project.replace_models``); undo restores the previous models and reports."""
 
     def __init__(self, project: Any, models: dict[str, RegionModel], reports: dict[str, dict],
-                 method: str):
+                 method: str, trained_on: dict[str, dict] | None = None):
         names = ", ".join(sorted(models))
         super().__init__(project, f"Train {names} ({method})" if len(models) < 4
                          else f"Train {len(models)} CRs ({method})")
         self.models, self.reports = dict(models), copy.deepcopy(reports)
+        self.trained_on = copy.deepcopy(trained_on or {})
         self.before = project.snapshot("models")
 
     def apply(self) -> None:
-        self.project.replace_models(self.models, self.reports)
+        self.project.replace_models(self.models, self.reports, self.trained_on)
 
     def revert(self) -> None:
         self.project.restore(self.before)
@@ -240,8 +263,9 @@ class TrainPage(Page):
             return
         self.last_failures.update(outcome.failures)
         if outcome.models:
-            self.undo_stack.push(ReplaceModelsCommand(self.project, outcome.models,
-                                                      outcome.reports, outcome.method))
+            self.undo_stack.push(ReplaceModelsCommand(
+                self.project, outcome.models, outcome.reports, outcome.method,
+                {name: outcome.inputs.record(name) for name in outcome.models}))
         failed = "; ".join(f"{n}: {why}" for n, why in outcome.failures.items())
         self.status_label.setText(f"Trained {len(outcome.models)} CR"
                                   f"{'s' * (len(outcome.models) != 1)}."
@@ -282,6 +306,7 @@ class TrainPage(Page):
                 bar.setFormat("")
                 self.table.setCellWidget(row, PROGRESS_COLUMN, bar)
                 self.bars[name] = bar
+        stale = self.project.stale_regions()
         for row, region in enumerate(self.project.template.regions):
             title = DEFAULT_REGION_TITLES.get(region.name)
             cr = QTableWidgetItem(region.name + (f" {title}" if title else ""))
@@ -292,6 +317,8 @@ class TrainPage(Page):
             report = report_for(self.project, region.name)
             if model is not None:
                 state = f"{model.method} · {model.signatures.shape[1]} comp."
+                if region.name in stale:
+                    state = f"stale ({stale[region.name]}): retrain"
             elif region.name in self.project.damaged_regions:
                 state = "damaged: retrain"
             else:
@@ -303,6 +330,9 @@ class TrainPage(Page):
                      QTableWidgetItem("—" if mae is None else f"{mae:.3f}"))
             for col, item in enumerate(cells):
                 if item is not None:
+                    if region.name in stale:
+                        item.setForeground(STALE_COLOUR)
+                        item.setToolTip(f"Trained before: {stale[region.name]}. Train again.")
                     self.table.setItem(row, col, item)
             if not self.is_training():
                 self._set_bar(region.name, 1.0 if model is not None else 0.0,
@@ -329,10 +359,14 @@ class TrainPage(Page):
         lines = [f"{model.method}, {model.signatures.shape[1]} components, "
                  f"{len(model.muscle)} training frames; muscles: "
                  + ", ".join(MUSCLES[m].name for m in region.muscles)]
+        stale = self.project.stale_regions().get(name)
+        if stale:
+            lines.insert(0, f"Stale: {stale} since this model was trained — train it again.")
         if report is None:
             lines.append("No cross-validation report for this model (train it here to get one).")
         else:
             lines.append(self._report_line(report))
+            lines += per_state_lines(report)
             self.heatmap.setMatrix(np.asarray(report["confusion"], np.int64),
                                    [state_title(s) for s in report["states"]])
         self.report_summary.setText("\n".join(lines))
@@ -366,4 +400,7 @@ class TrainPage(Page):
         if self.project is None:
             return None
         n = len(self.project.untrained_regions())
-        return f"{n} CR{'s' * (n != 1)} untrained" if n else None
+        stale = len(self.project.stale_regions())
+        parts = ([f"{n} CR{'s' * (n != 1)} untrained"] if n else []) \
+            + ([f"{stale} stale" if n else f"{stale} CR{'s' * (stale != 1)} stale"] if stale else [])
+        return ", ".join(parts) or None
