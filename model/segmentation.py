@@ -3,8 +3,11 @@
 - Motion energy: per frame, the mean |blurred Laplacian change from the neutral frame| inside
   the face and inside each CR, on pose-normalised frames. Registration goes through
   model.registration (`registrar_for(project)`), so the technician's hand seeds are honoured.
-- Proposals: P/A/N segments from the energy (active runs; rise, plateau, fall).
-- Problems: model.labels validation plus gestures without a take and gaps inside a take.
+- Proposals: P/A/N segments from the energy (active runs; rise, plateau, fall), each take given
+  to a gesture by which CRs move in it (the CRs holding the gesture's muscles), the gestures
+  kept in calibration order so that a missing or extra take shifts nothing after it.
+- Problems: model.labels validation plus gestures without a take, gaps inside a take, gestures
+  whose number of takes differs from the others', and takes whose motion is another gesture's.
 - Label edits used by the page's keys (start a phase at the playhead, the take of a segment).
 """
 from __future__ import annotations
@@ -16,7 +19,7 @@ from typing import Callable
 import cv2
 import numpy as np
 
-from model.catalogue import GESTURES
+from model.catalogue import GESTURES, gesture_of_muscle
 from model.errors import CancelledError, LedError
 from model.labels import Labels, Segment
 from model.regions import Template
@@ -39,6 +42,12 @@ MERGE_GAP = 2
 MIN_EVENT_FRAMES = 5
 SMOOTH_FRAMES = 3
 NORMALISE_PERCENTILES = (5.0, 99.0)
+# Classifying takes: a gesture's score in a take is the mean activity of its CRs minus that of
+# the other CRs (-1..1). Each take of a gesture more or fewer than the expected count costs
+# COUNT_PENALTY (so gestures moving the same CRs share the takes evenly, while a clear motion
+# outweighs it); a take whose gesture scores MATCH_TOLERANCE below the best is a problem.
+COUNT_PENALTY = 0.25
+MATCH_TOLERANCE = 0.2
 
 
 # ---- motion energy -----------------------------------------------------
@@ -108,7 +117,7 @@ def propose_labels(project, *, progress: Callable[[float, str], None] | None = N
     """Labels proposed from the session video's motion energy (the neutral frame kept)."""
     energies = project_motion_energy(project, progress=progress, cancel=cancel)
     neutral = project.labels.neutral_frame if project.labels is not None else 0
-    return Labels(neutral, propose_segments(energies))
+    return Labels(neutral, propose_segments(energies, template=project.template))
 
 
 # ---- proposing segments ---------------------------------------------------------------------
@@ -161,19 +170,81 @@ def phases_of_run(level: np.ndarray, start: int, end: int) -> list[tuple[str, in
             ("negative", apex_end + 1, end)]
 
 
-def propose_segments(energies: dict[str, np.ndarray], scope: str = FACE) -> list[Segment]:
-    """P/A/N segments from the motion energy: every active run is one take; takes are given to
-    the gestures in calibration order (model.catalogue.GESTURES), reps = round(takes / 9) each
-    (the guided session records every gesture the same number of times)."""
+def propose_segments(energies: dict[str, np.ndarray], scope: str = FACE,
+                     template: Template | None = None, reps: int | None = None) -> list[Segment]:
+    """P/A/N segments from the motion energy: every active run is one take. With `template`
+    (whose CRs' muscles say which CRs each gesture moves) each take goes to the gesture whose
+    CRs move in it (classify_takes); without, takes go to the gestures in calibration order,
+    `reps` (default round(takes / 9)) each."""
     level = activity(energies, scope)
     runs = active_runs(level)
-    reps = max(1, round(len(runs) / len(GESTURES)))
+    reps = reps or max(1, round(len(runs) / len(GESTURES)))
+    regions = {} if template is None else gesture_regions(template)
+    if any(name in energies for crs in regions.values() for name in crs):
+        gestures = classify_takes(energies, runs, regions, reps)
+    else:
+        gestures = [GESTURES[min(k // reps, len(GESTURES) - 1)] for k in range(len(runs))]
     segments = []
-    for k, (start, end) in enumerate(runs):
-        gesture = GESTURES[min(k // reps, len(GESTURES) - 1)]
+    for gesture, (start, end) in zip(gestures, runs):
         segments.extend(Segment(gesture, phase, a, b) for phase, a, b in
                         phases_of_run(level, start, end))
     return segments
+
+
+# ---- which gesture a take is ------------------------------------------------------------------
+
+def gesture_regions(template: Template) -> dict[str, set[str]]:
+    """gesture -> the CRs holding one of its muscles."""
+    regions: dict[str, set[str]] = {g: set() for g in GESTURES}
+    for region in template.regions:
+        for muscle in region.muscles:
+            regions.setdefault(gesture_of_muscle(muscle), set()).add(region.name)
+    return regions
+
+
+def gesture_scores(energies: dict[str, np.ndarray], start: int, end: int,
+                   regions: dict[str, set[str]]) -> dict[str, float]:
+    """Per gesture: the mean activity of its CRs over frames start..end minus that of the other
+    CRs (each CR's curve normalised to its own range); gestures without a CR are left out."""
+    profile = {name: float(normalised_curve(curve)[start:end + 1].mean())
+               for name, curve in energies.items() if name != FACE}
+    scores = {}
+    for gesture in GESTURES:
+        inside = [profile[c] for c in regions.get(gesture, ()) if c in profile]
+        outside = [v for c, v in profile.items() if c not in regions.get(gesture, ())]
+        if inside:
+            scores[gesture] = float(np.mean(inside)) - (float(np.mean(outside)) if outside else 0.0)
+    return scores
+
+
+def classify_takes(energies: dict[str, np.ndarray], runs: list[tuple[int, int]],
+                   regions: dict[str, set[str]], reps: int) -> list[str]:
+    """The gesture of each take: the assignment, in calibration order (a block of takes per
+    gesture, possibly empty), that maximises the takes' scores less COUNT_PENALTY per take a
+    gesture has more or fewer than `reps` (dynamic programming over the blocks' ends)."""
+    n, gestures = len(runs), list(GESTURES)
+    if n == 0:
+        return []
+    worst = -2.0   # a gesture without CRs scores below any that has them
+    score = np.array([[gesture_scores(energies, a, b, regions).get(g, worst) for g in gestures]
+                      for a, b in runs])
+    prefix = np.vstack([np.zeros(len(gestures)), np.cumsum(score, axis=0)])
+    # best[g][k]: the best value of giving takes 0..k-1 to gestures 0..g
+    best = np.full((len(gestures), n + 1), -np.inf)
+    start_of = np.zeros((len(gestures), n + 1), np.int64)
+    for g in range(len(gestures)):
+        for k in range(n + 1):
+            for j in range(k + 1):   # gesture g gets takes j..k-1
+                before = (0.0 if j == 0 else -np.inf) if g == 0 else best[g - 1][j]
+                value = before + prefix[k][g] - prefix[j][g] - COUNT_PENALTY * abs(k - j - reps)
+                if value > best[g][k]:
+                    best[g][k], start_of[g][k] = value, j
+    labels, k = [""] * n, n
+    for g in range(len(gestures) - 1, -1, -1):
+        j = int(start_of[g][k])
+        labels[j:k] = [gestures[g]] * (k - j)
+        k = j
+    return labels
 
 
 # ---- problems -----------------------------------------------------------------------------
@@ -188,15 +259,72 @@ class Problem:
 SEGMENT_IN_MESSAGE = re.compile(r"segment (\d+)")
 
 
-def find_problems(labels: Labels, n_frames: int, template: Template) -> list[Problem]:
+def find_problems(labels: Labels, n_frames: int, template: Template,
+                  energies: dict[str, np.ndarray] | None = None,
+                  takes_per_gesture: int | None = None) -> list[Problem]:
     """model.labels validation (overlaps, order, segments past the end, unknown names) plus what
-    the page can see: gestures without a take and gaps between the phases of a take."""
+    the page can see: gestures without a take, gaps between the phases of a take, gestures with
+    another number of takes than `takes_per_gesture` (default: the most common count) and,
+    given the motion `energies`, takes in which other CRs move than their gesture's."""
     messages = labels.validate(n_frames, template) + gap_problems(labels)
     labelled = {s.gesture for s in labels.segments if s.phase == "positive"}
     problems = [_problem(m, labels) for m in messages]
     first = labels.segments[0].start if labels.segments else 0
     problems += [Problem(f"gesture {g} has no take (no positive segment)", first, None)
                  for g in GESTURES if g not in labelled]
+    problems += count_problems(labels, takes_per_gesture)
+    if energies is not None:
+        problems += motion_problems(labels, energies, template, n_frames)
+    return problems
+
+
+def gesture_takes(labels: Labels) -> dict[str, list[list[Segment]]]:
+    takes: dict[str, list[list[Segment]]] = {}
+    for take in labels.takes(labels.segments):
+        takes.setdefault(take[0].gesture, []).append(take)
+    return takes
+
+
+def count_problems(labels: Labels, expected: int | None = None) -> list[Problem]:
+    """Gestures (with at least one take) whose number of takes is not `expected` (default: the
+    most common number among the gestures, the session recording each the same number)."""
+    takes = {g: t for g, t in gesture_takes(labels).items() if g in GESTURES}
+    counts = [len(t) for t in takes.values()]
+    if not counts:
+        return []
+    if expected is None:
+        values, frequency = np.unique(counts, return_counts=True)
+        if frequency.max() < 2:   # no count is shared: nothing to compare against
+            return []
+        expected = int(values[np.argmax(frequency)])
+    index = {id(s): i for i, s in enumerate(labels.segments)}
+    return [Problem(f"gesture {g} has {len(t)} take{'s' * (len(t) != 1)}, not {expected}",
+                    t[0][0].start, index[id(t[0][0])])
+            for g, t in takes.items() if len(t) != expected]
+
+
+def motion_problems(labels: Labels, energies: dict[str, np.ndarray], template: Template,
+                    n_frames: int) -> list[Problem]:
+    """Takes whose gesture scores well below the best one over the take's frames (another
+    gesture's CRs move), as model.segmentation.gesture_scores measures it."""
+    regions = gesture_regions(template)
+    index = {id(s): i for i, s in enumerate(labels.segments)}
+    problems = []
+    for gesture, takes in gesture_takes(labels).items():
+        for number, take in enumerate(takes, 1):
+            start, end = max(0, take[0].start), min(n_frames - 1, take[-1].end)
+            if end < start:
+                continue
+            scores = gesture_scores(energies, start, end, regions)
+            if gesture not in scores or not scores:
+                continue
+            best = max(scores, key=scores.get)
+            if scores[gesture] < scores[best] - MATCH_TOLERANCE:
+                moving = ", ".join(sorted(regions[best]))
+                problems.append(Problem(
+                    f"take {number} of {gesture} (frames {start}–{end}) moves {moving} like "
+                    f"{best}, not {', '.join(sorted(regions[gesture]))}", start,
+                    index[id(take[0])]))
     return problems
 
 

@@ -236,7 +236,8 @@ class LabelsPage(Page):
     def _sync_problems(self) -> None:
         labels = self._labels()
         self._problems = ([] if labels is None else
-                          find_problems(labels, self._n_frames, self.project.template))
+                          find_problems(labels, self._n_frames, self.project.template,
+                                        energies=self._current_energy()))
         self.problem_list.clear()
         if labels is None:
             self.problem_list.addItem("No labels yet: press P at the start of a take, or "
@@ -359,6 +360,7 @@ class LabelsPage(Page):
         self._show_energy_bar()
         if self.project is not None:
             self._show_energy()
+            self._sync_problems()           # the motion check of each take needs the energy
             self._sync_buttons()
             self._start_energy_if_needed()  # the template changed meanwhile
 
@@ -384,7 +386,8 @@ class LabelsPage(Page):
         if energies is None:
             return
         scope = self.scope_combo.currentText()
-        self._proposal = propose_segments(energies, scope if scope in energies else FACE)
+        self._proposal = propose_segments(energies, scope if scope in energies else FACE,
+                                          template=self.project.template)
         self._selected = -1
         self.status_message.emit(f"Proposed {len(self._proposal)} segments: edit them, then "
                                  f"Accept or Discard")
