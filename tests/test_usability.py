@@ -301,3 +301,40 @@ def test_ticking_a_muscle_held_by_another_cr_says_it_moved(qtbot, tmp_path):
     message = win.statusBar().currentMessage()
     assert "moved out of CR7 into CR8" in message
     assert win.undo_stack.text(win.undo_stack.count() - 1).startswith("Move ")
+
+
+# -- item 8: the paint keys work wherever the focus is on the Character page --------------------
+def test_paint_keys_work_with_the_focus_on_the_grid_or_the_sidebar(qtbot, tmp_path):
+    from app.pages.base import Page
+    from app.pages.character import CharacterPage
+    from model.labels import Labels
+    from model.project import Project
+    from model.regions import Template
+    from tests.capture_train_helpers import DiscardOnClose
+    from tests.project_helpers import write_tiny_session
+    from tests.test_page_character import LABELS
+    video, regions = write_tiny_session(tmp_path)
+    project = Project.create(tmp_path / "p.coart", video, labels=Labels.from_dict(LABELS),
+                             regions=Template.from_dict(regions))
+    win = MainWindow(AppSettings(autosave_interval_s=0), dialogs=DiscardOnClose(),
+                     page_factory=lambda key: CharacterPage() if key == "character" else Page())
+    show_active(qtbot, win)
+    win.set_project(project)
+    win.show_page("character")
+    page = win.pages["character"]
+    page.grid.setFocus()                                   # not the canvas
+    qtbot.keyClick(page.grid, Qt.Key.Key_E)
+    assert page.canvas.tool() == "eraser" and page.tool_buttons["eraser"].isChecked()
+    win.sidebar.setFocus()
+    qtbot.keyClick(win.sidebar, Qt.Key.Key_I)
+    assert page.canvas.tool() == "picker"
+    size = page.canvas.brush_size()
+    qtbot.keyClick(win.sidebar, Qt.Key.Key_BracketRight)
+    assert page.canvas.brush_size() > size
+    qtbot.keyClick(win.sidebar, Qt.Key.Key_B)
+    assert page.canvas.tool() == "brush"
+    # on another page the letters are not paint keys
+    win.show_page("train")
+    win.sidebar.setFocus()
+    qtbot.keyClick(win.sidebar, Qt.Key.Key_E)
+    assert page.canvas.tool() == "brush"

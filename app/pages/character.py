@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 from PySide6.QtCore import Qt, Slot
-from PySide6.QtGui import QColor, QImage
+from PySide6.QtGui import QColor, QImage, QKeySequence, QShortcut
 from PySide6.QtWidgets import (QApplication, QButtonGroup, QColorDialog, QComboBox,
                                QDoubleSpinBox, QFileDialog, QFormLayout, QGroupBox, QHBoxLayout,
                                QInputDialog, QLabel, QMenu, QMessageBox, QPushButton, QSlider,
@@ -142,6 +142,7 @@ class CharacterPage(Page):
         self.grid.fileDropped.connect(self._on_file_dropped)
 
         self.canvas = PaintCanvas()
+        self._install_paint_shortcuts()
         self.canvas.strokeCommitted.connect(self._on_stroke)
         self.canvas.toolChanged.connect(self._sync_brush_controls)
         self.canvas.brushChanged.connect(self._sync_brush_controls)
@@ -207,6 +208,20 @@ class CharacterPage(Page):
         layout.addWidget(splitter, 1)
         self.setStyleSheet(CHECKED_BUTTON_STYLE)
 
+    def _install_paint_shortcuts(self) -> None:
+        """Krita's paint keys wherever the focus is while this page is shown (a window
+        shortcut of a hidden widget does not fire; a text field still takes its letters)."""
+        def toggle_eraser() -> None:
+            self.canvas.set_tool("brush" if self.canvas.tool() == "eraser" else "eraser")
+        self.paint_shortcuts: dict[str, QShortcut] = {}
+        for key, action in (("B", lambda: self.canvas.set_tool("brush")), ("E", toggle_eraser),
+                            ("I", lambda: self.canvas.set_tool("picker")),
+                            ("[", self.canvas.shrink_brush), ("]", self.canvas.grow_brush)):
+            shortcut = QShortcut(QKeySequence(key), self)
+            shortcut.setContext(Qt.ShortcutContext.WindowShortcut)
+            shortcut.activated.connect(action)
+            self.paint_shortcuts[key] = shortcut
+
     def _build_brush_box(self) -> QGroupBox:
         box = QGroupBox("Brush")
         self.tool_buttons: dict[str, QPushButton] = {}
@@ -216,6 +231,7 @@ class CharacterPage(Page):
                            ("picker", "Picker (I)")):
             button = QPushButton(text)
             button.setCheckable(True)
+            button.setToolTip(f"{text.split(' (')[0]} — key {text[-2]} anywhere on this page")
             button.clicked.connect(lambda _=False, t=tool: self.canvas.set_tool(t))
             group.addButton(button)
             tools.addWidget(button)
