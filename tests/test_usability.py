@@ -338,3 +338,38 @@ def test_paint_keys_work_with_the_focus_on_the_grid_or_the_sidebar(qtbot, tmp_pa
     win.sidebar.setFocus()
     qtbot.keyClick(win.sidebar, Qt.Key.Key_E)
     assert page.canvas.tool() == "brush"
+
+
+# -- item 6: Labels letters, legend, the thumbnail under a dragged edge ---------------------------
+def test_labels_thumbnail_follows_a_dragged_edge_and_bands_carry_letters(qtbot, tmp_path):
+    from tests.regions_labels_helpers import make_project
+    from tests.test_page_labels import at, build_page, index_of, row_y
+    project = make_project(tmp_path)
+    page = build_page(qtbot, project)
+    i = index_of(project.labels, "smile", "negative")
+    end = project.labels.segments[i].end
+    page.timeline.setPlayhead(0)
+    viewport = page.timeline.viewport()
+    y = row_y(page, "smile")
+    qtbot.mousePress(viewport, LEFT, pos=at(page, end + 0.5, y))
+    for x in np.linspace(end + 0.5, end + 6.2, 6)[1:]:
+        qtbot.mouseMove(viewport, at(page, x, y))
+    qtbot.waitUntil(lambda: page.thumbnail_frame() == end + 6, timeout=3000)
+    qtbot.wait(50)   # the coalescing timer shows the frame
+    shown = page.thumbnail.image()
+    np.testing.assert_array_equal(shown, page._source.read(end + 6))
+    assert not np.array_equal(shown, page._source.read(0))
+    qtbot.mouseRelease(viewport, LEFT, pos=at(page, end + 6.2, y))
+    assert project.labels.segments[i].end == end + 6
+    assert page.thumbnail_frame() == page.timeline.playhead() == 0
+    # the legend names the three phases; the bands are letter-marked
+    text = page.phase_legend.text()
+    assert all(f"<b>{letter}</b>" in text for letter in "PAN")
+    bands = page.timeline._bands
+    assert {b.letter for b in bands} == {"P", "A", "N"}
+
+
+def test_sidebar_order_puts_labels_before_regions(window):
+    keys = [window.sidebar.item(r).data(Qt.ItemDataRole.UserRole)
+            for r in range(window.sidebar.count())]
+    assert keys == ["capture", "labels", "regions", "train", "character", "perform"]

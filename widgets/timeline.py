@@ -68,6 +68,34 @@ class _Drag:
     before: tuple[int, int]
 
 
+PHASE_LETTER = {phase: letter for letter, phase in PHASE_LETTERS.items()}
+MIN_LETTER_PX = 9.0   # a band narrower than this on screen shows its colour only
+
+
+class PhaseBand(QtWidgets.QGraphicsRectItem):
+    """A segment's band with its phase letter (P, A, N) in the middle when it is wide enough,
+    so the phases do not rest on colour alone."""
+
+    letter = ""
+
+    def paint(self, painter, option, widget=None) -> None:
+        super().paint(painter, option, widget)
+        if not self.letter:
+            return
+        rect = painter.transform().mapRect(self.rect())
+        if rect.width() < MIN_LETTER_PX or rect.height() < MIN_LETTER_PX:
+            return
+        painter.save()
+        painter.resetTransform()
+        font = painter.font()
+        font.setPixelSize(int(min(rect.height() * 0.7, 13)))
+        font.setBold(True)
+        painter.setFont(font)
+        painter.setPen(QtGui.QColor(255, 255, 255))
+        painter.drawText(rect, Qt.AlignmentFlag.AlignCenter, self.letter)
+        painter.restore()
+
+
 class Timeline(pg.PlotWidget):
     segmentEdited = QtCore.Signal(int, object, object)  # index, (start, end) old, new
     segmentPreview = QtCore.Signal(int, int, int)       # index, start, end (live)
@@ -233,7 +261,7 @@ class Timeline(pg.PlotWidget):
         return stripe
 
     def _make_band(self) -> QtWidgets.QGraphicsRectItem:
-        band = QtWidgets.QGraphicsRectItem()
+        band = PhaseBand()
         self.addItem(band)
         return band
 
@@ -258,6 +286,7 @@ class Timeline(pg.PlotWidget):
             pen.setStyle(Qt.PenStyle.DashLine)
         band.setPen(pen)
         band.setBrush(QtGui.QBrush(qcolor(PHASE_COLOURS[s.phase], 230 if selected else 170)))
+        band.letter = PHASE_LETTER.get(s.phase, "")
         band.setZValue(12 if selected else 10)
 
     # ------------------------------------------------------------------- hit testing
@@ -372,6 +401,14 @@ class Timeline(pg.PlotWidget):
         if (start, end) != (s.start, s.end):
             self.setSegmentSpan(drag.index, start, end)
             self.segmentPreview.emit(drag.index, start, end)
+
+    def draggedEdgeFrame(self) -> int | None:
+        """The frame under the edge being dragged (a moved band's start), None when no drag."""
+        drag = self._drag
+        if drag is None:
+            return None
+        s = self._spans[drag.index]
+        return s.end if drag.part == "end" else s.start
 
     def _update_cursor(self, ev: QtGui.QMouseEvent) -> None:
         pos = self._view_pos(ev)

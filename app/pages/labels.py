@@ -37,6 +37,17 @@ from widgets.timeline import Timeline
 
 # ---- the page -----------------------------------------------------------------------------------------
 
+def phase_legend_html() -> str:
+    """P, A, N in their band colours with their names (the bands carry the letters too)."""
+    from widgets.common import PHASE_COLOURS, PHASE_LETTERS
+    parts = []
+    for letter, phase in PHASE_LETTERS.items():
+        r, g, b = PHASE_COLOURS[phase]
+        parts.append(f'<span style="background-color: rgb({r},{g},{b}); color: white;">'
+                     f'&nbsp;<b>{letter}</b>&nbsp;</span>&nbsp;{phase}')
+    return "&nbsp;&nbsp;".join(parts)
+
+
 class LabelsPage(Page):
     title = "Labels"
     aspects = frozenset({"labels", "template", "leds", "video", "settings"})
@@ -96,6 +107,11 @@ class LabelsPage(Page):
         bar.addWidget(self.energy_cancel)
         bar.addStretch(1)
         bar.addWidget(self.frame_label)
+        self.phase_legend = QLabel(phase_legend_html())
+        self.phase_legend.setObjectName("phaseLegend")
+        self.phase_legend.setToolTip("Keys P, A, N start that phase of the chosen gesture at "
+                                     "the playhead")
+        bar.addWidget(self.phase_legend)
 
         self.timeline = Timeline()
         self.timeline.setMinimumHeight(300)
@@ -109,6 +125,7 @@ class LabelsPage(Page):
         self.timeline.segmentSelected.connect(self._on_segment_selected)
         self.timeline.segmentDeleteRequested.connect(self._on_delete_requested)
         self.timeline.playheadMoved.connect(self._on_playhead_moved)
+        self.timeline.segmentPreview.connect(self._on_edge_dragged)
         self.timeline.phaseStartRequested.connect(self._on_phase_start)
         self.timeline.problemClicked.connect(lambda i: self.jump_to_problem(i))
         self.scope_combo.currentIndexChanged.connect(self._show_energy)
@@ -297,12 +314,22 @@ class LabelsPage(Page):
         # Coalesce: a fast scrub asks for many frames; only the last one is decoded.
         self._thumbnail_timer.start(0)
 
+    @Slot(int, int, int)
+    def _on_edge_dragged(self, _index: int, _start: int, _end: int) -> None:
+        """While an edge is dragged the thumbnail shows the frame under it (where the phase
+        will begin or end), not the playhead."""
+        self._thumbnail_timer.start(0)
+
+    def thumbnail_frame(self) -> int:
+        dragged = self.timeline.draggedEdgeFrame()
+        return self.timeline.playhead() if dragged is None else dragged
+
     @Slot()
     def _show_thumbnail(self) -> None:
         if self._source is None:
             return
         try:
-            self.thumbnail.setImage(self._source.read(self.timeline.playhead()))
+            self.thumbnail.setImage(self._source.read(self.thumbnail_frame()))
         except CoartError as err:
             self.status_message.emit(str(err))
 
