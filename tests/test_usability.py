@@ -373,3 +373,36 @@ def test_sidebar_order_puts_labels_before_regions(window):
     keys = [window.sidebar.item(r).data(Qt.ItemDataRole.UserRole)
             for r in range(window.sidebar.count())]
     assert keys == ["capture", "labels", "regions", "train", "character", "perform"]
+
+
+# -- item 9 (Regions): the difference image ------------------------------------------------------
+def test_smoothing_takes_the_8x8_blocks_out_of_the_difference():
+    from app.pages.regions import smoothed_difference
+    rng = np.random.default_rng(0)
+    blocks = np.kron(rng.normal(0, 1, (16, 16)), np.ones((8, 8))).astype(np.float32)
+    gesture = np.zeros((128, 128), np.float32)
+    gesture[40:60, 30:100] = 6.0                        # the brow's real change
+    smooth = smoothed_difference(gesture + blocks)
+    def edge_energy(img):                                # steps at the block borders
+        return float(np.abs(np.diff(img, axis=1))[:, 7::8].mean())
+    assert edge_energy(smooth) < 0.5 * edge_energy(gesture + blocks)
+    assert smooth[50, 65] > 4.0                         # the gesture survives
+
+
+def test_regions_colour_scale_smooth_and_fill_options(qtbot, tmp_path):
+    from app.pages.regions import RegionsPage
+    from tests.regions_labels_helpers import make_project
+    win = window_on_page(qtbot, make_project(tmp_path), "regions", RegionsPage)
+    page = win.pages["regions"]
+    page.gesture_combo.setCurrentText("smile")
+    assert page.scale_low.text().startswith("−") and page.scale_high.text().startswith("+")
+    scale = page.scale_bar.pixmap().toImage()
+    left, right = QColor(scale.pixel(2, 6)), QColor(scale.pixel(scale.width() - 3, 6))
+    assert left.blue() > left.red() and right.red() > right.blue()   # blue darker, red brighter
+    assert page.editor.fillAlpha() == 0                  # outlines only by default
+    qtbot.mouseClick(page.fill_check, LEFT, pos=QPoint(8, page.fill_check.height() // 2))
+    assert page.editor.fillAlpha() > 0
+    smooth_on = page.editor.grab().toImage()
+    qtbot.mouseClick(page.smooth_check, LEFT, pos=QPoint(8, page.smooth_check.height() // 2))
+    assert not page.smooth_check.isChecked()
+    assert page.editor.grab().toImage() != smooth_on     # the raw difference is shown instead

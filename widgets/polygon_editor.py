@@ -66,6 +66,9 @@ def _qpolygon(pts: np.ndarray) -> QtGui.QPolygonF:
     return QtGui.QPolygonF([QtCore.QPointF(x, y) for x, y in pts])
 
 
+DEFAULT_FILL_ALPHA = 50
+
+
 class PolygonEditor(ImageView):
     polygonAdded = QtCore.Signal(str, object)            # name, pts (n, 2)
     polygonChanged = QtCore.Signal(int, object, object)  # index, old pts, new pts
@@ -457,6 +460,14 @@ class PolygonEditor(ImageView):
         shape.handles.setData(shape.pts[:, 0], shape.pts[:, 1])
         shape.label.setPos(*shape.pts.mean(axis=0))
 
+    def fillAlpha(self) -> int:
+        return getattr(self, "_fill_alpha", DEFAULT_FILL_ALPHA)
+
+    def setFillAlpha(self, alpha: int) -> None:
+        """Opacity 0..255 of the polygons' fills (0: outlines only, the image stays visible)."""
+        self._fill_alpha = int(alpha)
+        self._restyle()
+
     def _restyle(self) -> None:
         """Colours: each polygon its own; the selected one white with bigger handles and its
         selected vertex filled."""
@@ -466,7 +477,7 @@ class PolygonEditor(ImageView):
             pen = QtGui.QPen(qcolor(colour), 3 if selected else 2)
             pen.setCosmetic(True)
             shape.outline.setPen(pen)
-            shape.outline.setBrush(QtGui.QBrush(qcolor(region_colour(index), 50)))
+            shape.outline.setBrush(QtGui.QBrush(qcolor(region_colour(index), self.fillAlpha())))
             brushes = [pg.mkBrush(colour)] * len(shape.pts)
             if selected and self._selected_vertex is not None:
                 brushes[self._selected_vertex] = pg.mkBrush(255, 60, 60)

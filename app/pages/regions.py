@@ -37,6 +37,27 @@ DIFFERENCE_COLORMAP = "CET-D1"   # diverging: blue where the apex is darker, red
 # The colour map saturates at this percentile of |difference|: a few extreme pixels (LED glints,
 # noise) would otherwise wash the gesture's own change out to near-transparent.
 OVERLAY_PEAK_PERCENTILE = 99.5
+# "Smooth": a 3x3 median then a Gaussian of this sigma (px) on the shown difference, so the
+# video codec's 8x8 blocks do not dominate it (display only; training never sees it).
+SMOOTH_SIGMA = 1.5
+CR_FILL_ALPHA = 50   # "Fill CRs" ticked; unticked, only the outlines cover the image
+
+
+def smoothed_difference(difference: np.ndarray) -> np.ndarray:
+    import cv2
+    image = cv2.medianBlur(np.ascontiguousarray(difference, np.float32), 3)
+    return cv2.GaussianBlur(image, (0, 0), SMOOTH_SIGMA)
+
+
+def colour_scale_pixmap(colormap: str, width: int = 120, height: int = 12):
+    """The overlay's colour map as a horizontal bar (low on the left)."""
+    import pyqtgraph as pg
+    from PySide6.QtGui import QImage, QPixmap
+    table = np.ascontiguousarray(pg.colormap.get(colormap).getLookupTable(nPts=width, alpha=False),
+                                 np.uint8)
+    strip = np.ascontiguousarray(np.repeat(table[None], height, axis=0))
+    image = QImage(strip.data, width, height, 3 * width, QImage.Format.Format_RGB888).copy()
+    return QPixmap.fromImage(image)
 
 
 # ---- template edits (no Qt) ---------------------------------------------------------------------
@@ -118,6 +139,20 @@ class RegionsPage(Page):
         self.laplacian_check = QCheckBox("Laplacian")
         self.laplacian_check.setToolTip("Difference of the Laplacian-filtered frames (what the "
                                         "classifier sees) instead of the raw frames")
+        self.smooth_check = QCheckBox("Smooth")
+        self.smooth_check.setChecked(True)
+        self.smooth_check.setToolTip("Median 3×3 and a small blur of the difference, so the "
+                                     "video's 8×8 compression blocks do not dominate it")
+        self.fill_check = QCheckBox("Fill CRs")
+        self.fill_check.setToolTip("Tint the inside of each CR (unticked: outlines only, the "
+                                   "difference image stays visible)")
+        self.scale_low = QLabel()
+        self.scale_bar = QLabel()
+        self.scale_bar.setObjectName("differenceScale")
+        self.scale_bar.setPixmap(colour_scale_pixmap(DIFFERENCE_COLORMAP))
+        self.scale_high = QLabel()
+        self.scale_bar.setToolTip("Colour scale of the difference: blue where the apex is "
+                                  "darker than the neutral frame, red where it is brighter")
         self.opacity_slider = QSlider(Qt.Orientation.Horizontal)
         self.opacity_slider.setRange(0, 100)
         self.opacity_slider.setValue(DEFAULT_OPACITY_PERCENT)
@@ -135,12 +170,22 @@ class RegionsPage(Page):
         bar.addWidget(QLabel("Overlay"))
         bar.addWidget(self.opacity_slider)
         bar.addStretch(1)
+        scale = QHBoxLayout()
+        scale.addWidget(self.smooth_check)
+        scale.addWidget(self.fill_check)
+        scale.addStretch(1)
+        scale.addWidget(QLabel("difference"))
+        scale.addWidget(self.scale_low)
+        scale.addWidget(self.scale_bar)
+        scale.addWidget(self.scale_high)
 
         self.editor = PolygonEditor()
         self.editor.setMinimumSize(420, 320)
 
+        self.editor.setFillAlpha(0)
         left = QVBoxLayout()
         left.addLayout(bar)
+        left.addLayout(scale)
         left.addWidget(self.editor, 1)
         left.addWidget(self.note_label)
 
@@ -151,6 +196,9 @@ class RegionsPage(Page):
         self.gesture_combo.currentIndexChanged.connect(self._on_view_options)
         self.take_spin.valueChanged.connect(self._on_view_options)
         self.laplacian_check.toggled.connect(self._on_view_options)
+        self.smooth_check.toggled.connect(self._on_view_options)
+        self.fill_check.toggled.connect(
+            lambda on: self.editor.setFillAlpha(CR_FILL_ALPHA if on else 0))
         self.opacity_slider.valueChanged.connect(
             lambda value: self.editor.setOverlayOpacity(value / 100.0))
         self.editor.polygonAdded.connect(self._on_polygon_added)
@@ -263,7 +311,8 @@ class RegionsPage(Page):
                          for s in (labels.segments if labels else ()))
         neutral = labels.neutral_frame if labels else 0
         return (self.gesture_combo.currentText(), self.take_spin.value(),
-                self.laplacian_check.isChecked(), neutral, hash(segments))
+                self.laplacian_check.isChecked(), neutral, hash(segments),
+                self.smooth_check.isChecked())
 
     def _show_gesture(self) -> None:
         self._update_take_range()
@@ -275,11 +324,17 @@ class RegionsPage(Page):
         self.editor.setImage(view.neutral)
         if view.difference is None:
             self.editor.clearOverlay()
+            self.scale_low.setText("")
+            self.scale_high.setText("")
         else:
-            peak = float(np.percentile(np.abs(view.difference), OVERLAY_PEAK_PERCENTILE)) or 1.0
-            self.editor.setOverlay(view.difference, colormap=DIFFERENCE_COLORMAP,
+            difference = (smoothed_difference(view.difference) if self.smooth_check.isChecked()
+                          else view.difference)
+            peak = float(np.percentile(np.abs(difference), OVERLAY_PEAK_PERCENTILE)) or 1.0
+            self.editor.setOverlay(difference, colormap=DIFFERENCE_COLORMAP,
                                    levels=(-peak, peak),
                                    opacity=self.opacity_slider.value() / 100.0)
+            self.scale_low.setText(f"−{peak:.3g}")
+            self.scale_high.setText(f"+{peak:.3g}")
         self.note_label.setText(view.note)
 
     def _gesture_view(self, key: tuple) -> GestureView:
