@@ -406,3 +406,26 @@ def test_regions_colour_scale_smooth_and_fill_options(qtbot, tmp_path):
     qtbot.mouseClick(page.smooth_check, LEFT, pos=QPoint(8, page.smooth_check.height() // 2))
     assert not page.smooth_check.isChecked()
     assert page.editor.grab().toImage() != smooth_on     # the raw difference is shown instead
+
+
+# -- item 8: arrows on Capture move a focused slider, not the video --------------------------------
+def test_capture_arrows_move_a_focused_slider_and_otherwise_step_the_video(qtbot, tmp_path,
+                                                                          session):
+    win = window_on_page(qtbot, make_smile_project(tmp_path, *session), "capture", CapturePage)
+    page = win.pages["capture"]
+    try:
+        qtbot.mouseClick(page.auto_threshold, LEFT, pos=QPoint(8, page.auto_threshold.height() // 2))
+        frame = page.scrubber.value()
+        level = page.threshold_slider.value()
+        page.threshold_slider.setFocus()
+        qtbot.keyClick(page.threshold_slider, Qt.Key.Key_Right)
+        assert page.threshold_slider.value() == level + 1 and page.scrubber.value() == frame
+        page.scrubber.setFocus()
+        qtbot.keyClick(page.scrubber, Qt.Key.Key_Right)
+        assert page.scrubber.value() == frame + 1
+        # every button and slider of the page says what it does
+        from PySide6.QtWidgets import QAbstractButton, QAbstractSlider
+        controls = page.findChildren(QAbstractButton) + page.findChildren(QAbstractSlider)
+        assert [c for c in controls if c.isVisible() and not c.toolTip()] == []
+    finally:
+        page.cancel_tracking()

@@ -153,10 +153,11 @@ class CapturePage(Page):
         layout = QHBoxLayout(self)
         layout.addLayout(centre, 1)
         layout.addWidget(side_widget)
+        self._set_tooltips()
 
         for key, action in ((Qt.Key.Key_Space, self.play_button.toggle),
-                            (Qt.Key.Key_Left, lambda: self.step(-1)),
-                            (Qt.Key.Key_Right, lambda: self.step(1))):
+                            (Qt.Key.Key_Left, lambda: self._arrow(-1)),
+                            (Qt.Key.Key_Right, lambda: self._arrow(1))):
             shortcut = QShortcut(QKeySequence(key), self)
             shortcut.setContext(Qt.ShortcutContext.WidgetWithChildrenShortcut)
             shortcut.activated.connect(action)
@@ -164,6 +165,48 @@ class CapturePage(Page):
         self.retrack_timer.setSingleShot(True)
         self.retrack_timer.setInterval(RETRACK_DELAY_MS)
         self.retrack_timer.timeout.connect(self._retrack_if_visible)
+
+    TOOLTIPS = {
+        "play_button": "Play / pause the video (Space)",
+        "back_button": "Previous frame (←)",
+        "forward_button": "Next frame (→)",
+        "scrubber": "Scrub the video; the strip below shows each frame's tracking (←/→ step)",
+        "open_video_button": "Look at another video file (the project's video is unchanged)",
+        "open_folder_button": "Look at a folder of numbered frames",
+        "camera_button": "Show a live camera (to record a guided session)",
+        "auto_threshold": "Find the LEDs with a ladder of automatic thresholds; untick to "
+                          "fix one with the slider",
+        "threshold_slider": "Fixed binarisation level 0–254 (←/→ with the slider focused)",
+        "area_min_slider": "Smallest blob that counts as an LED (share of the image)",
+        "area_max_slider": "Largest blob that counts as an LED (share of the image)",
+        "show_mask": "Paint the pixels above the threshold over the frame",
+        "seed_button": "Click the four LEDs TL, TR, BL, BR on this frame (a hidden one where "
+                       "it should be)",
+        "track_button": "Track the LEDs through the whole video in the background",
+        "track_cancel": "Stop tracking (what is tracked so far is kept)",
+        "reps_spin": "How many times the guided session asks for each gesture",
+        "session_button": "Record the guided calibration session from the camera",
+        "session_stop": "Stop the guided session",
+    }
+
+    def _set_tooltips(self) -> None:
+        for name, tip in self.TOOLTIPS.items():
+            widget = getattr(self, name, None)
+            if widget is not None and not widget.toolTip():
+                widget.setToolTip(tip)
+
+    def _arrow(self, direction: int) -> None:
+        """←/→ step the video, except that a focused slider or spin box (the threshold, the
+        LED sizes, the takes) moves its own value, as arrows do everywhere else."""
+        from PySide6.QtWidgets import QAbstractSlider, QAbstractSpinBox, QApplication
+        focus = QApplication.focusWidget()
+        if isinstance(focus, QAbstractSlider) and focus is not self.scrubber:
+            focus.triggerAction(QAbstractSlider.SliderAction.SliderSingleStepAdd if direction > 0
+                                else QAbstractSlider.SliderAction.SliderSingleStepSub)
+        elif isinstance(focus, QAbstractSpinBox):
+            focus.stepBy(direction)
+        else:
+            self.step(direction)
 
     def _source_bar(self) -> QWidget:
         self.project_video_button = QPushButton("Session video")

@@ -88,6 +88,12 @@ class LabelsPage(Page):
         self.accept_button = QPushButton("Accept proposal")
         self.discard_button = QPushButton("Discard")
         self.neutral_button = QPushButton("Neutral = playhead")
+        self.propose_button.setToolTip("Find the takes in the motion energy and give each to "
+                                       "the gesture whose CRs move (a draft until accepted)")
+        self.accept_button.setToolTip("Make the proposal the labels (one undo step)")
+        self.discard_button.setToolTip("Throw the proposal away; the labels stay as they were")
+        self.neutral_button.setToolTip("The frame at the playhead is the neutral face (the "
+                                       "motion energy is measured from it)")
         self.energy_bar = QProgressBar()
         self.energy_bar.setRange(0, 1000)
         self.energy_bar.setFormat("motion energy %p%")
@@ -148,6 +154,7 @@ class LabelsPage(Page):
         self.region_list.setObjectName("overrideList")
         self.region_list.setToolTip("For an asymmetric gesture: the CRs this take holds for")
         self.delete_button = QPushButton("Delete segment")
+        self.delete_button.setToolTip("Delete the selected segment (Delete)")
         seg_layout = QVBoxLayout(segment_box)
         seg_layout.addWidget(self.segment_label)
         seg_layout.addWidget(self.all_regions_check)

@@ -140,6 +140,11 @@ class TrainPage(Page):
         self.cancel_button = QPushButton("Cancel")
         self.cancel_button.setEnabled(False)
         self.cancel_button.clicked.connect(self.cancel_training)
+        self.method_combo.setToolTip("How each CR's frames are described: ICA (the paper), "
+                                     "PCA, or the raw pixels")
+        self.train_all_button.setToolTip("Train every CR in the background (one undo step)")
+        self.train_one_button.setToolTip("Train only the CR selected in the table")
+        self.cancel_button.setToolTip("Stop training; the models stay as they were")
         self.status_label = QLabel()
         top = QHBoxLayout()
         top.addWidget(QLabel("Method"))
