@@ -36,8 +36,27 @@ def create_application(argv: list[str] | None = None) -> QApplication:
     app.setOrganizationName("CoArt")
     app.setApplicationDisplayName(APP_NAME)
     app.setStyle("Fusion")  # the style sheet is written against Fusion's metrics
+    app.setPalette(dark_palette())  # widgets that paint with the palette (the state grid)
     app.setStyleSheet(STYLE_SHEET.read_text(encoding="utf-8"))
     return app
+
+
+def dark_palette():
+    """The style sheet's greys as a palette, for widgets that paint themselves."""
+    from PySide6.QtGui import QColor, QPalette
+    palette = QPalette()
+    roles = QPalette.ColorRole
+    for role, colour in ((roles.Window, "#2b2d31"), (roles.WindowText, "#e6e6e6"),
+                         (roles.Base, "#232428"), (roles.AlternateBase, "#282a2e"),
+                         (roles.Text, "#e6e6e6"), (roles.Button, "#3a3d43"),
+                         (roles.ButtonText, "#e6e6e6"), (roles.Highlight, "#3d6fb6"),
+                         (roles.HighlightedText, "#ffffff"), (roles.ToolTipBase, "#1f2023"),
+                         (roles.ToolTipText, "#e6e6e6"), (roles.PlaceholderText, "#8a8d93")):
+        palette.setColor(role, QColor(colour))
+    palette.setColor(QPalette.ColorGroup.Disabled, roles.Text, QColor("#777777"))
+    palette.setColor(QPalette.ColorGroup.Disabled, roles.WindowText, QColor("#777777"))
+    palette.setColor(QPalette.ColorGroup.Disabled, roles.ButtonText, QColor("#777777"))
+    return palette
 
 
 class ScreenshotDialogs(Dialogs):
