@@ -233,7 +233,7 @@ def main(argv: list[str] | None = None) -> int:
         return done.code if isinstance(done.code, int) else EXIT_BAD_INPUT
     args.gui_project = gui_project
     if args.version:
-        from app.help import version_text
+        from app.version import version_text
         print(version_text())
         return 0
     try:

@@ -1,23 +1,17 @@
 """The Help menu's windows: the keyboard shortcuts, the README's walkthroughs, About with the
-versions of the studio and of the libraries it runs on. `studio_version()` is Qt-free (the CLI's
-`coart --version` uses it)."""
+versions of the studio and of the libraries it runs on (app.version)."""
 from __future__ import annotations
 
-import importlib
-import platform
-from importlib import metadata
 from pathlib import Path
 
+from app.version import library_versions, studio_version
+
 README = Path(__file__).resolve().parents[1] / "README.md"
-PYPROJECT = Path(__file__).resolve().parents[1] / "pyproject.toml"
-DISTRIBUTION = "coart-studio"
-LIBRARIES = (("PySide6", "PySide6"), ("Qt", "PySide6.QtCore"), ("pyqtgraph", "pyqtgraph"),
-             ("numpy", "numpy"), ("scikit-learn", "sklearn"), ("OpenCV", "cv2"), ("PyAV", "av"))
 
 # Keys the pages handle themselves (their widgets' key handlers), beside the menu actions.
 PAGE_SHORTCUTS: tuple[tuple[str, str, str], ...] = (
     ("Capture", "Space", "Play / pause the video"),
-    ("Capture", "← / →", "Previous / next frame (when no slider has focus)"),
+    ("Capture", "← / →", "Previous / next frame (a focused slider moves instead)"),
     ("Regions", "Delete / Backspace", "Delete the selected vertex"),
     ("Regions", "Enter / Escape", "Close / cancel the polygon being drawn"),
     ("Character", "B", "Brush"),
@@ -29,36 +23,6 @@ PAGE_SHORTCUTS: tuple[tuple[str, str, str], ...] = (
     ("Perform", "Space", "Play / pause"),
     ("Perform", "Escape", "Leave the full-screen output"),
 )
-
-
-def studio_version() -> str:
-    try:
-        return metadata.version(DISTRIBUTION)
-    except metadata.PackageNotFoundError:  # run from a checkout that is not installed
-        for line in PYPROJECT.read_text(encoding="utf-8").splitlines():
-            if line.startswith("version"):
-                return line.split("=", 1)[1].strip().strip('"')
-        return "unknown"
-
-
-def library_versions() -> dict[str, str]:
-    versions = {"Python": platform.python_version()}
-    for name, module_name in LIBRARIES:
-        try:
-            module = importlib.import_module(module_name)
-        except ImportError:
-            continue
-        version = getattr(module, "__version__", None) or getattr(module, "qVersion", str)()
-        if version:
-            versions[name] = str(version)
-    return versions
-
-
-def version_text() -> str:
-    """`coart --version`: the studio, then one library a line."""
-    lines = [f"coart {studio_version()}"]
-    lines += [f"  {name} {version}" for name, version in library_versions().items()]
-    return "\n".join(lines)
 
 
 def action_shortcuts(actions) -> list[tuple[str, str, str]]:

@@ -150,7 +150,7 @@ def test_cli_size_that_is_not_a_size_is_one_line_and_status_two(capsys):
 
 def test_cli_version_prints_the_studio_and_library_versions(capsys):
     from app.cli import main
-    from app.help import studio_version
+    from app.version import studio_version
     assert main(["--version"]) == 0
     out = capsys.readouterr().out.splitlines()
     assert out[0] == f"coart {studio_version()}"
