@@ -16,7 +16,7 @@ from PySide6.QtCore import QByteArray, Qt, Signal, Slot
 from PySide6.QtGui import QCloseEvent, QGuiApplication, QUndoStack
 from PySide6.QtWidgets import (QDockWidget, QFileDialog, QFrame, QHBoxLayout, QLabel,
                                QListWidget, QListWidgetItem, QMainWindow, QMessageBox,
-                               QScrollArea, QSizePolicy, QStackedWidget, QStatusBar, QUndoView,
+                               QScrollArea, QStackedWidget, QStatusBar, QUndoView,
                                QVBoxLayout, QWidget)
 
 from app import actions as app_actions
@@ -190,13 +190,9 @@ class MainWindow(QMainWindow):
         self.sidebar.setFixedWidth(SIDEBAR_WIDTH)
         self.stack = QStackedWidget()
         self.stack.setObjectName("pageStack")
-        # Only the shown page's minimum counts (the others are Ignored), and a page wider or
-        # taller than the window scrolls instead of widening the window past the screen.
-        self.page_scroll = QScrollArea()
-        self.page_scroll.setObjectName("pageScroll")
-        self.page_scroll.setWidgetResizable(True)
-        self.page_scroll.setFrameShape(QFrame.Shape.NoFrame)
-        self.page_scroll.setWidget(self.stack)
+        # Each page in its own scroll area: a page wider or taller than the window scrolls
+        # instead of widening the window past the screen, and no page's size affects another's.
+        self.page_scrolls: dict[str, QScrollArea] = {}
         titles = dict(PAGES)
         for key in keys:
             page = page_factory(key)
@@ -206,7 +202,13 @@ class MainWindow(QMainWindow):
             page.status_message.connect(lambda text: self.statusBar().showMessage(text, 5000))
             page.error_raised.connect(self.show_exception)
             self.pages[key] = page
-            self.stack.addWidget(page)
+            scroll = QScrollArea()
+            scroll.setObjectName("pageScroll")
+            scroll.setWidgetResizable(True)
+            scroll.setFrameShape(QFrame.Shape.NoFrame)
+            scroll.setWidget(page)
+            self.page_scrolls[key] = scroll
+            self.stack.addWidget(scroll)
             tab = PageTab(page.title or titles[key])
             item = QListWidgetItem(app_actions.resource_icon(key), "")
             item.setData(Qt.ItemDataRole.UserRole, key)
@@ -232,7 +234,7 @@ class MainWindow(QMainWindow):
         self.content = QStackedWidget()
         self.content.setObjectName("content")
         self.content.addWidget(self.start_screen)
-        self.content.addWidget(self.page_scroll)
+        self.content.addWidget(self.stack)
         layout.addWidget(self.content, 1)
         self.setCentralWidget(central)
         missing = [titles[key] for key, _ in PAGES if key not in self.pages]
@@ -263,6 +265,10 @@ class MainWindow(QMainWindow):
     def start_screen_shown(self) -> bool:
         return self.content.currentWidget() is self.start_screen
 
+    def current_page(self) -> Page | None:
+        key = self.current_page_key()
+        return self.pages.get(key) if key else None
+
     def current_page_key(self) -> str | None:
         item = self.sidebar.currentItem()
         return item.data(Qt.ItemDataRole.UserRole) if item else None
@@ -278,14 +284,10 @@ class MainWindow(QMainWindow):
     def _on_sidebar_row(self, row: int) -> None:
         if row < 0:
             return
-        self.content.setCurrentWidget(self.page_scroll)
-        page = self.pages[self.sidebar.item(row).data(Qt.ItemDataRole.UserRole)]
-        for other in self.pages.values():
-            policy = QSizePolicy.Policy.Preferred if other is page else QSizePolicy.Policy.Ignored
-            other.setSizePolicy(policy, policy)
-        self.stack.setCurrentWidget(page)
-        self.stack.updateGeometry()
-        page.on_activated()
+        self.content.setCurrentWidget(self.stack)
+        key = self.sidebar.item(row).data(Qt.ItemDataRole.UserRole)
+        self.stack.setCurrentWidget(self.page_scrolls[key])
+        self.pages[key].on_activated()
 
     @Slot()
     def update_badges(self) -> None:
@@ -329,7 +331,7 @@ class MainWindow(QMainWindow):
             project.mark_dirty()
         for page in self.pages.values():
             page.set_project(project, self.undo_stack)
-        self.content.setCurrentWidget(self.page_scroll)
+        self.content.setCurrentWidget(self.stack)
         self._set_project_actions_enabled(True)
         self.update_badges()
         self.update_title()

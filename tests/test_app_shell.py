@@ -175,7 +175,7 @@ def test_clicking_a_page_in_the_sidebar_switches_to_it(window, qtbot):
     rect = window.sidebar.visualItemRect(window.sidebar.item(row))
     qtbot.mouseClick(window.sidebar.viewport(), Qt.MouseButton.LeftButton, pos=rect.center())
     assert window.current_page_key() == "labels"
-    assert window.stack.currentWidget() is window.pages["labels"]
+    assert window.current_page() is window.pages["labels"]
     assert window.pages["labels"].activations == 1
     window.show_page("Perform")
     assert window.current_page_key() == "perform"

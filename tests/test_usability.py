@@ -121,7 +121,11 @@ def test_every_page_fits_the_screen_and_the_history_dock_does_not_widen_it(qtbot
         assert hint.width() <= 1280 and hint.height() <= 800, (key, hint)
         assert (win.width(), win.height()) == size, key
         # the page is laid out at least as large as the room it has (it scrolls when larger)
-        assert win.pages[key].width() >= win.page_scroll.viewport().width() - 1
+        assert win.pages[key].width() >= win.page_scrolls[key].viewport().width() - 1
+        if key != "perform":   # Perform's layout is being reworked separately (issue 13, item 9)
+            scroll = win.page_scrolls[key]
+            assert not scroll.horizontalScrollBar().isVisible(), key
+            assert not scroll.verticalScrollBar().isVisible(), key
     image = win.grab().toImage()
     assert (image.width(), image.height()) == size
     win.autosaver.stop()

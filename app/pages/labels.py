@@ -20,7 +20,7 @@ import numpy as np
 from PySide6.QtCore import Qt, QTimer, Slot
 from PySide6.QtWidgets import (QCheckBox, QComboBox, QGroupBox, QHBoxLayout, QLabel,
                                QListWidget, QListWidgetItem, QProgressBar, QPushButton,
-                               QVBoxLayout, QWidget)
+                               QSizePolicy, QVBoxLayout, QWidget)
 
 from app.pages.base import Page
 from app.pages.labels_commands import LabelsEditCommand
@@ -112,18 +112,21 @@ class LabelsPage(Page):
         bar.addWidget(self.energy_bar)
         bar.addWidget(self.energy_cancel)
         bar.addStretch(1)
-        bar.addWidget(self.frame_label)
         self.phase_legend = QLabel(phase_legend_html())
         self.phase_legend.setObjectName("phaseLegend")
         self.phase_legend.setToolTip("Keys P, A, N start that phase of the chosen gesture at "
                                      "the playhead")
-        bar.addWidget(self.phase_legend)
+        status_row = QHBoxLayout()   # a row of its own, so the page still fits 1280 px
+        status_row.addWidget(self.frame_label)
+        status_row.addStretch(1)
+        status_row.addWidget(self.phase_legend)
 
         self.timeline = Timeline()
         self.timeline.setMinimumHeight(300)
 
         layout = QVBoxLayout(self)
         layout.addLayout(bar)
+        layout.addLayout(status_row)
         layout.addWidget(self.timeline, 3)
         layout.addLayout(self._build_bottom(), 2)
 
@@ -148,7 +151,10 @@ class LabelsPage(Page):
 
         segment_box = QGroupBox("Selected take")
         self.segment_label = QLabel("no segment selected")
-        self.segment_label.setWordWrap(True)
+        # One line, not word-wrapped: a wrapping label makes the page height-for-width, and its
+        # scroll area would then scroll at 1280x800; the full text is in the tooltip.
+        self.segment_label.setSizePolicy(QSizePolicy.Policy.Ignored,
+                                         QSizePolicy.Policy.Preferred)
         self.all_regions_check = QCheckBox("Holds for every CR of the gesture")
         self.region_list = QListWidget()
         self.region_list.setObjectName("overrideList")
@@ -287,6 +293,7 @@ class LabelsPage(Page):
             n = segment.end - segment.start + 1
             self.segment_label.setText(f"#{self._selected} {segment.gesture} {segment.phase} "
                                        f"{segment.start}–{segment.end} ({n} frames)")
+            self.segment_label.setToolTip(self.segment_label.text())
             scope = labels.scope(segment, self.project.template)
             for name in self.project.template.names():
                 item = QListWidgetItem(name)
