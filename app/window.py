@@ -14,9 +14,10 @@ from typing import Any, Callable
 
 from PySide6.QtCore import QByteArray, Qt, Signal, Slot
 from PySide6.QtGui import QCloseEvent, QGuiApplication, QUndoStack
-from PySide6.QtWidgets import (QDockWidget, QFileDialog, QHBoxLayout, QLabel, QListWidget,
-                               QListWidgetItem, QMainWindow, QMessageBox, QStackedWidget,
-                               QStatusBar, QUndoView, QVBoxLayout, QWidget)
+from PySide6.QtWidgets import (QDockWidget, QFileDialog, QFrame, QHBoxLayout, QLabel,
+                               QListWidget, QListWidgetItem, QMainWindow, QMessageBox,
+                               QScrollArea, QStackedWidget, QStatusBar, QUndoView,
+                               QVBoxLayout, QWidget)
 
 from app import actions as app_actions
 from app.autosave import Autosaver, RecoveryPrompt
@@ -26,6 +27,8 @@ from model.errors import CoartError
 from model.settings import AppSettings, save_settings
 
 APP_NAME = "CoArt Studio"
+SIDEBAR_WIDTH = 176   # with the pages scrolling below their minimum, the window fits 1280x800
+NO_PROJECT = "no project"
 PROJECT_SUFFIX = ".coart"
 LABELS_FILTER = "Labels (*.json)"
 TEMPLATE_FILTER = "CR templates (*.json)"
@@ -117,6 +120,20 @@ class PageTab(QWidget):
         self.badge.style().polish(self.badge)
 
 
+class PageUndoStack(QUndoStack):
+    """The window's history: each pushed command remembers the page it was made on
+    (`origin_page`), so undo can show that page and name the step."""
+
+    def __init__(self, window: "MainWindow"):
+        super().__init__(window)
+        self._window = window
+
+    def push(self, command) -> None:
+        if getattr(command, "origin_page", None) is None:
+            command.origin_page = self._window.current_page_key()
+        super().push(command)
+
+
 class MainWindow(QMainWindow):
     """The frame every page lives in. `settings` holds recent files, geometry, the autosave
     interval and the last page; `page_factory(key)` builds a page (tests inject stand-ins)."""
@@ -131,7 +148,7 @@ class MainWindow(QMainWindow):
         self.dialogs = dialogs or Dialogs()
         self.project: Any = None
         self._switching_project = False
-        self.undo_stack = QUndoStack(self)
+        self.undo_stack = PageUndoStack(self)
         self.setObjectName("MainWindow")
         self.setStatusBar(QStatusBar(self))
 
@@ -153,11 +170,14 @@ class MainWindow(QMainWindow):
 
         self.undo_stack.cleanChanged.connect(self.update_title)
         self._rebuild_recent_menu()
+        self.show_start_screen()
         self._restore_geometry()
         self._set_project_actions_enabled(False)
         self.update_title()
+        self.update_badges()
         if self.settings.last_page in self.pages:
             self.show_page(self.settings.last_page)
+        self.show_start_screen()  # showing the last page must not hide it
         if self.settings.set_aside:
             self.statusBar().showMessage(
                 f"The settings file was unreadable; it was moved to {self.settings.set_aside} "
@@ -167,8 +187,12 @@ class MainWindow(QMainWindow):
     def _build_pages(self, keys: tuple[str, ...], page_factory: Callable[[str], Page]) -> None:
         self.sidebar = QListWidget()
         self.sidebar.setObjectName("pageList")
-        self.sidebar.setFixedWidth(210)
+        self.sidebar.setFixedWidth(SIDEBAR_WIDTH)
         self.stack = QStackedWidget()
+        self.stack.setObjectName("pageStack")
+        # Each page in its own scroll area: a page wider or taller than the window scrolls
+        # instead of widening the window past the screen, and no page's size affects another's.
+        self.page_scrolls: dict[str, QScrollArea] = {}
         titles = dict(PAGES)
         for key in keys:
             page = page_factory(key)
@@ -178,7 +202,13 @@ class MainWindow(QMainWindow):
             page.status_message.connect(lambda text: self.statusBar().showMessage(text, 5000))
             page.error_raised.connect(self.show_exception)
             self.pages[key] = page
-            self.stack.addWidget(page)
+            scroll = QScrollArea()
+            scroll.setObjectName("pageScroll")
+            scroll.setWidgetResizable(True)
+            scroll.setFrameShape(QFrame.Shape.NoFrame)
+            scroll.setWidget(page)
+            self.page_scrolls[key] = scroll
+            self.stack.addWidget(scroll)
             tab = PageTab(page.title or titles[key])
             item = QListWidgetItem(app_actions.resource_icon(key), "")
             item.setData(Qt.ItemDataRole.UserRole, key)
@@ -193,7 +223,19 @@ class MainWindow(QMainWindow):
         layout.setContentsMargins(0, 0, 0, 0)
         layout.setSpacing(0)
         layout.addWidget(self.sidebar)
-        layout.addWidget(self.stack, 1)
+        # While no project is open the page area shows the start screen instead.
+        from widgets.start_screen import StartScreen
+        self.start_screen = StartScreen()
+        self.start_screen.new_requested.connect(self.new_project)
+        self.start_screen.open_requested.connect(self.open_project_dialog)
+        self.start_screen.demo_requested.connect(self.open_demo)
+        self.start_screen.recent_chosen.connect(self.open_project)
+        self.start_screen.walkthrough_requested.connect(self.show_walkthrough)
+        self.content = QStackedWidget()
+        self.content.setObjectName("content")
+        self.content.addWidget(self.start_screen)
+        self.content.addWidget(self.stack)
+        layout.addWidget(self.content, 1)
         self.setCentralWidget(central)
         missing = [titles[key] for key, _ in PAGES if key not in self.pages]
         if missing:
@@ -208,11 +250,25 @@ class MainWindow(QMainWindow):
         view.setEmptyLabel("Opened")
         view.setCleanIcon(app_actions.resource_icon("save"))  # marks the saved state
         self.history_dock.setWidget(view)
-        self.history_dock.setMinimumWidth(220)  # wide enough to read "Move vertex 3 of CR5"
+        view.setMinimumWidth(200)  # wide enough to read "Move vertex 3 of CR5"
+        self.history_dock.setAllowedAreas(Qt.DockWidgetArea.RightDockWidgetArea
+                                          | Qt.DockWidgetArea.LeftDockWidgetArea)
         self.addDockWidget(Qt.DockWidgetArea.RightDockWidgetArea, self.history_dock)
         self.history_dock.hide()
 
     # -- pages ------------------------------------------------------------------------------
+    def show_start_screen(self) -> None:
+        """Recent projects, New, Open, the demo and the walkthroughs (File ▸ Start Screen)."""
+        self.start_screen.set_recent(self.settings.recent_files)
+        self.content.setCurrentWidget(self.start_screen)
+
+    def start_screen_shown(self) -> bool:
+        return self.content.currentWidget() is self.start_screen
+
+    def current_page(self) -> Page | None:
+        key = self.current_page_key()
+        return self.pages.get(key) if key else None
+
     def current_page_key(self) -> str | None:
         item = self.sidebar.currentItem()
         return item.data(Qt.ItemDataRole.UserRole) if item else None
@@ -228,15 +284,37 @@ class MainWindow(QMainWindow):
     def _on_sidebar_row(self, row: int) -> None:
         if row < 0:
             return
-        page = self.pages[self.sidebar.item(row).data(Qt.ItemDataRole.UserRole)]
-        self.stack.setCurrentWidget(page)
-        page.on_activated()
+        self.content.setCurrentWidget(self.stack)
+        key = self.sidebar.item(row).data(Qt.ItemDataRole.UserRole)
+        self.stack.setCurrentWidget(self.page_scrolls[key])
+        self.pages[key].on_activated()
 
     @Slot()
     def update_badges(self) -> None:
         for key, page in self.pages.items():
-            needs = page.needs() if self.project is not None else "no project"
+            needs = page.needs() if self.project is not None else NO_PROJECT
             self.page_tabs[key].set_needs(needs)
+
+    # -- undo with feedback -----------------------------------------------------------------
+    def undo_step(self) -> None:
+        """Undo the last step, show the page it was made on and name it in the status bar."""
+        self._step(self.undo_stack.index() - 1, self.undo_stack.undo, "Undid")
+
+    def redo_step(self) -> None:
+        self._step(self.undo_stack.index(), self.undo_stack.redo, "Redid")
+
+    def _step(self, index: int, run: Callable[[], None], verb: str) -> None:
+        command = self.undo_stack.command(index) if 0 <= index < self.undo_stack.count() else None
+        if command is None:
+            self.statusBar().showMessage(
+                "Nothing to undo" if verb == "Undid" else "Nothing to redo", 3000)
+            return
+        page = getattr(command, "origin_page", None)
+        if page in self.pages and page != self.current_page_key():
+            self.show_page(page)
+        run()
+        where = f" on {self.page_tabs[page].title_label.text()}" if page in self.page_tabs else ""
+        self.statusBar().showMessage(f"{verb}: {command.text()}{where}", 6000)
 
     # -- the document -----------------------------------------------------------------------
     def set_project(self, project: Any, *, unsaved: bool = False) -> None:
@@ -253,6 +331,7 @@ class MainWindow(QMainWindow):
             project.mark_dirty()
         for page in self.pages.values():
             page.set_project(project, self.undo_stack)
+        self.content.setCurrentWidget(self.stack)
         self._set_project_actions_enabled(True)
         self.update_badges()
         self.update_title()
@@ -333,6 +412,12 @@ class MainWindow(QMainWindow):
         path = self.dialogs.open_project_path(self, self.settings.last_folder)
         if path is not None:
             self.open_project(path)
+
+    def open_demo(self) -> bool:
+        """Build the bundled demo project if needed (behind a progress dialog) and open it."""
+        from app.main import build_demo_project
+        path = build_demo_project(self)
+        return path is not None and self.open_project(path)
 
     def new_project(self) -> None:
         if not self.maybe_save_changes():
@@ -462,6 +547,25 @@ class MainWindow(QMainWindow):
         else:
             sys.excepthook(type(err), err, err.__traceback__)
 
+    # -- help -------------------------------------------------------------------------------
+    def show_shortcuts(self) -> None:
+        from app.help import shortcuts_dialog
+        self._help_window = shortcuts_dialog(self, self.actions)
+        self._help_window.show()
+
+    def show_walkthrough(self, which: str | None = None) -> None:
+        """The README's walkthroughs; `which` ("technician", "artist") scrolls to that one."""
+        from app.help import walkthrough_dialog
+        self._help_window = walkthrough_dialog(self, which)
+        self._help_window.show()
+
+    def show_about(self) -> None:
+        from app.help import about_text
+        box = QMessageBox(QMessageBox.Icon.NoIcon, f"About {APP_NAME}", about_text(), parent=self)
+        box.setObjectName("aboutBox")
+        box.open()
+        self._help_window = box
+
     # -- recent files and geometry ----------------------------------------------------------
     def _remember_recent(self, path: Path) -> None:
         self.settings.add_recent(path)
@@ -476,6 +580,8 @@ class MainWindow(QMainWindow):
             action = menu.addAction(path)
             action.triggered.connect(lambda _checked=False, p=path: self.open_project(p))
         menu.setEnabled(not menu.isEmpty())
+        if hasattr(self, "start_screen") and self.start_screen_shown():
+            self.start_screen.set_recent(self.settings.recent_files)
 
     def _restore_geometry(self) -> None:
         geometry, state = self.settings.window_geometry, self.settings.window_state

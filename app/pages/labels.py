@@ -20,7 +20,7 @@ import numpy as np
 from PySide6.QtCore import Qt, QTimer, Slot
 from PySide6.QtWidgets import (QCheckBox, QComboBox, QGroupBox, QHBoxLayout, QLabel,
                                QListWidget, QListWidgetItem, QProgressBar, QPushButton,
-                               QVBoxLayout, QWidget)
+                               QSizePolicy, QVBoxLayout, QWidget)
 
 from app.pages.base import Page
 from app.pages.labels_commands import LabelsEditCommand
@@ -36,6 +36,17 @@ from widgets.image_view import ImageView
 from widgets.timeline import Timeline
 
 # ---- the page -----------------------------------------------------------------------------------------
+
+def phase_legend_html() -> str:
+    """P, A, N in their band colours with their names (the bands carry the letters too)."""
+    from widgets.common import PHASE_COLOURS, PHASE_LETTERS
+    parts = []
+    for letter, phase in PHASE_LETTERS.items():
+        r, g, b = PHASE_COLOURS[phase]
+        parts.append(f'<span style="background-color: rgb({r},{g},{b}); color: white;">'
+                     f'&nbsp;<b>{letter}</b>&nbsp;</span>&nbsp;{phase}')
+    return "&nbsp;&nbsp;".join(parts)
+
 
 class LabelsPage(Page):
     title = "Labels"
@@ -77,6 +88,12 @@ class LabelsPage(Page):
         self.accept_button = QPushButton("Accept proposal")
         self.discard_button = QPushButton("Discard")
         self.neutral_button = QPushButton("Neutral = playhead")
+        self.propose_button.setToolTip("Find the takes in the motion energy and give each to "
+                                       "the gesture whose CRs move (a draft until accepted)")
+        self.accept_button.setToolTip("Make the proposal the labels (one undo step)")
+        self.discard_button.setToolTip("Throw the proposal away; the labels stay as they were")
+        self.neutral_button.setToolTip("The frame at the playhead is the neutral face (the "
+                                       "motion energy is measured from it)")
         self.energy_bar = QProgressBar()
         self.energy_bar.setRange(0, 1000)
         self.energy_bar.setFormat("motion energy %p%")
@@ -95,13 +112,21 @@ class LabelsPage(Page):
         bar.addWidget(self.energy_bar)
         bar.addWidget(self.energy_cancel)
         bar.addStretch(1)
-        bar.addWidget(self.frame_label)
+        self.phase_legend = QLabel(phase_legend_html())
+        self.phase_legend.setObjectName("phaseLegend")
+        self.phase_legend.setToolTip("Keys P, A, N start that phase of the chosen gesture at "
+                                     "the playhead")
+        status_row = QHBoxLayout()   # a row of its own, so the page still fits 1280 px
+        status_row.addWidget(self.frame_label)
+        status_row.addStretch(1)
+        status_row.addWidget(self.phase_legend)
 
         self.timeline = Timeline()
         self.timeline.setMinimumHeight(300)
 
         layout = QVBoxLayout(self)
         layout.addLayout(bar)
+        layout.addLayout(status_row)
         layout.addWidget(self.timeline, 3)
         layout.addLayout(self._build_bottom(), 2)
 
@@ -109,6 +134,7 @@ class LabelsPage(Page):
         self.timeline.segmentSelected.connect(self._on_segment_selected)
         self.timeline.segmentDeleteRequested.connect(self._on_delete_requested)
         self.timeline.playheadMoved.connect(self._on_playhead_moved)
+        self.timeline.segmentPreview.connect(self._on_edge_dragged)
         self.timeline.phaseStartRequested.connect(self._on_phase_start)
         self.timeline.problemClicked.connect(lambda i: self.jump_to_problem(i))
         self.scope_combo.currentIndexChanged.connect(self._show_energy)
@@ -125,12 +151,16 @@ class LabelsPage(Page):
 
         segment_box = QGroupBox("Selected take")
         self.segment_label = QLabel("no segment selected")
-        self.segment_label.setWordWrap(True)
+        # One line, not word-wrapped: a wrapping label makes the page height-for-width, and its
+        # scroll area would then scroll at 1280x800; the full text is in the tooltip.
+        self.segment_label.setSizePolicy(QSizePolicy.Policy.Ignored,
+                                         QSizePolicy.Policy.Preferred)
         self.all_regions_check = QCheckBox("Holds for every CR of the gesture")
         self.region_list = QListWidget()
         self.region_list.setObjectName("overrideList")
         self.region_list.setToolTip("For an asymmetric gesture: the CRs this take holds for")
         self.delete_button = QPushButton("Delete segment")
+        self.delete_button.setToolTip("Delete the selected segment (Delete)")
         seg_layout = QVBoxLayout(segment_box)
         seg_layout.addWidget(self.segment_label)
         seg_layout.addWidget(self.all_regions_check)
@@ -236,7 +266,8 @@ class LabelsPage(Page):
     def _sync_problems(self) -> None:
         labels = self._labels()
         self._problems = ([] if labels is None else
-                          find_problems(labels, self._n_frames, self.project.template))
+                          find_problems(labels, self._n_frames, self.project.template,
+                                        energies=self._current_energy()))
         self.problem_list.clear()
         if labels is None:
             self.problem_list.addItem("No labels yet: press P at the start of a take, or "
@@ -262,6 +293,7 @@ class LabelsPage(Page):
             n = segment.end - segment.start + 1
             self.segment_label.setText(f"#{self._selected} {segment.gesture} {segment.phase} "
                                        f"{segment.start}–{segment.end} ({n} frames)")
+            self.segment_label.setToolTip(self.segment_label.text())
             scope = labels.scope(segment, self.project.template)
             for name in self.project.template.names():
                 item = QListWidgetItem(name)
@@ -296,12 +328,22 @@ class LabelsPage(Page):
         # Coalesce: a fast scrub asks for many frames; only the last one is decoded.
         self._thumbnail_timer.start(0)
 
+    @Slot(int, int, int)
+    def _on_edge_dragged(self, _index: int, _start: int, _end: int) -> None:
+        """While an edge is dragged the thumbnail shows the frame under it (where the phase
+        will begin or end), not the playhead."""
+        self._thumbnail_timer.start(0)
+
+    def thumbnail_frame(self) -> int:
+        dragged = self.timeline.draggedEdgeFrame()
+        return self.timeline.playhead() if dragged is None else dragged
+
     @Slot()
     def _show_thumbnail(self) -> None:
         if self._source is None:
             return
         try:
-            self.thumbnail.setImage(self._source.read(self.timeline.playhead()))
+            self.thumbnail.setImage(self._source.read(self.thumbnail_frame()))
         except CoartError as err:
             self.status_message.emit(str(err))
 
@@ -359,6 +401,7 @@ class LabelsPage(Page):
         self._show_energy_bar()
         if self.project is not None:
             self._show_energy()
+            self._sync_problems()           # the motion check of each take needs the energy
             self._sync_buttons()
             self._start_energy_if_needed()  # the template changed meanwhile
 
@@ -384,7 +427,8 @@ class LabelsPage(Page):
         if energies is None:
             return
         scope = self.scope_combo.currentText()
-        self._proposal = propose_segments(energies, scope if scope in energies else FACE)
+        self._proposal = propose_segments(energies, scope if scope in energies else FACE,
+                                          template=self.project.template)
         self._selected = -1
         self.status_message.emit(f"Proposed {len(self._proposal)} segments: edit them, then "
                                  f"Accept or Discard")
