@@ -307,11 +307,11 @@ def test_export_to_a_refused_target_is_one_message_in_a_dialog(qtbot, demo_proje
         play_fast(qtbot, page, 5)
         record(qtbot, page)
         page.stop()
-        for kind in ("csv", "gif"):
-            worker = page.export_selected(kind)
-            with qtbot.waitSignal(worker.signals.finished, timeout=20000):
-                pass
-        qtbot.waitUntil(lambda: len(dialogs.errors) == 2, timeout=5000)
+        # A refused target fails at once, possibly before a wait on the worker's signal could
+        # connect: wait for the message instead.
+        for n, kind in enumerate(("csv", "gif"), start=1):
+            page.export_selected(kind)
+            qtbot.waitUntil(lambda: len(dialogs.errors) == n, timeout=20000)
         for _title, message in dialogs.errors:
             assert "symbolic link" in message and "\n" not in message.strip()
         assert real.read_text() == "keep"
