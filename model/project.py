@@ -78,6 +78,7 @@ DEFAULT_SETTINGS: dict[str, Any] = {
     "lost_hold_s": 0.5,        # live: a lost frame holds the last state this long, then ...
     "lost_ease_s": 0.5,        # ... eases to neutral over this long (analysis)
     "registration": "leds",    # how frames are registered: leds | markerless (model.registration)
+    "puppet": {},              # smoothing, curves, behaviours, triggers (model.puppet; all off)
 }
 # Optional settings, absent by default: "neutral_median" (bool, a 3-frame median of the CR
 # states, off: measured worse, model.analysis.NeutralMedian).
@@ -1188,6 +1189,11 @@ def _decode_settings(value) -> dict:
         raise ProjectLoadError(f"settings: feather_width must be a number 0..1000, got {width!r}")
     if settings["registration"] not in REGISTRATIONS:
         raise ProjectLoadError(f"settings: registration must be one of {', '.join(REGISTRATIONS)}")
+    from model.puppet import check_puppet_settings   # late: model.puppet imports the analysis
+    try:
+        settings["puppet"] = check_puppet_settings(settings["puppet"])
+    except CoartError as err:
+        raise ProjectLoadError(str(err)) from None
     return settings
 
 
