@@ -116,6 +116,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="also send each frame as VMC blendshapes (OSC over UDP)")
     s.add_argument("--realtime", action="store_true", help="with --osc: pace at the video's frame rate")
     s.add_argument("--osc-map", metavar="MAP.json", help="with --osc: muscle -> blendshape mapping override")
+    s.add_argument("--smooth", action="store_true",
+                   help="apply the project's puppet settings (smoothing, response curves, behaviours)")
 
     s = sub.add_parser("populate", help="build a character from the actor's calibration video")
     s.add_argument("project")
@@ -136,6 +138,8 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--size", metavar="WxH", help="output frame size (aspect kept, margin = background)")
     s.add_argument("--background", metavar="'#RRGGBB'|transparent",
                    help="fill of the character's transparent surround (transparent: .mov/.webm/PNG)")
+    s.add_argument("--smooth", action="store_true",
+                   help="apply the project's puppet settings (smoothing, response curves, behaviours)")
 
     s = sub.add_parser("track", help="registration status of every frame of a video")
     s.add_argument("project")

@@ -100,9 +100,12 @@ def cmd_analyze(args, progress_for) -> int:
         if osc is not None:
             sender = _vmc_sender(osc, project, args.osc_map)
             results = _analyze_sending(analyzer, source, sender, fps if args.realtime else None,
-                                       progress_for("analyze"))
+                                       progress_for("analyze"), _puppet(args, project, fps))
         else:   # streamed: short gaps interpolated offline, rows written as they come
             results = analyzer.iter_source(source, progress=progress_for("analyze"))
+            chain = _puppet(args, project, fps)
+            if chain is not None:
+                results = chain.process_all(results)
         if args.format == "csv":
             frames = write_states_csv(out, counted(results), project.template)   # atomic
         else:
@@ -127,7 +130,15 @@ def _vmc_sender(target: tuple[str, int], project, mapping_file):
     return VmcSender(*target, load_mapping(project, mapping_file))
 
 
-def _analyze_sending(analyzer, source, sender, realtime_fps, progress):
+def _puppet(args, project, fps):
+    """--smooth: the project's puppet chain (model.puppet), else None."""
+    if not getattr(args, "smooth", False):
+        return None
+    from model.puppet import PuppetChain
+    return PuppetChain.from_project(project, fps)
+
+
+def _analyze_sending(analyzer, source, sender, realtime_fps, progress, chain=None):
     """Analyse frame by frame, sending each as it is analysed (paced when realtime_fps); yields
     the results."""
     from model.vmc import FramePacer
@@ -136,6 +147,8 @@ def _analyze_sending(analyzer, source, sender, realtime_fps, progress):
     total = len(source)
     for i, img in enumerate(source):
         result = analyzer.analyze_frame(img, i)
+        if chain is not None:
+            result = chain.process(result)
         if pacer is not None:
             pacer.wait(i)
         sender.send_frame(result.state)
@@ -219,7 +232,8 @@ def cmd_render(args, progress_for) -> int:
     # render_take checks --out (model.outputs) before any work and writes it atomically.
     result = render_take(project, args.character, args.out, video=args.video, states=args.states,
                          side_by_side=args.side_by_side, fps=args.fps, size=size,
-                         background=background, force=args.force, progress=progress_for("render"))
+                         background=background, force=args.force, smooth=args.smooth,
+                         progress=progress_for("render"))
     _say(f"wrote {result.out}: {result.frames} frames ({result.kind}, "
          f"{result.size[0]}x{result.size[1]}, {result.fps:g} fps)")
     return 0

@@ -113,11 +113,14 @@ class PuppetChain:
         self.curves = ResponseCurves(settings["curves"])
 
     @classmethod
-    def from_project(cls, project, fps: float = 30.0) -> PuppetChain:
+    def from_project(cls, project, fps: float = 30.0, settings: dict | None = None) -> PuppetChain:
+        """The project's chain; `settings` replaces its "puppet" setting (a page's live edit)."""
         regions = [(r.name, tuple(r.muscles)) for r in project.template.regions]
         spreads = {name: training_spread(m) for name, m in project.models.items()}
         hold = project.settings.get("lost_hold_s", 0.5)
-        return cls(regions, project.settings.get("puppet", {}), fps, spreads,
+        if settings is None:
+            settings = project.settings.get("puppet", {})
+        return cls(regions, settings, fps, spreads,
                    hold if type(hold) in (int, float) else 0.5)
 
     def reset(self) -> None:

@@ -179,6 +179,13 @@ def _analysed_states(project, source) -> Iterator[tuple[np.ndarray, np.ndarray, 
         yield img, result.state, (display.warp(img, points) if points is not None else None)
 
 
+def _through_puppet(project, stream, fps: float):
+    from model.puppet import PuppetChain
+    chain = PuppetChain.from_project(project, fps)
+    for img, state, normalised in stream:
+        yield img, chain.process_state(state), normalised
+
+
 def _recorded_states(project, states: np.ndarray, source) -> Iterator[tuple[np.ndarray | None, np.ndarray, np.ndarray | None]]:
     """States from a CSV; with a video alongside (side by side), its frames and their warp."""
     if source is None:
@@ -196,7 +203,7 @@ def _recorded_states(project, states: np.ndarray, source) -> Iterator[tuple[np.n
 def render_take(project, character: Character | str | Path, out: str | Path, *, video=None,
                 states: str | Path | np.ndarray | None = None, side_by_side: bool = False,
                 fps: float | None = None, feather: int = DEFAULT_FEATHER, force: bool = False,
-                size: tuple[int, int] | None = None, background=None,
+                size: tuple[int, int] | None = None, background=None, smooth: bool = False,
                 progress: Progress = None, cancel: Cancel = None) -> RenderResult:
     """Render a performance with `character` (a Character, or a name/folder resolved through
     `project`) to `out` (.mp4, .mov, .webm, .gif or a folder of RGBA PNGs).
@@ -248,6 +255,8 @@ def render_take(project, character: Character | str | Path, out: str | Path, *, 
         rate = check_fps(rate, "the frame rate")
         stream = (_recorded_states(project, recorded, source if side_by_side else None)
                   if recorded is not None else _analysed_states(project, source))
+        if smooth:   # the project's puppet chain (model.puppet: smoothing, curves, behaviours)
+            stream = _through_puppet(project, stream, rate)
 
         def rendered() -> Iterator[np.ndarray]:
             nonlocal size

@@ -85,3 +85,26 @@ def test_screenshot(qtbot, tmp_path):
     y = track.top() + 2
     assert shot.pixelColor(track.left() + int(track.width() * 0.3), y).getRgb()[:3] == muscle_colour(10)
     assert shot.pixelColor(track.left() + int(track.width() * 0.9), y).getRgb()[:3] != muscle_colour(10)
+
+
+def test_confidence_strip_and_lost_frames_grey_the_bars(qtbot, bars):
+    from PySide6.QtGui import QColor
+    from widgets.state_bars import CONFIDENCE_HEIGHT, LOST_FILL_COLOUR
+    state = frame_state(m9=0.8)
+    bars.set_state(state, [(-1, 0), (9, 3), (-1, 0)], [1.0, 0.2, 0.0], "tracked")
+    assert bars.confidences() == {"CR3": 1.0, "CR5": 0.2, "CR8": 0.0} and not bars.lost
+    track = bars.track_rect("CR5")
+    shot = bars.grab().toImage()
+    strip_y = track.bottom() - CONFIDENCE_HEIGHT // 2
+    low = shot.pixelColor(track.left() + int(track.width() * 0.1), strip_y)
+    assert low.red() > low.green()                       # 0.2: reddish
+    cr3 = bars.track_rect("CR3")
+    high = shot.pixelColor(cr3.left() + 20, cr3.bottom() - CONFIDENCE_HEIGHT // 2)
+    assert high.green() > high.red()                     # 1.0: green
+    assert shot.pixelColor(track.left() + 10, track.top() + 2).getRgb()[:3] == muscle_colour(9)
+    bars.set_state(state, [(-1, 0), (9, 3), (-1, 0)], [0.0, 0.0, 0.0], "lost")
+    assert bars.lost
+    shot = bars.grab().toImage()
+    assert shot.pixelColor(track.left() + 10, track.top() + 2) == QColor(LOST_FILL_COLOUR)
+    with pytest.raises(ValueError, match="confidences"):
+        bars.set_state(state, [(-1, 0)] * 3, [1.0])

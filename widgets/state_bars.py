@@ -4,7 +4,9 @@ One row per CR: its name, then a track split into L level divisions, filled to t
 muscle's intensity in that muscle's colour (widgets.common.muscle_colour) and labelled with the
 muscle name and level; a neutral CR shows an empty track and "neutral". `set_state` is meant to
 be called every displayed frame (60 fps): it stores a few numbers and repaints only when they
-change.
+change. With a confidence per CR (model.puppet: distance to the nearest signature relative to
+the CR's training spread) a thin strip under the track shows it, red to green, and the
+registration status is written at the track's right end; a lost frame greys every bar.
 """
 from __future__ import annotations
 
@@ -25,6 +27,8 @@ MARGIN = 6
 TRACK_COLOUR = QColor(70, 70, 70)
 TICK_COLOUR = QColor(255, 255, 255, 60)
 NEUTRAL_TEXT_COLOUR = QColor(170, 170, 170)
+LOST_FILL_COLOUR = QColor(110, 110, 110)
+CONFIDENCE_HEIGHT = 3
 
 
 @dataclass(frozen=True)
@@ -53,15 +57,29 @@ class StateBars(QWidget):
         self._regions = [(name, tuple(int(m) for m in muscles)) for name, muscles in regions]
         self._levels = max(int(levels), 1)
         self._bars = [NEUTRAL] * len(self._regions)
+        self._confidence: list[float | None] = [None] * len(self._regions)
+        self._status: str | None = None
         self.setMinimumHeight(self.sizeHint().height())
         self.updateGeometry()
         self.update()
 
     def set_state(self, state: np.ndarray,
-                  region_states: Sequence[tuple[int, int]] | Mapping[str, tuple[int, int]]) -> None:
+                  region_states: Sequence[tuple[int, int]] | Mapping[str, tuple[int, int]],
+                  confidence: Sequence[float] | None = None, status: str | None = None) -> None:
         """Show one frame's states. `state` is the (16,) intensity vector; `region_states` gives
         (muscle, level) per CR — a sequence in the order of the regions, or a mapping by name —
-        with muscle -1 for neutral. The bar length is state[muscle]."""
+        with muscle -1 for neutral. The bar length is state[muscle]. `confidence` (0..1 per CR,
+        in region order) and the registration `status` are shown when given; "lost" greys."""
+        confidences = ([None] * len(self._regions) if confidence is None
+                       else [round(float(c), 2) for c in confidence])
+        if len(confidences) != len(self._regions):
+            raise ValueError(f"{len(confidences)} confidences for {len(self._regions)} CRs")
+        if status != self._status:
+            self.update()
+        for row, (old, new) in enumerate(zip(self._confidence, confidences)):
+            if old != new:
+                self.update(self._row_rect(row))
+        self._confidence, self._status = confidences, status
         state = np.asarray(state, dtype=np.float32)
         if state.shape != (N_MUSCLES,):
             raise ValueError(f"state vector must have shape ({N_MUSCLES},), got {state.shape}")
@@ -78,6 +96,13 @@ class StateBars(QWidget):
             if old != new:
                 self.update(self._row_rect(row))
         self._bars = bars
+
+    def confidences(self) -> dict[str, float | None]:
+        return {name: c for (name, _), c in zip(self._regions, self._confidence)}
+
+    @property
+    def lost(self) -> bool:
+        return self._status == "lost"
 
     def bars(self) -> dict[str, BarState]:
         return {name: bar for (name, _), bar in zip(self._regions, self._bars)}
@@ -131,11 +156,29 @@ class StateBars(QWidget):
             self._draw_text(painter, label, f"{name} {title}" if title else name)
             painter.setClipping(False)
             self._paint_track(painter, track, bar)
+            self._paint_confidence(painter, track, self._confidence[row])
         painter.end()
+
+    def _paint_confidence(self, painter: QPainter, track: QRect, confidence: float | None) -> None:
+        if confidence is None and self._status is None:
+            return
+        if confidence is not None:
+            strip = QRect(track.left(), track.bottom() - CONFIDENCE_HEIGHT + 1,
+                          round(track.width() * min(max(confidence, 0.0), 1.0)), CONFIDENCE_HEIGHT)
+            colour = (LOST_FILL_COLOUR if self.lost else
+                      QColor.fromHsvF(0.33 * min(max(confidence, 0.0), 1.0), 0.9, 0.9))
+            painter.fillRect(strip, colour)
+        text = " ".join(t for t in (None if confidence is None else f"{confidence:.2f}",
+                                    self._status) if t)
+        static = self._text(text)
+        painter.setPen(NEUTRAL_TEXT_COLOUR if not self.lost else QColor("white"))
+        painter.drawStaticText(QPointF(track.right() - static.size().width() - 6,
+                                       track.top() + (track.height() - static.size().height()) / 2),
+                               static)
 
     def _paint_track(self, painter: QPainter, track: QRect, bar: BarState) -> None:
         painter.fillRect(track, TRACK_COLOUR)
-        fill_colour = qcolor(muscle_colour(bar.muscle))
+        fill_colour = LOST_FILL_COLOUR if self.lost else qcolor(muscle_colour(bar.muscle))
         filled = QRect(track.left(), track.top(), round(track.width() * bar.intensity),
                        track.height())
         if bar.muscle >= 0:

@@ -32,6 +32,7 @@ class LiveResult:
     led_status: str | None
     composite: np.ndarray            # RGBA character
     read_time: float                 # perf_counter() when the frame was read
+    confidence: list[float] | None = None   # per CR in template order (None: a replay)
 
 
 class AnalysisFeed:
@@ -43,6 +44,8 @@ class AnalysisFeed:
         self.project, self.spec, self.loop = project, spec, loop
         self.source = self.analyzer = None
         self.fps = 30.0
+        self.chain = None            # model.puppet.PuppetChain, built in open()
+        self.confidence: list[float] | None = None   # the last frame's, per CR
 
     def open(self) -> None:
         """In the analysis thread: open the source, build the analyzer (TrainingError when a
@@ -53,6 +56,17 @@ class AnalysisFeed:
         self.fps = self.source.fps or 30.0
         self.paced = not isinstance(self.source, CameraSource)
         self.regions = self.project.template.names()
+        self.set_puppet(self.project.settings.get("puppet", {}))
+
+    def set_puppet(self, settings: dict) -> None:
+        """(Re)build the puppet chain (smoothing, curves, behaviours, triggers) from the
+        "puppet" setting; in the analysis thread."""
+        from model.puppet import PuppetChain
+        old = self.chain
+        self.chain = PuppetChain.from_project(self.project, self.fps, settings)
+        if old is not None:          # keys still held / latched stay on
+            self.chain.triggers.on = {i for i, t in enumerate(self.chain.triggers.bindings)
+                                      if any(t.key == o.key for o in old.triggers.active())}
 
     def frames(self) -> Iterator[tuple[int, np.ndarray]]:
         while True:
@@ -63,9 +77,13 @@ class AnalysisFeed:
             if not (self.loop and self.paced and count):
                 return
             self.analyzer.reset()
+            self.chain.reset()
 
     def process(self, index: int, img: np.ndarray, levels: int):
         result = self.analyzer.analyze_frame(img, index)
+        confidence = self.chain.confidence(result)
+        self.confidence = [confidence[n] for n in self.regions]
+        result = self.chain.process(result)
         pairs = [(s.muscle, level_of(s.intensity, levels) if s.muscle >= 0 else 0)
                  for s in (result.regions[n] for n in self.regions)]
         normalised = None if result.led_status == "lost" else self.analyzer.last_normalised
@@ -78,9 +96,15 @@ class AnalysisFeed:
 
 
 class ReplayFeed:
-    """A recorded take, frame by frame at its fps (once)."""
+    """A recorded take, frame by frame at its fps (once). The take holds the states after the
+    puppet chain (triggers included), so it replays exactly as performed."""
 
     paced = True
+    chain = None
+    confidence = None
+
+    def set_puppet(self, settings: dict) -> None:
+        pass
 
     def __init__(self, take: Take):
         self.take = take
@@ -162,6 +186,8 @@ class LiveThread(QThread):
         self._taken.set()
         self._recorder: TakeRecorder | None = None
         self._vmc_sender = None             # model.vmc.VmcSender: OSC out, or None
+        self._trigger_events: list[tuple[str, bool]] = []   # (key, pressed), for the thread
+        self._pending_puppet: dict | None = None
         self.processed = 0
         self.skipped = 0
 
@@ -197,6 +223,16 @@ class LiveThread(QThread):
         """Send every analysed frame as VMC blendshapes through `sender` (None: stop)."""
         with self._lock:
             self._vmc_sender = sender
+
+    def trigger(self, key: str, pressed: bool) -> None:
+        """A trigger key went down / up: applied from the next analysed frame."""
+        with self._lock:
+            self._trigger_events.append((key, pressed))
+
+    def set_puppet(self, settings: dict) -> None:
+        """New puppet settings (smoothing, curves, ...) from the next frame."""
+        with self._lock:
+            self._pending_puppet = settings
 
     def stop_recording(self) -> TakeRecorder | None:
         with self._lock:
@@ -258,6 +294,14 @@ class LiveThread(QThread):
         read_time = time.perf_counter()
         with self._lock:
             character, self._pending_character = self._pending_character, None
+            puppet, self._pending_puppet = self._pending_puppet, None
+            events, self._trigger_events = self._trigger_events, []
+        if puppet is not None:
+            self.feed.set_puppet(puppet)
+        chain = self.feed.chain
+        if chain is not None:
+            for key, pressed in events:
+                chain.triggers.press(key) if pressed else chain.triggers.release(key)
         if character is not None:
             self._compositor = Compositor(character)
         state, pairs, leds, status, normalised = self.feed.process(
@@ -268,7 +312,7 @@ class LiveThread(QThread):
         if sender is not None:
             sender.send_frame(state)
         result = LiveResult(index, img, normalised, state, pairs, leds, status, composite,
-                            read_time)
+                            read_time, self.feed.confidence)
         with self._lock:
             if self._recorder is not None:
                 self._recorder.append(state, [m for m, _ in pairs], status or "lost",
