@@ -31,7 +31,8 @@ from PySide6.QtWidgets import (QApplication, QCheckBox, QComboBox, QFileDialog, 
 from app.pages.base import Page
 from app.pages.perform_live import AnalysisFeed, LiveResult, LiveThread, ReplayFeed
 from app.pages.character_commands import library_for
-from app.pages.perform_commands import AddTakeCommand, DeleteTakeCommand
+from app.pages.perform_commands import AddTakeCommand, DeleteTakeCommand, SetPuppetCommand
+from app.pages.perform_puppet import PuppetPanel
 from app.workers import Worker, run_with_progress
 from model.character import BUNDLED_DIR, Character, bundled_characters, load_character
 from model.errors import CoartError, SourceError
@@ -96,6 +97,7 @@ class PerformPage(Page):
         self.frames_shown = 0
         self.last_latency_ms = 0.0
         self.last_result: LiveResult | None = None
+        self.pressed_triggers: set[str] = set()
         self._readout_time = 0.0
         self._bar_levels: int | None = None     # levels the bars are divided into
         self.output_window = OutputWindow(self, "CoArt output")
@@ -179,7 +181,11 @@ class PerformPage(Page):
         right_layout.setContentsMargins(0, 0, 0, 0)
         right_layout.addWidget(self.bars)
         right_layout.addWidget(self.readout)
-        right_layout.addWidget(self._build_takes_box(), 1)
+        self.puppet_panel = PuppetPanel()
+        self.puppet_panel.insertTab(0, self._build_takes_box(), "Takes")
+        self.puppet_panel.setCurrentIndex(0)
+        self.puppet_panel.changed.connect(self._on_puppet_changed)
+        right_layout.addWidget(self.puppet_panel, 1)
         panes = QSplitter(Qt.Orientation.Horizontal)
         panes.addWidget(left)
         panes.addWidget(self.character_pane)
@@ -190,6 +196,7 @@ class PerformPage(Page):
         layout.addLayout(top)
         layout.addWidget(panes, 1)
         self.setStyleSheet(CHECKED_BUTTON_STYLE)
+        self.setFocusPolicy(Qt.FocusPolicy.StrongFocus)    # trigger keys (keyPressEvent)
         self._on_source_kind()
         self._fill_screens()
 
@@ -248,6 +255,7 @@ class PerformPage(Page):
             return
         self._fill_character_combo()
         self._fill_takes()
+        self._show_puppet()
         character = self._current_character()
         if character is None:
             return
@@ -261,6 +269,44 @@ class PerformPage(Page):
         else:   # stopped: the character at rest, so the page shows what will perform
             self.character_pane.set_image(character.neutral)
             self.character_pane.set_caption(f"{character.name} — press Play")
+
+    def _show_puppet(self) -> None:
+        puppet = self.project.settings.get("puppet", {})
+        self.puppet_panel.load(puppet, [(r.name, r.muscles) for r in self.project.template.regions],
+                               self.project.models)
+        if self.live is not None:
+            self.live.set_puppet(puppet)
+
+    @Slot(dict, str)
+    def _on_puppet_changed(self, settings: dict, text: str) -> None:
+        try:
+            self.undo_stack.push(SetPuppetCommand(self.project, settings, text))
+        except CoartError as err:
+            self.report_error(text, err)
+
+    def keyPressEvent(self, event) -> None:  # noqa: N802
+        if not self._trigger_key(event, True):
+            super().keyPressEvent(event)
+
+    def keyReleaseEvent(self, event) -> None:  # noqa: N802
+        if not self._trigger_key(event, False):
+            super().keyReleaseEvent(event)
+
+    def _trigger_key(self, event, pressed: bool) -> bool:
+        """A bound trigger key: sent to the live thread (auto-repeats ignored); True if bound."""
+        if self.project is None:
+            return False
+        from PySide6.QtGui import QKeySequence
+        key = QKeySequence(event.key()).toString().upper()
+        bound = any(t.get("key") == key for t in self.project.settings.get("puppet", {}).get("triggers", []))
+        if not bound:
+            return False
+        if not event.isAutoRepeat():
+            self.pressed_triggers = (self.pressed_triggers | {key}) if pressed else (
+                self.pressed_triggers - {key})
+            if self.live is not None:
+                self.live.trigger(key, pressed)
+        return True
 
     def _fill_character_combo(self) -> None:
         names = library_for(self.project).names()
@@ -480,7 +526,9 @@ class PerformPage(Page):
         self.character_pane.set_image(result.composite)
         if self.output_window.isVisible():
             self.output_window.set_image(result.composite)
-        self.bars.set_state(result.state, result.region_levels)
+        self.bars.set_state(result.state, result.region_levels, result.confidence,
+                            result.led_status)
+        self.puppet_panel.show_live(result.raw_state)
         self.last_result = result
         self.frames_shown += 1
         now = time.perf_counter()

@@ -36,3 +36,20 @@ class DeleteTakeCommand(ProjectCommand):
 
     def revert(self) -> None:
         restore_take(self.project, self.info, self.position)
+
+
+class SetPuppetCommand(ProjectCommand):
+    """One edit of the puppet settings (smoothing, a trigger, a curve, the behaviours)."""
+
+    aspects = ("settings",)
+
+    def __init__(self, project, settings: dict, text: str):
+        super().__init__(project, text)
+        self.before = project.settings.get("puppet", {})
+        self.after = settings
+
+    def apply(self) -> None:
+        self.project.set_setting("puppet", self.after)
+
+    def revert(self) -> None:
+        self.project.set_setting("puppet", self.before)

@@ -33,6 +33,7 @@ class LiveResult:
     composite: np.ndarray            # RGBA character
     read_time: float                 # perf_counter() when the frame was read
     confidence: list[float] | None = None   # per CR in template order (None: a replay)
+    raw_state: np.ndarray | None = None     # the analysis' state before the puppet chain
 
 
 class AnalysisFeed:
@@ -46,6 +47,7 @@ class AnalysisFeed:
         self.fps = 30.0
         self.chain = None            # model.puppet.PuppetChain, built in open()
         self.confidence: list[float] | None = None   # the last frame's, per CR
+        self.raw_state: np.ndarray | None = None     # ... and its state before the chain
 
     def open(self) -> None:
         """In the analysis thread: open the source, build the analyzer (TrainingError when a
@@ -83,6 +85,7 @@ class AnalysisFeed:
         result = self.analyzer.analyze_frame(img, index)
         confidence = self.chain.confidence(result)
         self.confidence = [confidence[n] for n in self.regions]
+        self.raw_state = result.state
         result = self.chain.process(result)
         pairs = [(s.muscle, level_of(s.intensity, levels) if s.muscle >= 0 else 0)
                  for s in (result.regions[n] for n in self.regions)]
@@ -101,7 +104,7 @@ class ReplayFeed:
 
     paced = True
     chain = None
-    confidence = None
+    confidence = raw_state = None
 
     def set_puppet(self, settings: dict) -> None:
         pass
@@ -296,9 +299,9 @@ class LiveThread(QThread):
             character, self._pending_character = self._pending_character, None
             puppet, self._pending_puppet = self._pending_puppet, None
             events, self._trigger_events = self._trigger_events, []
-        if puppet is not None:
+        if puppet is not None and hasattr(self.feed, "set_puppet"):
             self.feed.set_puppet(puppet)
-        chain = self.feed.chain
+        chain = getattr(self.feed, "chain", None)
         if chain is not None:
             for key, pressed in events:
                 chain.triggers.press(key) if pressed else chain.triggers.release(key)
@@ -312,7 +315,8 @@ class LiveThread(QThread):
         if sender is not None:
             sender.send_frame(state)
         result = LiveResult(index, img, normalised, state, pairs, leds, status, composite,
-                            read_time, self.feed.confidence)
+                            read_time, getattr(self.feed, "confidence", None),
+                            getattr(self.feed, "raw_state", None))
         with self._lock:
             if self._recorder is not None:
                 self._recorder.append(state, [m for m, _ in pairs], status or "lost",

@@ -1,0 +1,140 @@
+"""Perform page, the puppet controls (issue 16): smoothing sliders with their latency, trigger
+keys (qtbot keys) that force a CR while playing and are in the recorded take, the take replays
+identically, response curves (edit, fit from calibration), behaviours, confidence on the bars;
+every edit one undo step. Screenshots under the test's tmp folder (see PUPPET_SHOTS)."""
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+import pytest
+from PySide6.QtCore import Qt
+
+from model.response import ResponseCurve
+from model.takes import list_takes, load_take
+from tests.test_page_perform import (RECORDED_FRAMES, demo_project_path, page_of,  # noqa: F401
+                                     play_fast, window)
+
+pytestmark = pytest.mark.gui
+SHOTS = os.environ.get("PUPPET_SHOTS")     # a folder: keep the screenshots there
+
+
+def shoot(widget, tmp_path, name: str) -> Path:
+    folder = Path(SHOTS) if SHOTS else tmp_path
+    folder.mkdir(parents=True, exist_ok=True)
+    out = folder / name
+    assert widget.grab().save(str(out))
+    return out
+
+
+def test_smoothing_slider_sets_the_project_and_shows_its_latency(qtbot, window, tmp_path):
+    page = page_of(window)
+    panel = page.puppet_panel
+    slider = panel.sliders["CR5"]
+    assert panel.latency_labels["CR5"].text() == "off"
+    slider.setValue(50)
+    slider.sliderReleased.emit()
+    assert window.project.settings["puppet"]["smoothing"] == {"CR5": 0.5}
+    assert panel.latency_labels["CR5"].text().endswith("ms") and "+" in panel.latency_labels["CR5"].text()
+    window.undo_stack.undo()
+    assert window.project.settings["puppet"]["smoothing"] == {}
+    assert slider.value() == 0 and panel.latency_labels["CR5"].text() == "off"
+    window.undo_stack.redo()
+    assert slider.value() == 50
+    panel.setCurrentIndex(panel.indexOf(panel.smoothing_box))
+    shoot(page, tmp_path, "perform_smoothing.png")
+
+
+def test_trigger_key_forces_the_cr_and_the_take_replays_identically(qtbot, window, tmp_path):
+    page = page_of(window)
+    panel = page.puppet_panel
+    panel.setCurrentIndex(1)
+    panel.trigger_key.setText("b")
+    panel.trigger_region.setCurrentIndex(panel.trigger_region.findData("CR3"))
+    panel.trigger_muscle.setCurrentIndex(panel.trigger_muscle.findData("palpebral_left"))
+    panel.trigger_mode.setCurrentText("hold")
+    panel.add_trigger_button.click()
+    assert window.project.settings["puppet"]["triggers"] == [
+        {"key": "B", "region": "CR3", "muscle": "palpebral_left", "intensity": 1.0, "mode": "hold"}]
+    assert panel.trigger_list.count() == 1
+    shoot(page, tmp_path, "perform_triggers.png")
+
+    play_fast(qtbot, page, 5)
+    qtbot.mouseClick(page.record_button, Qt.MouseButton.LeftButton)
+    page.setFocus()
+    qtbot.keyPress(page, Qt.Key.Key_B)
+    assert page.pressed_triggers == {"B"}
+    qtbot.waitUntil(lambda: page.last_result is not None and page.last_result.state[6] == 1.0,
+                    timeout=10000)
+    start = page.live.processed
+    qtbot.waitUntil(lambda: page.live.processed >= start + RECORDED_FRAMES, timeout=10000)
+    qtbot.keyRelease(page, Qt.Key.Key_B)
+    qtbot.waitUntil(lambda: page.last_result.state[6] < 1.0 or page.last_result.region_levels[3][0] != 6,
+                    timeout=10000)
+    qtbot.mouseClick(page.record_button, Qt.MouseButton.LeftButton)
+    qtbot.waitUntil(lambda: page.takes_list.count() == 1, timeout=10000)
+    page.stop()
+    (info,) = list_takes(window.project)
+    take = load_take(window.project, info.id)
+    forced = take.states[:, 6] == 1.0
+    assert forced.sum() >= RECORDED_FRAMES         # the held key is in the take
+    assert (~forced).any()                          # ... and its release too
+
+    shown = []
+    original = page.show_result
+    page.show_result = lambda result: (shown.append(result), original(result))
+    page.set_speed(None)
+    page.takes_list.setCurrentRow(0)
+    qtbot.mouseClick(page.replay_button, Qt.MouseButton.LeftButton)
+    qtbot.waitUntil(lambda: page.replaying == info.id, timeout=5000)
+    qtbot.waitUntil(lambda: page.live is None, timeout=10000)
+    assert shown
+    for result in shown:
+        np.testing.assert_array_equal(result.state, take.states[result.index])
+
+
+def test_curves_edit_and_fit_from_calibration_are_undoable(qtbot, window, tmp_path):
+    page = page_of(window)
+    panel = page.puppet_panel
+    panel.setCurrentIndex(panel.indexOf(panel.curve_editor.parentWidget()))
+    panel.curve_muscle.setCurrentIndex(panel.curve_muscle.findText("zygomatic_left"))
+    panel.add_point_button.click()
+    assert window.project.settings["puppet"]["curves"]["zygomatic_left"] == [[0, 0], [0.5, 0.5], [1, 1]]
+    panel.curve_editor.move_point(1, 0.4, 0.8)
+    points = window.project.settings["puppet"]["curves"]["zygomatic_left"]
+    assert points[1] == [0.4, 0.8]
+    panel.curve_editor.move_point(1, 0.4, 1.7)             # clamped: never above the next
+    assert window.project.settings["puppet"]["curves"]["zygomatic_left"][1][1] == 1.0
+    window.undo_stack.undo()
+    assert window.project.settings["puppet"]["curves"]["zygomatic_left"][1] == [0.4, 0.8]
+    assert panel.curve_editor.points()[1] == [0.4, 0.8]
+    assert panel.fit_button.isEnabled()
+    panel.fit_button.click()
+    fitted = window.project.settings["puppet"]["curves"]["zygomatic_left"]
+    assert len(fitted) == 5 and fitted[0] == [0.0, 0.0] and fitted[-1] == [1.0, 1.0]
+    ResponseCurve(fitted)
+    play_fast(qtbot, page, 10)                               # the live marker follows
+    qtbot.waitUntil(lambda: len(panel.curve_editor.live.data) == 1, timeout=5000)
+    shoot(page, tmp_path, "perform_curves.png")
+    page.stop()
+
+
+def test_bars_show_confidence_and_behaviours_are_settings(qtbot, window, tmp_path):
+    page = page_of(window)
+    play_fast(qtbot, page, 10)
+    confidences = page.bars.confidences()
+    assert set(confidences) == set(window.project.template.names())
+    assert all(c is not None and 0.0 <= c <= 1.0 for c in confidences.values())
+    assert max(confidences.values()) > 0.5
+    shoot(page, tmp_path, "perform_confidence.png")
+    page.stop()
+    panel = page.puppet_panel
+    panel.blink_check.setChecked(True)
+    assert window.project.settings["puppet"]["auto_blink"]["enabled"] is True
+    panel.idle_check.setChecked(True)
+    assert window.project.settings["puppet"]["idle"] == {"enabled": True}
+    window.undo_stack.undo()
+    window.undo_stack.undo()
+    assert window.project.settings["puppet"]["auto_blink"]["enabled"] is False
+    assert not panel.blink_check.isChecked()
