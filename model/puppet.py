@@ -7,8 +7,8 @@ Order, per frame (each step off by default):
   3. triggers forcing a CR's state (model.behaviours.Triggers; the performer wins over all);
   4. response curves per muscle (model.response) on the intensities.
 Confidence (issue 16 §7) is read from the raw result: each CR's distance to its nearest
-signature relative to that CR's training spread (the median nearest-neighbour distance among
-its training signatures).
+signature relative to that CR's training spread (training_spread: the median distance of a
+training signature to the nearest one of another calibration take).
 
 Settings live in the project's "puppet" setting (one object, see DEFAULT_PUPPET and
 check_puppet_settings); `PuppetChain.from_project(project, fps)` builds the chain.
@@ -24,6 +24,7 @@ import numpy as np
 from model.analysis import FrameResult, RegionState, state_vector
 from model.behaviours import AutoBlink, AutoBlinkSettings, BehaviourError, Idle, Trigger, Triggers
 from model.errors import CoartError
+from model.head_motion import HeadMotion, HeadPose, check_head_settings
 from model.response import ResponseCurves
 from model.smoothing import CrSmoother
 
@@ -33,6 +34,7 @@ DEFAULT_PUPPET: dict = {
     "auto_blink": {"enabled": False},
     "idle": {"enabled": False},
     "triggers": [],          # [Trigger.to_dict()]
+    "head": {"enabled": False},   # head motion transfer (model.head_motion)
 }
 
 
@@ -64,6 +66,7 @@ def check_puppet_settings(value) -> dict:
         if not isinstance(out["triggers"], list):
             raise PuppetSettingsError("settings: puppet.triggers must be a list")
         keys = [Trigger.from_dict(t).key for t in out["triggers"]]
+        check_head_settings(out["head"])
     except PuppetSettingsError:
         raise
     except CoartError as err:
@@ -74,13 +77,21 @@ def check_puppet_settings(value) -> dict:
 
 
 def training_spread(model) -> float:
-    """Median distance of each training signature to its nearest other one (unit rows)."""
+    """How far a new recording typically lands from the training signatures: the median distance
+    of each training signature to the nearest one of *another* calibration take (unit rows; the
+    nearest of any other signature when there is one take only: consecutive frames of a take
+    are near copies, which would make every live frame look far)."""
     s = np.asarray(model.signatures, np.float64)
     if len(s) < 2:
         return math.nan
-    sample = s[:: max(len(s) // 600, 1)]            # bounded cost on long calibrations
+    step = max(len(s) // 600, 1)                     # bounded cost on long calibrations
+    sample = s[::step]
+    takes = np.asarray(getattr(model, "take", np.zeros(len(s))))[::step]
     similarity = sample @ sample.T
-    np.fill_diagonal(similarity, -np.inf)
+    if len(np.unique(takes)) > 1:
+        similarity[takes[:, None] == takes[None, :]] = -np.inf
+    else:
+        np.fill_diagonal(similarity, -np.inf)
     nearest = np.sqrt(np.maximum(2.0 - 2.0 * similarity.max(axis=1), 0.0))
     return float(np.median(nearest))
 
@@ -97,7 +108,7 @@ def confidence_of(distance: float, spread: float) -> float:
 class PuppetChain:
     def __init__(self, regions: list[tuple[str, tuple[int, ...]]], settings: dict | None = None,
                  fps: float = 30.0, spreads: dict[str, float] | None = None,
-                 lost_hold_s: float = 0.5):
+                 lost_hold_s: float = 0.5, led_reference: np.ndarray | None = None):
         settings = check_puppet_settings(settings or {})
         self.settings, self.fps = settings, float(fps)
         self.regions = [(name, tuple(muscles)) for name, muscles in regions]
@@ -111,6 +122,7 @@ class PuppetChain:
                          fps, int(round(lost_hold_s * fps)))
         self.triggers = Triggers([Trigger.from_dict(t) for t in settings["triggers"]])
         self.curves = ResponseCurves(settings["curves"])
+        self.head = HeadMotion(settings["head"], led_reference)
 
     @classmethod
     def from_project(cls, project, fps: float = 30.0, settings: dict | None = None) -> PuppetChain:
@@ -121,7 +133,7 @@ class PuppetChain:
         if settings is None:
             settings = project.settings.get("puppet", {})
         return cls(regions, settings, fps, spreads,
-                   hold if type(hold) in (int, float) else 0.5)
+                   hold if type(hold) in (int, float) else 0.5, project.led_reference)
 
     def reset(self) -> None:
         for s in self.smoothers.values():
@@ -129,6 +141,11 @@ class PuppetChain:
         self.auto_blink.reset()
         self.idle.reset()
         self.triggers.reset()
+        self.head.reset()
+
+    def head_pose(self, result: FrameResult) -> HeadPose:
+        """The character's head motion for this frame (neutral unless enabled)."""
+        return self.head(result.points)
 
     def confidence(self, result: FrameResult) -> dict[str, float]:
         if result.led_status == "lost":

@@ -36,6 +36,9 @@ from model.errors import CoartError
 
 VAL_ADDRESS = "/VMC/Ext/Blend/Val"
 APPLY_ADDRESS = "/VMC/Ext/Blend/Apply"
+BONE_ADDRESS = "/VMC/Ext/Bone/Pos"
+HEAD_BONE = "Head"
+HEAD_METRES_PER_WIDTH = 0.1   # the LED quad is about 10 cm wide: pose x/y shares -> metres
 EXTRA_KEY = "vmc_mapping"
 
 # Apple's ARKit face blendshapes (ARFaceAnchor.BlendShapeLocation), in Apple's order.
@@ -199,12 +202,20 @@ class VmcSender:
             raise VmcError(f"cannot send OSC to {host}:{port} ({err.strerror or err})") from None
         self.frames_sent = 0
 
-    def bundle(self, state: np.ndarray):
-        """One OSC bundle: 52 Val messages then Apply."""
+    def bundle(self, state: np.ndarray, head=None):
+        """One OSC bundle: 52 Val messages then Apply; with `head` (model.head_motion.HeadPose)
+        first a /VMC/Ext/Bone/Pos "Head" (position in metres, rotation quaternion; Unity axes:
+        y up, so the image's down is negative)."""
         from pythonosc.osc_bundle_builder import IMMEDIATELY, OscBundleBuilder
         from pythonosc.osc_message_builder import OscMessageBuilder
 
         builder = OscBundleBuilder(IMMEDIATELY)
+        if head is not None:
+            bone = OscMessageBuilder(address=BONE_ADDRESS)
+            bone.add_arg(HEAD_BONE, OscMessageBuilder.ARG_TYPE_STRING)
+            for v in (*head_position(head), *head_quaternion(head)):
+                bone.add_arg(float(v), OscMessageBuilder.ARG_TYPE_FLOAT)
+            builder.add_content(bone.build())
         for name, value in self.mapping.frame(state):
             message = OscMessageBuilder(address=VAL_ADDRESS)
             message.add_arg(name, OscMessageBuilder.ARG_TYPE_STRING)
@@ -213,9 +224,9 @@ class VmcSender:
         builder.add_content(OscMessageBuilder(address=APPLY_ADDRESS).build())
         return builder.build()
 
-    def send_frame(self, state: np.ndarray) -> None:
+    def send_frame(self, state: np.ndarray, head=None) -> None:
         try:
-            self.client.send(self.bundle(state))
+            self.client.send(self.bundle(state, head))
         except OSError as err:
             raise VmcError(f"sending OSC to {self.host}:{self.port} failed ({err.strerror or err})") from None
         self.frames_sent += 1
@@ -224,6 +235,25 @@ class VmcSender:
         sock = getattr(self.client, "_sock", None)
         if sock is not None:
             sock.close()
+
+
+def head_position(head) -> tuple[float, float, float]:
+    return (head.x * HEAD_METRES_PER_WIDTH, -head.y * HEAD_METRES_PER_WIDTH,
+            head.scale * HEAD_METRES_PER_WIDTH)      # larger = nearer the camera
+
+
+def head_quaternion(head) -> tuple[float, float, float, float]:
+    """(x, y, z, w) of pitch about x, yaw about y, roll about z (degrees), applied z-x-y."""
+    import math
+    half = [math.radians(a) / 2 for a in (head.pitch, head.yaw, -head.roll)]
+    cx, cy, cz = (math.cos(h) for h in half)
+    sx, sy, sz = (math.sin(h) for h in half)
+    # q = qy * qx * qz (Unity's order: z, then x, then y)
+    w = cy * cx * cz + sy * sx * sz
+    x = cy * sx * cz + sy * cx * sz
+    y = sy * cx * cz - cy * sx * sz
+    z = cy * cx * sz - sy * sx * cz
+    return x, y, z, w
 
 
 class FramePacer:

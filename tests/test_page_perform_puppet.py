@@ -49,7 +49,7 @@ def test_smoothing_slider_sets_the_project_and_shows_its_latency(qtbot, window, 
 def test_trigger_key_forces_the_cr_and_the_take_replays_identically(qtbot, window, tmp_path):
     page = page_of(window)
     panel = page.puppet_panel
-    panel.setCurrentIndex(1)
+    panel.setCurrentIndex(panel.indexOf(panel.trigger_list.parentWidget()))
     panel.trigger_key.setText("b")
     panel.trigger_region.setCurrentIndex(panel.trigger_region.findData("CR3"))
     panel.trigger_muscle.setCurrentIndex(panel.trigger_muscle.findData("palpebral_left"))
@@ -134,7 +134,13 @@ def test_bars_show_confidence_and_behaviours_are_settings(qtbot, window, tmp_pat
     assert window.project.settings["puppet"]["auto_blink"]["enabled"] is True
     panel.idle_check.setChecked(True)
     assert window.project.settings["puppet"]["idle"] == {"enabled": True}
-    window.undo_stack.undo()
-    window.undo_stack.undo()
+    panel.head_gain["roll"].setValue(0.5)
+    panel.head_check.setChecked(True)
+    assert window.project.settings["puppet"]["head"]["enabled"] is True
+    assert window.project.settings["puppet"]["head"]["gain"]["roll"] == 0.5
+    play_fast(qtbot, page, 5)            # the chain moves the character (a registered frame)
+    page.stop()
+    for _ in range(3):
+        window.undo_stack.undo()
     assert window.project.settings["puppet"]["auto_blink"]["enabled"] is False
-    assert not panel.blink_check.isChecked()
+    assert not panel.blink_check.isChecked() and not panel.head_check.isChecked()

@@ -189,6 +189,14 @@ def test_confidence_relative_to_the_training_spread():
     assert chain.confidence(frame(0, status="lost")) == {"CR3": 0.0, "CR5": 0.0}
 
 
+def test_spread_is_measured_across_calibration_takes():
+    class Two:
+        signatures = np.array([[1, 0, 0], [1, 0, 0], [0.8, 0.6, 0], [0.8, 0.6, 0]], float)
+        take = np.array([0, 0, 1, 1])
+    # the same take's copies are ignored: the nearest of the other take is 0.632 away
+    assert training_spread(Two()) == pytest.approx(math.sqrt(2 - 2 * 0.8))
+
+
 # ---- settings ------------------------------------------------------------------------------
 
 @pytest.mark.parametrize("bad, words", [
@@ -218,3 +226,65 @@ def test_project_validates_puppet_settings_on_set_and_on_load():
     with pytest.raises(ProjectLoadError, match="puppet"):
         _decode_settings({"puppet": {"curves": {"mentalis": [[0, 0]]}}})
     assert PuppetChain.from_project(project).smoothers["CR3"].strength == 0.5
+
+
+# ---- head motion ---------------------------------------------------------------------------
+
+REFERENCE = np.array([[100.0, 100.0], [200.0, 100.0], [100.0, 150.0], [200.0, 150.0]])
+
+
+def moved(roll_deg=0.0, scale=1.0, shift=(0.0, 0.0)):
+    c = REFERENCE.mean(axis=0)
+    t = math.radians(roll_deg)
+    rot = np.array([[math.cos(t), -math.sin(t)], [math.sin(t), math.cos(t)]])
+    return (REFERENCE - c) @ rot.T * scale + c + np.array(shift)
+
+
+def test_head_pose_is_measured_from_the_points():
+    from model.head_motion import measure_pose
+    pose = measure_pose(moved(10.0, 1.2, (20.0, -10.0)), REFERENCE)
+    assert pose.roll == pytest.approx(10.0, abs=1e-6)
+    assert pose.scale == pytest.approx(0.2, abs=1e-6)
+    assert (pose.x, pose.y) == (pytest.approx(0.2), pytest.approx(-0.1))
+    assert abs(pose.yaw) < 1e-6 and abs(pose.pitch) < 1e-6
+    turned = REFERENCE.copy()
+    turned[[1, 3], 1] += [-5.0, 5.0]              # the right edge looks taller: turned
+    assert measure_pose(turned, REFERENCE).yaw > 5
+
+
+def test_head_motion_off_by_default_gain_and_dead_zone():
+    from model.head_motion import NEUTRAL_POSE, HeadMotion, apply_to_image
+    chain = PuppetChain(REGIONS, {})
+    f = frame(0)
+    f.points = moved(10.0)
+    assert chain.head_pose(f) == NEUTRAL_POSE
+    head = HeadMotion({"enabled": True, "gain": {"roll": 0.5}, "dead_zone": {"roll": 2.0}}, REFERENCE)
+    assert head(moved(1.5)).roll == 0.0                       # inside the dead zone
+    assert head(moved(10.0)).roll == pytest.approx(4.0)       # (10 - 2) * 0.5
+    assert head(None).roll == pytest.approx(4.0)              # lost: held
+    image = np.zeros((50, 80, 4), np.uint8)
+    image[20:30, 30:50] = 255
+    assert apply_to_image(image, NEUTRAL_POSE) is image
+    shifted = apply_to_image(image, head(moved(0.0, 1.0, (10.0, 0.0))))   # x: 0.1 width - dead zone
+    assert shifted[25, 38, 3] == 255 and shifted[25, 36, 3] == 0   # 0.09 x 80 = 7.2 px right
+    with pytest.raises(PuppetSettingsError, match="head"):
+        check_puppet_settings({"head": {"gain": {"roll": 9}}})
+
+
+def test_vmc_bundle_carries_the_head_bone():
+    pytest.importorskip("pythonosc")
+    from pythonosc.osc_bundle import OscBundle
+    from model.head_motion import HeadPose
+    from model.vmc import BONE_ADDRESS, VmcSender, head_quaternion
+    sender = VmcSender("127.0.0.1", 9)
+    bundle = OscBundle(sender.bundle(np.zeros(16, np.float32), HeadPose(roll=30.0, x=0.5)).dgram)
+    first = next(iter(bundle))
+    assert first.address == BONE_ADDRESS and first.params[0] == "Head"
+    assert first.params[1] == pytest.approx(0.05)
+    q = first.params[4:]
+    assert sum(v * v for v in q) == pytest.approx(1.0, abs=1e-5)
+    assert q[2] == pytest.approx(-math.sin(math.radians(15)), abs=1e-5)
+    assert head_quaternion(HeadPose()) == (0.0, 0.0, 0.0, 1.0)
+    no_head = OscBundle(sender.bundle(np.zeros(16, np.float32)).dgram)
+    assert all(m.address != BONE_ADDRESS for m in no_head)
+    sender.close()

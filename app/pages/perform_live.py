@@ -48,6 +48,7 @@ class AnalysisFeed:
         self.chain = None            # model.puppet.PuppetChain, built in open()
         self.confidence: list[float] | None = None   # the last frame's, per CR
         self.raw_state: np.ndarray | None = None     # ... and its state before the chain
+        self.head = None                             # model.head_motion.HeadPose
 
     def open(self) -> None:
         """In the analysis thread: open the source, build the analyzer (TrainingError when a
@@ -86,6 +87,7 @@ class AnalysisFeed:
         confidence = self.chain.confidence(result)
         self.confidence = [confidence[n] for n in self.regions]
         self.raw_state = result.state
+        self.head = self.chain.head_pose(result)
         result = self.chain.process(result)
         pairs = [(s.muscle, level_of(s.intensity, levels) if s.muscle >= 0 else 0)
                  for s in (result.regions[n] for n in self.regions)]
@@ -104,7 +106,7 @@ class ReplayFeed:
 
     paced = True
     chain = None
-    confidence = raw_state = None
+    confidence = raw_state = head = None
 
     def set_puppet(self, settings: dict) -> None:
         pass
@@ -310,10 +312,15 @@ class LiveThread(QThread):
         state, pairs, leds, status, normalised = self.feed.process(
             index, img, self._compositor.character.levels)
         composite = self._compositor.composite(state)
+        head = getattr(self.feed, "head", None)
+        moving = chain is not None and chain.head.enabled and head is not None
+        if moving:
+            from model.head_motion import apply_to_image
+            composite = apply_to_image(composite, head)
         with self._lock:
             sender = self._vmc_sender
         if sender is not None:
-            sender.send_frame(state)
+            sender.send_frame(state, head if moving else None)
         result = LiveResult(index, img, normalised, state, pairs, leds, status, composite,
                             read_time, getattr(self.feed, "confidence", None),
                             getattr(self.feed, "raw_state", None))

@@ -18,6 +18,7 @@ from PySide6.QtWidgets import (QCheckBox, QComboBox, QDoubleSpinBox, QFormLayout
 from model.behaviours import Trigger
 from model.catalogue import MUSCLES
 from model.errors import CoartError
+from model.head_motion import AXES, DEFAULT_HEAD, check_head_settings
 from model.puppet import DEFAULT_PUPPET, check_puppet_settings
 from model.response import IDENTITY, fit_from_calibration
 from model.smoothing import added_latency_ms
@@ -130,6 +131,28 @@ class PuppetPanel(QTabWidget):
         layout.addRow("Randomness", self.blink_randomness)
         layout.addRow("After", self.blink_after)
         layout.addRow(self.idle_check)
+        self.head_check = QCheckBox("Head motion: the character follows roll, scale, position")
+        self.head_check.toggled.connect(lambda _on: self._behaviours_edited())
+        layout.addRow(self.head_check)
+        grid = QGridLayout()
+        grid.addWidget(QLabel("gain"), 0, 1)
+        grid.addWidget(QLabel("dead zone"), 0, 2)
+        self.head_gain: dict[str, QDoubleSpinBox] = {}
+        self.head_dead_zone: dict[str, QDoubleSpinBox] = {}
+        for row, axis in enumerate(AXES, start=1):
+            gain, dead = QDoubleSpinBox(), QDoubleSpinBox()
+            gain.setRange(0.0, 5.0)
+            gain.setSingleStep(0.1)
+            dead.setRange(0.0, 90.0)
+            dead.setDecimals(3)
+            dead.setSingleStep(0.01 if axis in ("scale", "x", "y") else 0.5)
+            for w in (gain, dead):
+                w.editingFinished.connect(self._behaviours_edited)
+            grid.addWidget(QLabel(axis), row, 0)
+            grid.addWidget(gain, row, 1)
+            grid.addWidget(dead, row, 2)
+            self.head_gain[axis], self.head_dead_zone[axis] = gain, dead
+        layout.addRow(grid)
         return box
 
     # -- the project's settings ---------------------------------------------------------------
@@ -159,6 +182,11 @@ class PuppetPanel(QTabWidget):
             self.blink_randomness.setValue(blink["randomness"])
             self.blink_after.setValue(blink["after_s"])
             self.idle_check.setChecked(bool(self.settings["idle"].get("enabled", False)))
+            head = check_head_settings(self.settings["head"])
+            self.head_check.setChecked(head["enabled"])
+            for axis in AXES:
+                self.head_gain[axis].setValue(head["gain"][axis])
+                self.head_dead_zone[axis].setValue(head["dead_zone"][axis])
             self._show_curve()
         finally:
             self._loading = False
@@ -300,6 +328,13 @@ class PuppetPanel(QTabWidget):
                                   "randomness": round(self.blink_randomness.value(), 2),
                                   "after_s": round(self.blink_after.value(), 2)}
         settings["idle"] = {"enabled": self.idle_check.isChecked()}
+        settings["head"] = {"enabled": self.head_check.isChecked(),
+                            "gain": {a: round(w.value(), 3) for a, w in self.head_gain.items()},
+                            "dead_zone": {a: round(w.value(), 3)
+                                          for a, w in self.head_dead_zone.items()}}
+        if not settings["head"]["enabled"] and settings["head"]["gain"] == DEFAULT_HEAD["gain"] \
+                and settings["head"]["dead_zone"] == DEFAULT_HEAD["dead_zone"]:
+            settings["head"] = self.settings["head"]      # untouched: keep it as stored
         if settings != self.settings:
             self._emit(settings, "Behaviours")
 
