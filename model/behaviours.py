@@ -61,6 +61,18 @@ class Trigger:
         return cls(key, region, m, float(intensity) if m >= 0 else 0.0, mode)
 
 
+def midi_status() -> str:
+    """One line on MIDI triggers: the input ports found, or why there are none."""
+    try:
+        import mido
+        names = mido.get_input_names()
+    except ImportError:
+        return "MIDI: not available (install mido and python-rtmidi for MIDI triggers)"
+    except Exception as err:          # the backend (rtmidi) missing or failing
+        return f"MIDI: no backend ({err})"
+    return f"MIDI: {', '.join(names)}" if names else "MIDI: no input device found"
+
+
 class Triggers:
     """The bindings and which of them are on. press/release come from the GUI (or a take's
     recorded events); `apply` forces the on ones' CRs."""

@@ -65,6 +65,10 @@ class Take:
     led_status: np.ndarray         # uint8 (n,), index into LED_STATUSES
     fps: float
     frames: np.ndarray | None = None
+    # The trigger keys held / latched in each frame (model.behaviours): triggers[i, k] is 1 when
+    # trigger_keys[k] was on in frame i. The states already carry their effect; this is the record.
+    triggers: np.ndarray | None = None     # uint8 (n, len(trigger_keys))
+    trigger_keys: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         self.states = np.asarray(self.states, np.float32)
@@ -92,6 +96,18 @@ class Take:
                                 f"{self.frames.shape} {self.frames.dtype}")
         if not (math.isfinite(self.fps) and self.fps > 0):
             raise TakeError(f"{where}: fps must be positive, got {self.fps!r}")
+        self.trigger_keys = tuple(str(k) for k in self.trigger_keys)
+        if self.triggers is not None:
+            self.triggers = np.asarray(self.triggers, np.uint8)
+            if self.triggers.shape != (n, len(self.trigger_keys)):
+                raise TakeError(f"{where}: triggers must be ({n}, {len(self.trigger_keys)}), "
+                                f"got {self.triggers.shape}")
+
+    def triggers_at(self, i: int) -> tuple[str, ...]:
+        """The trigger keys on in frame i."""
+        if self.triggers is None:
+            return ()
+        return tuple(k for k, on in zip(self.trigger_keys, self.triggers[i].tolist()) if on)
 
     def __len__(self) -> int:
         return len(self.states)
@@ -169,17 +185,19 @@ class TakeRecorder:
         self._muscles: list[list[int]] = []
         self._status: list[int] = []
         self._frames: list[np.ndarray] = []
+        self._triggers: list[tuple[str, ...]] = []
 
     def __len__(self) -> int:
         return len(self._states)
 
     def append(self, state: np.ndarray, region_muscles, led_status: str,
-               frame: np.ndarray | None = None) -> None:
+               frame: np.ndarray | None = None, triggers=()) -> None:
         """One frame: its state vector, the muscle per CR (in `regions` order, -1 neutral), the
         LED status and (when keeping frames) the input frame."""
         self._states.append(np.asarray(state, np.float32))
         self._muscles.append([int(m) for m in region_muscles])
         self._status.append(LED_STATUSES.index(led_status))
+        self._triggers.append(tuple(triggers))
         if self.keep_frames:
             if frame is None:
                 raise TakeError("this recorder keeps frames: append needs the input frame")
@@ -190,9 +208,12 @@ class TakeRecorder:
             raise TakeError(f"take {name!r}: nothing was recorded")
         n = len(self._states)
         frames = np.stack(self._frames) if self.keep_frames else None
+        keys = tuple(sorted({k for on in self._triggers for k in on}))
+        triggers = (np.array([[k in on for k in keys] for on in self._triggers], np.uint8)
+                    if keys else None)
         return Take(name, np.stack(self._states),
                     self.regions, np.asarray(self._muscles, np.int16).reshape(n, len(self.regions)),
-                    np.asarray(self._status, np.uint8), self.fps, frames)
+                    np.asarray(self._status, np.uint8), self.fps, frames, triggers, keys)
 
 
 # ---- storage in a project ------------------------------------------------------------------
@@ -227,6 +248,9 @@ def encode_take(take: Take) -> bytes:
               "led_status": take.led_status}
     if take.frames is not None:
         arrays["frames"] = take.frames
+    if take.triggers is not None:
+        arrays["triggers"] = take.triggers
+        arrays["trigger_keys"] = np.array(take.trigger_keys, dtype=str)   # unicode, no pickle
     return npz_bytes(arrays)
 
 
@@ -281,7 +305,8 @@ def load_take(project, take_id: str) -> Take:
     where = f"{project.path or 'project'}: take {info.name!r} ({info.asset})"
     n = info.frames
     expected = {"states": (n, N_MUSCLES), "region_muscles": (n, len(info.regions)),
-                "led_status": (n,), "frames": (n, None, None)}
+                "led_status": (n,), "frames": (n, None, None), "triggers": (n, None),
+                "trigger_keys": (None,)}
     try:
         arrays = load_npz(project.read_asset(info.asset), expected=expected,
                           max_bytes=MAX_TAKE_BYTES)
@@ -295,8 +320,12 @@ def load_take(project, take_id: str) -> Take:
     if info.has_frames and "frames" not in arrays:
         raise TakeError(f"{where}: damaged (its frames are missing)")
     try:
+        keys = arrays.get("trigger_keys")
+        if keys is not None and keys.dtype.kind != "U":
+            raise TakeError("trigger_keys must be text")
         take = Take(info.name, arrays["states"], info.regions, arrays["region_muscles"],
-                    arrays["led_status"], info.fps, arrays.get("frames"))
+                    arrays["led_status"], info.fps, arrays.get("frames"), arrays.get("triggers"),
+                    () if keys is None else tuple(keys.tolist()))
     except TakeError as err:
         raise TakeError(f"{where}: {err}") from None
     if len(take) != info.frames:

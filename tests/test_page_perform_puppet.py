@@ -67,6 +67,10 @@ def test_trigger_key_forces_the_cr_and_the_take_replays_identically(qtbot, windo
     assert page.pressed_triggers == {"B"}
     qtbot.waitUntil(lambda: page.last_result is not None and page.last_result.state[6] == 1.0,
                     timeout=10000)
+    assert page.bars.bars()["CR3"].muscle == 6
+    assert panel.midi_label.text().startswith("MIDI:")
+    qtbot.wait(300)                                  # the readout names the held trigger
+    shoot(page, tmp_path, "perform_trigger_held.png")
     start = page.live.processed
     qtbot.waitUntil(lambda: page.live.processed >= start + RECORDED_FRAMES, timeout=10000)
     qtbot.keyRelease(page, Qt.Key.Key_B)
@@ -80,6 +84,8 @@ def test_trigger_key_forces_the_cr_and_the_take_replays_identically(qtbot, windo
     forced = take.states[:, 6] == 1.0
     assert forced.sum() >= RECORDED_FRAMES         # the held key is in the take
     assert (~forced).any()                          # ... and its release too
+    assert take.trigger_keys == ("B",)
+    np.testing.assert_array_equal(take.triggers[:, 0] == 1, forced)   # the key, frame by frame
 
     shown = []
     original = page.show_result
@@ -92,6 +98,8 @@ def test_trigger_key_forces_the_cr_and_the_take_replays_identically(qtbot, windo
     assert shown
     for result in shown:
         np.testing.assert_array_equal(result.state, take.states[result.index])
+        assert result.triggers == take.triggers_at(result.index)       # replayed
+    assert any(result.triggers == ("B",) for result in shown)
 
 
 def test_curves_edit_and_fit_from_calibration_are_undoable(qtbot, window, tmp_path):

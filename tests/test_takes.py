@@ -140,3 +140,25 @@ def test_a_deleted_take_leaves_the_saved_project_and_undo_brings_it_back(saved_p
     project.save()
     assert list((project.path / "takes").glob("*"))
     assert np.array_equal(load_take(Project.open(project.path), info.id).states, take.states)
+
+
+
+def test_recorded_triggers_are_stored_and_loaded_back(project, tmp_path):
+    names = project.template.names()
+    rec = TakeRecorder(names, fps=25.0, keep_frames=False)
+    held = [(), ("B",), ("B", "S"), ("S",), ()]
+    for on in held:
+        rec.append(np.zeros(16, np.float32), [-1] * len(names), "tracked", None, on)
+    take = rec.take("take_T")
+    assert take.trigger_keys == ("B", "S")
+    assert [take.triggers_at(i) for i in range(len(held))] == held
+    info = add_take(project, take)
+    project.save(tmp_path / "t.coart")
+    again = load_take(Project.open(tmp_path / "t.coart"), info.id)
+    assert again.trigger_keys == ("B", "S")
+    assert [again.triggers_at(i) for i in range(len(held))] == held
+    plain = recorded(names, keep_frames=False)
+    assert plain.triggers is None and plain.triggers_at(0) == ()
+    with pytest.raises(TakeError, match="triggers"):
+        Take("bad", take.states, take.regions, take.region_muscles, take.led_status, 25.0,
+             None, np.zeros((2, 2), np.uint8), ("B", "S"))

@@ -538,7 +538,9 @@ class PerformPage(Page):
             what = "replaying" if self.replaying else "live"
             self.readout.setText(f"{what}: frame {result.index}, {self.character_pane.fps():.0f} fps "
                                  f"shown, latency {self.last_latency_ms:.0f} ms, "
-                                 f"{self.live.skipped} skipped")
+                                 f"{self.live.skipped} skipped"
+                                 + (f", triggers {' '.join(result.triggers)}"
+                                    if result.triggers else ""))
 
     # -- recording --------------------------------------------------------------------------
     @Slot(bool)

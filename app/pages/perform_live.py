@@ -33,6 +33,7 @@ class LiveResult:
     composite: np.ndarray            # RGBA character
     read_time: float                 # perf_counter() when the frame was read
     confidence: list[float] | None = None   # per CR in template order (None: a replay)
+    triggers: tuple[str, ...] = ()          # trigger keys on (live, or as recorded in a take)
     raw_state: np.ndarray | None = None     # the analysis' state before the puppet chain
 
 
@@ -284,6 +285,12 @@ class LiveThread(QThread):
             self._process(index, img)
         self.ended.emit()
 
+    def _triggers_on(self, index: int, chain) -> tuple[str, ...]:
+        if chain is not None:
+            return tuple(t.key for t in chain.triggers.active())
+        take = getattr(self.feed, "take", None)
+        return take.triggers_at(index) if take is not None else ()
+
     def _wait_for_gui(self) -> bool:
         """Until the GUI has taken the last result; False when asked to stop meanwhile."""
         while not self._taken.wait(0.05):
@@ -322,12 +329,15 @@ class LiveThread(QThread):
         if sender is not None:
             sender.send_frame(state, head if moving else None)
         result = LiveResult(index, img, normalised, state, pairs, leds, status, composite,
-                            read_time, getattr(self.feed, "confidence", None),
-                            getattr(self.feed, "raw_state", None))
+                            read_time, confidence=getattr(self.feed, "confidence", None),
+                            raw_state=getattr(self.feed, "raw_state", None),
+                            triggers=self._triggers_on(index, chain))
         with self._lock:
             if self._recorder is not None:
                 self._recorder.append(state, [m for m, _ in pairs], status or "lost",
-                                      img if self._recorder.keep_frames else None)
+                                      img if self._recorder.keep_frames else None,
+                                      () if chain is None else
+                                      tuple(t.key for t in chain.triggers.active()))
             self._result = result
             self._taken.clear()
             notify, self._gui_waiting = not self._gui_waiting, True

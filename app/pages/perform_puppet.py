@@ -15,7 +15,7 @@ from PySide6.QtWidgets import (QCheckBox, QComboBox, QDoubleSpinBox, QFormLayout
                                QHBoxLayout, QLabel, QLineEdit, QListWidget, QPushButton, QSlider,
                                QTabWidget, QVBoxLayout, QWidget)
 
-from model.behaviours import Trigger
+from model.behaviours import Trigger, midi_status
 from model.catalogue import MUSCLES
 from model.errors import CoartError
 from model.head_motion import AXES, DEFAULT_HEAD, check_head_settings
@@ -79,6 +79,9 @@ class PuppetPanel(QTabWidget):
                                 "again (latch). Click the character pane, then press."))
         layout.addWidget(self.trigger_list, 1)
         layout.addLayout(form)
+        self.midi_label = QLabel(midi_status())
+        self.midi_label.setObjectName("midiStatus")
+        layout.addWidget(self.midi_label)
         return box
 
     def _build_curves(self) -> QWidget:
