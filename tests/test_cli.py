@@ -257,3 +257,29 @@ def test_cli_method_choices_are_the_engines():
     train = build_parser()._subparsers._group_actions[0].choices["train"]
     method = next(a for a in train._actions if a.dest == "method")
     assert tuple(method.choices) == METHODS
+
+
+def test_analyze_smooth_applies_the_projects_puppet_settings(session, trained, tmp_path):
+    import shutil
+    from model.catalogue import MUSCLES
+    from model.project import Project
+    folder, _ = session
+    project_path = tmp_path / "puppet.coart"
+    shutil.copytree(trained, project_path)
+    project = Project.open(project_path, lock=True)
+    step = [[0, 0], [0.01, 1], [1, 1]]              # any active muscle goes to 1
+    project.set_setting("puppet", {"curves": {m.name: step for m in MUSCLES}})
+    project.save()
+    project.close()
+    plain, smooth = tmp_path / "plain.csv", tmp_path / "smooth.csv"
+    assert coart("analyze", project_path, folder / "perf.mp4", "--out", plain).returncode == 0
+    out = coart("analyze", project_path, folder / "perf.mp4", "--out", smooth, "--smooth")
+    assert out.returncode == 0, out.stderr
+
+    def values(path):
+        rows = list(csv.reader(path.open()))[1:]
+        return np.array([[float(v) for v in r[1:17]] for r in rows])
+    a, b = values(plain), values(smooth)
+    assert (a > 0.02).any() and not np.array_equal(a, b)
+    np.testing.assert_allclose(b[a > 0.02], 1.0, atol=1e-3)
+    assert ((a == 0) == (b == 0)).all()

@@ -29,6 +29,7 @@ TICK_COLOUR = QColor(255, 255, 255, 60)
 NEUTRAL_TEXT_COLOUR = QColor(170, 170, 170)
 LOST_FILL_COLOUR = QColor(110, 110, 110)
 CONFIDENCE_HEIGHT = 3
+PILL_COLOUR = QColor(40, 40, 40, 200)
 
 
 @dataclass(frozen=True)
@@ -171,9 +172,13 @@ class StateBars(QWidget):
         text = " ".join(t for t in (None if confidence is None else f"{confidence:.2f}",
                                     self._status) if t)
         static = self._text(text)
-        painter.setPen(NEUTRAL_TEXT_COLOUR if not self.lost else QColor("white"))
-        painter.drawStaticText(QPointF(track.right() - static.size().width() - 6,
-                                       track.top() + (track.height() - static.size().height()) / 2),
+        size = static.size()
+        left = track.right() - size.width() - 6
+        # on a dark pill: the bar under it may be any muscle's colour
+        painter.fillRect(QRect(round(left) - 3, track.top() + 1, round(size.width()) + 6,
+                               track.height() - CONFIDENCE_HEIGHT - 1), PILL_COLOUR)
+        painter.setPen(QColor(220, 220, 220))
+        painter.drawStaticText(QPointF(left, track.top() + (track.height() - size.height()) / 2),
                                static)
 
     def _paint_track(self, painter: QPainter, track: QRect, bar: BarState) -> None:

@@ -76,7 +76,7 @@ class PuppetPanel(QTabWidget):
             form.addWidget(w)
         layout = QVBoxLayout(box)
         layout.addWidget(QLabel("Keys force a CR's state while held (hold) or until pressed "
-                                "again (latch). Click the character pane, then press."))
+                                "again (latch), while the Perform page has the keyboard focus."))
         layout.addWidget(self.trigger_list, 1)
         layout.addLayout(form)
         self.midi_label = QLabel(midi_status())
