@@ -288,3 +288,27 @@ def test_vmc_bundle_carries_the_head_bone():
     no_head = OscBundle(sender.bundle(np.zeros(16, np.float32)).dgram)
     assert all(m.address != BONE_ADDRESS for m in no_head)
     sender.close()
+
+
+def test_render_smooth_runs_states_through_the_projects_chain():
+    from model.project import Project
+    from model.regions import load_default_template
+    from model.render import _through_puppet
+    project = Project(load_default_template())
+    project.set_setting("puppet", {"curves": {"mentalis": [[0, 0], [0.5, 1], [1, 1]]}})
+    state = np.zeros(16, np.float32)
+    state[15], state[9] = 0.5, 0.5
+    (img, out, normalised), = list(_through_puppet(project, [(None, state, None)], 30.0))
+    assert out[15] == pytest.approx(1.0) and out[9] == pytest.approx(0.5)
+
+
+def test_auto_blink_is_deterministic_so_takes_replay():
+    settings = {"auto_blink": {"enabled": True, "per_minute": 30, "after_s": 0.5, "seed": 3}}
+    runs = []
+    for _ in range(2):
+        chain = PuppetChain(REGIONS, settings)
+        runs.append(np.stack([chain.process(frame(i)).state for i in range(600)]))
+    np.testing.assert_array_equal(*runs)
+    chain.reset()
+    np.testing.assert_array_equal(np.stack([chain.process(frame(i)).state for i in range(600)]),
+                                  runs[0])
