@@ -58,7 +58,8 @@ class Trigger:
         mode = d.get("mode", "hold")
         if mode not in TRIGGER_MODES:
             raise BehaviourError(f"trigger {key!r}: mode must be hold or latch")
-        return cls(key, region, m, float(intensity) if m >= 0 else 0.0, mode)
+        # Qt names letter keys in capitals ("B"): a binding typed "b" means the same key
+        return cls(key.upper(), region, m, float(intensity) if m >= 0 else 0.0, mode)
 
 
 def midi_status() -> str:

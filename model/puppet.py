@@ -22,7 +22,7 @@ from dataclasses import replace
 import numpy as np
 
 from model.analysis import FrameResult, RegionState, state_vector
-from model.behaviours import AutoBlink, AutoBlinkSettings, BehaviourError, Idle, Trigger, Triggers
+from model.behaviours import AutoBlink, AutoBlinkSettings, Idle, Trigger, Triggers
 from model.errors import CoartError
 from model.head_motion import HeadMotion, HeadPose, check_head_settings
 from model.response import ResponseCurves

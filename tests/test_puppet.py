@@ -164,6 +164,7 @@ def test_triggers_hold_and_latch():
     t.press("S")
     assert t.apply(states) == states
     assert not t.press("Q")
+    assert Trigger.from_dict({"key": "b", "region": "CR3"}).key == "B"
 
 
 def test_trigger_forces_over_smoothing_and_curves_shape_the_output():

@@ -298,7 +298,9 @@ class PerformPage(Page):
             return False
         from PySide6.QtGui import QKeySequence
         key = QKeySequence(event.key()).toString().upper()
-        bound = any(t.get("key") == key for t in self.project.settings.get("puppet", {}).get("triggers", []))
+        from model.behaviours import Trigger
+        bound = any(Trigger.from_dict(t).key == key
+                    for t in self.project.settings.get("puppet", {}).get("triggers", []))
         if not bound:
             return False
         if not event.isAutoRepeat():
