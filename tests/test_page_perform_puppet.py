@@ -146,8 +146,16 @@ def test_bars_show_confidence_and_behaviours_are_settings(qtbot, window, tmp_pat
     panel.head_check.setChecked(True)
     assert window.project.settings["puppet"]["head"]["enabled"] is True
     assert window.project.settings["puppet"]["head"]["gain"]["roll"] == 0.5
-    play_fast(qtbot, page, 5)            # the chain moves the character (a registered frame)
+    shown = []
+    original = page.show_result
+    page.show_result = lambda result: (shown.append(result), original(result))
+    play_fast(qtbot, page, 15)           # the chain moves the character with the head
     page.stop()
+    page.show_result = original
+    from app.pages.character_commands import library_for
+    from model.compositor import Compositor
+    still = Compositor(library_for(window.project).get("actor"))
+    assert any((r.composite != still.composite(r.state)).any() for r in shown[5:])
     for _ in range(3):
         window.undo_stack.undo()
     assert window.project.settings["puppet"]["auto_blink"]["enabled"] is False
