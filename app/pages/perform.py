@@ -98,6 +98,7 @@ class PerformPage(Page):
         self.last_latency_ms = 0.0
         self.last_result: LiveResult | None = None
         self.pressed_triggers: set[str] = set()
+        self._sent_puppet: dict | None = None     # the puppet settings the live thread has
         self._readout_time = 0.0
         self._bar_levels: int | None = None     # levels the bars are divided into
         self.output_window = OutputWindow(self, "CoArt output")
@@ -274,8 +275,9 @@ class PerformPage(Page):
         puppet = self.project.settings.get("puppet", {})
         self.puppet_panel.load(puppet, [(r.name, r.muscles) for r in self.project.template.regions],
                                self.project.models)
-        if self.live is not None:
-            self.live.set_puppet(puppet)
+        if self.live is not None and puppet != self._sent_puppet:
+            self.live.set_puppet(puppet)     # rebuilt only on a change: it resets the filters
+        self._sent_puppet = puppet
 
     @Slot(dict, str)
     def _on_puppet_changed(self, settings: dict, text: str) -> None:
