@@ -18,7 +18,7 @@ import numpy as np
 from model.analysis import Analyzer
 from model.labels import Labels
 from model.leds import detect_leds
-from model.puppet import PuppetChain
+from model.puppet import PuppetChain, training_spread
 from model.regions import Template
 from model.smoothing import added_latency_ms, state_switches_per_minute
 from model.synth import make_calibration_session, make_performance
@@ -58,6 +58,16 @@ def main() -> int:
                                        lighting_change=True, noise_sigma=2.0)
         raw = Analyzer(reference, template, models).analyze_source(performance.frames)
         runs.append((performance.truth, raw))
+    chain = PuppetChain(regions, {}, FPS, {n: training_spread(models[n]) for n in names})
+    right, wrong = [], []
+    for truth, raw in runs:
+        true = truth_muscles(truth, template)
+        for i, r in enumerate(raw):
+            confidence = chain.confidence(r)
+            for j, n in enumerate(names):
+                (right if r.regions[n].muscle == true[i, j] else wrong).append(confidence[n])
+    print(f"confidence: mean {np.mean(right):.3f} on correct CR-frames ({len(right)}), "
+          f"{np.mean(wrong):.3f} on wrong ones ({len(wrong)})")
     truth_flicker = np.mean([state_switches_per_minute(truth_muscles(t, template), FPS)
                              for t, _ in runs])
     print(f"truth: {truth_flicker:.1f} switches/CR/min; {len(runs)} performances x "
