@@ -1190,8 +1190,8 @@ def _decode_settings(value) -> dict:
     if settings["registration"] not in REGISTRATIONS:
         raise ProjectLoadError(f"settings: registration must be one of {', '.join(REGISTRATIONS)}")
     from model.puppet import check_puppet_settings   # late: model.puppet imports the analysis
-    try:
-        settings["puppet"] = check_puppet_settings(settings["puppet"])
+    try:   # validated, but kept as written (its users fill in the defaults): saves stay byte-identical
+        check_puppet_settings(settings["puppet"])
     except CoartError as err:
         raise ProjectLoadError(str(err)) from None
     return settings

@@ -221,7 +221,7 @@ def test_project_validates_puppet_settings_on_set_and_on_load():
     assert project.settings["puppet"] == {}
     project.set_setting("puppet", {"smoothing": {"CR3": 0.5}})
     assert project.settings["puppet"]["smoothing"] == {"CR3": 0.5}
-    assert project.settings["puppet"]["auto_blink"] == {"enabled": False}
+    assert check_puppet_settings(project.settings["puppet"])["auto_blink"] == {"enabled": False}
     with pytest.raises(CoartError, match="smoothing"):
         project.set_setting("puppet", {"smoothing": {"CR3": -1}})
     with pytest.raises(ProjectLoadError, match="puppet"):
