@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 from PySide6.QtCore import Qt
 
+from model.puppet import check_puppet_settings
 from model.response import ResponseCurve
 from model.takes import list_takes, load_take
 from tests.test_page_perform import (RECORDED_FRAMES, demo_project_path, page_of,  # noqa: F401
@@ -18,6 +19,11 @@ from tests.test_page_perform import (RECORDED_FRAMES, demo_project_path, page_of
 
 pytestmark = pytest.mark.gui
 SHOTS = os.environ.get("PUPPET_SHOTS")     # a folder: keep the screenshots there
+
+
+def puppet_of(window) -> dict:
+    """The project's puppet setting with its defaults filled in (it is stored as written)."""
+    return check_puppet_settings(window.project.settings["puppet"])
 
 
 def shoot(widget, tmp_path, name: str) -> Path:
@@ -35,10 +41,10 @@ def test_smoothing_slider_sets_the_project_and_shows_its_latency(qtbot, window, 
     assert panel.latency_labels["CR5"].text() == "off"
     slider.setValue(50)
     slider.sliderReleased.emit()
-    assert window.project.settings["puppet"]["smoothing"] == {"CR5": 0.5}
+    assert puppet_of(window)["smoothing"] == {"CR5": 0.5}
     assert panel.latency_labels["CR5"].text().endswith("ms") and "+" in panel.latency_labels["CR5"].text()
     window.undo_stack.undo()
-    assert window.project.settings["puppet"]["smoothing"] == {}
+    assert puppet_of(window)["smoothing"] == {}
     assert slider.value() == 0 and panel.latency_labels["CR5"].text() == "off"
     window.undo_stack.redo()
     assert slider.value() == 50
@@ -55,7 +61,7 @@ def test_trigger_key_forces_the_cr_and_the_take_replays_identically(qtbot, windo
     panel.trigger_muscle.setCurrentIndex(panel.trigger_muscle.findData("palpebral_left"))
     panel.trigger_mode.setCurrentText("hold")
     panel.add_trigger_button.click()
-    assert window.project.settings["puppet"]["triggers"] == [
+    assert puppet_of(window)["triggers"] == [
         {"key": "B", "region": "CR3", "muscle": "palpebral_left", "intensity": 1.0, "mode": "hold"}]
     assert panel.trigger_list.count() == 1
     shoot(page, tmp_path, "perform_triggers.png")
@@ -108,18 +114,18 @@ def test_curves_edit_and_fit_from_calibration_are_undoable(qtbot, window, tmp_pa
     panel.setCurrentIndex(panel.indexOf(panel.curve_editor.parentWidget()))
     panel.curve_muscle.setCurrentIndex(panel.curve_muscle.findText("zygomatic_left"))
     panel.add_point_button.click()
-    assert window.project.settings["puppet"]["curves"]["zygomatic_left"] == [[0, 0], [0.5, 0.5], [1, 1]]
+    assert puppet_of(window)["curves"]["zygomatic_left"] == [[0, 0], [0.5, 0.5], [1, 1]]
     panel.curve_editor.move_point(1, 0.4, 0.8)
-    points = window.project.settings["puppet"]["curves"]["zygomatic_left"]
+    points = puppet_of(window)["curves"]["zygomatic_left"]
     assert points[1] == [0.4, 0.8]
     panel.curve_editor.move_point(1, 0.4, 1.7)             # clamped: never above the next
-    assert window.project.settings["puppet"]["curves"]["zygomatic_left"][1][1] == 1.0
+    assert puppet_of(window)["curves"]["zygomatic_left"][1][1] == 1.0
     window.undo_stack.undo()
-    assert window.project.settings["puppet"]["curves"]["zygomatic_left"][1] == [0.4, 0.8]
+    assert puppet_of(window)["curves"]["zygomatic_left"][1] == [0.4, 0.8]
     assert panel.curve_editor.points()[1] == [0.4, 0.8]
     assert panel.fit_button.isEnabled()
     panel.fit_button.click()
-    fitted = window.project.settings["puppet"]["curves"]["zygomatic_left"]
+    fitted = puppet_of(window)["curves"]["zygomatic_left"]
     assert len(fitted) == 5 and fitted[0] == [0.0, 0.0] and fitted[-1] == [1.0, 1.0]
     ResponseCurve(fitted)
     play_fast(qtbot, page, 10)                               # the live marker follows
@@ -139,13 +145,13 @@ def test_bars_show_confidence_and_behaviours_are_settings(qtbot, window, tmp_pat
     page.stop()
     panel = page.puppet_panel
     panel.blink_check.setChecked(True)
-    assert window.project.settings["puppet"]["auto_blink"]["enabled"] is True
+    assert puppet_of(window)["auto_blink"]["enabled"] is True
     panel.idle_check.setChecked(True)
-    assert window.project.settings["puppet"]["idle"] == {"enabled": True}
+    assert puppet_of(window)["idle"] == {"enabled": True}
     panel.head_gain["roll"].setValue(0.5)
     panel.head_check.setChecked(True)
-    assert window.project.settings["puppet"]["head"]["enabled"] is True
-    assert window.project.settings["puppet"]["head"]["gain"]["roll"] == 0.5
+    assert puppet_of(window)["head"]["enabled"] is True
+    assert puppet_of(window)["head"]["gain"]["roll"] == 0.5
     shown = []
     original = page.show_result
     page.show_result = lambda result: (shown.append(result), original(result))
@@ -158,5 +164,5 @@ def test_bars_show_confidence_and_behaviours_are_settings(qtbot, window, tmp_pat
     assert any((r.composite != still.composite(r.state)).any() for r in shown[5:])
     for _ in range(3):
         window.undo_stack.undo()
-    assert window.project.settings["puppet"]["auto_blink"]["enabled"] is False
+    assert puppet_of(window)["auto_blink"]["enabled"] is False
     assert not panel.blink_check.isChecked() and not panel.head_check.isChecked()
