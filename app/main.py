@@ -36,8 +36,27 @@ def create_application(argv: list[str] | None = None) -> QApplication:
     app.setOrganizationName("CoArt")
     app.setApplicationDisplayName(APP_NAME)
     app.setStyle("Fusion")  # the style sheet is written against Fusion's metrics
+    app.setPalette(dark_palette())  # widgets that paint with the palette (the state grid)
     app.setStyleSheet(STYLE_SHEET.read_text(encoding="utf-8"))
     return app
+
+
+def dark_palette():
+    """The style sheet's greys as a palette, for widgets that paint themselves."""
+    from PySide6.QtGui import QColor, QPalette
+    palette = QPalette()
+    roles = QPalette.ColorRole
+    for role, colour in ((roles.Window, "#2b2d31"), (roles.WindowText, "#e6e6e6"),
+                         (roles.Base, "#232428"), (roles.AlternateBase, "#282a2e"),
+                         (roles.Text, "#e6e6e6"), (roles.Button, "#3a3d43"),
+                         (roles.ButtonText, "#e6e6e6"), (roles.Highlight, "#3d6fb6"),
+                         (roles.HighlightedText, "#ffffff"), (roles.ToolTipBase, "#1f2023"),
+                         (roles.ToolTipText, "#e6e6e6"), (roles.PlaceholderText, "#8a8d93")):
+        palette.setColor(role, QColor(colour))
+    palette.setColor(QPalette.ColorGroup.Disabled, roles.Text, QColor("#777777"))
+    palette.setColor(QPalette.ColorGroup.Disabled, roles.WindowText, QColor("#777777"))
+    palette.setColor(QPalette.ColorGroup.Disabled, roles.ButtonText, QColor("#777777"))
+    return palette
 
 
 class ScreenshotDialogs(Dialogs):
@@ -76,12 +95,18 @@ def install_excepthook(window: MainWindow) -> None:
         traceback.print_exception(exc_type, exc, tb, file=sys.stderr)
         if not shiboken6.isValid(window):  # during shutdown: nothing left to save or show
             return
-        saved_to = write_emergency_copy(window.autosaver.store, window.project)
+        unsaved = window.is_dirty()
+        # Nothing unsaved, nothing to recover: a copy would make the next start offer work
+        # that does not exist.
+        saved_to = write_emergency_copy(window.autosaver.store, window.project) if unsaved else None
         details = "".join(traceback.format_exception(exc_type, exc, tb))
         box = QMessageBox(QMessageBox.Icon.Critical, APP_NAME,
                           f"Something went wrong inside the studio: {exc}", parent=window)
-        box.setInformativeText(f"An emergency copy of your work was saved to {saved_to}."
-                               if saved_to else "No emergency copy could be written.")
+        if not unsaved:
+            box.setInformativeText("Nothing was unsaved, so no emergency copy was needed.")
+        else:
+            box.setInformativeText(f"An emergency copy of your work was saved to {saved_to}."
+                                   if saved_to else "No emergency copy could be written.")
         box.setDetailedText(details)
         box.open()  # not exec(): the hook must return to the running event loop
     sys.excepthook = hook
@@ -125,14 +150,16 @@ def grab_screenshot(window: MainWindow, out: str | Path) -> bool:
 def open_start_project(window: MainWindow, project: str | None, demo: bool) -> bool:
     """The project from the command line; else the demo on --demo; else the last project
     (offering its recovery copy if the last session ended badly); else, on first launch or
-    when the last project is gone, the demo."""
+    when the last project is gone, the start screen (False: nothing opened)."""
     if project:
         return window.open_project(project)
     last = next((p for p in window.settings.recent_files if Path(p).is_dir()), None)
     if last and not demo:
         return window.open_project(last)
-    path = build_demo_project(window)
-    return path is not None and window.open_project(path)
+    if not demo:
+        window.show_start_screen()
+        return False
+    return window.open_demo()
 
 
 def start_demo_performance(window: MainWindow) -> None:
@@ -145,7 +172,7 @@ def start_demo_performance(window: MainWindow) -> None:
 
 
 def run_gui(project: str | None = None, demo: bool = False, page: str | None = None,
-            screenshot: str | None = None) -> int:
+            screenshot: str | None = None, size: tuple[int, int] | None = None) -> int:
     app = create_application()
     try:
         if screenshot:
@@ -158,6 +185,8 @@ def run_gui(project: str | None = None, demo: bool = False, page: str | None = N
         return EXIT_ERROR
     install_excepthook(window)
     app.aboutToQuit.connect(Worker.stop_all)
+    if size is not None:
+        window.resize(*size)
     window.show()
     try:
         return show_and_run(app, window, project, demo, page, screenshot)

@@ -42,8 +42,6 @@ from dataclasses import dataclass
 
 import cv2
 import numpy as np
-from sklearn.decomposition import FastICA
-from sklearn.exceptions import ConvergenceWarning
 from threadpoolctl import threadpool_limits
 
 from model.catalogue import MUSCLES, PHASES
@@ -58,6 +56,10 @@ from model.warp import PoseNormaliser
 METHODS = ("ica", "pca", "pixels")
 VARIANCE_KEPT = 0.95
 K_MAX = 10
+# Frames the basis is chosen and fitted on at most (evenly spaced; every frame still gets its
+# signature): choose_k's Gram matrix and FastICA's whitening grow with the square (and cube)
+# of the frames, and a spread sample spans the same few leading components.
+BASIS_FRAMES = 1200
 ICA_MAX_ITER = 400
 DESCRIPTOR_BLUR = 2.0
 FEATHER_WIDTH = 16.0
@@ -258,7 +260,10 @@ def choose_k(C: np.ndarray, variance_kept: float = VARIANCE_KEPT, k_max: int = K
     """Basis size for C (n_pix x n_train): one component for the face common to every frame
     plus the principal components explaining `variance_kept` of how the frames differ from
     their mean (the common face dwarfs the expressions, so a plain variance criterion on C
-    would keep only it)."""
+    would keep only it).
+
+    Past BASIS_FRAMES frames the criterion is read on that many (basis_sample)."""
+    C = basis_sample(C)
     variation = C - C.mean(axis=1, keepdims=True)
     # Eigenvalues of the small (n_train x n_train) Gram matrix = squared singular values.
     eigenvalues = np.linalg.eigvalsh(variation.T @ variation)[::-1].clip(min=0)
@@ -267,11 +272,23 @@ def choose_k(C: np.ndarray, variance_kept: float = VARIANCE_KEPT, k_max: int = K
     return max(1, min(k, k_max, C.shape[1] - 1 if C.shape[1] > 1 else 1))
 
 
+def basis_sample(C: np.ndarray, most: int = BASIS_FRAMES) -> np.ndarray:
+    """C (n_pix x n_train) itself, or `most` of its frames evenly spaced when it has more."""
+    if C.shape[1] <= most:
+        return C
+    return C[:, np.linspace(0, C.shape[1] - 1, most).round().astype(np.int64)]
+
+
 def fit_basis(C: np.ndarray, method: str, k: int, seed: int = 0) -> np.ndarray:
-    """Basis images S (n_pix x k) of the data matrix C (n_pix x n_train)."""
+    """Basis images S (n_pix x k) of the data matrix C (n_pix x n_train), fitted on at most
+    BASIS_FRAMES of its frames (basis_sample)."""
+    C = basis_sample(C)
     if method == "pca":
         u, _, _ = np.linalg.svd(C - C.mean(axis=0, keepdims=True), full_matrices=False)
         return u[:, :k]
+    # Imported here: scikit-learn takes ~1 s to import and analysis never fits a basis.
+    from sklearn.decomposition import FastICA
+    from sklearn.exceptions import ConvergenceWarning
     # eigh whitening: far more samples (pixels) than features (frames), so the small
     # covariance's eigendecomposition beats an SVD of C (measured 3x on the nine CRs).
     ica = FastICA(n_components=k, whiten="unit-variance", whiten_solver="eigh",

@@ -160,7 +160,7 @@ def type_up(qtbot, window, times: int = 1) -> None:
 def test_window_lists_six_pages_in_workflow_order(window):
     assert list(window.pages) == list(PAGE_KEYS)
     titles = [window.page_tabs[k].title_label.text() for k in PAGE_KEYS]
-    assert titles == ["Capture", "Regions", "Labels", "Train", "Character", "Perform"]
+    assert titles == ["Capture", "Labels", "Regions", "Train", "Character", "Perform"]
 
 
 def test_badges_show_what_each_page_needs(window, project, qtbot):
@@ -175,7 +175,7 @@ def test_clicking_a_page_in_the_sidebar_switches_to_it(window, qtbot):
     rect = window.sidebar.visualItemRect(window.sidebar.item(row))
     qtbot.mouseClick(window.sidebar.viewport(), Qt.MouseButton.LeftButton, pos=rect.center())
     assert window.current_page_key() == "labels"
-    assert window.stack.currentWidget() is window.pages["labels"]
+    assert window.current_page() is window.pages["labels"]
     assert window.pages["labels"].activations == 1
     window.show_page("Perform")
     assert window.current_page_key() == "perform"
