@@ -31,7 +31,7 @@ from .synth import SyntheticActor, make_calibration_session, make_performance
 
 # Bump whenever synth.py's rendering, the sessions or the default template change, so caches
 # made by an older actor are regenerated.
-DEMO_VERSION = 2
+DEMO_VERSION = 3
 STAMP_NAME = "demo.json"
 FPS = 30.0
 CALIBRATION_SEED = 0

@@ -19,7 +19,7 @@ PROJECT_NAME = "demo.coart"
 ACTOR_CHARACTER = "actor"
 BUNDLED_CHARACTER = "pip"
 STAMP_NAME = "demo_project.json"
-DEMO_PROJECT_VERSION = 3
+DEMO_PROJECT_VERSION = 4
 
 Progress = Callable[[float, str], None] | None
 Cancel = Callable[[], bool] | None
