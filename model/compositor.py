@@ -22,6 +22,14 @@ from model.errors import CharacterError
 DEFAULT_FEATHER = 10
 
 
+def feather_of(project) -> int:
+    """The project's one feather width (setting "feather_width", px), DEFAULT_FEATHER without
+    a project: every composite of a project (render, Perform) uses it."""
+    if project is None:
+        return DEFAULT_FEATHER
+    return int(round(project.settings.get("feather_width", DEFAULT_FEATHER)))
+
+
 def rect_feather(width: int, height: int, border: int = DEFAULT_FEATHER) -> np.ndarray:
     """float32 (height, width): 1.0 inside, falling linearly to 0 at the outermost pixels over
     `border` pixels (a pixel d pixels in from the edge gets min(d / border, 1))."""

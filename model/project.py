@@ -73,7 +73,8 @@ DEFAULT_SETTINGS: dict[str, Any] = {
     "laplacian_ksize": 3,      # Laplacian kernel of the lighting normalisation (odd)
     "method": "ica",           # basis used by train(): ica | pca | pixels
     "stabilisation": False,    # temporal stabilisation of CR states (off: measured, analysis.py)
-    "feather_width": 10,       # px over which a sample's mask falls from 1 to 0 (compositing)
+    "feather_width": 10,       # px over which a sample's mask falls from 1 to 0: the one feather
+                               # width of every composite (model.compositor.feather_of)
     "max_interpolated_gap": 10,  # offline: longest gap of lost frames interpolated (registration)
     "lost_hold_s": 0.5,        # live: a lost frame holds the last state this long, then ...
     "lost_ease_s": 0.5,        # ... eases to neutral over this long (analysis)

@@ -16,7 +16,7 @@ from PIL import GifImagePlugin, Image
 
 from model.catalogue import MUSCLES
 from model.character import Character, level_centre, load_character
-from model.compositor import DEFAULT_FEATHER, Compositor
+from model.compositor import DEFAULT_FEATHER, Compositor, feather_of
 from model.errors import CancelledError, RenderError
 from model.frames import check_fps, write_video
 from model.outputs import FRAME_NAME, OutputError, atomic_file, atomic_frames_folder, check_output_target
@@ -202,7 +202,7 @@ def _recorded_states(project, states: np.ndarray, source) -> Iterator[tuple[np.n
 
 def render_take(project, character: Character | str | Path, out: str | Path, *, video=None,
                 states: str | Path | np.ndarray | None = None, side_by_side: bool = False,
-                fps: float | None = None, feather: int = DEFAULT_FEATHER, force: bool = False,
+                fps: float | None = None, feather: int | None = None, force: bool = False,
                 size: tuple[int, int] | None = None, background=None, smooth: bool = False,
                 progress: Progress = None, cancel: Cancel = None) -> RenderResult:
     """Render a performance with `character` (a Character, or a name/folder resolved through
@@ -241,7 +241,7 @@ def render_take(project, character: Character | str | Path, out: str | Path, *, 
     ch = character if isinstance(character, Character) else load_character(character, project)
     if project is not None:
         ch.check_fits(project.template)
-    compositor = Compositor(ch, feather)
+    compositor = Compositor(ch, feather_of(project) if feather is None else feather)
     recorded = None
     if states is not None:
         recorded = read_states_csv(states)[1] if isinstance(states, (str, Path)) else np.asarray(states, np.float32)

@@ -133,3 +133,25 @@ def test_bad_state_shape(template):
 def test_bench_nine_regions_is_fast():
     # The target is 0.2 ms; the bound here leaves room for a loaded shared CI machine.
     assert bench_composite(200) < 1.0
+
+
+def test_the_projects_feather_width_is_the_one_every_render_uses(monkeypatch, tmp_path):
+    """Setting "feather_width" is the feather of every composite of the project (issue 11)."""
+    from types import SimpleNamespace
+
+    import model.render as render
+    from model.compositor import DEFAULT_FEATHER, feather_of
+    assert feather_of(None) == DEFAULT_FEATHER
+    project = SimpleNamespace(settings={"feather_width": 4})
+    assert feather_of(project) == 4
+    used = []
+
+    class Recording(render.Compositor):
+        def __init__(self, character, feather=DEFAULT_FEATHER):
+            used.append(feather)
+            super().__init__(character, feather)
+
+    monkeypatch.setattr(render, "Compositor", Recording)
+    states = np.zeros((2, 16), np.float32)
+    render.render_take(None, "characters/pip", tmp_path / "a.gif", states=states)
+    assert used == [DEFAULT_FEATHER]

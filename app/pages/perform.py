@@ -35,6 +35,7 @@ from app.pages.perform_commands import AddTakeCommand, DeleteTakeCommand, SetPup
 from app.pages.perform_puppet import PuppetPanel
 from app.workers import Worker, run_with_progress
 from model.character import BUNDLED_DIR, Character, bundled_characters, load_character
+from model.compositor import feather_of
 from model.errors import CoartError, SourceError
 from model.take_export import export_take, finish_take
 from model.takes import Take, list_takes, load_take
@@ -473,7 +474,7 @@ class PerformPage(Page):
         self.frames_shown = 0
         self.character_pane.set_caption(character.name)
         self.live = LiveThread(feed, character.duplicate(character.name),
-                               self.speed_combo.currentData())
+                               self.speed_combo.currentData(), feather_of(self.project))
         self._played_character = (id(character), character.revision)
         self.live.resultReady.connect(self._on_result_ready)
         self.live.failed.connect(self._on_live_failed)

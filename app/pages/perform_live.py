@@ -14,7 +14,7 @@ import numpy as np
 from PySide6.QtCore import QThread, Signal
 
 from model.character import Character, level_of
-from model.compositor import Compositor
+from model.compositor import DEFAULT_FEATHER, Compositor
 from model.errors import CancelledError, CoartError
 from model.takes import LED_STATUSES, Take, TakeRecorder
 
@@ -177,9 +177,11 @@ class LiveThread(QThread):
     failed = Signal(object)          # the exception
     ended = Signal()                 # the source ran out (a take, a non-looping video)
 
-    def __init__(self, feed, character: Character, speed: float | None):
+    def __init__(self, feed, character: Character, speed: float | None,
+                 feather: int = DEFAULT_FEATHER):
         super().__init__()
         self.feed = feed
+        self.feather = feather           # the project's feather width (model.compositor)
         self.speed = speed
         self._lock = threading.Lock()
         self._compositor = None
@@ -315,7 +317,7 @@ class LiveThread(QThread):
             for key, pressed in events:
                 chain.triggers.press(key) if pressed else chain.triggers.release(key)
         if character is not None:
-            self._compositor = Compositor(character)
+            self._compositor = Compositor(character, self.feather)
         state, pairs, leds, status, normalised = self.feed.process(
             index, img, self._compositor.character.levels)
         composite = self._compositor.composite(state)
