@@ -45,7 +45,9 @@ EXTRA_KEY = "takes"
 ASSET_PREFIX = "takes/"
 TAKE_FORMAT_VERSION = 1
 # LedResult.status values, stored as small integers per frame.
-LED_STATUSES = ("tracked", "redetected", "seeded", "lost")
+# The registration statuses (model.registration.STATUSES) as stored codes: the order is part of
+# the take format, so a status added later is appended (old takes keep their codes).
+LED_STATUSES = ("tracked", "redetected", "seeded", "lost", "interpolated")
 MAX_TAKE_FRAMES = 10_000_000      # 92 hours at 30 fps
 MAX_TAKE_BYTES = 2 * 1024 ** 3    # what a take's arrays may expand to when loaded
 

@@ -162,3 +162,9 @@ def test_recorded_triggers_are_stored_and_loaded_back(project, tmp_path):
     with pytest.raises(TakeError, match="triggers"):
         Take("bad", take.states, take.regions, take.region_muscles, take.led_status, 25.0,
              None, np.zeros((2, 2), np.uint8), ("B", "S"))
+
+
+def test_every_registration_status_has_a_take_code_and_old_codes_keep_their_meaning():
+    from model.registration import STATUSES
+    assert set(LED_STATUSES) == set(STATUSES)
+    assert LED_STATUSES[:4] == ("tracked", "redetected", "seeded", "lost")   # takes already saved
