@@ -59,8 +59,10 @@ def output_kind(out: str | Path) -> str:
 
 
 def flatten(rgba: np.ndarray, background=BACKGROUND) -> np.ndarray:
-    """RGBA uint8 -> RGB uint8 over a flat background colour."""
+    """RGBA uint8 -> RGB uint8 over a flat background colour (RGB comes back as it is)."""
     rgb = np.ascontiguousarray(rgba[:, :, :3])
+    if rgba.shape[2] == 3:
+        return rgb
     alpha = rgba[:, :, 3]
     if alpha.min() == 255:
         return rgb

@@ -554,32 +554,6 @@ def gif_durations(n_frames: int, fps: float) -> list[int]:
     return [duration for _, duration in gif_frame_plan(n_frames, fps)]
 
 
-def write_gif(path: str | Path, frames: Iterable[np.ndarray], fps: float, *, background=WHITE,
-              progress: Progress = None, cancel: Cancel = None) -> int:
-    """An looping GIF whose total duration is the take's (to 10 ms). Frames are flattened over
-    `background`, quantised to the first frame's palette (stable colours). Returns frames read."""
-    from PIL import Image
-
-    images: list = []
-    for n, frame in enumerate(frames):
-        if cancel is not None and cancel():
-            raise CancelledError(f"writing {path} cancelled")
-        img = Image.fromarray(_as_channels(frame, 3, background, str(path)), "RGB")
-        images.append(img.quantize(colors=255) if not images else img.quantize(palette=images[0]))
-        if progress is not None and n % 10 == 0:
-            progress(0.0, f"frame {n}")
-    if not images:
-        raise RenderError(f"{path}: no frames to write")
-    plan = gif_frame_plan(len(images), fps)
-    chosen = [images[i] for i, _ in plan]
-    try:
-        chosen[0].save(path, format="GIF", save_all=True, append_images=chosen[1:],
-                       duration=[d for _, d in plan], loop=0, optimize=False, disposal=1)
-    except OSError as err:
-        raise RenderError(f"{path}: cannot write the GIF ({err})") from None
-    return len(images)
-
-
 class LazyVideoWriter:
     """A VideoWriterAV opened on the first frame (whose size it takes), with the
     write(rgba) / close() protocol of the render writers: `LazyVideoWriter(path, fps)`.

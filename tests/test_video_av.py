@@ -10,7 +10,7 @@ av = pytest.importorskip("av")
 
 from model.errors import RenderError
 from model.video_av import (gif_durations, gif_frame_plan, lossless_recorder, open_video_writer,
-                            write_gif, write_lossless_video, write_video_av)
+                            write_lossless_video, write_video_av)
 
 FPS = 30
 FLASH_FRAME = 30          # the source shows a white frame here, and its tone starts then
@@ -256,6 +256,8 @@ def test_gif_above_50_fps_drops_frames_rather_than_playing_slow():
 
 def test_gif_total_duration_within_2_percent(tmp_path):
     from PIL import Image
+
+    from model.render import write_gif      # the one GIF writer (streamed)
     out = tmp_path / "take.gif"
     n = 45
     write_gif(out, _frames(n), FPS)
