@@ -85,7 +85,7 @@ def cmd_analyze(args, progress_for) -> int:
     from model.frames import open_source
     from model.outputs import check_output_target
     from model.project import Project
-    from model.registration import is_session_video, registrar_for
+    from model.registration import is_session_video
     from model.vmc import parse_osc_target
 
     if args.realtime and not args.osc:
@@ -94,9 +94,8 @@ def cmd_analyze(args, progress_for) -> int:
     project = Project.open(args.project)
     # Refused before any work: an input, the session video, a file inside a project, a symlink...
     out = check_output_target(args.out, inputs=[args.video], project=project)
-    analyzer = project.analyzer()
-    if is_session_video(project, args.video):  # the technician's seeds are frames of this video
-        analyzer.registrar = registrar_for(project)
+    # The technician's seeds are frames of the session video: only there do they apply.
+    analyzer = project.analyzer(session=is_session_video(project, args.video))
     source = open_source(args.video, working_size=tuple(project.template.frame_size))
     fps = source.fps or 30.0
     counts = {"lost": 0, "interpolated": 0}

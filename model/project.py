@@ -1077,7 +1077,9 @@ class Project:
                 summary[name] = "untrained"
         return summary
 
-    def analyzer(self):
+    def analyzer(self, *, session: bool = False):
+        """The project's Analyzer; `session`: the video to analyse is the session video, whose
+        frames the technician's seeds refer to (model.registration.is_session_video)."""
         from model.analysis import Analyzer
         untrained = self.untrained_regions()
         if untrained:
@@ -1090,7 +1092,7 @@ class Project:
                                 f"{note}; train before analysing")
         if self.led_reference is None:
             raise LedError("the project has no LED reference (LEDs of the neutral frame)")
-        return Analyzer.from_project(self)
+        return Analyzer.from_project(self, session=session)
 
 
 # ---- the LED reference ------------------------------------------------------------------------

@@ -171,9 +171,8 @@ def write_gif(target: str | Path, frames: Iterable[np.ndarray], fps: float) -> i
 
 def _analysed_states(project, source) -> Iterator[tuple[np.ndarray, np.ndarray, np.ndarray | None]]:
     """(frame, state, pose-normalised frame or None) per frame of a video, analysed live."""
-    analyzer = project.analyzer()
-    if is_session_video(project, source):  # the technician's seeds are frames of this video
-        analyzer.registrar = registrar_for(project)
+    # The technician's seeds are frames of the session video: only there do they apply.
+    analyzer = project.analyzer(session=is_session_video(project, source))
     display = PoseNormaliser(project.led_reference, tuple(project.template.frame_size))
     # Offline, as `coart analyze` does: short gaps interpolated, the frames' own registration.
     for img, result in analyzer.iter_analysis(iter(source)):

@@ -5,6 +5,10 @@ from pathlib import Path
 
 import numpy as np
 
+import json
+
+import pytest
+
 from model.frames import write_video
 from model.synth import SyntheticActor
 
@@ -32,3 +36,20 @@ def write_tiny_session(folder: Path) -> tuple[Path, dict]:
     video = folder / "calib.mp4"
     write_video(video, frames, 25.0)
     return video, actor.regions()
+
+
+MOUTH = ("CR5", "CR6")
+
+
+@pytest.fixture(scope="module", name="session")
+def mouth_session(tmp_path_factory):
+    """(video, template of the two mouth CRs, folder with labels.json and regions.json): the
+    tiny session the storage tests build projects from."""
+    from model.regions import Template
+    folder = tmp_path_factory.mktemp("session")
+    video, regions = write_tiny_session(folder)
+    template = Template.from_dict(regions)
+    template.regions = [template.region(n) for n in MOUTH]
+    (folder / "labels.json").write_text(json.dumps(LABELS))
+    (folder / "regions.json").write_text(json.dumps(template.to_dict()))
+    return video, template, folder

@@ -3,7 +3,6 @@ every sample and the take agree with the manifest), and during `coart new` (the 
 absent or a whole project; a rerun always works and leaves nothing beside it)."""
 from __future__ import annotations
 
-import json
 import multiprocessing as mp
 import os
 import random
@@ -20,22 +19,11 @@ from model.character import Character
 from model.fileio import load_npz
 from model.labels import Labels
 from model.project import Project
-from model.regions import Template
-from tests.project_helpers import LABELS, write_tiny_session
+from tests.project_helpers import LABELS, mouth_session  # noqa: F401  (fixture "session")
 
 ROOT = Path(__file__).resolve().parent.parent
-MOUTH = ("CR5", "CR6")
 
 
-@pytest.fixture(scope="module")
-def session(tmp_path_factory):
-    folder = tmp_path_factory.mktemp("session")
-    video, regions = write_tiny_session(folder)
-    template = Template.from_dict(regions)
-    template.regions = [template.region(n) for n in MOUTH]
-    (folder / "labels.json").write_text(json.dumps(LABELS))
-    (folder / "regions.json").write_text(json.dumps(template.to_dict()))
-    return video, template, folder
 
 
 # ---- saves with characters and takes -------------------------------------------------------

@@ -2,7 +2,6 @@
 `coart new` is all-or-nothing."""
 from __future__ import annotations
 
-import json
 import os
 import shutil
 import subprocess
@@ -17,23 +16,12 @@ from model.character import Character
 from model.errors import ProjectLoadError, ProjectSaveError
 from model.labels import Labels
 from model.project import Project
-from model.regions import Template
-from tests.project_helpers import LABELS, write_tiny_session
+from tests.project_helpers import LABELS, MOUTH, mouth_session  # noqa: F401  (fixture "session")
 from tests.storage_helpers import snapshot
 
 ROOT = Path(__file__).resolve().parent.parent
-MOUTH = ("CR5", "CR6")
 
 
-@pytest.fixture(scope="module")
-def session(tmp_path_factory):
-    folder = tmp_path_factory.mktemp("session")
-    video, regions = write_tiny_session(folder)
-    template = Template.from_dict(regions)
-    template.regions = [template.region(n) for n in MOUTH]
-    (folder / "labels.json").write_text(json.dumps(LABELS))
-    (folder / "regions.json").write_text(json.dumps(template.to_dict()))
-    return video, template, folder
 
 
 @pytest.fixture(scope="module")
