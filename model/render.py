@@ -205,6 +205,7 @@ def render_take(project, character: Character | str | Path, out: str | Path, *, 
                 states: str | Path | np.ndarray | None = None, side_by_side: bool = False,
                 fps: float | None = None, feather: int | None = None, force: bool = False,
                 size: tuple[int, int] | None = None, background=None, smooth: bool = False,
+                audio_source=None, head=None,
                 progress: Progress = None, cancel: Cancel = None) -> RenderResult:
     """Render a performance with `character` (a Character, or a name/folder resolved through
     `project`) to `out` (.mp4, .mov, .webm, .gif or a folder of RGBA PNGs).
@@ -218,7 +219,9 @@ def render_take(project, character: Character | str | Path, out: str | Path, *, 
     new or empty; `force` replaces one holding only an earlier sequence.
     `size` (w, h) fits each frame (aspect kept); `background` (model.background.Background)
     fills the character's transparent surround, or keeps it (transparent: PNG, .mov, .webm).
-    Rendered from a video, a movie output carries that video's sound."""
+    Rendered from a video, a movie output carries that video's sound (or `audio_source`'s, a
+    recorded take's). `head` (n, len(head_motion.AXES)) moves the character per frame as a
+    take recorded it (model.head_motion.apply_to_image)."""
     from model.analysis import read_states_csv
     from model.background import fill_surround, fit_frame
     from model.frames import open_source
@@ -265,6 +268,9 @@ def render_take(project, character: Character | str | Path, out: str | Path, *, 
                 if cancel is not None and cancel():
                     raise CancelledError("render cancelled; nothing was written")
                 frame = compositor.composite(state)
+                if head is not None and count <= len(head):
+                    from model.head_motion import HeadPose, apply_to_image
+                    frame = apply_to_image(frame, HeadPose(*(float(v) for v in head[count - 1])))
                 if side_by_side:
                     frame = side_by_side_frame(img, normalised, frame)
                 frame = fill_surround(fit_frame(frame, out_size), background)
@@ -278,7 +284,8 @@ def render_take(project, character: Character | str | Path, out: str | Path, *, 
         elif kind == "gif":
             count = write_gif(target, rendered(), rate)
         else:
-            count = write_movie(target, rendered(), rate, audio_source=video)
+            count = write_movie(target, rendered(), rate,
+                                audio_source=video if audio_source is None else audio_source)
     finally:
         if source is not None:
             source.close()

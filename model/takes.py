@@ -39,6 +39,7 @@ from model.analysis import FrameResult, RegionState, write_states_csv
 from model.catalogue import MUSCLES, N_MUSCLES
 from model.errors import CoartError, ProjectLoadError
 from model.fileio import load_npz, npz_bytes
+from model.head_motion import AXES
 from model.names import name_problem
 
 EXTRA_KEY = "takes"
@@ -71,6 +72,12 @@ class Take:
     # trigger_keys[k] was on in frame i. The states already carry their effect; this is the record.
     triggers: np.ndarray | None = None     # uint8 (n, len(trigger_keys))
     trigger_keys: tuple[str, ...] = ()
+    # The head motion the character followed in each frame (model.head_motion.HeadPose, AXES
+    # order), so a replay and an export move it exactly as performed; None: it did not move.
+    head: np.ndarray | None = None         # float32 (n, len(AXES))
+    # The take's sound, in sync with its frames (sample 0 at frame 0), when the source had any.
+    audio: np.ndarray | None = None        # int16 (samples, channels)
+    audio_rate: int = 0
 
     def __post_init__(self) -> None:
         self.states = np.asarray(self.states, np.float32)
@@ -105,6 +112,28 @@ class Take:
                 raise TakeError(f"{where}: triggers must be ({n}, {len(self.trigger_keys)}), "
                                 f"got {self.triggers.shape}")
 
+        if self.head is not None:
+            self.head = np.asarray(self.head, np.float32)
+            if self.head.shape != (n, len(AXES)) or not np.isfinite(self.head).all():
+                raise TakeError(f"{where}: head must be finite ({n}, {len(AXES)}), "
+                                f"got {self.head.shape}")
+        if self.audio is not None:
+            self.audio = np.asarray(self.audio)
+            if self.audio.dtype != np.int16 or self.audio.ndim != 2 \
+                    or self.audio.shape[1] not in (1, 2):
+                raise TakeError(f"{where}: audio must be int16 (samples, 1 or 2 channels), got "
+                                f"{self.audio.shape} {self.audio.dtype}")
+            if not 8000 <= int(self.audio_rate) <= 192000:
+                raise TakeError(f"{where}: audio_rate must be 8000..192000, got {self.audio_rate!r}")
+            self.audio_rate = int(self.audio_rate)
+
+    def head_at(self, i: int):
+        """The head pose of frame i (model.head_motion.HeadPose; neutral when not stored)."""
+        from model.head_motion import NEUTRAL_POSE, HeadPose
+        if self.head is None:
+            return NEUTRAL_POSE
+        return HeadPose(*(float(v) for v in self.head[i]))
+
     def triggers_at(self, i: int) -> tuple[str, ...]:
         """The trigger keys on in frame i."""
         if self.triggers is None:
@@ -137,6 +166,7 @@ class TakeInfo:
     regions: tuple[str, ...]
     has_frames: bool
     created: float                 # seconds since the epoch
+    has_audio: bool = False
 
     @property
     def asset(self) -> str:
@@ -149,7 +179,8 @@ class TakeInfo:
     def to_dict(self) -> dict:
         return {"format_version": TAKE_FORMAT_VERSION, "id": self.id, "name": self.name,
                 "frames": self.frames, "fps": self.fps, "regions": list(self.regions),
-                "has_frames": self.has_frames, "created": self.created, "asset": self.asset}
+                "has_frames": self.has_frames, "created": self.created, "asset": self.asset,
+                "has_audio": self.has_audio}
 
     @classmethod
     def from_dict(cls, d: dict, where: str) -> "TakeInfo":
@@ -160,7 +191,7 @@ class TakeInfo:
                                  f"(this program reads up to {TAKE_FORMAT_VERSION})")
             info = cls(str(d["id"]), str(d["name"]), int(d["frames"]), float(d["fps"]),
                        tuple(str(r) for r in d["regions"]), bool(d["has_frames"]),
-                       float(d.get("created", 0.0)))
+                       float(d.get("created", 0.0)), bool(d.get("has_audio", False)))
         except (KeyError, TypeError, ValueError, AttributeError) as err:
             raise ProjectLoadError(f"{where}: malformed take record ({err})") from None
         if not (info.id.isascii() and info.id.isalnum() and len(info.id) <= 64):
@@ -188,14 +219,24 @@ class TakeRecorder:
         self._status: list[int] = []
         self._frames: list[np.ndarray] = []
         self._triggers: list[tuple[str, ...]] = []
+        self._head: list[tuple[float, ...]] = []
+        self._moved = False
+        self.times: list[float] = []      # each frame's time in the source, seconds
 
     def __len__(self) -> int:
         return len(self._states)
 
     def append(self, state: np.ndarray, region_muscles, led_status: str,
-               frame: np.ndarray | None = None, triggers=()) -> None:
+               frame: np.ndarray | None = None, triggers=(), head=None,
+               time: float | None = None) -> None:
         """One frame: its state vector, the muscle per CR (in `regions` order, -1 neutral), the
-        LED status and (when keeping frames) the input frame."""
+        LED status, (when keeping frames) the input frame, the trigger keys on, the head pose
+        the character followed (HeadPose or None) and the frame's time in the source (seconds:
+        a video's frame index / fps, a camera's read time), which lines up the sound."""
+        pose = (0.0,) * len(AXES) if head is None else tuple(float(getattr(head, a)) for a in AXES)
+        self._moved = self._moved or any(pose)
+        self._head.append(pose)
+        self.times.append(len(self.times) / self.fps if time is None else float(time))
         self._states.append(np.asarray(state, np.float32))
         self._muscles.append([int(m) for m in region_muscles])
         self._status.append(LED_STATUSES.index(led_status))
@@ -213,9 +254,10 @@ class TakeRecorder:
         keys = tuple(sorted({k for on in self._triggers for k in on}))
         triggers = (np.array([[k in on for k in keys] for on in self._triggers], np.uint8)
                     if keys else None)
+        head = np.asarray(self._head, np.float32) if self._moved else None
         return Take(name, np.stack(self._states),
                     self.regions, np.asarray(self._muscles, np.int16).reshape(n, len(self.regions)),
-                    np.asarray(self._status, np.uint8), self.fps, frames, triggers, keys)
+                    np.asarray(self._status, np.uint8), self.fps, frames, triggers, keys, head)
 
 
 # ---- storage in a project ------------------------------------------------------------------
@@ -253,12 +295,17 @@ def encode_take(take: Take) -> bytes:
     if take.triggers is not None:
         arrays["triggers"] = take.triggers
         arrays["trigger_keys"] = np.array(take.trigger_keys, dtype=str)   # unicode, no pickle
+    if take.head is not None:
+        arrays["head"] = take.head
+    if take.audio is not None:
+        arrays["audio"] = take.audio
+        arrays["audio_rate"] = np.array([take.audio_rate], np.int32)
     return npz_bytes(arrays)
 
 
 def info_for(take: Take, take_id: str | None = None) -> TakeInfo:
     return TakeInfo(take_id or new_take_id(), take.name, len(take), take.fps, take.regions,
-                    take.frames is not None, time.time())
+                    take.frames is not None, time.time(), take.audio is not None)
 
 
 def add_encoded_take(project, info: TakeInfo, data: bytes, index: int | None = None) -> None:
@@ -308,7 +355,8 @@ def load_take(project, take_id: str) -> Take:
     n = info.frames
     expected = {"states": (n, N_MUSCLES), "region_muscles": (n, len(info.regions)),
                 "led_status": (n,), "frames": (n, None, None), "triggers": (n, None),
-                "trigger_keys": (None,)}
+                "trigger_keys": (None,), "head": (n, len(AXES)), "audio": (None, None),
+                "audio_rate": (1,)}
     try:
         arrays = load_npz(project.read_asset(info.asset), expected=expected,
                           max_bytes=MAX_TAKE_BYTES)
@@ -327,7 +375,9 @@ def load_take(project, take_id: str) -> Take:
             raise TakeError("trigger_keys must be text")
         take = Take(info.name, arrays["states"], info.regions, arrays["region_muscles"],
                     arrays["led_status"], info.fps, arrays.get("frames"), arrays.get("triggers"),
-                    () if keys is None else tuple(keys.tolist()))
+                    () if keys is None else tuple(keys.tolist()), arrays.get("head"),
+                    arrays.get("audio"),
+                    int(arrays["audio_rate"][0]) if "audio_rate" in arrays else 0)
     except TakeError as err:
         raise TakeError(f"{where}: {err}") from None
     if len(take) != info.frames:

@@ -123,8 +123,8 @@ def test_every_page_fits_the_screen_and_the_history_dock_does_not_widen_it(qtbot
             assert (win.width(), win.height()) == size, key
             # the page is laid out at least as large as its room (it scrolls when larger)
             assert win.pages[key].width() >= win.page_scrolls[key].viewport().width() - 1
-            # without the History dock every page fits, Perform aside (reworked separately)
-            if key != "perform" and not dock_shown:
+            # without the History dock every page fits, Perform included
+            if not dock_shown:
                 scroll = win.page_scrolls[key]
                 assert not scroll.horizontalScrollBar().isVisible(), key
                 assert not scroll.verticalScrollBar().isVisible(), key

@@ -22,10 +22,11 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
-from PySide6.QtCore import Qt, Slot
-from PySide6.QtWidgets import (QApplication, QCheckBox, QComboBox, QFileDialog, QGroupBox,
+from PySide6.QtCore import QObject, Qt, Signal, Slot
+from PySide6.QtGui import QKeySequence, QShortcut
+from PySide6.QtWidgets import (QApplication, QCheckBox, QComboBox, QDialog, QFileDialog,
                                QHBoxLayout, QLabel, QLineEdit, QListWidget, QListWidgetItem, QMenu,
-                               QPushButton, QSpinBox, QSplitter, QVBoxLayout,
+                               QMessageBox, QPushButton, QSpinBox, QSplitter, QVBoxLayout,
                                QWidget)
 
 from app.pages.base import Page
@@ -37,9 +38,11 @@ from app.workers import Worker, run_with_progress
 from model.character import BUNDLED_DIR, Character, bundled_characters, load_character
 from model.compositor import feather_of
 from model.errors import CoartError, SourceError
-from model.take_export import export_take, finish_take
+from model.cameras import NO_CAMERA, list_cameras
+from model.take_export import ExportOptions, TakeSound, export_take, finish_take
 from model.takes import Take, list_takes, load_take
 from widgets.common import CHECKED_BUTTON_STYLE
+from widgets.flow_layout import FlowLayout, row_widget as _row, scrolled
 from widgets.image_view import ImageView
 from widgets.led_overlay import LedOverlay
 from widgets.preview import OutputWindow, PreviewPane
@@ -47,14 +50,17 @@ from widgets.state_bars import StateBars
 
 SPEEDS = (("1×", 1.0), ("½×", 0.5), ("2×", 2.0), ("As fast as possible", None))
 SOURCES = (("demo", "Demo performance"), ("file", "Video file"), ("camera", "Camera"))
-EXPORTS = (("mp4", "Video (mp4)…"), ("png", "PNG sequence with alpha…"), ("gif", "GIF…"),
+EXPORTS = (("mp4", "Video (mp4, H.264)…"), ("mov", "Video with alpha (mov, ProRes 4444)…"),
+           ("webm", "Video with alpha (webm, VP9)…"), ("png", "PNG sequence with alpha…"),
+           ("gif", "GIF…"),
            ("csv", "States CSV…"), ("json", "States JSON…"),
            ("openface", "OpenFace action units (CSV)…"),
            ("openface_json", "OpenFace action units (JSON lines)…"))
 EXPORT_SUFFIX = {"openface": "csv", "openface_json": "jsonl"}
 DEFAULT_OSC_PORT = 39539           # the usual VMC receiver port
-EXPORT_BACKGROUNDS = (("White surround", "#ffffff"), ("Green key", "#00ff00"), ("Blue key", "#0000ff"),
-                      ("Magenta key", "#ff00ff"), ("Transparent (PNG)", "transparent"))
+VIDEO_EXPORTS = ("mp4", "mov", "webm", "png", "gif")     # rendered: the options dialog first
+STALE_BANNER_STYLE = ("QLabel#staleBanner { background: #5a4410; color: #ffe6a8; "
+                      "border: 1px solid #c9962b; padding: 4px; }")
 # The output window's surround: a chroma key for OBS window capture, or transparency.
 OUTPUT_SURROUNDS = (("Checkerboard", "checker"), ("Green key", "#00ff00"), ("Blue key", "#0000ff"),
                     ("Magenta key", "#ff00ff"), ("White", "#ffffff"), ("Transparent", None))
@@ -78,6 +84,29 @@ class PerformDialogs:
                                               f"{suggested}.{suffix}", f"{kind} (*.{suffix})")
         return Path(path) if path else None
 
+    def export_options(self, parent: QWidget, kind: str, options: ExportOptions,
+                       character_size: tuple[int, int]) -> ExportOptions | None:
+        """Size, frame rate and background of a rendered export (None: cancelled)."""
+        from app.pages.perform_export import ExportOptionsDialog
+        dialog = ExportOptionsDialog(parent, kind, options, character_size)
+        return dialog.options() if dialog.exec() == QDialog.DialogCode.Accepted else None
+
+    def confirm_stale(self, parent: QWidget, stale: dict[str, str]) -> bool:
+        """Play although some CRs' models are out of date?"""
+        lines = "\n".join(f"• {name}: {why}" for name, why in stale.items())
+        answer = QMessageBox.question(
+            parent, "Models out of date",
+            f"These CRs were trained on something that has changed since:\n{lines}\n\n"
+            "They may show the wrong states. Retrain them on Train, or play anyway?",
+            QMessageBox.StandardButton.Yes | QMessageBox.StandardButton.No,
+            QMessageBox.StandardButton.No)
+        return answer == QMessageBox.StandardButton.Yes
+
+
+class _MidiBridge(QObject):
+    """Carries MIDI note events from mido's thread to the page (a queued signal)."""
+    event = Signal(str, bool)
+
 
 # ---- the page -------------------------------------------------------------------------------
 
@@ -85,9 +114,24 @@ class PerformPage(Page):
     title = "Perform"
     aspects = frozenset({"characters", "takes", "models", "template", "settings", "leds"})
 
-    def __init__(self, parent: QWidget | None = None, dialogs: PerformDialogs | None = None):
+    def __init__(self, parent: QWidget | None = None, dialogs: PerformDialogs | None = None,
+                 cameras=list_cameras, midi_opener=None, microphones=None):
+        """`cameras()` lists (label, device) of the cameras that open; `midi_opener` is
+        mido.open_input's stand-in (model.midi_input); `microphones()` lists (label, device,
+        input format) of the sound inputs: the seams the tests use."""
         super().__init__(parent)
         self.dialogs = dialogs or PerformDialogs()
+        self._list_cameras = cameras
+        self._cameras_scanned = False
+        self._midi_opener = midi_opener
+        self._list_microphones = microphones or _default_microphones
+        self.midi = None                           # model.midi_input.MidiTriggerInput
+        self._midi_bridge = _MidiBridge(self)
+        self._midi_bridge.event.connect(self.apply_trigger)
+        self._stale_confirmed: dict | None = None   # the stale set the user chose to play with
+        self.microphone = None                     # model.audio_input.MicrophoneRecorder
+        self._sound: TakeSound | None = None
+        self.export_options = ExportOptions()
         self.live: LiveThread | None = None
         self.replaying: str | None = None          # take id being replayed
         self.video_path: Path | None = None
@@ -115,9 +159,13 @@ class PerformPage(Page):
         self.source_combo.currentIndexChanged.connect(self._on_source_kind)
         self.file_button = QPushButton("Choose video…")
         self.file_button.clicked.connect(self.choose_video)
-        self.camera_spin = QSpinBox()
-        self.camera_spin.setRange(0, 16)
-        self.camera_spin.setPrefix("device ")
+        self.camera_combo = QComboBox()
+        self.camera_combo.setMinimumContentsLength(12)
+        self.camera_combo.setSizeAdjustPolicy(
+            QComboBox.SizeAdjustPolicy.AdjustToMinimumContentsLengthWithIcon)
+        self.rescan_button = QPushButton("↻")
+        self.rescan_button.setMaximumWidth(32)
+        self.rescan_button.clicked.connect(self.scan_cameras)
         self.speed_combo = QComboBox()
         for text, speed in SPEEDS:
             self.speed_combo.addItem(text, speed)
@@ -125,20 +173,24 @@ class PerformPage(Page):
         self.play_button.setCheckable(True)
         self.play_button.toggled.connect(self._on_play_toggled)
         self.character_combo = QComboBox()
-        self.character_combo.setMinimumWidth(160)
+        self.character_combo.setMinimumContentsLength(12)
+        self.character_combo.setSizeAdjustPolicy(
+            QComboBox.SizeAdjustPolicy.AdjustToMinimumContentsLengthWithIcon)
         self.character_combo.activated.connect(self._on_character_chosen)
         self.record_button = QPushButton("● Record")
         self.record_button.setCheckable(True)
         self.record_button.toggled.connect(self._on_record_toggled)
         self.keep_frames_check = QCheckBox("with frames")
         self.keep_frames_check.setChecked(True)
-        self.keep_frames_check.setToolTip("Store the input frames with the take's states")
+        self.microphone_combo = QComboBox()
+        self.microphone_combo.addItem("No microphone", None)
+        self.microphone_combo.setMinimumContentsLength(10)
+        self.microphone_combo.setSizeAdjustPolicy(
+            QComboBox.SizeAdjustPolicy.AdjustToMinimumContentsLengthWithIcon)
         self.osc_check = QCheckBox("OSC out")
-        self.osc_check.setToolTip("Send the face as VMC blendshapes (OSC over UDP) to host:port")
         self.osc_check.toggled.connect(self._on_osc_toggled)
         self.osc_host = QLineEdit("127.0.0.1")
-        self.osc_host.setMinimumWidth(110)
-        self.osc_host.setToolTip("OSC receiver host (VSeeFace, VNyan, Warudo, a VMC rig)")
+        self.osc_host.setMaximumWidth(120)
         self.osc_port = QSpinBox()
         self.osc_port.setRange(1, 65535)
         self.osc_port.setValue(DEFAULT_OSC_PORT)
@@ -146,64 +198,121 @@ class PerformPage(Page):
         self.surround_combo = QComboBox()
         for text, value in OUTPUT_SURROUNDS:
             self.surround_combo.addItem(text, value)
-        self.surround_combo.setToolTip("Output window background: a chroma key or transparency")
         self.surround_combo.currentIndexChanged.connect(self._on_surround_changed)
         self.screen_combo = QComboBox()
         self.output_button = QPushButton("Output window")
         self.output_button.setCheckable(True)
         self.output_button.toggled.connect(self._on_output_toggled)
-        top = QHBoxLayout()
-        for w in (QLabel("Source"), self.source_combo, self.file_button, self.camera_spin,
-                  self.speed_combo, self.play_button, QLabel("Character"), self.character_combo,
-                  self.record_button, self.keep_frames_check, self.osc_check, self.osc_host,
-                  self.osc_port):
-            top.addWidget(w)
-        top.addStretch(1)
-        top.addWidget(self.screen_combo)
-        top.addWidget(self.surround_combo)
-        top.addWidget(self.output_button)
+        # Groups that stay together; the bar wraps between them on a narrow window.
+        controls = QWidget()
+        controls.setObjectName("performControls")
+        bar = FlowLayout(controls, spacing=10)
+        for group in ((QLabel("Source"), self.source_combo, self.file_button, self.camera_combo,
+                       self.rescan_button),
+                      (self.speed_combo, self.play_button),
+                      (QLabel("Character"), self.character_combo),
+                      (self.record_button, self.keep_frames_check, self.microphone_combo),
+                      (self.osc_check, self.osc_host, self.osc_port),
+                      (self.screen_combo, self.surround_combo, self.output_button)):
+            bar.addWidget(_row(group))
+        self.source_line = QLabel("")          # one clear line: no camera, no sound device
+        self.source_line.setObjectName("performSourceLine")
+        self.source_line.setWordWrap(True)
+        self.source_line.hide()
+        self.stale_banner = QLabel("")
+        self.stale_banner.setObjectName("staleBanner")
+        self.stale_banner.setWordWrap(True)
+        self.stale_banner.setStyleSheet(STALE_BANNER_STYLE)
+        self.stale_banner.hide()
 
         self.input_view = ImageView()
-        self.input_view.setMinimumSize(200, 150)
+        self.input_view.setMinimumSize(160, 120)
         self.led_overlay = LedOverlay(self.input_view)
         self.normalised_pane = PreviewPane(caption="normalised")
-        self.normalised_pane.setMinimumSize(200, 150)
+        self.normalised_pane.setMinimumSize(160, 120)
         self.character_pane = PreviewPane(caption="character")
         self.character_pane.set_show_fps(True)
-        self.character_pane.setMinimumSize(320, 240)
+        self.character_pane.setMinimumSize(280, 240)
         self.bars = StateBars()
+        self.bars.setMinimumWidth(240)
         self.readout = QLabel("stopped")
         self.readout.setObjectName("performReadout")
+        self.readout.setWordWrap(True)
 
         left = QSplitter(Qt.Orientation.Vertical)
         left.addWidget(self.input_view)
         left.addWidget(self.normalised_pane)
-        right = QWidget()
-        right_layout = QVBoxLayout(right)
-        right_layout.setContentsMargins(0, 0, 0, 0)
-        right_layout.addWidget(self.bars)
-        right_layout.addWidget(self.readout)
+        # The side column: the bars over the tabs (takes, smoothing, triggers, curves,
+        # behaviours), a splitter whose parts collapse, each tab scrolling vertically.
+        state = QWidget()
+        state_layout = QVBoxLayout(state)
+        state_layout.setContentsMargins(0, 0, 0, 0)
+        state_layout.addWidget(self.bars, 1)
+        state_layout.addWidget(self.readout)
         self.puppet_panel = PuppetPanel()
-        self.puppet_panel.insertTab(0, self._build_takes_box(), "Takes")
+        self.puppet_panel.insertTab(0, scrolled(self._build_takes_box()), "Takes")
         self.puppet_panel.setCurrentIndex(0)
         self.puppet_panel.changed.connect(self._on_puppet_changed)
-        right_layout.addWidget(self.puppet_panel, 1)
-        panes = QSplitter(Qt.Orientation.Horizontal)
-        panes.addWidget(left)
-        panes.addWidget(self.character_pane)
-        panes.addWidget(right)
-        panes.setStretchFactor(1, 1)
-        panes.setSizes([300, 560, 400])
+        self.side = QSplitter(Qt.Orientation.Vertical)
+        self.side.setObjectName("performSide")
+        self.side.addWidget(state)
+        self.side.addWidget(self.puppet_panel)
+        self.side.setStretchFactor(1, 1)
+        self.side.setMinimumWidth(300)
+        self.panes = QSplitter(Qt.Orientation.Horizontal)
+        self.panes.addWidget(left)
+        self.panes.addWidget(self.character_pane)
+        self.panes.addWidget(self.side)
+        self.panes.setStretchFactor(1, 1)
+        self.panes.setCollapsible(1, False)
+        self.panes.setSizes([240, 480, 380])
         layout = QVBoxLayout(self)
-        layout.addLayout(top)
-        layout.addWidget(panes, 1)
+        layout.addWidget(controls)
+        layout.addWidget(self.source_line)
+        layout.addWidget(self.stale_banner)
+        layout.addWidget(self.panes, 1)
         self.setStyleSheet(CHECKED_BUTTON_STYLE)
         self.setFocusPolicy(Qt.FocusPolicy.StrongFocus)    # trigger keys (keyPressEvent)
+        for key, action in ((Qt.Key.Key_Space, self.play_button.toggle),
+                            (QKeySequence("Ctrl+R"), self._toggle_record)):
+            shortcut = QShortcut(QKeySequence(key), self)
+            shortcut.setContext(Qt.ShortcutContext.WidgetWithChildrenShortcut)
+            shortcut.activated.connect(action)
+        self._set_tooltips()
         self._on_source_kind()
         self._fill_screens()
 
-    def _build_takes_box(self) -> QGroupBox:
-        box = QGroupBox("Takes")
+    TOOLTIPS = {
+        "source_combo": "What to perform from: the demo performance, a video file or a camera",
+        "file_button": "Choose the performance video to play",
+        "camera_combo": "The camera to perform live from (cameras that open on this machine)",
+        "rescan_button": "Look for cameras again",
+        "speed_combo": "Playback speed of a video (a camera plays live)",
+        "play_button": "Play / pause the live analysis (Space)",
+        "character_combo": "The character the performance drives (switch it while playing)",
+        "record_button": "Record a take into the project, with its sound (Ctrl+R)",
+        "keep_frames_check": "Store the input frames with the take's states",
+        "microphone_combo": "The microphone a take from a camera records its sound from",
+        "osc_check": "Send the face as VMC blendshapes (OSC over UDP) to host:port",
+        "osc_host": "OSC receiver host (VSeeFace, VNyan, Warudo, a VMC rig)",
+        "osc_port": "OSC receiver UDP port (VMC's usual port is 39539)",
+        "screen_combo": "The display the output window goes full screen on (Escape leaves it)",
+        "surround_combo": "Output window background: a chroma key or transparency",
+        "output_button": "Show only the character, full screen on the chosen display "
+                         "(Escape leaves it)",
+        "takes_list": "The project's recorded takes",
+        "replay_button": "Replay the selected take with the current character",
+        "delete_button": "Delete the selected take (undo brings it back: Ctrl+Z)",
+        "export_button": "Export the selected take: video (size, fps, background), GIF, PNG "
+                         "frames, states or OpenFace action units",
+    }
+
+    def _set_tooltips(self) -> None:
+        for name, text in self.TOOLTIPS.items():
+            getattr(self, name).setToolTip(text)
+
+    def _build_takes_box(self) -> QWidget:
+        box = QWidget()
         self.takes_list = QListWidget()
         self.takes_list.currentRowChanged.connect(lambda _row: self._update_take_buttons())
         self.replay_button = QPushButton("Replay")
@@ -215,15 +324,12 @@ class PerformPage(Page):
         for kind, text in EXPORTS:
             menu.addAction(text, lambda k=kind: self.export_selected(k))
         self.export_button.setMenu(menu)
-        self.export_background = QComboBox()
-        self.export_background.setToolTip("What fills the character's transparent surround "
-                                          "in exported videos, GIFs and PNGs")
-        for text, value in EXPORT_BACKGROUNDS:
-            self.export_background.addItem(text, value)
         buttons = QHBoxLayout()
-        for b in (self.replay_button, self.delete_button, self.export_button, self.export_background):
+        for b in (self.replay_button, self.delete_button, self.export_button):
             buttons.addWidget(b)
+        buttons.addStretch(1)
         layout = QVBoxLayout(box)
+        layout.setContentsMargins(4, 4, 4, 4)
         layout.addWidget(self.takes_list, 1)
         layout.addLayout(buttons)
         return box
@@ -255,6 +361,7 @@ class PerformPage(Page):
     def refresh(self) -> None:
         if self.project is None:
             return
+        self._show_stale()
         self._fill_character_combo()
         self._fill_takes()
         self._show_puppet()
@@ -268,9 +375,25 @@ class PerformPage(Page):
         self._bar_levels = levels
         if self.live is not None:
             self._send_character(character)
+            self.character_pane.set_caption(character.name)
         else:   # stopped: the character at rest, so the page shows what will perform
             self.character_pane.set_image(character.neutral)
             self.character_pane.set_caption(f"{character.name} — press Play")
+
+    def stale_models(self) -> dict[str, str]:
+        try:
+            return self.project.stale_regions() if self.project is not None else {}
+        except CoartError:
+            return {}
+
+    def _show_stale(self) -> None:
+        stale = self.stale_models()
+        self.stale_banner.setVisible(bool(stale))
+        if stale:
+            self.stale_banner.setText(
+                "⚠ Models out of date — " + "; ".join(f"{n}: {why} changed since training"
+                                                      for n, why in stale.items())
+                + ". Retrain on Train; playing now may show wrong states.")
 
     def _show_puppet(self) -> None:
         puppet = self.project.settings.get("puppet", {})
@@ -307,11 +430,41 @@ class PerformPage(Page):
         if not bound:
             return False
         if not event.isAutoRepeat():
-            self.pressed_triggers = (self.pressed_triggers | {key}) if pressed else (
-                self.pressed_triggers - {key})
-            if self.live is not None:
-                self.live.trigger(key, pressed)
+            self.apply_trigger(key, pressed)
         return True
+
+    @Slot(str, bool)
+    def apply_trigger(self, key: str, pressed: bool) -> None:
+        """A trigger key (keyboard or "MIDI:<note>") went down / up."""
+        self.pressed_triggers = (self.pressed_triggers | {key}) if pressed else (
+            self.pressed_triggers - {key})
+        if self.live is not None:
+            self.live.trigger(key, pressed)
+
+    def _bound_midi(self) -> bool:
+        from model.midi_input import is_midi_key
+        triggers = self.project.settings.get("puppet", {}).get("triggers", [])
+        return any(is_midi_key(str(t.get("key", ""))) for t in triggers if isinstance(t, dict))
+
+    def _open_midi(self) -> None:
+        """While playing with a MIDI trigger bound: notes from the first MIDI input fire it
+        (no backend or device: the Triggers tab's line says so)."""
+        from model.midi_input import MidiTriggerInput, MidiUnavailable
+        if self.midi is not None or not self._bound_midi():
+            return
+        midi = MidiTriggerInput(self._midi_bridge.event.emit, open_input=self._midi_opener)
+        try:
+            name = midi.open()
+        except MidiUnavailable as err:
+            self.puppet_panel.midi_label.setText(str(err))
+            return
+        self.midi = midi
+        self.puppet_panel.midi_label.setText(f"MIDI: listening on {name}")
+
+    def _close_midi(self) -> None:
+        midi, self.midi = self.midi, None
+        if midi is not None:
+            midi.close()
 
     def _fill_character_combo(self) -> None:
         names = library_for(self.project).names()
@@ -412,7 +565,40 @@ class PerformPage(Page):
     def _on_source_kind(self, *_args) -> None:
         kind = self.source_combo.currentData()
         self.file_button.setVisible(kind == "file")
-        self.camera_spin.setVisible(kind == "camera")
+        self.camera_combo.setVisible(kind == "camera")
+        self.rescan_button.setVisible(kind == "camera")
+        self.microphone_combo.setVisible(kind == "camera")
+        if kind == "camera" and not self._cameras_scanned:
+            self.scan_cameras()
+        self._show_source_line()
+
+    def scan_cameras(self) -> None:
+        """Fill the camera choice with the cameras that open (and the microphones)."""
+        self._cameras_scanned = True
+        current = self.camera_combo.currentData()
+        self.camera_combo.clear()
+        for label, device in self._list_cameras():
+            self.camera_combo.addItem(label, device)
+        if (index := self.camera_combo.findData(current)) >= 0:
+            self.camera_combo.setCurrentIndex(index)
+        self.microphone_combo.clear()
+        self.microphone_combo.addItem("No microphone", None)
+        for label, device, input_format in self._list_microphones():
+            self.microphone_combo.addItem(label, (device, input_format))
+        if self.microphone_combo.count() > 1:
+            self.microphone_combo.setCurrentIndex(1)
+        self._show_source_line()
+
+    def _show_source_line(self) -> None:
+        lines = []
+        if self.source_combo.currentData() == "camera" and self._cameras_scanned:
+            if not self.camera_combo.count():
+                lines.append(NO_CAMERA)
+            if self.microphone_combo.count() <= 1:
+                lines.append("No sound input device found: takes from the camera are "
+                             "recorded without sound")
+        self.source_line.setText("  ·  ".join(lines))
+        self.source_line.setVisible(bool(lines))
 
     def choose_video(self) -> None:
         path = self.dialogs.open_video(self)
@@ -425,7 +611,9 @@ class PerformPage(Page):
             if self.video_path is None:
                 raise SourceError("choose a video file first")
             return self.video_path
-        return int(self.camera_spin.value())
+        if self.camera_combo.currentIndex() < 0:
+            raise SourceError(NO_CAMERA)
+        return self.camera_combo.currentData()
 
     def set_speed(self, speed: float | None) -> None:
         self.speed_combo.setCurrentIndex(self.speed_combo.findData(speed))
@@ -443,8 +631,15 @@ class PerformPage(Page):
 
     def play(self) -> None:
         """Start the live analysis of the chosen source. The demo performance is rendered
-        first, in a worker, when the cache does not hold it yet."""
+        first, in a worker, when the cache does not hold it yet. Out-of-date models are
+        confirmed first (once for the same set)."""
         self.stop()
+        stale = self.stale_models()
+        if stale and stale != self._stale_confirmed:
+            if not self.dialogs.confirm_stale(self, stale):
+                self._update_play_button()
+                return
+            self._stale_confirmed = stale
         if self.source_combo.currentData() == "demo":
             from model.demo import DemoPaths, demo_folder, ensure_demo, is_complete
             paths = DemoPaths.in_folder(demo_folder())
@@ -462,7 +657,8 @@ class PerformPage(Page):
             self.report_error("Play", err)
             self._update_play_button()
             return
-        self._start(AnalysisFeed(self.project, spec))
+        self._start(AnalysisFeed(self.project, spec,
+                                 camera=self.source_combo.currentData() == "camera"))
 
     def _start(self, feed) -> None:
         character = self._current_character()
@@ -481,6 +677,8 @@ class PerformPage(Page):
         self.live.ended.connect(self._on_live_ended)
         self.live.set_vmc_sender(self.vmc_sender)
         self.live.start()
+        if not isinstance(feed, ReplayFeed):
+            self._open_midi()
         self._update_play_button()
 
     def stop(self) -> None:
@@ -492,6 +690,7 @@ class PerformPage(Page):
         live, self.live = self.live, None
         live.resultReady.disconnect(self._on_result_ready)
         live.stop()
+        self._close_midi()
         self.replaying = None
         self._update_play_button()
         self.readout.setText("stopped")
@@ -553,17 +752,57 @@ class PerformPage(Page):
         if self.live is None:
             return
         if recording:
+            self._sound = self._start_sound()
             self.live.start_recording(self.project.template.names(),
                                       self.keep_frames_check.isChecked())
             self.record_button.setText("■ Stop recording")
             return
         self.record_button.setText("● Record")
         recorder = self.live.stop_recording()
+        sound = self._stop_sound()
         if recorder is None or not len(recorder):
             return
         name = f"take_{len(list_takes(self.project)) + 1}"
-        self._run(Worker(finish_take, recorder, name, callbacks=False), f"Storing {name}",
+        self._run(Worker(finish_take, recorder, name, sound, callbacks=False), f"Storing {name}",
                   lambda outcome: self.undo_stack.push(AddTakeCommand(self.project, *outcome)))
+
+    def _toggle_record(self) -> None:
+        if self.record_button.isEnabled():
+            self.record_button.toggle()
+
+    def _start_sound(self) -> TakeSound | None:
+        """Where the take's sound comes from: the video file played, or the chosen microphone
+        for a camera (recorded into a WAV while the take records)."""
+        feed = getattr(self.live, "feed", None)
+        if isinstance(feed, AnalysisFeed) and not feed.camera:
+            return TakeSound(Path(feed.spec)) if isinstance(feed.spec, (str, Path)) else None
+        choice = self.microphone_combo.currentData()
+        if not isinstance(feed, AnalysisFeed) or choice is None:
+            return None
+        import tempfile
+        from model.audio_input import MicrophoneRecorder
+        device, input_format = choice
+        folder = Path(tempfile.mkdtemp(prefix="coart-take-sound-"))
+        self.microphone = MicrophoneRecorder(device, input_format)
+        try:
+            self.microphone.start(folder / "sound.wav")
+        except CoartError as err:
+            self.microphone = None
+            self.source_line.setText(f"{err}: the take is recorded without sound")
+            self.source_line.show()
+            return None
+        return None     # the start time is known now; the file when it is stopped
+
+    def _stop_sound(self) -> TakeSound | None:
+        sound, self._sound = self._sound, None
+        microphone, self.microphone = self.microphone, None
+        if microphone is None:
+            return sound
+        try:
+            return TakeSound(microphone.stop(), starts_at=microphone.started_at)
+        except CoartError as err:
+            self.status_message.emit(f"{err}: the take is kept without sound")
+            return None
 
     def _run(self, worker: Worker, title: str, on_done) -> Worker:
         worker.signals.returned.connect(on_done)
@@ -599,19 +838,30 @@ class PerformPage(Page):
         if take_id is None or character is None:
             return None
         info = next(t for t in list_takes(self.project) if t.id == take_id)
+        size = fps = background = None
+        if kind in VIDEO_EXPORTS:
+            options = self.dialogs.export_options(
+                self, kind, ExportOptions(self.export_options.size, info.fps,
+                                          self.export_options.background), character.size)
+            if options is None:
+                return None
+            try:
+                size, fps, background = options.parsed()
+            except CoartError as err:
+                self.report_error("Export", err)
+                return None
+            self.export_options = options
         out = self.dialogs.export_path(self, kind, f"{info.name.replace(' ', '_')}_{character.name}")
         if out is None:
             return None
         snapshot = character.duplicate(character.name)
-        from model.background import parse_background
-        background = parse_background(self.export_background.currentData(), default=None)
 
         def job(*, progress, cancel):
             take = load_take(self.project, take_id)
             # The user chose the target in a dialog: an earlier PNG sequence of ours there is
             # replaced (a folder holding anything else is still refused).
             return export_take(self.project, take, snapshot, kind, out, background=background,
-                               force=True, progress=progress, cancel=cancel)
+                               size=size, fps=fps, force=True, progress=progress, cancel=cancel)
         return self._run(Worker(job), f"Exporting {info.name}",
                          lambda path: self.status_message.emit(f"Wrote {path}"))
 
@@ -658,3 +908,14 @@ class PerformPage(Page):
             self.live.set_paused(True)
             self._update_play_button()
         super().hideEvent(event)
+
+
+def _default_microphones() -> list[tuple[str, str, str]]:
+    """The system's default sound input when it opens (ALSA), else none."""
+    from model.audio_input import DEFAULT_DEVICE, DEFAULT_INPUT_FORMAT, sound_input_available
+    try:
+        if sound_input_available(DEFAULT_DEVICE, DEFAULT_INPUT_FORMAT):
+            return [("Default microphone", DEFAULT_DEVICE, DEFAULT_INPUT_FORMAT)]
+    except CoartError:
+        pass
+    return []

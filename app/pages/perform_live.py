@@ -42,8 +42,10 @@ class AnalysisFeed:
 
     paced = True                     # False for a live camera: take frames as they come
 
-    def __init__(self, project, spec, loop: bool = True):
-        self.project, self.spec, self.loop = project, spec, loop
+    def __init__(self, project, spec, loop: bool = True, camera: bool = False):
+        """`spec`: a video path, or with `camera` a camera's device (an index; a video path
+        stands in for a camera in tests, read as a live device)."""
+        self.project, self.spec, self.loop, self.camera = project, spec, loop, camera
         self.source = self.analyzer = None
         self.fps = 30.0
         self.chain = None            # model.puppet.PuppetChain, built in open()
@@ -56,7 +58,9 @@ class AnalysisFeed:
         CR is untrained)."""
         from model.frames import CameraSource, open_source
         self.analyzer = self.project.analyzer()
-        self.source = open_source(self.spec, working_size=tuple(self.project.template.frame_size))
+        size = tuple(self.project.template.frame_size)
+        self.source = (CameraSource(self.spec, working_size=size) if self.camera
+                       else open_source(self.spec, working_size=size))
         self.fps = self.source.fps or 30.0
         self.paced = not isinstance(self.source, CameraSource)
         self.regions = self.project.template.names()
@@ -106,8 +110,9 @@ class ReplayFeed:
     puppet chain (triggers included), so it replays exactly as performed."""
 
     paced = True
+    camera = False
     chain = None
-    confidence = raw_state = head = None
+    confidence = raw_state = None
 
     def set_puppet(self, settings: dict) -> None:
         pass
@@ -115,6 +120,11 @@ class ReplayFeed:
     def __init__(self, take: Take):
         self.take = take
         self.fps = take.fps
+        self.head = None
+
+    @property
+    def moves_head(self) -> bool:
+        return self.take.head is not None
 
     def open(self) -> None:
         pass
@@ -126,6 +136,7 @@ class ReplayFeed:
 
     def process(self, index: int, img, levels: int):
         take = self.take
+        self.head = take.head_at(index) if take.head is not None else None
         state = take.states[index]
         pairs = [(m, level_of(float(state[m]), levels) if m >= 0 else 0)
                  for m in take.region_muscles[index].tolist()]
@@ -305,7 +316,7 @@ class LiveThread(QThread):
             pass
 
     def _process(self, index: int, img) -> None:
-        read_time = time.perf_counter()
+        read_time, read_clock = time.perf_counter(), time.monotonic()
         with self._lock:
             character, self._pending_character = self._pending_character, None
             puppet, self._pending_puppet = self._pending_puppet, None
@@ -322,7 +333,8 @@ class LiveThread(QThread):
             index, img, self._compositor.character.levels)
         composite = self._compositor.composite(state)
         head = getattr(self.feed, "head", None)
-        moving = chain is not None and chain.head.enabled and head is not None
+        moving = head is not None and (chain.head.enabled if chain is not None
+                                       else getattr(self.feed, "moves_head", False))
         if moving:
             from model.head_motion import apply_to_image
             composite = apply_to_image(composite, head)
@@ -339,7 +351,10 @@ class LiveThread(QThread):
                 self._recorder.append(state, [m for m, _ in pairs], status or "lost",
                                       img if self._recorder.keep_frames else None,
                                       () if chain is None else
-                                      tuple(t.key for t in chain.triggers.active()))
+                                      tuple(t.key for t in chain.triggers.active()),
+                                      head=head if moving else None,
+                                      time=(read_clock if getattr(self.feed, "camera", False)
+                                            else index / self.feed.fps))
             self._result = result
             self._taken.clear()
             notify, self._gui_waiting = not self._gui_waiting, True

@@ -15,7 +15,8 @@ from PySide6.QtWidgets import (QCheckBox, QComboBox, QDoubleSpinBox, QFormLayout
                                QHBoxLayout, QLabel, QLineEdit, QListWidget, QPushButton, QSlider,
                                QTabWidget, QVBoxLayout, QWidget)
 
-from model.behaviours import Trigger, midi_status
+from model.behaviours import Trigger
+from model.midi_input import midi_line
 from model.catalogue import MUSCLES
 from model.errors import CoartError
 from model.head_motion import AXES, DEFAULT_HEAD, check_head_settings
@@ -23,6 +24,7 @@ from model.puppet import DEFAULT_PUPPET, check_puppet_settings
 from model.response import IDENTITY, fit_from_calibration
 from model.smoothing import added_latency_ms
 from widgets.curve_editor import CurveEditor
+from widgets.flow_layout import FlowLayout, scrolled
 
 SLIDER_STEPS = 100
 
@@ -39,10 +41,44 @@ class PuppetPanel(QTabWidget):
         self.sliders: dict[str, QSlider] = {}
         self.latency_labels: dict[str, QLabel] = {}
         self._loading = False
-        self.addTab(self._build_smoothing(), "Smoothing")
-        self.addTab(self._build_triggers(), "Triggers")
-        self.addTab(self._build_curves(), "Curves")
-        self.addTab(self._build_behaviours(), "Behaviours")
+        # Each tab scrolls vertically: the side column is narrow and short on a laptop.
+        self.addTab(scrolled(self._build_smoothing()), "Smoothing")
+        self.addTab(scrolled(self._build_triggers()), "Triggers")
+        self.curves_tab = scrolled(self._build_curves())
+        self.addTab(self.curves_tab, "Curves")
+        self.addTab(scrolled(self._build_behaviours()), "Behaviours")
+        self._set_tooltips()
+
+    TOOLTIPS = {
+        "trigger_list": "Trigger bindings: the key (or midi:<note>), the CR and the state it forces",
+        "trigger_key": "The key that fires the trigger (a letter, digit or F-key), or "
+                       "midi:<note> for a MIDI note, e.g. midi:60",
+        "trigger_region": "The CR the trigger forces",
+        "trigger_muscle": "The state it forces in that CR",
+        "trigger_intensity": "The forced intensity (0..1)",
+        "trigger_mode": "hold: while the key is down; latch: on until pressed again",
+        "add_trigger_button": "Bind the key to the chosen state (one undo step)",
+        "remove_trigger_button": "Remove the selected binding (one undo step)",
+        "curve_muscle": "The muscle whose response curve is shown",
+        "curve_editor": "Drag the points: analysed intensity (x) to output intensity (y); the "
+                        "line shows the incoming value",
+        "add_point_button": "Add a control point in the widest gap",
+        "reset_curve_button": "Make the curve linear again",
+        "blink_check": "Blink at a rate with randomness when the actor's own blink is not seen",
+        "blink_rate": "Auto-blinks per minute",
+        "blink_randomness": "How irregular the auto-blinks are (0 = metronome)",
+        "blink_after": "Auto-blink only after this long without a blink of the actor",
+        "idle_check": "A subtle idle motion while tracking is lost longer than the hold time",
+        "head_check": "The character follows the head's roll, scale, position (gain, dead zone "
+                      "per axis)",
+    }
+
+    def _set_tooltips(self) -> None:
+        for name, text in self.TOOLTIPS.items():
+            getattr(self, name).setToolTip(text)
+        for axis in AXES:
+            self.head_gain[axis].setToolTip(f"Head {axis}: how much the character follows")
+            self.head_dead_zone[axis].setToolTip(f"Head {axis}: motion below this is ignored")
 
     # -- construction -----------------------------------------------------------------------
     def _build_smoothing(self) -> QWidget:
@@ -69,17 +105,20 @@ class PuppetPanel(QTabWidget):
         self.add_trigger_button.clicked.connect(self.add_trigger_from_form)
         self.remove_trigger_button = QPushButton("Remove")
         self.remove_trigger_button.clicked.connect(self.remove_selected_trigger)
-        form = QHBoxLayout()
+        form = FlowLayout()
         for w in (self.trigger_key, self.trigger_region, self.trigger_muscle,
                   self.trigger_intensity, self.trigger_mode, self.add_trigger_button,
                   self.remove_trigger_button):
             form.addWidget(w)
         layout = QVBoxLayout(box)
-        layout.addWidget(QLabel("Keys force a CR's state while held (hold) or until pressed "
-                                "again (latch), while the Perform page has the keyboard focus."))
+        intro = QLabel("Keys force a CR's state while held (hold) or until pressed "
+                       "again (latch), while the Perform page has the keyboard focus.")
+        intro.setWordWrap(True)
+        layout.addWidget(intro)
         layout.addWidget(self.trigger_list, 1)
         layout.addLayout(form)
-        self.midi_label = QLabel(midi_status())
+        self.midi_label = QLabel(midi_line())
+        self.midi_label.setWordWrap(True)
         self.midi_label.setObjectName("midiStatus")
         layout.addWidget(self.midi_label)
         return box
@@ -101,11 +140,10 @@ class PuppetPanel(QTabWidget):
         self.reset_curve_button.clicked.connect(lambda: self.set_curve(self.current_muscle(), None))
         self.add_point_button = QPushButton("+ point")
         self.add_point_button.clicked.connect(self.add_curve_point)
-        row = QHBoxLayout()
+        row = FlowLayout()
         for w in (QLabel("Muscle"), self.curve_muscle, self.add_point_button,
                   self.reset_curve_button, self.fit_button):
             row.addWidget(w)
-        row.addStretch(1)
         layout = QVBoxLayout(box)
         layout.addLayout(row)
         layout.addWidget(self.curve_editor, 1)
@@ -113,7 +151,7 @@ class PuppetPanel(QTabWidget):
 
     def _build_behaviours(self) -> QWidget:
         box = QWidget()
-        self.blink_check = QCheckBox("Auto-blink when the actor's blink is not seen")
+        self.blink_check = QCheckBox("Auto-blink")
         self.blink_rate = QDoubleSpinBox()
         self.blink_rate.setRange(0.5, 120.0)
         self.blink_rate.setSuffix(" /min")
@@ -123,7 +161,7 @@ class PuppetPanel(QTabWidget):
         self.blink_after = QDoubleSpinBox()
         self.blink_after.setRange(0.0, 600.0)
         self.blink_after.setSuffix(" s")
-        self.idle_check = QCheckBox("Idle while tracking is lost (after the hold time)")
+        self.idle_check = QCheckBox("Idle while tracking is lost")
         for w in (self.blink_check, self.idle_check):
             w.toggled.connect(lambda _on: self._behaviours_edited())
         for w in (self.blink_rate, self.blink_randomness, self.blink_after):
@@ -134,7 +172,7 @@ class PuppetPanel(QTabWidget):
         layout.addRow("Randomness", self.blink_randomness)
         layout.addRow("After", self.blink_after)
         layout.addRow(self.idle_check)
-        self.head_check = QCheckBox("Head motion: the character follows roll, scale, position")
+        self.head_check = QCheckBox("Head motion")
         self.head_check.toggled.connect(lambda _on: self._behaviours_edited())
         layout.addRow(self.head_check)
         grid = QGridLayout()
@@ -205,6 +243,8 @@ class PuppetPanel(QTabWidget):
             slider = QSlider(Qt.Orientation.Horizontal)
             slider.setRange(0, SLIDER_STEPS)
             slider.setObjectName(f"smoothing_{name}")
+            slider.setToolTip(f"Smoothing of {name}: one-euro filter on the intensity and "
+                              "hysteresis on the state (←/→ step); the latency it adds is beside")
             slider.valueChanged.connect(lambda v, n=name: self._show_latency(n, v / SLIDER_STEPS))
             slider.sliderReleased.connect(lambda n=name: self._smoothing_edited(n))
             slider.actionTriggered.connect(lambda _a, n=name, s=slider:
@@ -344,7 +384,7 @@ class PuppetPanel(QTabWidget):
     # -- live ---------------------------------------------------------------------------------
     def show_live(self, state) -> None:
         """The incoming value of the muscle whose curve is shown (before the curve)."""
-        if self.currentIndex() == self.indexOf(self.curve_editor.parentWidget()):
+        if self.currentWidget() is self.curves_tab:
             self.curve_editor.set_live(None if state is None else float(state[self.current_muscle()]))
 
 
