@@ -3,7 +3,7 @@ take's frames, cut out when the take is stored, and a WAV of it for the export's
 
 Each recorded frame has a time in the source (TakeRecorder.times: a video frame's index / fps,
 a camera frame's read time against the microphone's start). Runs of consecutive frames (each
-within 1.5 frame periods of the previous) take the source's sound from the run's first time for
+within half a frame period of where the run's clock puts it) take the source's sound from the run's first time for
 the run's length, so a take that skipped frames, or looped the video, stays in sync frame by
 frame: the take's sample k · rate / fps is what played when its frame k was shown.
 """
@@ -74,7 +74,7 @@ def frame_runs(times: list[float], fps: float) -> list[tuple[int, int, float]]:
     for i, t in enumerate(times):
         if runs:
             first, count, start = runs[-1]
-            if abs(t - (start + count * period)) <= 1.5 * period and t >= times[i - 1]:
+            if abs(t - (start + count * period)) <= 0.5 * period and t >= times[i - 1]:
                 runs[-1] = (first, count + 1, start)
                 continue
         runs.append((i, 1, float(t)))

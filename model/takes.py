@@ -352,14 +352,23 @@ def restore_take(project, info: TakeInfo, index: int) -> None:
 def load_take(project, take_id: str) -> Take:
     info = take_info(project, take_id)
     where = f"{project.path or 'project'}: take {info.name!r} ({info.asset})"
+    try:
+        data = project.read_asset(info.asset)
+    except OSError as err:
+        raise TakeError(f"{where}: cannot read ({err.strerror or err})") from None
+    return decode_take(info, data, where)
+
+
+def decode_take(info: TakeInfo, data: bytes, where: str | None = None) -> Take:
+    """A take from its record and its .npz bytes (TakeError naming `where` when damaged)."""
+    where = where or f"take {info.name!r} ({info.asset})"
     n = info.frames
     expected = {"states": (n, N_MUSCLES), "region_muscles": (n, len(info.regions)),
                 "led_status": (n,), "frames": (n, None, None), "triggers": (n, None),
                 "trigger_keys": (None,), "head": (n, len(AXES)), "audio": (None, None),
                 "audio_rate": (1,)}
     try:
-        arrays = load_npz(project.read_asset(info.asset), expected=expected,
-                          max_bytes=MAX_TAKE_BYTES)
+        arrays = load_npz(data, expected=expected, max_bytes=MAX_TAKE_BYTES)
     except ValueError as err:      # fileio.NpzError: damaged, pickled, or not the record's shape
         raise TakeError(f"{where}: damaged ({err})") from None
     except OSError as err:

@@ -30,11 +30,22 @@ RECORDED_FRAMES = 12
 
 
 class ExportTo(PerformDialogs):
-    def __init__(self, folder):
+    """Exports into `folder`; the options dialog answers with `options` (None: as offered)."""
+
+    def __init__(self, folder, options=None):
         self.folder = folder
+        self.options = options
+        self.offered = []
 
     def export_path(self, parent, kind, suggested):
         return self.folder / (suggested if kind == "png" else f"{suggested}.{kind}")
+
+    def export_options(self, parent, kind, options, character_size):
+        self.offered.append((kind, options, character_size))
+        return self.options or options
+
+    def confirm_stale(self, parent, stale):
+        raise AssertionError(f"unexpected stale-model question: {stale}")
 
 
 class DiscardOnClose(Dialogs):
@@ -288,7 +299,7 @@ def test_export_to_a_refused_target_is_one_message_in_a_dialog(qtbot, demo_proje
     real.write_text("keep")
     dialogs = RecordErrors()
 
-    class ToSymlink(PerformDialogs):
+    class ToSymlink(ExportTo):
         def export_path(self, parent, kind, suggested):
             link = tmp_path / f"link.{kind}"
             if not link.is_symlink():
@@ -296,7 +307,7 @@ def test_export_to_a_refused_target_is_one_message_in_a_dialog(qtbot, demo_proje
             return link
 
     win = MainWindow(AppSettings(autosave_interval_s=0), dialogs=dialogs,
-                     page_factory=lambda key: PerformPage(dialogs=ToSymlink())
+                     page_factory=lambda key: PerformPage(dialogs=ToSymlink(tmp_path))
                      if key == "perform" else Page())
     qtbot.addWidget(win)
     win.show()

@@ -100,13 +100,14 @@ def test_export_fills_the_surround_with_the_chosen_background(qtbot, window, tmp
     play_fast(qtbot, page, 5)
     record(qtbot, page)
     page.stop()
-    page.export_background.setCurrentIndex(page.export_background.findText("Green key"))
+    from model.take_export import ExportOptions
+    page.dialogs.options = ExportOptions(background="#00ff00")
     worker = page.export_selected("png")
     with qtbot.waitSignal(worker.signals.finished, timeout=20000):
         pass
     first = sorted((tmp_path / "take_1_pip").glob("*.png"))[0]
     assert tuple(np.asarray(Image.open(first))[0, 0]) == (0, 255, 0, 255)
-    page.export_background.setCurrentIndex(page.export_background.findText("Transparent (PNG)"))
+    page.dialogs.options = ExportOptions(background="transparent")
     worker = page.export_selected("png")
     with qtbot.waitSignal(worker.signals.finished, timeout=20000):
         pass

@@ -48,14 +48,14 @@ def test_smoothing_slider_sets_the_project_and_shows_its_latency(qtbot, window, 
     assert slider.value() == 0 and panel.latency_labels["CR5"].text() == "off"
     window.undo_stack.redo()
     assert slider.value() == 50
-    panel.setCurrentIndex(panel.indexOf(panel.smoothing_box))
+    panel.setCurrentWidget(panel.smoothing_tab)
     shoot(page, tmp_path, "perform_smoothing.png")
 
 
 def test_trigger_key_forces_the_cr_and_the_take_replays_identically(qtbot, window, tmp_path):
     page = page_of(window)
     panel = page.puppet_panel
-    panel.setCurrentIndex(panel.indexOf(panel.trigger_list.parentWidget()))
+    panel.setCurrentWidget(panel.triggers_tab)
     panel.trigger_key.setText("b")
     panel.trigger_region.setCurrentIndex(panel.trigger_region.findData("CR3"))
     panel.trigger_muscle.setCurrentIndex(panel.trigger_muscle.findData("palpebral_left"))
@@ -111,7 +111,7 @@ def test_trigger_key_forces_the_cr_and_the_take_replays_identically(qtbot, windo
 def test_curves_edit_and_fit_from_calibration_are_undoable(qtbot, window, tmp_path):
     page = page_of(window)
     panel = page.puppet_panel
-    panel.setCurrentIndex(panel.indexOf(panel.curve_editor.parentWidget()))
+    panel.setCurrentWidget(panel.curves_tab)
     panel.curve_muscle.setCurrentIndex(panel.curve_muscle.findText("zygomatic_left"))
     panel.add_point_button.click()
     assert puppet_of(window)["curves"]["zygomatic_left"] == [[0, 0], [0.5, 0.5], [1, 1]]

@@ -42,11 +42,14 @@ class PuppetPanel(QTabWidget):
         self.latency_labels: dict[str, QLabel] = {}
         self._loading = False
         # Each tab scrolls vertically: the side column is narrow and short on a laptop.
-        self.addTab(scrolled(self._build_smoothing()), "Smoothing")
-        self.addTab(scrolled(self._build_triggers()), "Triggers")
+        self.smoothing_tab = scrolled(self._build_smoothing())
+        self.triggers_tab = scrolled(self._build_triggers())
         self.curves_tab = scrolled(self._build_curves())
+        self.behaviours_tab = scrolled(self._build_behaviours())
+        self.addTab(self.smoothing_tab, "Smoothing")
+        self.addTab(self.triggers_tab, "Triggers")
         self.addTab(self.curves_tab, "Curves")
-        self.addTab(scrolled(self._build_behaviours()), "Behaviours")
+        self.addTab(self.behaviours_tab, "Behaviours")
         self._set_tooltips()
 
     TOOLTIPS = {
