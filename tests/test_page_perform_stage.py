@@ -1,0 +1,244 @@
+"""Perform page on stage (issues 13-16): every control has a tooltip; out-of-date models are a
+banner and a question the first time Play is pressed; the caption names the character after a
+switch; the camera choice lists the cameras that open (a fake camera seam: a video read as a
+live device) and none is one clear line; a MIDI note fires its trigger (a fake MIDI port) and
+is in the take; a take recorded from a video file keeps its sound."""
+from __future__ import annotations
+
+import shutil
+
+import numpy as np
+import pytest
+from PySide6.QtCore import Qt
+from PySide6.QtWidgets import (QAbstractButton, QAbstractSlider, QAbstractSpinBox, QComboBox,
+                               QLineEdit, QWidget)
+
+from app.pages import Page
+from app.pages.perform import PerformPage
+from app.window import MainWindow
+from model.cameras import NO_CAMERA, list_cameras
+from model.project import Project
+from model.settings import AppSettings
+from model.takes import list_takes, load_take
+from tests.test_page_perform import (RECORDED_FRAMES, DiscardOnClose, ExportTo, choose,  # noqa: F401
+                                     demo_project_path, page_of, play_fast)
+
+pytestmark = pytest.mark.gui
+
+
+class FakePort:
+    """mido.open_input's stand-in: keeps the callback, the test sends notes through it."""
+    opened: list["FakePort"] = []
+
+    def __init__(self, name, callback):
+        self.name, self.callback, self.closed = name, callback, False
+        FakePort.opened.append(self)
+
+    def close(self):
+        self.closed = True
+
+
+class Answers(ExportTo):
+    def __init__(self, folder, stale_answers=()):
+        super().__init__(folder)
+        self.stale_answers = list(stale_answers)
+        self.stale_asked = []
+
+    def confirm_stale(self, parent, stale):
+        self.stale_asked.append(dict(stale))
+        return self.stale_answers.pop(0)
+
+
+def demo_video():
+    from model.demo import DemoPaths, demo_folder, ensure_demo
+    paths = DemoPaths.in_folder(demo_folder())
+    return ensure_demo().performance_video if not paths.performance_video.exists() \
+        else paths.performance_video
+
+
+def make_window(qtbot, demo_project_path, tmp_path, **page_args):
+    shutil.copytree(demo_project_path, tmp_path / "demo.coart")
+    dialogs = page_args.pop("dialogs", None) or Answers(tmp_path)
+    win = MainWindow(AppSettings(autosave_interval_s=0), dialogs=DiscardOnClose(),
+                     page_factory=lambda key: PerformPage(dialogs=dialogs, **page_args)
+                     if key == "perform" else Page())
+    qtbot.addWidget(win)
+    win.resize(1280, 800)
+    win.show()
+    win.set_project(Project.open(tmp_path / "demo.coart"))
+    win.show_page("perform")
+    return win
+
+
+@pytest.fixture()
+def window(qtbot, demo_project_path, tmp_path):
+    FakePort.opened.clear()
+    win = make_window(qtbot, demo_project_path, tmp_path, midi_opener=FakePort,
+                      cameras=lambda: [("Camera 0", str(demo_video()))])
+    yield win
+    win.pages["perform"].stop()
+
+
+CONTROLS = (QAbstractButton, QAbstractSlider, QComboBox, QAbstractSpinBox, QLineEdit)
+
+
+def test_every_visible_control_has_a_tooltip(qtbot, window):
+    page = page_of(window)
+    missing = set()
+    for kind in ("demo", "file", "camera"):
+        page.source_combo.setCurrentIndex(page.source_combo.findData(kind))
+        for i in range(page.puppet_panel.count()):
+            page.puppet_panel.setCurrentIndex(i)
+            qtbot.wait(10)
+            for w in (c for c in page.findChildren(QWidget) if isinstance(c, CONTROLS)):
+                inner_of_spin = isinstance(w, QLineEdit) and isinstance(w.parent(), (QAbstractSpinBox, QComboBox))
+                if w.isVisible() and not inner_of_spin and not w.toolTip() \
+                        and not type(w).__name__.startswith("QScrollBar") \
+                        and w.objectName() not in ("qt_tabwidget_tabbar",):
+                    missing.add(f"{type(w).__name__} {w.objectName() or w.text() if hasattr(w, 'text') else ''}")
+    assert not missing, sorted(missing)
+    assert "(Space)" in page.play_button.toolTip() and "(Ctrl+R)" in page.record_button.toolTip()
+
+
+def test_space_plays_and_pauses(qtbot, window):
+    page = page_of(window)
+    page.set_speed(None)
+    page.setFocus()
+    qtbot.keyClick(page, Qt.Key.Key_Space)
+    qtbot.waitUntil(lambda: page.frames_shown >= 3, timeout=15000)
+    qtbot.keyClick(page, Qt.Key.Key_Space)
+    assert page.live is not None and page.live.paused
+
+
+def test_stale_models_are_a_banner_and_a_question_the_first_time_play_is_pressed(
+        qtbot, demo_project_path, tmp_path):
+    dialogs = Answers(tmp_path, stale_answers=[False, True])
+    win = make_window(qtbot, demo_project_path, tmp_path, dialogs=dialogs)
+    page = page_of(win)
+    try:
+        assert page.stale_banner.isHidden()
+        win.project.stale_regions = lambda: {"CR3": "labels"}
+        page.refresh()
+        assert page.stale_banner.isVisible() and "CR3" in page.stale_banner.text()
+        page.set_speed(None)
+        qtbot.mouseClick(page.play_button, Qt.MouseButton.LeftButton)      # "no": not played
+        assert dialogs.stale_asked == [{"CR3": "labels"}] and page.live is None
+        assert not page.play_button.isChecked()
+        qtbot.mouseClick(page.play_button, Qt.MouseButton.LeftButton)      # "yes": plays
+        qtbot.waitUntil(lambda: page.frames_shown >= 2, timeout=15000)
+        page.stop()
+        qtbot.mouseClick(page.play_button, Qt.MouseButton.LeftButton)      # asked once
+        qtbot.waitUntil(lambda: page.live is not None, timeout=5000)
+        assert len(dialogs.stale_asked) == 2
+    finally:
+        page.stop()
+
+
+def test_the_caption_names_the_character_after_switching_while_playing(qtbot, window):
+    page = page_of(window)
+    play_fast(qtbot, page, 3)
+    assert page.character_pane.caption().startswith("actor")
+    choose(page, "pip")
+    qtbot.waitUntil(lambda: page.character_pane.caption().startswith("pip"), timeout=10000)
+
+
+def test_camera_choice_lists_cameras_that_open_and_plays_live(qtbot, window):
+    page = page_of(window)
+    page.source_combo.setCurrentIndex(page.source_combo.findData("camera"))
+    assert page.camera_combo.count() == 1 and page.camera_combo.currentText() == "Camera 0"
+    qtbot.mouseClick(page.play_button, Qt.MouseButton.LeftButton)
+    qtbot.waitUntil(lambda: page.frames_shown >= 5, timeout=20000)
+    assert page.live.feed.camera and not page.live.feed.paced        # read as a live device
+    assert page.last_result.led_status in ("tracked", "redetected")
+    assert page.live.feed.analyzer.registrar.method == window.project.settings.get(
+        "registration", "leds")
+
+
+def test_no_camera_is_one_clear_line(qtbot, demo_project_path, tmp_path):
+    win = make_window(qtbot, demo_project_path, tmp_path, cameras=lambda: [])
+    page = page_of(win)
+    errors = []
+    page.error_raised.disconnect()
+    page.error_raised.connect(lambda title, err: errors.append(str(err)))
+    page.source_combo.setCurrentIndex(page.source_combo.findData("camera"))
+    assert page.source_line.isVisible() and NO_CAMERA in page.source_line.text()
+    qtbot.mouseClick(page.play_button, Qt.MouseButton.LeftButton)
+    assert errors == [NO_CAMERA] and page.live is None
+
+
+def test_list_cameras_keeps_only_the_ones_that_open():
+    assert list_cameras([0, 1, 2], opens=lambda i: i == 1) == [("Camera 1", 1)]
+    assert list_cameras([], opens=lambda i: True) == []
+
+
+def test_a_midi_note_fires_its_trigger_and_is_recorded_in_the_take(qtbot, window):
+    import mido
+    page = page_of(window)
+    panel = page.puppet_panel
+    panel.setCurrentWidget(panel.triggers_tab)
+    panel.trigger_key.setText("midi:60")
+    panel.trigger_region.setCurrentIndex(panel.trigger_region.findData("CR3"))
+    panel.trigger_muscle.setCurrentIndex(panel.trigger_muscle.findData("palpebral_left"))
+    panel.add_trigger_button.click()
+    play_fast(qtbot, page, 3)
+    (port,) = FakePort.opened
+    assert page.midi is not None and "listening" in panel.midi_label.text()
+    qtbot.mouseClick(page.record_button, Qt.MouseButton.LeftButton)
+    port.callback(mido.Message("note_on", note=60, velocity=90))
+    qtbot.waitUntil(lambda: page.last_result is not None and page.last_result.state[6] == 1.0,
+                    timeout=10000)
+    assert page.pressed_triggers == {"MIDI:60"}
+    start = page.live.processed
+    qtbot.waitUntil(lambda: page.live.processed >= start + RECORDED_FRAMES, timeout=10000)
+    port.callback(mido.Message("note_on", note=60, velocity=0))        # = note off
+    qtbot.waitUntil(lambda: page.last_result.state[6] < 1.0
+                    or page.last_result.region_levels[3][0] != 6, timeout=10000)
+    qtbot.mouseClick(page.record_button, Qt.MouseButton.LeftButton)
+    qtbot.waitUntil(lambda: page.takes_list.count() == 1, timeout=10000)
+    page.stop()
+    assert port.closed and page.midi is None
+    take = load_take(window.project, list_takes(window.project)[0].id)
+    assert take.trigger_keys == ("MIDI:60",)
+    forced = take.states[:, 6] == 1.0
+    assert forced.sum() >= RECORDED_FRAMES and (~forced).any()
+    np.testing.assert_array_equal(take.triggers[:, 0] == 1, forced)
+
+
+def test_no_midi_device_is_one_clear_line_on_the_triggers_tab(qtbot, demo_project_path, tmp_path):
+    from model.midi_input import MidiTriggerInput, MidiUnavailable
+    with pytest.raises(MidiUnavailable) as err:
+        MidiTriggerInput(lambda k, p: None, names=lambda: []).open()
+    assert str(err.value) == "MIDI: no input device found"
+    win = make_window(qtbot, demo_project_path, tmp_path)
+    line = page_of(win).puppet_panel.midi_label.text()
+    assert line.startswith("MIDI:") and "\n" not in line
+
+
+def test_a_take_recorded_from_a_video_file_keeps_its_sound(qtbot, window, tmp_path):
+    from model.frames import open_source
+    from model.video_av import write_video_av
+    from tests.test_video_av import _source_with_tone
+    tone = tmp_path / "tone.mp4"
+    _source_with_tone(tone, n_frames=150, flash=0)               # sound all along
+    source = open_source(demo_video())
+    frames = [source.read(i) for i in range(150)]
+    source.close()
+    with_sound = tmp_path / "performance_with_sound.mp4"
+    write_video_av(with_sound, frames, 30.0, audio_source=tone)
+    page = page_of(window)
+
+    page.dialogs.open_video = lambda parent: with_sound
+    page.source_combo.setCurrentIndex(page.source_combo.findData("file"))
+    page.choose_video()
+    play_fast(qtbot, page, 3)
+    qtbot.mouseClick(page.record_button, Qt.MouseButton.LeftButton)
+    start = page.live.processed
+    qtbot.waitUntil(lambda: page.live.processed >= start + RECORDED_FRAMES, timeout=10000)
+    qtbot.mouseClick(page.record_button, Qt.MouseButton.LeftButton)
+    qtbot.waitUntil(lambda: page.takes_list.count() == 1, timeout=20000)
+    page.stop()
+    (info,) = list_takes(window.project)
+    assert info.has_audio
+    take = load_take(window.project, info.id)
+    assert abs(len(take.audio) / take.audio_rate - len(take) / take.fps) < 1e-3
+    assert np.abs(take.audio).max() > 3000
