@@ -242,3 +242,37 @@ def test_a_take_recorded_from_a_video_file_keeps_its_sound(qtbot, window, tmp_pa
     take = load_take(window.project, info.id)
     assert abs(len(take.audio) / take.audio_rate - len(take) / take.fps) < 1e-3
     assert np.abs(take.audio).max() > 3000
+
+
+@pytest.mark.slow
+def test_a_markerless_project_performs_live_from_a_camera(qtbot, tmp_path):
+    """Live from a camera uses the project's registration: a glasses-free face through
+    `coart new --registration markerless` and `train`, played from a (fake) camera."""
+    from model.markerless import MarkerlessRegistrar
+    from tests.bench_realface import coart
+    from tests.realface import FaceRig, calibration, performance, write_bench_files
+    rig = FaceRig(glasses=False)
+    files = write_bench_files(tmp_path, rig, calibration(rig, seed=0, reps=2),
+                              performance(rig, seed=1, n_frames=90))
+    project = tmp_path / "face.coart"
+    coart("new", project, "--video", files["TRAIN.mp4"], "--labels", files["labels.json"],
+          "--regions", files["regions.json"], "--registration", "markerless")
+    coart("train", project)
+    win = MainWindow(AppSettings(autosave_interval_s=0), dialogs=DiscardOnClose(),
+                     page_factory=lambda key: PerformPage(
+                         dialogs=Answers(tmp_path),
+                         cameras=lambda: [("Camera 0", str(files["PERF.mp4"]))])
+                     if key == "perform" else Page())
+    qtbot.addWidget(win)
+    win.show()
+    win.set_project(Project.open(project))
+    win.show_page("perform")
+    page = page_of(win)
+    try:
+        page.source_combo.setCurrentIndex(page.source_combo.findData("camera"))
+        qtbot.mouseClick(page.play_button, Qt.MouseButton.LeftButton)
+        qtbot.waitUntil(lambda: page.frames_shown >= 10, timeout=60000)
+        assert isinstance(page.live.feed.analyzer.registrar, MarkerlessRegistrar)
+        assert page.last_result.led_status != "lost"
+    finally:
+        page.stop()
