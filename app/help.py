@@ -21,6 +21,7 @@ PAGE_SHORTCUTS: tuple[tuple[str, str, str], ...] = (
     ("Character", "Space (hold)", "Pan the canvas"),
     ("Character", "Escape", "Cancel the stroke"),
     ("Perform", "Space", "Play / pause"),
+    ("Perform", "Ctrl+R", "Record / stop recording a take"),
     ("Perform", "Escape", "Leave the full-screen output"),
 )
 
