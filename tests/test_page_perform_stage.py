@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from PySide6.QtCore import Qt
 from PySide6.QtWidgets import (QAbstractButton, QAbstractSlider, QAbstractSpinBox, QComboBox,
-                               QLineEdit, QWidget)
+                               QLineEdit, QTabBar, QWidget)
 
 from app.pages import Page
 from app.pages.perform import PerformPage
@@ -94,7 +94,7 @@ def test_every_visible_control_has_a_tooltip(qtbot, window):
                 inner_of_spin = isinstance(w, QLineEdit) and isinstance(w.parent(), (QAbstractSpinBox, QComboBox))
                 if w.isVisible() and not inner_of_spin and not w.toolTip() \
                         and not type(w).__name__.startswith("QScrollBar") \
-                        and w.objectName() not in ("qt_tabwidget_tabbar",):
+                        and not isinstance(w.parent(), QTabBar):       # Qt's own tab arrows
                     missing.add(f"{type(w).__name__} {w.objectName() or w.text() if hasattr(w, 'text') else ''}")
     assert not missing, sorted(missing)
     assert "(Space)" in page.play_button.toolTip() and "(Ctrl+R)" in page.record_button.toolTip()
@@ -276,3 +276,41 @@ def test_a_markerless_project_performs_live_from_a_camera(qtbot, tmp_path):
         assert page.last_result.led_status != "lost"
     finally:
         page.stop()
+
+
+def test_a_take_from_a_camera_records_the_chosen_microphone(qtbot, demo_project_path, tmp_path):
+    """The microphone seam: lavfi's tone generator paced in real time stands in for a sound
+    device, as a video read live stands in for the camera."""
+    tone = "sine=frequency=1000:sample_rate=48000,arealtime"
+    win = make_window(qtbot, demo_project_path, tmp_path,
+                      cameras=lambda: [("Camera 0", str(demo_video()))],
+                      microphones=lambda: [("Tone", tone, "lavfi")])
+    page = page_of(win)
+    try:
+        page.source_combo.setCurrentIndex(page.source_combo.findData("camera"))
+        assert page.microphone_combo.currentText() == "Tone" and page.source_line.isHidden()
+        qtbot.mouseClick(page.play_button, Qt.MouseButton.LeftButton)
+        qtbot.waitUntil(lambda: page.frames_shown >= 3, timeout=20000)
+        qtbot.mouseClick(page.record_button, Qt.MouseButton.LeftButton)
+        assert page.microphone is not None
+        start = page.live.processed
+        qtbot.waitUntil(lambda: page.live.processed >= start + RECORDED_FRAMES, timeout=10000)
+        qtbot.mouseClick(page.record_button, Qt.MouseButton.LeftButton)
+        qtbot.waitUntil(lambda: page.takes_list.count() == 1, timeout=20000)
+    finally:
+        page.stop()
+    (info,) = list_takes(win.project)
+    take = load_take(win.project, info.id)
+    assert info.has_audio and take.audio_rate == 48000
+    assert abs(len(take.audio) / take.audio_rate - len(take) / take.fps) < 1e-3
+    assert np.abs(take.audio[len(take.audio) // 2:]).max() > 3000     # the tone, not silence
+
+
+def test_no_sound_device_is_one_clear_line(qtbot, demo_project_path, tmp_path):
+    win = make_window(qtbot, demo_project_path, tmp_path,
+                      cameras=lambda: [("Camera 0", str(demo_video()))], microphones=lambda: [])
+    page = page_of(win)
+    page.source_combo.setCurrentIndex(page.source_combo.findData("camera"))
+    assert page.source_line.isVisible()
+    assert page.source_line.text().startswith("No sound input device found")
+    assert "\n" not in page.source_line.text()
