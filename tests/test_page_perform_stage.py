@@ -244,7 +244,6 @@ def test_a_take_recorded_from_a_video_file_keeps_its_sound(qtbot, window, tmp_pa
     assert np.abs(take.audio).max() > 3000
 
 
-@pytest.mark.slow
 def test_a_markerless_project_performs_live_from_a_camera(qtbot, tmp_path):
     """Live from a camera uses the project's registration: a glasses-free face through
     `coart new --registration markerless` and `train`, played from a (fake) camera."""
@@ -270,10 +269,17 @@ def test_a_markerless_project_performs_live_from_a_camera(qtbot, tmp_path):
     page = page_of(win)
     try:
         page.source_combo.setCurrentIndex(page.source_combo.findData("camera"))
+        # a project without a character of its own plays a bundled one, loaded in a worker
+        qtbot.waitUntil(lambda: page._current_character() is not None, timeout=20000)
+        seen = []
+        original = page.show_result
+        page.show_result = lambda result: (seen.append(result.led_status), original(result))
         qtbot.mouseClick(page.play_button, Qt.MouseButton.LeftButton)
-        qtbot.waitUntil(lambda: page.frames_shown >= 10, timeout=60000)
-        assert isinstance(page.live.feed.analyzer.registrar, MarkerlessRegistrar)
-        assert page.last_result.led_status != "lost"
+        feed = page.live.feed
+        # the stand-in camera (a video read as fast as it decodes) runs out after a while
+        qtbot.waitUntil(lambda: len(seen) >= 3, timeout=60000)
+        assert feed.camera and isinstance(feed.analyzer.registrar, MarkerlessRegistrar)
+        assert "lost" not in seen[1:], seen
     finally:
         page.stop()
 
