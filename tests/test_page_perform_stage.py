@@ -320,3 +320,69 @@ def test_no_sound_device_is_one_clear_line(qtbot, demo_project_path, tmp_path):
     assert page.source_line.isVisible()
     assert page.source_line.text().startswith("No sound input device found")
     assert "\n" not in page.source_line.text()
+
+
+def test_head_motion_is_recorded_in_the_take_and_replays_identically(qtbot, window):
+    from model.compositor import Compositor, feather_of
+    from model.head_motion import apply_to_image
+    page = page_of(window)
+    panel = page.puppet_panel
+    panel.setCurrentWidget(panel.behaviours_tab)
+    for axis in ("roll", "scale", "x", "y"):
+        panel.head_dead_zone[axis].setValue(0.0)
+        panel.head_gain[axis].setValue(3.0)
+    panel.head_check.setChecked(True)
+    panel.head_gain["x"].editingFinished.emit()
+    assert window.project.settings["puppet"]["head"]["enabled"]
+    play_fast(qtbot, page, 5)
+    record_take(qtbot, page)
+    page.stop()
+    take = load_take(window.project, list_takes(window.project)[0].id)
+    assert take.head is not None and np.abs(take.head).max() > 0    # the demo's head sways
+
+    character = page._current_character()
+    compositor = Compositor(character, feather_of(window.project))
+    shown = []
+    original = page.show_result
+    page.show_result = lambda result: (shown.append(result), original(result))
+    page.set_speed(None)
+    page.takes_list.setCurrentRow(0)
+    qtbot.mouseClick(page.replay_button, Qt.MouseButton.LeftButton)
+    qtbot.waitUntil(lambda: page.replaying is not None, timeout=5000)
+    qtbot.waitUntil(lambda: page.live is None, timeout=10000)
+    assert shown
+    for result in shown:
+        expected = apply_to_image(compositor.composite(take.states[result.index]),
+                                  take.head_at(result.index))
+        np.testing.assert_array_equal(result.composite, expected)
+
+
+def record_take(qtbot, page):
+    qtbot.mouseClick(page.record_button, Qt.MouseButton.LeftButton)
+    start = page.live.processed
+    qtbot.waitUntil(lambda: page.live.processed >= start + RECORDED_FRAMES, timeout=10000)
+    qtbot.mouseClick(page.record_button, Qt.MouseButton.LeftButton)
+    qtbot.waitUntil(lambda: page.takes_list.count() == 1, timeout=20000)
+
+
+def test_the_export_dialog_offers_size_fps_and_background(qtbot):
+    from app.pages.perform_export import ExportOptionsDialog
+    from model.take_export import ExportOptions
+    dialog = ExportOptionsDialog(None, "mp4", ExportOptions("", 30.0, "#ffffff"), (640, 700))
+    qtbot.addWidget(dialog)
+    assert dialog.background_combo.findData("transparent") < 0     # mp4 has no alpha
+    qtbot.keyClicks(dialog.size_edit, "320x240")
+    dialog.fps_spin.setValue(15.0)
+    dialog.background_combo.setCurrentIndex(dialog.background_combo.findData("#00ff00"))
+    assert dialog.options() == ExportOptions("320x240", 15.0, "#00ff00")
+    dialog.background_combo.setEditText("greenish")
+    dialog._accept_if_valid()
+    assert dialog.result() != dialog.DialogCode.Accepted
+    assert "--background" in dialog.problem.text() and "\n" not in dialog.problem.text()
+    dialog.background_combo.setEditText("#123456")
+    dialog._accept_if_valid()
+    assert dialog.result() == dialog.DialogCode.Accepted
+    assert dialog.options().parsed()[2].colour == (0x12, 0x34, 0x56)
+    movie = ExportOptionsDialog(None, "mov", ExportOptions(), (640, 700))
+    qtbot.addWidget(movie)
+    assert movie.background_combo.findData("transparent") >= 0
