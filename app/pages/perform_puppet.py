@@ -143,12 +143,16 @@ class PuppetPanel(QTabWidget):
         self.reset_curve_button.clicked.connect(lambda: self.set_curve(self.current_muscle(), None))
         self.add_point_button = QPushButton("+ point")
         self.add_point_button.clicked.connect(self.add_curve_point)
-        row = FlowLayout()
-        for w in (QLabel("Muscle"), self.curve_muscle, self.add_point_button,
-                  self.reset_curve_button, self.fit_button):
-            row.addWidget(w)
+        # Two plain rows, not a flow: a height-for-width layout would size the tab by the
+        # plot's preferred height and make it scroll.
         layout = QVBoxLayout(box)
-        layout.addLayout(row)
+        for widgets in ((QLabel("Muscle"), self.curve_muscle),
+                        (self.add_point_button, self.reset_curve_button, self.fit_button)):
+            row = QHBoxLayout()
+            for w in widgets:
+                row.addWidget(w)
+            row.addStretch(1)
+            layout.addLayout(row)
         layout.addWidget(self.curve_editor, 1)
         return box
 
