@@ -214,26 +214,31 @@ def test_no_midi_device_is_one_clear_line_on_the_triggers_tab(qtbot, demo_projec
     assert line.startswith("MIDI:") and "\n" not in line
 
 
-def test_a_take_recorded_from_a_video_file_keeps_its_sound(qtbot, window, tmp_path):
+def test_a_take_recorded_from_a_video_file_keeps_its_sound_in_sync(qtbot, window, tmp_path):
+    """The demo performance with a tone from source frame 60 on: the take (recorded from an
+    earlier frame) and its mp4 export have the tone from the take frame that showed source
+    frame 60, ±1 frame."""
+    import av
     from model.frames import open_source
     from model.video_av import write_video_av
-    from tests.test_video_av import _source_with_tone
+    from tests.test_video_av import _source_with_tone, _tone_onset
     tone = tmp_path / "tone.mp4"
-    _source_with_tone(tone, n_frames=150, flash=0)               # sound all along
+    _source_with_tone(tone, n_frames=150, flash=60)
     source = open_source(demo_video())
     frames = [source.read(i) for i in range(150)]
     source.close()
     with_sound = tmp_path / "performance_with_sound.mp4"
     write_video_av(with_sound, frames, 30.0, audio_source=tone)
     page = page_of(window)
-
     page.dialogs.open_video = lambda parent: with_sound
     page.source_combo.setCurrentIndex(page.source_combo.findData("file"))
     page.choose_video()
     play_fast(qtbot, page, 3)
+    recorded = []
+    stop_recording = page.live.stop_recording
+    page.live.stop_recording = lambda: recorded.append(stop_recording()) or recorded[-1]
     qtbot.mouseClick(page.record_button, Qt.MouseButton.LeftButton)
-    start = page.live.processed
-    qtbot.waitUntil(lambda: page.live.processed >= start + RECORDED_FRAMES, timeout=10000)
+    qtbot.waitUntil(lambda: page.last_result.index >= 80, timeout=30000)
     qtbot.mouseClick(page.record_button, Qt.MouseButton.LeftButton)
     qtbot.waitUntil(lambda: page.takes_list.count() == 1, timeout=20000)
     page.stop()
@@ -241,7 +246,18 @@ def test_a_take_recorded_from_a_video_file_keeps_its_sound(qtbot, window, tmp_pa
     assert info.has_audio
     take = load_take(window.project, info.id)
     assert abs(len(take.audio) / take.audio_rate - len(take) / take.fps) < 1e-3
-    assert np.abs(take.audio).max() > 3000
+    times = recorded[0].times
+    assert times[0] < 60 / 30.0 < times[-1]
+    shown_at = next(k for k, t in enumerate(times) if t >= 60 / 30.0 - 1e-9) / take.fps
+    onset = np.nonzero(np.abs(take.audio[:, 0]) > 3000)[0][0] / take.audio_rate
+    assert abs(onset - shown_at) <= 1 / take.fps
+    worker = page.export_selected("mp4")
+    with qtbot.waitSignal(worker.signals.finished, timeout=60000):
+        pass
+    out = next(tmp_path.glob("take_1_*.mp4"))
+    with av.open(str(out)) as c:
+        assert c.streams.audio
+    assert abs(_tone_onset(out) - shown_at) <= 1 / take.fps
 
 
 def test_a_markerless_project_performs_live_from_a_camera(qtbot, tmp_path):
