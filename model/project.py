@@ -705,6 +705,37 @@ class Project:
         self.settings[key] = checked[key]
         self.mark_dirty("settings")
 
+    def set_registration(self, method: str, reference=None) -> list[str]:
+        """Register the frames with ``method`` (model.registration.METHODS) from now on; its
+        pose reference comes from the neutral frame (``reference``: a
+        model.registration.MethodReference already computed, else computed here; NoFaceError
+        or LedError when that frame cannot give one). The registration decides what every
+        frame's pose is, so the trained models, their reports and records go (as with a new
+        session video); the LED seeds stay, for the LED method. Returns the CRs whose model
+        was dropped; choosing the method in use changes nothing."""
+        from model.registration import method_reference
+        if method not in REGISTRATIONS:
+            raise CoartError(f"unknown registration {method!r} (use {', '.join(REGISTRATIONS)})")
+        if reference is None:
+            if method == self.settings.get("registration", "leds"):
+                return []
+            reference = method_reference(self, method)
+        if reference.method != method:
+            raise CoartError(f"a {reference.method} reference cannot register with {method}")
+        dropped = sorted(self.models)
+        self.settings["registration"] = method
+        self.led_reference = (None if reference.points is None
+                              else np.asarray(reference.points, np.float64).copy())
+        if reference.face is not None:
+            from model.markerless import EXTRA_KEY
+            self.extra[EXTRA_KEY] = copy.deepcopy(reference.face)
+        self.models = {}
+        self.damaged_regions = []
+        self.extra.pop(REPORTS_KEY, None)
+        self.extra.pop(TRAINED_ON_KEY, None)
+        self.mark_dirty("settings", "leds", "models")
+        return dropped
+
     def seed_leds(self, frame: int, points) -> None:
         """The technician's four clicked LEDs (TL, TR, BL, BR) on ``frame`` of the session
         video: tracking restarts from them there; on the neutral frame they are also the LED

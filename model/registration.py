@@ -31,7 +31,7 @@ from typing import Protocol
 import numpy as np
 
 from model.errors import CancelledError, CoartError, LedError
-from model.leds import LedParams, LedTracker
+from model.leds import LedParams, LedTracker, detect_leds, reference_from_clicks
 
 STATUSES = ("tracked", "redetected", "seeded", "interpolated", "lost")
 METHODS = ("leds", "markerless")
@@ -115,6 +115,43 @@ def registrar_for(project, *, seeds: bool = True) -> Registrar:
         from model.markerless import markerless_registrar
         return markerless_registrar(project)
     raise LedError(f"registration method {method!r} is not available (use {', '.join(METHODS)})")
+
+
+@dataclass(frozen=True)
+class MethodReference:
+    """What a registration method takes from the neutral frame of the session video: the pose
+    reference points (the LEDs, or the face's reference points; None when the LEDs are not
+    found there: the Capture page asks for the four clicks) and, markerless, the face box
+    (project.extra["markerless"])."""
+
+    method: str
+    points: np.ndarray | None
+    face: dict | None = None
+
+
+def method_reference(project, method: str) -> MethodReference:
+    """The reference `method` would register the session video to (Project.set_registration).
+    LEDs: the seed on the neutral frame when there is one (snapped to its blobs), else the
+    detected LEDs. Markerless: model.markerless.neutral_reference (NoFaceError without a face)."""
+    if method not in METHODS:
+        raise CoartError(f"unknown registration {method!r} (use {', '.join(METHODS)})")
+    neutral = project.labels.neutral_frame if project.labels is not None else 0
+    where = f"neutral frame {neutral} of {project.video_path()}"
+    source = project.training_source()
+    try:
+        if not 0 <= neutral < len(source):
+            raise CoartError(f"{where}: past the end of the video ({len(source)} frames)")
+        img = source.read(neutral)
+    finally:
+        source.close()
+    if method == "markerless":
+        from model.markerless import neutral_reference
+        points, face = neutral_reference(img, project.template, frame=neutral, where=where)
+        return MethodReference(method, points, face)
+    seed = project.led_seeds().get(neutral)
+    if seed is not None:
+        return MethodReference(method, reference_from_clicks(img, seed, project.led_params)[0])
+    return MethodReference(method, detect_leds(img, project.led_params))
 
 
 def is_session_video(project, video) -> bool:
