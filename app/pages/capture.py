@@ -1,12 +1,19 @@
-"""Capture page: look at the session video (or any video, image folder or camera) through the LED
-tracker, fix the LED detection, and record a guided calibration session.
+"""Capture page: look at the session video (or any video, image folder or camera) through the
+project's registration, choose the registration method, fix the LED detection, and record a
+guided calibration session. The panels are widgets (widgets/source_bar, registration_panel,
+led_params_panel, calibration_panel); this module wires them to the project.
 
 - Source: the project's session video by default; "Open video…", "Open folder…" or a camera
   index show another source through the same model.frames interface.
-- Transport: play/pause (Space), step (←/→), scrub; the LED overlay marks the four LEDs with
-  their order and the frame's tracking status.
-- Status strip under the scrubber: the status of every frame, from tracking the whole source in
-  a background worker (cancellable; redone when the LED parameters or seeds change).
+- Transport: play/pause (Space), step (←/→; a focused slider or spin box keeps its arrows),
+  scrub; the overlay marks the four reference points (the LEDs, or the face's points when
+  markerless) with the frame's status, and the readout gives the status and, markerless, the
+  confidence.
+- Tracking strip under the scrubber: the status of every frame, violet below where the
+  confidence is low, from registering the whole source in a background worker (cancellable;
+  redone when the method, the LED parameters or the seeds change).
+- Registration method (LEDs / markerless): one undoable SetRegistrationCommand
+  (``Project.set_registration``: the trained models go). Markerless has no LED panel.
 - Seeding: "Seed LEDs" then click the four LEDs (TL, TR, BL, BR); on the session video this is
   one undoable SeedLedsCommand (the seed; on the neutral frame also the LED reference).
 - LED parameters: automatic or fixed threshold, blob area range; each change is one command
@@ -18,7 +25,6 @@ tracker, fix the LED detection, and record a guided calibration session.
 """
 from __future__ import annotations
 
-import dataclasses
 import tempfile
 from pathlib import Path
 from typing import Any
@@ -26,14 +32,14 @@ from typing import Any
 import numpy as np
 from PySide6.QtCore import Qt, QTimer, Slot
 from PySide6.QtGui import QKeySequence, QShortcut
-from PySide6.QtWidgets import (QCheckBox, QFileDialog, QFormLayout, QGroupBox, QHBoxLayout,
-                               QLabel, QProgressBar, QPushButton, QSizePolicy, QSlider, QSpinBox,
-                               QVBoxLayout, QWidget)
+from PySide6.QtWidgets import (QAbstractSlider, QAbstractSpinBox, QApplication, QHBoxLayout,
+                               QLabel, QPushButton, QSlider, QVBoxLayout, QWidget)
 
 from app.commands import new_interaction_key
 from app.pages.base import Page
 from app.pages.capture_commands import (RecordCalibrationCommand, SeedLedsCommand,
-                                        led_params_command, neutral_frame, project_seeds)
+                                        SetRegistrationCommand, led_params_command,
+                                        neutral_frame, project_seeds)
 from app.pages.capture_session import CalibrationRun, track_source, write_recording
 from app.workers import Worker
 from model.calibration import (COUNTDOWN_SECONDS, Prompt, bright_blobs, calibration_script,
@@ -41,28 +47,24 @@ from model.calibration import (COUNTDOWN_SECONDS, Prompt, bright_blobs, calibrat
 from model.errors import CoartError
 from model.frames import FrameSource, open_source
 from model.leds import LedParams, reference_from_clicks
-from model.registration import (STATUSES, LedRegistrar, Registrar, Track, registrar_for)
+from model.registration import (DEFAULT_METHOD, LOST, STATUSES, FrameRegistration, LedRegistrar,
+                                Registrar, Track, method_reference, registrar_for)
+from widgets.calibration_panel import CalibrationPanel
 from widgets.image_view import ImageView
 from widgets.led_overlay import LedOverlay
-from widgets.status_strip import StatusStrip
+from widgets.led_params_panel import LedParamsPanel
+from widgets.registration_panel import RegistrationPanel
+from widgets.source_bar import SourceBar
+from widgets.tracking_strip import TrackingStrip
 
-VIDEO_FILTER = "Videos (*.mp4 *.avi *.mov *.mkv);;All files (*)"
-AREA_STEP = 1e-4          # area sliders move in steps of 0.01 % of the image
-AREA_MIN_RANGE = (1, 100)     # 0.01 % .. 1 %
-AREA_MAX_RANGE = (10, 400)    # 0.1 % .. 4 %
 RETRACK_DELAY_MS = 400    # after the last parameter change, before tracking the video again
 MASK_COLORMAP = "viridis"
-
-
-def slider(lo: int, hi: int) -> QSlider:
-    s = QSlider(Qt.Orientation.Horizontal)
-    s.setRange(lo, hi)
-    return s
+METHOD_NAMES = {"leds": "LEDs", "markerless": "markerless"}   # in the readout and undo text
 
 
 class CapturePage(Page):
     title = "Capture"
-    aspects = frozenset({"video", "leds", "labels"})
+    aspects = frozenset({"video", "leds", "labels", "settings"})
 
     def __init__(self, parent: QWidget | None = None):
         super().__init__(parent)
@@ -78,9 +80,7 @@ class CapturePage(Page):
         self._view_seeds: dict[int, np.ndarray] = {}   # seeds on a source that is not the project's
         self._track_worker: Worker | None = None
         self._track_generation = 0
-        self._drag_key: tuple | None = None
-        self._updating = False
-        self._shown_params: tuple | None = None   # LED parameters and seeds the strip is for
+        self._shown_params: tuple | None = None   # method, LED parameters and seeds the strip is for
         self.session: CalibrationRun | None = None
         self._session_fps = 30.0
         self._build()
@@ -89,6 +89,7 @@ class CapturePage(Page):
     def _build(self) -> None:
         self.view = ImageView()
         self.view.setMinimumSize(400, 300)
+        self.view.setToolTip("The frame with its registration: drag to pan, wheel to zoom")
         self.overlay = LedOverlay(self.view)
         self.overlay.seedPoints.connect(self._on_seed_points)
         self.overlay.seedingChanged.connect(self._on_seeding_changed)
@@ -110,6 +111,12 @@ class CapturePage(Page):
         for w in (self.prompt_label, self.countdown_label, self.leds_prompt):
             w.hide()
 
+        self.source_bar = SourceBar()
+        self.source_bar.project_video_requested.connect(self.show_project_video)
+        self.source_bar.path_chosen.connect(self.open_frames)
+        self.source_bar.camera_requested.connect(self.open_frames)
+        self.source_label = self.source_bar.source_label
+
         self.play_button = QPushButton("Play")
         self.play_button.setCheckable(True)
         self.play_button.toggled.connect(self._on_play_toggled)
@@ -117,11 +124,12 @@ class CapturePage(Page):
         self.back_button.clicked.connect(lambda: self.step(-1))
         self.forward_button = QPushButton("▶")
         self.forward_button.clicked.connect(lambda: self.step(1))
-        self.scrubber = slider(0, 0)
+        self.scrubber = QSlider(Qt.Orientation.Horizontal)
+        self.scrubber.setRange(0, 0)
         self.scrubber.valueChanged.connect(self.show_frame)
         self.frame_label = QLabel()
         self.frame_label.setMinimumWidth(150)
-        self.strip = StatusStrip()
+        self.strip = TrackingStrip()
         self.strip.frameClicked.connect(self.scrubber.setValue)
         self.play_timer = QTimer(self)
         self.play_timer.timeout.connect(self._on_play_tick)
@@ -133,7 +141,7 @@ class CapturePage(Page):
         transport.addWidget(self.frame_label)
 
         centre = QVBoxLayout()
-        centre.addWidget(self._source_bar())
+        centre.addWidget(self.source_bar)
         centre.addWidget(self.leds_prompt)
         centre.addWidget(self.prompt_label)
         centre.addWidget(self.countdown_label)
@@ -141,10 +149,23 @@ class CapturePage(Page):
         centre.addLayout(transport)
         centre.addWidget(self.strip)
 
+        self.registration_panel = RegistrationPanel()
+        self.registration_panel.method_chosen.connect(self.choose_registration)
+        self.registration_panel.track_requested.connect(self.start_tracking)
+        self.registration_panel.cancel_requested.connect(self.cancel_tracking)
+        self.led_panel = LedParamsPanel()
+        self.led_panel.params_edited.connect(self._push_params)
+        self.led_panel.mask_toggled.connect(lambda _on: self._draw_frame())
+        self.led_panel.seed_requested.connect(self.overlay.startSeeding)
+        self.session_panel = CalibrationPanel()
+        self.session_panel.start_requested.connect(self.start_session)
+        self.session_panel.stop_requested.connect(self.stop_session)
+        self._alias_panel_controls()
+
         side = QVBoxLayout()
-        side.addWidget(self._led_box())
-        side.addWidget(self._tracking_box())
-        side.addWidget(self._session_box())
+        side.addWidget(self.registration_panel)
+        side.addWidget(self.led_panel)
+        side.addWidget(self.session_panel)
         side.addStretch(1)
         side_widget = QWidget()
         side_widget.setLayout(side)
@@ -166,27 +187,26 @@ class CapturePage(Page):
         self.retrack_timer.setInterval(RETRACK_DELAY_MS)
         self.retrack_timer.timeout.connect(self._retrack_if_visible)
 
+    def _alias_panel_controls(self) -> None:
+        """The panels' controls under the page's names (tests and scripts drive them)."""
+        for panel, names in (
+                (self.registration_panel, ("method_combo", "readout", "track_button",
+                                           "track_cancel", "track_progress", "track_summary")),
+                (self.led_panel, ("auto_threshold", "threshold_slider", "area_min_slider",
+                                  "area_max_slider", "threshold_value", "area_value",
+                                  "show_mask", "seed_button", "feedback_label")),
+                (self.session_panel, ("reps_spin", "session_button", "session_stop",
+                                      "session_note"))):
+            for name in names:
+                setattr(self, name, getattr(panel, name))
+
     TOOLTIPS = {
         "play_button": "Play / pause the video (Space)",
-        "back_button": "Previous frame (←)",
-        "forward_button": "Next frame (→)",
-        "scrubber": "Scrub the video; the strip below shows each frame's tracking (←/→ step)",
-        "open_video_button": "Look at another video file (the project's video is unchanged)",
-        "open_folder_button": "Look at a folder of numbered frames",
-        "camera_button": "Show a live camera (to record a guided session)",
-        "auto_threshold": "Find the LEDs with a ladder of automatic thresholds; untick to "
-                          "fix one with the slider",
-        "threshold_slider": "Fixed binarisation level 0–254 (←/→ with the slider focused)",
-        "area_min_slider": "Smallest blob that counts as an LED (share of the image)",
-        "area_max_slider": "Largest blob that counts as an LED (share of the image)",
-        "show_mask": "Paint the pixels above the threshold over the frame",
-        "seed_button": "Click the four LEDs TL, TR, BL, BR on this frame (a hidden one where "
-                       "it should be)",
-        "track_button": "Track the LEDs through the whole video in the background",
-        "track_cancel": "Stop tracking (what is tracked so far is kept)",
-        "reps_spin": "How many times the guided session asks for each gesture",
-        "session_button": "Record the guided calibration session from the camera",
-        "session_stop": "Stop the guided session",
+        "back_button": "Step one frame back (←)",
+        "forward_button": "Step one frame forward (→)",
+        "scrubber": "Scrub the video; the strip below shows each frame's registration (←/→ step)",
+        "strip": "Each frame's registration: green tracked, amber re-detected, blue seeded, red "
+                 "lost, violet below: low confidence. Click to jump there",
     }
 
     def _set_tooltips(self) -> None:
@@ -198,7 +218,6 @@ class CapturePage(Page):
     def _arrow(self, direction: int) -> None:
         """←/→ step the video, except that a focused slider or spin box (the threshold, the
         LED sizes, the takes) moves its own value, as arrows do everywhere else."""
-        from PySide6.QtWidgets import QAbstractSlider, QAbstractSpinBox, QApplication
         focus = QApplication.focusWidget()
         if isinstance(focus, QAbstractSlider) and focus is not self.scrubber:
             focus.triggerAction(QAbstractSlider.SliderAction.SliderSingleStepAdd if direction > 0
@@ -208,106 +227,11 @@ class CapturePage(Page):
         else:
             self.step(direction)
 
-    def _source_bar(self) -> QWidget:
-        self.project_video_button = QPushButton("Session video")
-        self.project_video_button.setToolTip("Show the project's calibration video")
-        self.project_video_button.clicked.connect(self.show_project_video)
-        self.open_video_button = QPushButton("Open video…")
-        self.open_video_button.clicked.connect(self._ask_video)
-        self.open_folder_button = QPushButton("Open folder…")
-        self.open_folder_button.clicked.connect(self._ask_folder)
-        self.camera_index = QSpinBox()
-        self.camera_index.setRange(0, 9)
-        self.camera_index.setPrefix("camera ")
-        self.camera_button = QPushButton("Open camera")
-        self.camera_button.clicked.connect(lambda: self.open_frames(self.camera_index.value()))
-        self.source_label = QLabel("no source")
-        self.source_label.setSizePolicy(QSizePolicy.Policy.Ignored, QSizePolicy.Policy.Preferred)
-        bar = QWidget()
-        row = QHBoxLayout(bar)
-        row.setContentsMargins(0, 0, 0, 0)
-        for w in (self.project_video_button, self.open_video_button, self.open_folder_button,
-                  self.camera_index, self.camera_button):
-            row.addWidget(w)
-        row.addWidget(self.source_label, 1)
-        return bar
-
-    def _led_box(self) -> QGroupBox:
-        box = QGroupBox("LED detection")
-        column = QVBoxLayout(box)
-        form = QFormLayout()
-        self.auto_threshold = QCheckBox("automatic")
-        self.auto_threshold.toggled.connect(self._on_auto_toggled)
-        self.threshold_slider = slider(0, 254)
-        self.area_min_slider = slider(*AREA_MIN_RANGE)
-        self.area_max_slider = slider(*AREA_MAX_RANGE)
-        self.threshold_value = QLabel()
-        self.area_value = QLabel()
-        for name, s in (("threshold", self.threshold_slider), ("area_min", self.area_min_slider),
-                        ("area_max", self.area_max_slider)):
-            s.sliderPressed.connect(lambda name=name: self._start_drag(name))
-            s.sliderReleased.connect(self._end_drag)
-            s.valueChanged.connect(lambda _value, name=name: self._on_param_slider(name))
-        self.show_mask = QCheckBox("show pixels above the threshold")
-        self.show_mask.toggled.connect(lambda _on: self._draw_frame())
-        self.seed_button = QPushButton("Seed LEDs (click the four)")
-        self.seed_button.setToolTip("Click the LEDs in order: top-left, top-right, bottom-left, "
-                                    "bottom-right. Esc cancels, Backspace takes one back.")
-        self.seed_button.clicked.connect(self.overlay.startSeeding)
-        self.feedback_label = QLabel()
-        self.feedback_label.setWordWrap(True)
-        self.area_value.setWordWrap(True)
-        form.addRow("Threshold", self.auto_threshold)
-        form.addRow("", self.threshold_slider)
-        form.addRow("", self.threshold_value)
-        form.addRow("Smallest LED", self.area_min_slider)
-        form.addRow("Largest LED", self.area_max_slider)
-        column.addLayout(form)
-        for w in (self.area_value, self.show_mask, self.seed_button, self.feedback_label):
-            column.addWidget(w)
-        return box
-
-    def _tracking_box(self) -> QGroupBox:
-        box = QGroupBox("Tracking the whole video")
-        column = QVBoxLayout(box)
-        row = QHBoxLayout()
-        self.track_button = QPushButton("Track all frames")
-        self.track_button.clicked.connect(self.start_tracking)
-        self.track_cancel = QPushButton("Cancel")
-        self.track_cancel.setEnabled(False)
-        self.track_cancel.clicked.connect(self.cancel_tracking)
-        row.addWidget(self.track_button)
-        row.addWidget(self.track_cancel)
-        self.track_progress = QProgressBar()
-        self.track_progress.setRange(0, 1000)
-        self.track_progress.setTextVisible(False)
-        self.track_summary = QLabel("not tracked yet")
-        self.track_summary.setWordWrap(True)
-        column.addLayout(row)
-        column.addWidget(self.track_progress)
-        column.addWidget(self.track_summary)
-        return box
-
-    def _session_box(self) -> QGroupBox:
-        box = QGroupBox("Guided calibration session")
-        form = QFormLayout(box)
-        self.reps_spin = QSpinBox()
-        self.reps_spin.setRange(2, 12)
-        self.reps_spin.setValue(6)
-        self.session_button = QPushButton("Start session")
-        self.session_button.clicked.connect(self.start_session)
-        self.session_stop = QPushButton("Stop")
-        self.session_stop.setEnabled(False)
-        self.session_stop.clicked.connect(self.stop_session)
-        self.session_note = QLabel("Open a camera to record the actor's nine gestures.")
-        self.session_note.setWordWrap(True)
-        buttons = QHBoxLayout()
-        buttons.addWidget(self.session_button)
-        buttons.addWidget(self.session_stop)
-        form.addRow("Takes per gesture", self.reps_spin)
-        form.addRow(buttons)
-        form.addRow(self.session_note)
-        return box
+    def method(self) -> str:
+        """The project's registration method (model.registration.METHODS)."""
+        if self.project is None:
+            return DEFAULT_METHOD
+        return self.project.settings.get("registration", DEFAULT_METHOD)
 
     # ---- sources -----------------------------------------------------------------------------
     def _working_size(self) -> tuple[int, int]:
@@ -323,7 +247,7 @@ class CapturePage(Page):
         self._close_source()
         self.source, self.source_spec = source, spec
         self.showing_project_video = project_video
-        self.source_label.setText(("session video: " if project_video else "") + source.name)
+        self.source_bar.set_source_text(("session video: " if project_video else "") + source.name)
         live = source.count is None
         self.scrubber.blockSignals(True)
         self.scrubber.setRange(0, 0 if live else len(source) - 1)
@@ -331,12 +255,11 @@ class CapturePage(Page):
         self.scrubber.blockSignals(False)
         self.scrubber.setEnabled(not live)
         self.strip.setFrameCount(0 if live else len(source))
-        self.track_button.setEnabled(not live)
+        self.registration_panel.set_tracking(False, not live)
         self.track = None
-        self.track_summary.setText("live source: tracked frame by frame" if live else "not tracked yet")
-        self.session_button.setEnabled(live and self.project is not None)
-        self.session_note.setText("Record the actor's gestures with on-screen prompts." if live
-                                  else "Open a camera to record the actor's nine gestures.")
+        self.registration_panel.set_summary("live source: tracked frame by frame" if live
+                                            else "not tracked yet")
+        self.session_panel.set_live(live, self.project is not None)
         self._live_index = None
         self._view_seeds = {}
         self.frame_index = 0
@@ -365,16 +288,6 @@ class CapturePage(Page):
             return False
         self._project_video = Path(path)
         return self.open_frames(str(path), project_video=True)
-
-    def _ask_video(self) -> None:
-        path, _ = QFileDialog.getOpenFileName(self, "Open video", "", VIDEO_FILTER)
-        if path:
-            self.open_frames(path)
-
-    def _ask_folder(self) -> None:
-        folder = QFileDialog.getExistingDirectory(self, "Open image folder")
-        if folder:
-            self.open_frames(folder)
 
     def is_live(self) -> bool:
         return self.source is not None and self.source.count is None
@@ -405,51 +318,69 @@ class CapturePage(Page):
             return self._view_seeds.get(index)
         return self.project.led_seeds().get(index)
 
-    def _leds_now(self) -> tuple[np.ndarray | None, str]:
-        """LEDs of the current frame: from the whole-video tracking when done, else from the
-        live tracker (sequential when playing, a fresh detection after a jump)."""
+    def _registration_now(self) -> FrameRegistration:
+        """The current frame's registration: from the whole-video tracking when done, else
+        from the live registrar (sequential when playing, a fresh start after a jump)."""
         if self.track is not None and not self.is_live():
-            pts = self.track.points[self.frame_index]
-            status = self.track.statuses[self.frame_index]
-            return (None if np.isnan(pts).any() else pts), status
+            return self.track[self.frame_index]
         restart = self._live_index is None or (not self.is_live()
                                                and self.frame_index != self._live_index + 1)
         seeded = self._seed_at(self.frame_index) is not None
-        if restart or seeded:
-            self._live = self._registrar()   # the project's seeds on its video
-        result = self._live.update(self.frame, self.frame_index)
-        if result.points is None and seeded:  # a stored seed no blob fits (parameters changed)
-            self._live = LedRegistrar(self._params())
+        try:
+            if restart or seeded:
+                self._live = self._registrar()   # the project's seeds on its video
             result = self._live.update(self.frame, self.frame_index)
+            if result.points is None and seeded and self.method() == "leds":
+                # a stored seed no blob fits (parameters changed): detect afresh
+                self._live = LedRegistrar(self._params())
+                result = self._live.update(self.frame, self.frame_index)
+        except CoartError as err:   # e.g. the markerless reference cannot be built
+            self.status_message.emit(f"Registration: {err}")
+            self._live_index = None
+            return LOST
         self._live_index = self.frame_index
-        return result.points, result.status
+        return result
 
     def _draw_frame(self) -> None:
         if self.frame is None:
             return
-        points, status = self._leds_now()
+        registration = self._registration_now()
         self.view.setImage(self.frame)
-        self.overlay.setLeds(points, status)
+        self.overlay.setLeds(registration.points, registration.status)
+        self._show_readout(registration)
+        if self.method() == "leds":
+            self._show_led_feedback(registration.points is not None)
+        else:
+            self.view.clearOverlay()
+        total = "live" if self.is_live() else f"{self.frame_count()}"
+        self.frame_label.setText(f"frame {self.frame_index + 1} / {total} · {registration.status}")
+        self.strip.setCurrentFrame(None if self.is_live() else self.frame_index)
+
+    def _show_readout(self, registration: FrameRegistration) -> None:
+        """Status and, markerless, the confidence (share of inliers, less with the residual);
+        the LED tracker gives a status only."""
+        method = self.method()
+        confidence = registration.confidence if method == "markerless" else None
+        self.readout.show_registration(registration.status, confidence, METHOD_NAMES[method])
+
+    def _show_led_feedback(self, found: bool) -> None:
         params = self._params()
         threshold = display_threshold(self.frame, params)
         if threshold is None:
-            self.feedback_label.setText("This frame has no bright spots at all.")
+            self.led_panel.show_feedback("This frame has no bright spots at all.")
             self.view.clearOverlay()
+            return
+        mask, blobs, in_range = bright_blobs(self.frame, threshold, params)
+        kind = "automatic, first try" if params.threshold is None else "fixed"
+        self.led_panel.show_feedback(
+            f"Threshold {threshold} ({kind}): {blobs} bright blob{'s' * (blobs != 1)}, "
+            f"{in_range} within the LED size range. "
+            + ("LEDs found." if found else "LEDs NOT found: adjust or seed."))
+        if self.show_mask.isChecked():
+            self.view.setOverlay(mask.astype(np.float32), colormap=MASK_COLORMAP,
+                                 levels=(0.0, 1.0), opacity=0.6)
         else:
-            mask, blobs, in_range = bright_blobs(self.frame, threshold, params)
-            kind = "automatic, first try" if params.threshold is None else "fixed"
-            self.feedback_label.setText(
-                f"Threshold {threshold} ({kind}): {blobs} bright blob{'s' * (blobs != 1)}, "
-                f"{in_range} within the LED size range. "
-                + ("LEDs found." if points is not None else "LEDs NOT found: adjust or seed."))
-            if self.show_mask.isChecked():
-                self.view.setOverlay(mask.astype(np.float32), colormap=MASK_COLORMAP,
-                                     levels=(0.0, 1.0), opacity=0.6)
-            else:
-                self.view.clearOverlay()
-        total = "live" if self.is_live() else f"{self.frame_count()}"
-        self.frame_label.setText(f"frame {self.frame_index + 1} / {total} · {status}")
-        self.strip.setCurrentFrame(None if self.is_live() else self.frame_index)
+            self.view.clearOverlay()
 
     def _params(self) -> LedParams:
         return self.project.led_params if self.project is not None else LedParams()
@@ -475,7 +406,7 @@ class CapturePage(Page):
     # ---- seeding -------------------------------------------------------------------------------
     @Slot(bool)
     def _on_seeding_changed(self, seeding: bool) -> None:
-        self.seed_button.setEnabled(not seeding)
+        self.led_panel.set_seeding(seeding)
         if seeding:
             self.play_button.setChecked(False)
 
@@ -511,13 +442,8 @@ class CapturePage(Page):
             self._draw_frame()
 
     # ---- LED parameters ------------------------------------------------------------------------
-    def _start_drag(self, name: str) -> None:
-        self._drag_key = new_interaction_key("led_params", name)
-
-    def _end_drag(self) -> None:
-        self._drag_key = None
-
-    def _push_params(self, new: LedParams, text: str) -> None:
+    def _push_params(self, new: LedParams, text: str, merge_key=None) -> None:
+        """The LED panel asks for `new` (one slider drag shares `merge_key`: one undo step)."""
         if self.project is None or self.undo_stack is None or new == self.project.led_params:
             return
         try:
@@ -526,57 +452,50 @@ class CapturePage(Page):
             self.status_message.emit(str(err))
             self.refresh()
             return
-        key = self._drag_key or new_interaction_key("led_params")
+        key = merge_key or new_interaction_key("led_params")
         self.undo_stack.push(led_params_command(self.project, new, text, key))
-
-    @Slot(bool)
-    def _on_auto_toggled(self, automatic: bool) -> None:
-        if self._updating or self.project is None:
-            return
-        threshold = None if automatic else (display_threshold(self.frame, self._params())
-                                            if self.frame is not None else 200)
-        self._push_params(dataclasses.replace(self.project.led_params, threshold=threshold),
-                          "Automatic LED threshold" if automatic else f"LED threshold {threshold}")
-
-    def _on_param_slider(self, name: str) -> None:
-        if self._updating or self.project is None:
-            return
-        params = self.project.led_params
-        if name == "threshold":
-            new = dataclasses.replace(params, threshold=self.threshold_slider.value())
-            text = f"LED threshold {new.threshold}"
-        elif name == "area_min":
-            new = dataclasses.replace(params, area_min=self.area_min_slider.value() * AREA_STEP)
-            text = f"Smallest LED {new.area_min:.2%}"
-        else:
-            new = dataclasses.replace(params, area_max=self.area_max_slider.value() * AREA_STEP)
-            text = f"Largest LED {new.area_max:.2%}"
-        self._push_params(new, text)
 
     def _show_params(self) -> None:
         params = self._params()
-        self._updating = True
+        frame_threshold = None if self.frame is None else display_threshold(self.frame, params)
+        self.led_panel.show_params(params, frame_threshold)
+
+    # ---- registration method -------------------------------------------------------------------
+    def choose_registration(self, method: str) -> None:
+        """The technician picked `method`: one undoable step (Project.set_registration drops
+        the trained models), or one message when the neutral frame cannot give its reference."""
+        if self.project is None or self.undo_stack is None or method == self.method():
+            self._show_method()
+            return
         try:
-            self.auto_threshold.setChecked(params.threshold is None)
-            self.threshold_slider.setEnabled(params.threshold is not None)
-            # automatic: the slider shows the level the detector tries first on this frame
-            shown = params.threshold if params.threshold is not None or self.frame is None \
-                else display_threshold(self.frame, params)
-            if shown is not None:
-                self.threshold_slider.setValue(shown)
-            self.area_min_slider.setValue(round(params.area_min / AREA_STEP))
-            self.area_max_slider.setValue(round(params.area_max / AREA_STEP))
-        finally:
-            self._updating = False
-        self.threshold_value.setText("automatic" if params.threshold is None
-                                     else f"{params.threshold} of 255")
-        self.area_value.setText(f"LED size {params.area_min:.2%} – {params.area_max:.2%} of the image")
+            reference = method_reference(self.project, method)
+        except CoartError as err:
+            self._show_method()
+            self.report_error(f"Cannot register with {METHOD_NAMES[method]}", err)
+            return
+        models = len(self.project.models)
+        self.undo_stack.push(SetRegistrationCommand(self.project, method, reference,
+                                                    METHOD_NAMES[method]))
+        if models:
+            self.status_message.emit(f"Registration: {METHOD_NAMES[method]}; the {models} trained "
+                                     f"model{'s' * (models != 1)} were dropped (Ctrl+Z brings "
+                                     "them back)")
+
+    def _show_method(self) -> None:
+        method = self.method()
+        self.registration_panel.show_method(method)
+        self.led_panel.setVisible(method == "leds")   # markerless: no LEDs, nothing to seed
+        if method != "leds":
+            self.overlay.cancelSeeding()
+            self.leds_prompt.hide()
 
     # ---- whole-video tracking ------------------------------------------------------------------
     def _registrar(self) -> Registrar:
         """The project's registration (its seeds) on its video; this view's seeds elsewhere."""
         if self.showing_project_video:
             return registrar_for(self.project)
+        if self.method() == "markerless":   # another video of the actor, to the neutral face
+            return registrar_for(self.project, seeds=False)
         return LedRegistrar(self._params(), dict(self._view_seeds))
 
     def start_tracking(self) -> None:
@@ -587,17 +506,21 @@ class CapturePage(Page):
         self._track_generation += 1
         generation = self._track_generation
         spec = self.source_spec if isinstance(self.source_spec, (str, Path)) else self.source
-        worker = Worker(track_source, spec, self._working_size(), self._registrar())
-        worker.signals.progress.connect(
-            lambda f, _t: self.track_progress.setValue(round(f * self.track_progress.maximum())))
+        try:
+            registrar = self._registrar()
+        except CoartError as err:
+            self.registration_panel.set_summary("cannot track")
+            self.report_error("Registration", err)
+            return
+        worker = Worker(track_source, spec, self._working_size(), registrar)
+        worker.signals.progress.connect(lambda f, _t: self.registration_panel.set_progress(f))
         worker.signals.returned.connect(lambda result: self._on_tracked(result, generation))
         worker.signals.errored.connect(lambda err: self._on_track_failed(err, generation))
         worker.signals.finished.connect(lambda: self._on_track_finished(worker))
         self._track_worker = worker
-        self.track_button.setEnabled(False)
-        self.track_cancel.setEnabled(True)
-        self.track_summary.setText("tracking…")
-        self.track_progress.setValue(0)
+        self.registration_panel.set_tracking(True, True)
+        self.registration_panel.set_summary("tracking…")
+        self.registration_panel.set_progress(0.0)
         worker.start()
 
     def cancel_tracking(self) -> None:
@@ -606,31 +529,35 @@ class CapturePage(Page):
             self._track_worker.cancel()
             self._track_generation += 1
             self._track_worker = None
-            self.track_summary.setText("tracking cancelled")
-        self.track_cancel.setEnabled(False)
-        self.track_button.setEnabled(self.source is not None and not self.is_live())
+            self.registration_panel.set_summary("tracking cancelled")
+        self.registration_panel.set_tracking(False, self.source is not None and not self.is_live())
 
     def _on_tracked(self, result: Track, generation: int) -> None:
         if generation != self._track_generation:
             return
         self.track = result
-        self.strip.setStatuses(result.statuses)
+        markerless = self.method() == "markerless"
+        self.strip.set_track(result.statuses, result.confidence if markerless else None)
         counts = {s: result.statuses.count(s) for s in STATUSES}
-        self.track_summary.setText(", ".join(f"{n} {s}" for s, n in counts.items() if n))
-        self.track_progress.setValue(self.track_progress.maximum())
+        summary = ", ".join(f"{n} {s}" for s, n in counts.items() if n)
+        low = len(self.strip.low_confidence_frames())
+        if low:
+            summary += f"; {low} with a low confidence (< {self.strip.low_confidence:.2f})"
+        self.registration_panel.set_summary(summary)
+        self.registration_panel.set_progress(1.0)
         self._draw_frame()
         self.needs_changed.emit()
 
     def _on_track_failed(self, err: BaseException, generation: int) -> None:
         if generation == self._track_generation:
-            self.track_summary.setText("tracking failed")
-            self.report_error("LED tracking failed", err)
+            self.registration_panel.set_summary("tracking failed")
+            self.report_error("Tracking failed", err)
 
     def _on_track_finished(self, worker: Worker) -> None:
         if self._track_worker is worker:
             self._track_worker = None
-            self.track_cancel.setEnabled(False)
-            self.track_button.setEnabled(self.source is not None and not self.is_live())
+            self.registration_panel.set_tracking(False, self.source is not None
+                                                 and not self.is_live())
 
     def _invalidate_tracking(self) -> None:
         """Parameters or seeds changed: the strip no longer says what tracking would find."""
@@ -638,12 +565,12 @@ class CapturePage(Page):
         if self.track is not None:
             self.track = None
             self.strip.setFrameCount(self.frame_count())
-            self.track_summary.setText("LED settings changed: tracking again…")
+            self.registration_panel.set_summary("registration changed: tracking again…")
             self.retrack_timer.start()
         self._live_index = None
 
     def _retrack_if_visible(self) -> None:
-        self.track_summary.setText("not tracked yet")
+        self.registration_panel.set_summary("not tracked yet")
         self._auto_track()
 
     # ---- guided calibration session ------------------------------------------------------------
@@ -660,14 +587,14 @@ class CapturePage(Page):
         self.play_button.setChecked(False)
         fps = self.source.fps or 30.0
         extra = {} if gestures is None else {"gestures": gestures}
-        script = calibration_script(fps, self.reps_spin.value(), step_seconds=step_seconds,
+        script = calibration_script(fps, self.session_panel.takes_per_gesture(),
+                                    step_seconds=step_seconds,
                                     countdown_seconds=countdown_seconds, **extra)
         self._session_fps = fps
         self.session = CalibrationRun(self.source, script, interval_ms or round(1000 / fps), self)
         self.session.prompt_changed.connect(self._on_prompt)
         self.session.finished.connect(self._on_session_finished)
-        self.session_button.setEnabled(False)
-        self.session_stop.setEnabled(True)
+        self.session_panel.set_running(True)
         self.prompt_label.show()
         self.countdown_label.show()
         self._on_prompt(script[0], script[0].length)
@@ -692,15 +619,14 @@ class CapturePage(Page):
     def _on_session_finished(self, frames: np.ndarray) -> None:
         script = self.session.script
         self.session = None
-        self.session_stop.setEnabled(False)
-        self.session_button.setEnabled(self.is_live())
+        self.session_panel.set_running(False, self.is_live())
         self.prompt_label.hide()
         self.countdown_label.hide()
         labels = proposed_labels(script, len(frames))
         if not labels.segments:
-            self.session_note.setText("Session stopped before the first take: nothing recorded.")
+            self.session_panel.set_note("Session stopped before the first take: nothing recorded.")
             return
-        self.session_note.setText(f"Saving {len(frames)} recorded frames…")
+        self.session_panel.set_note(f"Saving {len(frames)} recorded frames…")
         folder = Path(tempfile.mkdtemp(prefix="coart-calibration-"))
         worker = Worker(write_recording, frames, self._session_fps, folder, self._params(),
                         labels.neutral_frame, callbacks=False)
@@ -713,9 +639,10 @@ class CapturePage(Page):
         if self.project is None or self.undo_stack is None:
             return
         self.undo_stack.push(RecordCalibrationCommand(self.project, path, labels, leds))
-        self.session_note.setText(f"Recorded {len(labels.segments)} proposed segments; check them "
-                                  "on the Labels page." + ("" if leds is not None else
-                                                           " Seed the LEDs of the neutral frame."))
+        self.session_panel.set_note(f"Recorded {len(labels.segments)} proposed segments; check "
+                                    "them on the Labels page." + (
+                                        "" if leds is not None else
+                                        " Seed the LEDs of the neutral frame."))
         self.show_project_video()
 
     def ask_for_leds(self) -> None:
@@ -746,8 +673,11 @@ class CapturePage(Page):
     def refresh(self) -> None:
         if self.project is None:
             return
+        self._show_method()
         self._show_params()
-        params_key = (self._params(), repr(project_seeds(self.project)))
+        params_key = (self.method(), self._params(), repr(project_seeds(self.project)),
+                      None if self.project.led_reference is None
+                      else self.project.led_reference.tobytes())
         if self._shown_params != params_key:
             self._shown_params = params_key
             self._invalidate_tracking()
@@ -760,7 +690,7 @@ class CapturePage(Page):
             self.show_project_video()   # a new project, or a recording (or its undo)
         elif follow and video is None:
             self._close_source()
-            self.source_label.setText("the project has no session video")
+            self.source_bar.set_source_text("the project has no session video")
         else:
             self._draw_frame()
 
@@ -772,7 +702,7 @@ class CapturePage(Page):
         except CoartError:
             return "no video"
         if self.project.led_reference is None:
-            return "LED reference missing"
+            return "LED reference missing" if self.method() == "leds" else "face reference missing"
         if self.track is not None and self.showing_project_video and self.track.lost():
             n = self.track.lost()
             return f"{n} frame{'s' * (n != 1)} lost"

@@ -7,6 +7,8 @@
 - RecordCalibrationCommand: a recorded calibration session becomes the project's training
   video with its proposed labels and LED reference (``Project.replace_session``: the old
   models were trained on another video, so they go too; undo brings everything back).
+- SetRegistrationCommand: another registration method (``Project.set_registration``: every
+  frame's pose changes, so the trained models go; undo brings method, reference and models back).
 """
 from __future__ import annotations
 
@@ -61,6 +63,22 @@ class RecordCalibrationCommand(ProjectCommand):
 
     def apply(self) -> None:
         self.project.replace_session(self.video, self.labels, self.led_reference)
+
+    def revert(self) -> None:
+        self.project.restore(self.before)
+
+
+class SetRegistrationCommand(ProjectCommand):
+    def __init__(self, project: Any, method: str, reference, title: str):
+        """`reference`: model.registration.method_reference(project, method), computed (and
+        checked) before the push."""
+        super().__init__(project, f"Registration: {title}")
+        self.method = method
+        self.reference = reference
+        self.before = project.snapshot("settings", "leds", "models")
+
+    def apply(self) -> None:
+        self.project.set_registration(self.method, self.reference)
 
     def revert(self) -> None:
         self.project.restore(self.before)
