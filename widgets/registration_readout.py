@@ -41,7 +41,8 @@ class RegistrationReadout(QtWidgets.QWidget):
         self._status = status
         self._confidence = None if confidence is None else min(max(float(confidence), 0.0), 1.0)
         self._method = method
-        self.setToolTip(self.text())
+        self.setToolTip(self.text() if confidence is not None or not method else
+                        f"{self.text()}: the {method} registration reports no confidence figure")
         self.update()
 
     def status(self) -> str | None:
@@ -55,7 +56,7 @@ class RegistrationReadout(QtWidgets.QWidget):
             return "no frame registered yet"
         words = f"{self._method}: {self._status}" if self._method else self._status
         if self._confidence is None:
-            return f"{words} (this method reports no confidence)" if self._method == "LEDs" else words
+            return f"{words} · status only" if self._method else words
         return f"{words} · confidence {self._confidence:.2f}"
 
     def chip_rect(self) -> QtCore.QRect:

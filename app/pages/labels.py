@@ -99,6 +99,7 @@ class LabelsPage(Page):
         self.energy_bar.setFormat("motion energy %p%")
         self.energy_bar.setFixedWidth(180)
         self.energy_cancel = QPushButton("Cancel")
+        self.energy_cancel.setToolTip("Stop measuring the motion energy")
         self.frame_label = QLabel()
 
         bar = QHBoxLayout()
@@ -156,6 +157,8 @@ class LabelsPage(Page):
         self.segment_label.setSizePolicy(QSizePolicy.Policy.Ignored,
                                          QSizePolicy.Policy.Preferred)
         self.all_regions_check = QCheckBox("Holds for every CR of the gesture")
+        self.all_regions_check.setToolTip("Ticked: the take trains every CR of its gesture; "
+                                          "untick to choose the CRs below (an asymmetric take)")
         self.region_list = QListWidget()
         self.region_list.setObjectName("overrideList")
         self.region_list.setToolTip("For an asymmetric gesture: the CRs this take holds for")

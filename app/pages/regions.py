@@ -136,6 +136,8 @@ class RegionsPage(Page):
         self.take_spin = QSpinBox()
         self.take_spin.setPrefix("take ")
         self.take_spin.setRange(1, 1)
+        self.gesture_combo.setToolTip("The gesture whose apex is compared with the neutral frame")
+        self.take_spin.setToolTip("Which take of the gesture is shown (↑/↓ with the box focused)")
         self.laplacian_check = QCheckBox("Laplacian")
         self.laplacian_check.setToolTip("Difference of the Laplacian-filtered frames (what the "
                                         "classifier sees) instead of the raw frames")
@@ -157,6 +159,8 @@ class RegionsPage(Page):
         self.opacity_slider.setRange(0, 100)
         self.opacity_slider.setValue(DEFAULT_OPACITY_PERCENT)
         self.opacity_slider.setFixedWidth(140)
+        self.opacity_slider.setToolTip("Opacity of the difference image over the neutral frame "
+                                       "(←/→ with the slider focused)")
         self.note_label = QLabel()
         self.note_label.setObjectName("regionsNote")
         self.note_label.setWordWrap(True)
@@ -215,6 +219,8 @@ class RegionsPage(Page):
         self.region_list.setWordWrap(True)
         self.name_edit = QLineEdit()
         self.name_edit.setPlaceholderText("name of the selected CR")
+        self.name_edit.setToolTip("Rename the selected CR (Enter); its model and label "
+                                  "overrides follow the new name")
         self.muscle_list = QListWidget()
         self.muscle_list.setObjectName("muscleList")
         for muscle in MUSCLES:
@@ -227,11 +233,16 @@ class RegionsPage(Page):
         self.draw_button.setToolTip("Click the vertices; Enter or a double-click closes, Esc "
                                     "cancels")
         self.delete_button = QPushButton("Delete CR")
+        self.delete_button.setToolTip("Delete the selected CR and its model (Delete on the "
+                                      "canvas)")
         self.merge_button = QPushButton("Merge")
         self.merge_button.setToolTip("Merge CRs whose polygons overlap into one CR (convex hull, "
                                      "union of the muscles)")
         self.load_button = QPushButton("Load template…")
         self.save_button = QPushButton("Save template…")
+        self.load_button.setToolTip("Replace the CR template by a regions.json (models of "
+                                    "changed CRs are dropped; Ctrl+Z undoes)")
+        self.save_button.setToolTip("Save the CR template as a regions.json for another session")
         self.problems_label = QLabel()
         self.problems_label.setObjectName("regionsProblems")
         self.problems_label.setWordWrap(True)
