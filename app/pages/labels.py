@@ -17,10 +17,9 @@ from __future__ import annotations
 from typing import Callable
 
 import numpy as np
-from PySide6.QtCore import Qt, QTimer, Slot
-from PySide6.QtWidgets import (QCheckBox, QComboBox, QGroupBox, QHBoxLayout, QLabel,
-                               QListWidget, QListWidgetItem, QProgressBar, QPushButton,
-                               QSizePolicy, QVBoxLayout, QWidget)
+from PySide6.QtCore import QTimer, Slot
+from PySide6.QtWidgets import (QComboBox, QHBoxLayout, QLabel, QProgressBar, QPushButton,
+                               QVBoxLayout, QWidget)
 
 from app.pages.base import Page
 from app.pages.labels_commands import LabelsEditCommand
@@ -33,20 +32,10 @@ from model.registration import registrar_for
 from model.segmentation import (FACE, Problem, drawn_regions, find_problems, motion_energy,
                                 propose_segments, start_phase, take_of)
 from widgets.image_view import ImageView
+from widgets.phase_legend import PhaseLegend
+from widgets.problems_panel import ProblemsPanel
+from widgets.take_panel import TakePanel
 from widgets.timeline import Timeline
-
-# ---- the page -----------------------------------------------------------------------------------------
-
-def phase_legend_html() -> str:
-    """P, A, N in their band colours with their names (the bands carry the letters too)."""
-    from widgets.common import PHASE_COLOURS, PHASE_LETTERS
-    parts = []
-    for letter, phase in PHASE_LETTERS.items():
-        r, g, b = PHASE_COLOURS[phase]
-        parts.append(f'<span style="background-color: rgb({r},{g},{b}); color: white;">'
-                     f'&nbsp;<b>{letter}</b>&nbsp;</span>&nbsp;{phase}')
-    return "&nbsp;&nbsp;".join(parts)
-
 
 class LabelsPage(Page):
     title = "Labels"
@@ -113,10 +102,7 @@ class LabelsPage(Page):
         bar.addWidget(self.energy_bar)
         bar.addWidget(self.energy_cancel)
         bar.addStretch(1)
-        self.phase_legend = QLabel(phase_legend_html())
-        self.phase_legend.setObjectName("phaseLegend")
-        self.phase_legend.setToolTip("Keys P, A, N start that phase of the chosen gesture at "
-                                     "the playhead")
+        self.phase_legend = PhaseLegend()
         status_row = QHBoxLayout()   # a row of its own, so the page still fits 1280 px
         status_row.addWidget(self.frame_label)
         status_row.addStretch(1)
@@ -150,42 +136,24 @@ class LabelsPage(Page):
         self.thumbnail.setFixedSize(280, 210)
         self.thumbnail.setInteractive(False)
 
-        segment_box = QGroupBox("Selected take")
-        self.segment_label = QLabel("no segment selected")
-        # One line, not word-wrapped: a wrapping label makes the page height-for-width, and its
-        # scroll area would then scroll at 1280x800; the full text is in the tooltip.
-        self.segment_label.setSizePolicy(QSizePolicy.Policy.Ignored,
-                                         QSizePolicy.Policy.Preferred)
-        self.all_regions_check = QCheckBox("Holds for every CR of the gesture")
-        self.all_regions_check.setToolTip("Ticked: the take trains every CR of its gesture; "
-                                          "untick to choose the CRs below (an asymmetric take)")
-        self.region_list = QListWidget()
-        self.region_list.setObjectName("overrideList")
-        self.region_list.setToolTip("For an asymmetric gesture: the CRs this take holds for")
-        self.delete_button = QPushButton("Delete segment")
-        self.delete_button.setToolTip("Delete the selected segment (Delete)")
-        seg_layout = QVBoxLayout(segment_box)
-        seg_layout.addWidget(self.segment_label)
-        seg_layout.addWidget(self.all_regions_check)
-        seg_layout.addWidget(self.region_list, 1)
-        seg_layout.addWidget(self.delete_button)
-
-        problems_box = QGroupBox("Problems")
-        self.problem_list = QListWidget()
-        self.problem_list.setObjectName("problemList")
-        self.problem_list.setWordWrap(True)
-        QVBoxLayout(problems_box).addWidget(self.problem_list)
+        self.take_panel = TakePanel()
+        self.problems_panel = ProblemsPanel()
+        # the panels' controls under the page's names (tests and scripts drive them)
+        self.segment_label = self.take_panel.segment_label
+        self.all_regions_check = self.take_panel.all_regions_check
+        self.region_list = self.take_panel.region_list
+        self.delete_button = self.take_panel.delete_button
+        self.problem_list = self.problems_panel.problem_list
 
         bottom = QHBoxLayout()
         bottom.addWidget(self.thumbnail)
-        bottom.addWidget(segment_box, 1)
-        bottom.addWidget(problems_box, 2)
+        bottom.addWidget(self.take_panel, 1)
+        bottom.addWidget(self.problems_panel, 2)
 
-        self.all_regions_check.toggled.connect(self._on_all_regions_toggled)
-        self.region_list.itemChanged.connect(self._on_override_toggled)
-        self.delete_button.clicked.connect(lambda: self._on_delete_requested(self._selected))
-        self.problem_list.itemClicked.connect(
-            lambda item: self.jump_to_problem(self.problem_list.row(item)))
+        self.take_panel.every_region_toggled.connect(self._on_all_regions_toggled)
+        self.take_panel.regions_checked.connect(self._on_override_toggled)
+        self.take_panel.delete_requested.connect(lambda: self._on_delete_requested(self._selected))
+        self.problems_panel.problem_clicked.connect(self.jump_to_problem)
         return bottom
 
     # -- Page interface -------------------------------------------------------------------------
@@ -271,43 +239,25 @@ class LabelsPage(Page):
         self._problems = ([] if labels is None else
                           find_problems(labels, self._n_frames, self.project.template,
                                         energies=self._current_energy()))
-        self.problem_list.clear()
-        if labels is None:
-            self.problem_list.addItem("No labels yet: press P at the start of a take, or "
-                                      "Propose segments")
-        elif not self._problems:
-            self.problem_list.addItem("No problems")
-        for problem in self._problems:
-            self.problem_list.addItem(f"frame {problem.frame}: {problem.message}")
+        self.problems_panel.show_problems(
+            [f"frame {problem.frame}: {problem.message}" for problem in self._problems],
+            "No labels yet: press P at the start of a take, or Propose segments"
+            if labels is None else "No problems")
         self.timeline.setProblems([(p.frame, p.message) for p in self._problems])
 
     def _sync_selection(self) -> None:
         labels = self._labels()
         segment = labels.segments[self._selected] if labels and self._selected >= 0 else None
-        self.delete_button.setEnabled(segment is not None)
-        self.all_regions_check.setEnabled(segment is not None)
-        self.region_list.setEnabled(segment is not None and segment.regions is not None)
-        self.region_list.blockSignals(True)
-        self.region_list.clear()
         if segment is None:
-            self.segment_label.setText("no segment selected")
-        else:
-            self.gesture_combo.setCurrentText(segment.gesture)
-            n = segment.end - segment.start + 1
-            self.segment_label.setText(f"#{self._selected} {segment.gesture} {segment.phase} "
-                                       f"{segment.start}–{segment.end} ({n} frames)")
-            self.segment_label.setToolTip(self.segment_label.text())
-            scope = labels.scope(segment, self.project.template)
-            for name in self.project.template.names():
-                item = QListWidgetItem(name)
-                item.setFlags(Qt.ItemFlag.ItemIsEnabled | Qt.ItemFlag.ItemIsUserCheckable)
-                item.setCheckState(Qt.CheckState.Checked if name in scope
-                                   else Qt.CheckState.Unchecked)
-                self.region_list.addItem(item)
-        self.region_list.blockSignals(False)
-        self.all_regions_check.blockSignals(True)
-        self.all_regions_check.setChecked(segment is not None and segment.regions is None)
-        self.all_regions_check.blockSignals(False)
+            self.take_panel.show_take(None)
+            return
+        self.gesture_combo.setCurrentText(segment.gesture)
+        n = segment.end - segment.start + 1
+        scope = labels.scope(segment, self.project.template)
+        self.take_panel.show_take(
+            f"#{self._selected} {segment.gesture} {segment.phase} {segment.start}–{segment.end} "
+            f"({n} frames)", [(name, name in scope) for name in self.project.template.names()],
+            every=segment.regions is None)
 
     def _sync_buttons(self) -> None:
         drafting = self._proposal is not None
@@ -517,13 +467,10 @@ class LabelsPage(Page):
                       if n in labels.scope(labels.segments[self._selected], self.project.template))
         self._set_take_regions(None if every else scope)
 
-    @Slot(QListWidgetItem)
-    def _on_override_toggled(self, _item: QListWidgetItem) -> None:
+    def _on_override_toggled(self, checked: tuple) -> None:
         if self._syncing or self._selected < 0:
             return
-        checked = tuple(self.region_list.item(i).text() for i in range(self.region_list.count())
-                        if self.region_list.item(i).checkState() == Qt.CheckState.Checked)
-        self._set_take_regions(checked)
+        self._set_take_regions(tuple(checked))
 
     def _set_take_regions(self, regions: tuple[str, ...] | None) -> None:
         """The per-CR override of the selected segment's whole take (P, A and N together, so
