@@ -82,7 +82,7 @@ def test_switching_to_markerless_drops_the_models_and_undo_brings_them_back(qtbo
         assert rgb(image, chip.x(), chip.y()) == LED_STATUS_COLOURS["tracked"]
         width = page.readout.bar_rect().width()
         assert abs(bar_fill(page.readout) - confidence * width) <= 2
-        assert "confidence" in page.readout.text()
+        assert f"{confidence:.2f}" in page.readout.text() and "markerless" in page.readout.toolTip()
 
         win.undo_stack.undo()
         assert project.settings["registration"] == "leds"

@@ -1,9 +1,10 @@
-"""RegistrationReadout: how the current frame is registered, as one line under the video.
+"""RegistrationReadout: how the current frame is registered, as one line on the Capture page.
 
-A chip in the status colour (``widgets.common.LED_STATUS_COLOURS``), the method and status in
-words, and, when the method gives one, a confidence bar (filled in proportion, green when
-confident, violet below ``low_confidence``, grey when empty) with the figure written beside it.
-Without a confidence (LEDs: the tracker reports status only) the bar is not drawn.
+A chip in the status colour (``widgets.common.LED_STATUS_COLOURS``), the status in words, and,
+when the method gives one, a confidence bar (filled in proportion, green when confident, violet
+below ``low_confidence``, grey when empty) with the figure written beside it. Without a
+confidence (LEDs: the tracker reports status only) the bar is not drawn. The tooltip names the
+method and what the figure means.
 """
 from __future__ import annotations
 
@@ -13,7 +14,7 @@ from widgets.common import LED_STATUS_COLOURS, qcolor
 from widgets.tracking_strip import DEFAULT_LOW_CONFIDENCE, LOW_CONFIDENCE_COLOUR
 
 CHIP = 14              # px: the status chip's side
-BAR_WIDTH = 90         # px: the confidence bar at full confidence
+BAR_WIDTH = 70         # px: the confidence bar at full confidence
 BAR_EMPTY = (70, 70, 70)
 BAR_FULL = LED_STATUS_COLOURS["tracked"]
 
@@ -41,8 +42,7 @@ class RegistrationReadout(QtWidgets.QWidget):
         self._status = status
         self._confidence = None if confidence is None else min(max(float(confidence), 0.0), 1.0)
         self._method = method
-        self.setToolTip(self.text() if confidence is not None or not method else
-                        f"{self.text()}: the {method} registration reports no confidence figure")
+        self.setToolTip(self.description())
         self.update()
 
     def status(self) -> str | None:
@@ -52,12 +52,22 @@ class RegistrationReadout(QtWidgets.QWidget):
         return self._confidence
 
     def text(self) -> str:
+        """The short line drawn (the method is named by the box above it)."""
         if self._status is None:
             return "no frame registered yet"
-        words = f"{self._method}: {self._status}" if self._method else self._status
         if self._confidence is None:
-            return f"{words} · status only" if self._method else words
-        return f"{words} · confidence {self._confidence:.2f}"
+            return f"{self._status} · status only" if self._method else self._status
+        return f"{self._status} · {self._confidence:.2f}"
+
+    def description(self) -> str:
+        """The long form, for the tooltip."""
+        if self._status is None:
+            return "The current frame's registration (none yet)"
+        method = f"{self._method} registration" if self._method else "registration"
+        if self._confidence is None:
+            return f"This frame: {self._status} ({method}; it reports no confidence figure)"
+        return (f"This frame: {self._status}, confidence {self._confidence:.2f} ({method}: the "
+                "share of the rigid points that fit, lower with their residual)")
 
     def chip_rect(self) -> QtCore.QRect:
         return QtCore.QRect(2, (self.height() - CHIP) // 2, CHIP, CHIP)
