@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 from PySide6.QtWidgets import (QAbstractButton, QAbstractSlider, QAbstractSpinBox, QApplication,
-                               QComboBox, QLineEdit)
+                               QComboBox, QLineEdit, QScrollBar)
 
 from app.window import MainWindow
 from model.settings import AppSettings
@@ -23,12 +23,14 @@ def demo_path():
 
 def untipped_controls(page) -> list[str]:
     """The visible controls of `page` without a tooltip (the line edit inside a spin box or a
-    combo box is part of that control)."""
+    combo box is part of that control; a list's scroll bar is part of the list)."""
     missing = []
     for kind in CONTROLS:
         for control in page.findChildren(kind):
             if isinstance(control, QLineEdit) and isinstance(control.parent(),
                                                              (QAbstractSpinBox, QComboBox)):
+                continue
+            if isinstance(control, QScrollBar):
                 continue
             if control.isVisible() and not control.toolTip().strip():
                 text = control.text() if hasattr(control, "text") else ""

@@ -33,7 +33,7 @@ import numpy as np
 from PySide6.QtCore import Qt, QTimer, Slot
 from PySide6.QtGui import QKeySequence, QShortcut
 from PySide6.QtWidgets import (QAbstractSlider, QAbstractSpinBox, QApplication, QHBoxLayout,
-                               QLabel, QPushButton, QSlider, QVBoxLayout, QWidget)
+                               QLabel, QVBoxLayout, QWidget)
 
 from app.commands import new_interaction_key
 from app.pages.base import Page
@@ -55,7 +55,7 @@ from widgets.led_overlay import LedOverlay
 from widgets.led_params_panel import LedParamsPanel
 from widgets.registration_panel import RegistrationPanel
 from widgets.source_bar import SourceBar
-from widgets.tracking_strip import TrackingStrip
+from widgets.video_transport import VideoTransport
 
 RETRACK_DELAY_MS = 400    # after the last parameter change, before tracking the video again
 MASK_COLORMAP = "viridis"
@@ -89,7 +89,6 @@ class CapturePage(Page):
     def _build(self) -> None:
         self.view = ImageView()
         self.view.setMinimumSize(400, 300)
-        self.view.setToolTip("The frame with its registration: drag to pan, wheel to zoom")
         self.overlay = LedOverlay(self.view)
         self.overlay.seedPoints.connect(self._on_seed_points)
         self.overlay.seedingChanged.connect(self._on_seeding_changed)
@@ -117,28 +116,11 @@ class CapturePage(Page):
         self.source_bar.camera_requested.connect(self.open_frames)
         self.source_label = self.source_bar.source_label
 
-        self.play_button = QPushButton("Play")
-        self.play_button.setCheckable(True)
-        self.play_button.toggled.connect(self._on_play_toggled)
-        self.back_button = QPushButton("◀")
-        self.back_button.clicked.connect(lambda: self.step(-1))
-        self.forward_button = QPushButton("▶")
-        self.forward_button.clicked.connect(lambda: self.step(1))
-        self.scrubber = QSlider(Qt.Orientation.Horizontal)
-        self.scrubber.setRange(0, 0)
-        self.scrubber.valueChanged.connect(self.show_frame)
-        self.frame_label = QLabel()
-        self.frame_label.setMinimumWidth(150)
-        self.strip = TrackingStrip()
-        self.strip.frameClicked.connect(self.scrubber.setValue)
+        self.transport = VideoTransport()
+        self.transport.frame_requested.connect(self.show_frame)
+        self.transport.play_toggled.connect(self._on_play_toggled)
         self.play_timer = QTimer(self)
         self.play_timer.timeout.connect(self._on_play_tick)
-
-        transport = QHBoxLayout()
-        for w in (self.back_button, self.play_button, self.forward_button):
-            transport.addWidget(w)
-        transport.addWidget(self.scrubber, 1)
-        transport.addWidget(self.frame_label)
 
         centre = QVBoxLayout()
         centre.addWidget(self.source_bar)
@@ -146,8 +128,7 @@ class CapturePage(Page):
         centre.addWidget(self.prompt_label)
         centre.addWidget(self.countdown_label)
         centre.addWidget(self.view, 1)
-        centre.addLayout(transport)
-        centre.addWidget(self.strip)
+        centre.addWidget(self.transport)
 
         self.registration_panel = RegistrationPanel()
         self.registration_panel.method_chosen.connect(self.choose_registration)
@@ -174,7 +155,7 @@ class CapturePage(Page):
         layout = QHBoxLayout(self)
         layout.addLayout(centre, 1)
         layout.addWidget(side_widget)
-        self._set_tooltips()
+        self.view.setToolTip("The frame with its registration: drag to pan, wheel to zoom")
 
         for key, action in ((Qt.Key.Key_Space, self.play_button.toggle),
                             (Qt.Key.Key_Left, lambda: self._arrow(-1)),
@@ -190,6 +171,8 @@ class CapturePage(Page):
     def _alias_panel_controls(self) -> None:
         """The panels' controls under the page's names (tests and scripts drive them)."""
         for panel, names in (
+                (self.transport, ("play_button", "back_button", "forward_button", "scrubber",
+                                  "frame_label", "strip")),
                 (self.registration_panel, ("method_combo", "readout", "track_button",
                                            "track_cancel", "track_progress", "track_summary")),
                 (self.led_panel, ("auto_threshold", "threshold_slider", "area_min_slider",
@@ -199,21 +182,6 @@ class CapturePage(Page):
                                       "session_note"))):
             for name in names:
                 setattr(self, name, getattr(panel, name))
-
-    TOOLTIPS = {
-        "play_button": "Play / pause the video (Space)",
-        "back_button": "Step one frame back (←)",
-        "forward_button": "Step one frame forward (→)",
-        "scrubber": "Scrub the video; the strip below shows each frame's registration (←/→ step)",
-        "strip": "Each frame's registration: green tracked, amber re-detected, blue seeded, red "
-                 "lost, violet below: low confidence. Click to jump there",
-    }
-
-    def _set_tooltips(self) -> None:
-        for name, tip in self.TOOLTIPS.items():
-            widget = getattr(self, name, None)
-            if widget is not None and not widget.toolTip():
-                widget.setToolTip(tip)
 
     def _arrow(self, direction: int) -> None:
         """←/→ step the video, except that a focused slider or spin box (the threshold, the
@@ -249,12 +217,7 @@ class CapturePage(Page):
         self.showing_project_video = project_video
         self.source_bar.set_source_text(("session video: " if project_video else "") + source.name)
         live = source.count is None
-        self.scrubber.blockSignals(True)
-        self.scrubber.setRange(0, 0 if live else len(source) - 1)
-        self.scrubber.setValue(0)
-        self.scrubber.blockSignals(False)
-        self.scrubber.setEnabled(not live)
-        self.strip.setFrameCount(0 if live else len(source))
+        self.transport.set_frame_count(0 if live else len(source), live)
         self.registration_panel.set_tracking(False, not live)
         self.track = None
         self.registration_panel.set_summary("live source: tracked frame by frame" if live
@@ -311,7 +274,7 @@ class CapturePage(Page):
 
     def step(self, delta: int) -> None:
         if not self.is_live():
-            self.scrubber.setValue(self.scrubber.value() + delta)
+            self.transport.step(delta)
 
     def _seed_at(self, index: int) -> np.ndarray | None:
         if not self.showing_project_video or self.project is None:
@@ -353,8 +316,9 @@ class CapturePage(Page):
         else:
             self.view.clearOverlay()
         total = "live" if self.is_live() else f"{self.frame_count()}"
-        self.frame_label.setText(f"frame {self.frame_index + 1} / {total} · {registration.status}")
-        self.strip.setCurrentFrame(None if self.is_live() else self.frame_index)
+        self.transport.show_frame_text(f"frame {self.frame_index + 1} / {total} · "
+                                       f"{registration.status}",
+                                       None if self.is_live() else self.frame_index)
 
     def _show_readout(self, registration: FrameRegistration) -> None:
         """Status and, markerless, the confidence (share of inliers, less with the residual);
@@ -388,7 +352,6 @@ class CapturePage(Page):
     # ---- playback ------------------------------------------------------------------------------
     @Slot(bool)
     def _on_play_toggled(self, playing: bool) -> None:
-        self.play_button.setText("Pause" if playing else "Play")
         if playing and self.source is not None:
             self.play_timer.start(max(1, round(1000 / (self.source.fps or 30.0))))
         else:
@@ -398,7 +361,7 @@ class CapturePage(Page):
     def _on_play_tick(self) -> None:
         if self.is_live():
             self.show_frame(0)
-        elif self.scrubber.value() >= self.scrubber.maximum():
+        elif self.transport.at_end():
             self.play_button.setChecked(False)
         else:
             self.step(1)
