@@ -50,6 +50,7 @@ from model.leds import LedParams, reference_from_clicks
 from model.registration import (DEFAULT_METHOD, LOST, STATUSES, FrameRegistration, LedRegistrar,
                                 Registrar, Track, method_reference, registrar_for)
 from widgets.calibration_panel import CalibrationPanel
+from widgets.calibration_prompt import CalibrationPrompt
 from widgets.image_view import ImageView
 from widgets.led_overlay import LedOverlay
 from widgets.led_params_panel import LedParamsPanel
@@ -93,22 +94,14 @@ class CapturePage(Page):
         self.overlay.seedPoints.connect(self._on_seed_points)
         self.overlay.seedingChanged.connect(self._on_seeding_changed)
 
-        self.prompt_label = QLabel()
-        self.prompt_label.setObjectName("capturePrompt")
-        self.prompt_label.setAlignment(Qt.AlignmentFlag.AlignCenter)
-        self.prompt_label.setWordWrap(True)
-        self.prompt_label.setStyleSheet("font-size: 26pt; font-weight: bold; padding: 6px;")
-        self.countdown_label = QLabel()
-        self.countdown_label.setAlignment(Qt.AlignmentFlag.AlignCenter)
-        self.countdown_label.setStyleSheet("font-size: 20pt;")
+        self.prompt = CalibrationPrompt()
         # New Project when the neutral frame's LEDs were not found: what to click.
         self.leds_prompt = QLabel()
         self.leds_prompt.setObjectName("ledsPrompt")
         self.leds_prompt.setWordWrap(True)
         self.leds_prompt.setStyleSheet("font-size: 13pt; font-weight: bold; padding: 6px; "
                                        "background: #fff3c4; color: #5a4500;")
-        for w in (self.prompt_label, self.countdown_label, self.leds_prompt):
-            w.hide()
+        self.leds_prompt.hide()
 
         self.source_bar = SourceBar()
         self.source_bar.project_video_requested.connect(self.show_project_video)
@@ -125,8 +118,7 @@ class CapturePage(Page):
         centre = QVBoxLayout()
         centre.addWidget(self.source_bar)
         centre.addWidget(self.leds_prompt)
-        centre.addWidget(self.prompt_label)
-        centre.addWidget(self.countdown_label)
+        centre.addWidget(self.prompt)
         centre.addWidget(self.view, 1)
         centre.addWidget(self.transport)
 
@@ -171,6 +163,7 @@ class CapturePage(Page):
     def _alias_panel_controls(self) -> None:
         """The panels' controls under the page's names (tests and scripts drive them)."""
         for panel, names in (
+                (self.prompt, ("prompt_label", "countdown_label")),
                 (self.transport, ("play_button", "back_button", "forward_button", "scrubber",
                                   "frame_label", "strip")),
                 (self.registration_panel, ("method_combo", "readout", "track_button",
@@ -558,8 +551,6 @@ class CapturePage(Page):
         self.session.prompt_changed.connect(self._on_prompt)
         self.session.finished.connect(self._on_session_finished)
         self.session_panel.set_running(True)
-        self.prompt_label.show()
-        self.countdown_label.show()
         self._on_prompt(script[0], script[0].length)
         self.session.start()
 
@@ -569,11 +560,7 @@ class CapturePage(Page):
 
     @Slot(object, int)
     def _on_prompt(self, prompt: Prompt, frames_left: int) -> None:
-        steps = " … ".join(f"<u>{word}</u>" if current else word
-                           for word, current in prompt.step_words())
-        self.prompt_label.setText(f"{prompt.headline()}<br><span style='font-size:16pt; "
-                                  f"font-weight:normal'>{steps}</span>")
-        self.countdown_label.setText(f"{frames_left / self._session_fps:.1f} s")
+        self.prompt.show_prompt(prompt, frames_left / self._session_fps)
         if self.session is not None and self.session.frames:
             self.frame = self.session.frames[-1]
             self._draw_frame()
@@ -583,8 +570,7 @@ class CapturePage(Page):
         script = self.session.script
         self.session = None
         self.session_panel.set_running(False, self.is_live())
-        self.prompt_label.hide()
-        self.countdown_label.hide()
+        self.prompt.hide()
         labels = proposed_labels(script, len(frames))
         if not labels.segments:
             self.session_panel.set_note("Session stopped before the first take: nothing recorded.")
