@@ -35,11 +35,17 @@ class Trigger:
     muscle: int           # -1 forces neutral
     intensity: float
     mode: str = "hold"    # hold: while the key is down; latch: toggled by each press
+    # A swap trigger: instead of forcing a state it shows the character's swap set `swap` on
+    # `region` ("" = every CR the set covers); the state is left alone.
+    swap: str | None = None
 
     def to_dict(self) -> dict:
-        return {"key": self.key, "region": self.region,
-                "muscle": "neutral" if self.muscle < 0 else MUSCLES[self.muscle].name,
-                "intensity": self.intensity, "mode": self.mode}
+        d = {"key": self.key, "region": self.region,
+             "muscle": "neutral" if self.muscle < 0 else MUSCLES[self.muscle].name,
+             "intensity": self.intensity, "mode": self.mode}
+        if self.swap is not None:
+            d["swap"] = self.swap
+        return d
 
     @classmethod
     def from_dict(cls, d) -> Trigger:
@@ -58,8 +64,14 @@ class Trigger:
         mode = d.get("mode", "hold")
         if mode not in TRIGGER_MODES:
             raise BehaviourError(f"trigger {key!r}: mode must be hold or latch")
+        swap = d.get("swap")
+        if swap is not None:
+            from model.names import name_problem
+            problem = name_problem("swap set", swap)
+            if problem is not None:
+                raise BehaviourError(f"trigger {key!r}: {problem}")
         # Qt names letter keys in capitals ("B"): a binding typed "b" means the same key
-        return cls(key.upper(), region, m, float(intensity) if m >= 0 else 0.0, mode)
+        return cls(key.upper(), region, m, float(intensity) if m >= 0 else 0.0, mode, swap)
 
 
 def midi_status() -> str:
@@ -105,14 +117,33 @@ class Triggers:
     def active(self) -> list[Trigger]:
         return [self.bindings[i] for i in sorted(self.on)]
 
+    def swaps(self) -> list[tuple[str, str]]:
+        """(CR or "", swap set) of the swap triggers on, in binding order (later ones win),
+        for model.compositor.Compositor.composite(swaps=)."""
+        return swaps_of(self.active())
+
     def apply(self, states: dict[str, tuple[int, float]]) -> dict[str, tuple[int, float]]:
         if not self.on:
             return states
         out = dict(states)
         for t in self.active():
+            if t.swap is not None:
+                continue
             if t.region in out:
                 out[t.region] = (t.muscle, t.intensity)
         return out
+
+
+def swaps_of(triggers) -> list[tuple[str, str]]:
+    return [(t.region, t.swap) for t in triggers if t.swap is not None]
+
+
+def swaps_for_keys(bindings: list[Trigger], keys) -> list[tuple[str, str]]:
+    """The swap sets shown when the trigger keys `keys` are on (a take's record of a frame,
+    Take.triggers_at): a swap is not in the recorded states, so a replay or a render of the
+    take finds it again from the keys and the bindings (one binding per key)."""
+    keys = set(keys)
+    return swaps_of(t for t in bindings if t.key in keys)
 
 
 @dataclass

@@ -8,6 +8,13 @@ A character is a folder an artist can open in Krita:
       neutral.png         the neutral drawing, RGB or RGBA, any size
       samples/<region>_<muscle name>_<level>.png   RGBA, the size of the region's rectangle
                           (a sample painted on the whole canvas is accepted and cut to the rect)
+      swaps/<set>/<region>_<muscle name>_<level>.png   the samples of a swap set (optional)
+
+Swap sets (Character Animator's swap sets, issue 16 §1): named alternative sample sets, each
+covering some CRs (e.g. "surprised" for the palpebral CRs) with its own samples for the same
+states and rects; a state the set does not fill shows the base sample. The manifest lists them
+under "swap_sets": {set: {"regions": [CR, ...], "samples": {region: {muscle: {level: file}}}}},
+written only when there is one, so a character without swap sets is stored exactly as before.
 
 Inside a project the same files are the project's assets (model/project.py, model/storage.py):
 each PNG under a content-addressed name beside its plain one
@@ -40,6 +47,7 @@ FORMAT_VERSION = 1
 MANIFEST = "character.json"
 NEUTRAL_FILE = "neutral.png"
 SAMPLES_DIR = "samples"
+SWAPS_DIR = "swaps"
 DEFAULT_LEVELS = 4
 MAX_LEVELS = 64                 # more intensity steps than anyone paints; bounds the grid
 MAX_PIXELS = 64 * 1024 * 1024   # a larger "drawing" is refused before it is decoded (PNG bombs)
@@ -117,6 +125,19 @@ def png_bytes(rgba: np.ndarray) -> bytes:
 
 
 @dataclass
+class SwapSet:
+    """An alternative sample set for the CRs in `regions` (see the module docstring)."""
+    name: str
+    regions: tuple[str, ...]
+    samples: dict[State, np.ndarray] = field(default_factory=dict)   # RGBA, rect-sized
+    _view: object = field(default=None, repr=False, compare=False)
+
+
+def swap_filename(swap: str, region: str, muscle: int, level: int) -> str:
+    return f"{SWAPS_DIR}/{swap}/{sample_filename(region, muscle, level)}"
+
+
+@dataclass
 class Character:
     name: str
     regions: list[CharacterRegion]
@@ -127,6 +148,7 @@ class Character:
     path: Path | None = None
     problems: list[str] = field(default_factory=list)   # damaged samples flagged at load
     revision: int = 0                        # bumped by every edit; compositors rebuild on change
+    swap_sets: dict[str, SwapSet] = field(default_factory=dict)   # name -> set, in creation order
 
     # ---- construction ------------------------------------------------------------------
     @classmethod
@@ -240,6 +262,7 @@ class Character:
                 ch, cw = min(h, img.shape[0]), min(w, img.shape[1])
                 fitted[:ch, :cw] = img[:ch, :cw]
                 self.samples[state] = fitted
+        self._fit_swap_samples(region)
         self.revision += 1
 
     def set_neutral(self, image: np.ndarray) -> None:
@@ -263,6 +286,8 @@ class Character:
         copy = Character(name=self.name, regions=list(self.regions), neutral=self.neutral.copy(),
                          rects=dict(self.rects), levels=self.levels,
                          samples={s: img.copy() for s, img in self.samples.items()})
+        copy.swap_sets = {n: SwapSet(n, s.regions, {k: v.copy() for k, v in s.samples.items()})
+                          for n, s in self.swap_sets.items()}
         copy.rename(name)
         if path is not None:
             copy.save(path)
@@ -284,6 +309,151 @@ class Character:
         raise CharacterError(f"{what}: size {img.shape[1]}x{img.shape[0]} is neither the {w}x{h} "
                              f"rectangle of region {region!r} nor the whole drawing")
 
+    # ---- swap sets (alternative sample sets per CR, issue 16 §1) -------------------------
+    def swap_set(self, name: str) -> SwapSet:
+        found = self.swap_sets.get(name)
+        if found is None:
+            raise CharacterError(f"character {self.name!r} has no swap set {name!r}")
+        return found
+
+    def _check_swap_name(self, name: str) -> None:
+        from model.names import name_problem
+        problem = name_problem("swap set", name)
+        if problem is not None:
+            raise CharacterError(f"character {self.name!r}: {problem}")
+        if name in self.swap_sets:
+            raise CharacterError(f"character {self.name!r} already has a swap set {name!r}")
+
+    def _check_swap_regions(self, name: str, regions) -> tuple[str, ...]:
+        regions = tuple(regions)
+        known = [r.name for r in self.regions]
+        unknown = [r for r in regions if r not in known]
+        if not regions or unknown or len(set(regions)) != len(regions):
+            raise CharacterError(f"character {self.name!r}: swap set {name!r} must cover one or "
+                                 f"more distinct CRs of {known}, got {list(regions)}")
+        return tuple(r for r in known if r in regions)     # the character's order
+
+    def add_swap_set(self, name: str, regions) -> SwapSet:
+        """A new, empty swap set covering `regions` (every state falls back to the base)."""
+        self._check_swap_name(name)
+        swap = SwapSet(name, self._check_swap_regions(name, regions))
+        self.swap_sets[name] = swap
+        self.revision += 1
+        return swap
+
+    def insert_swap_set(self, swap: SwapSet) -> None:
+        """Put a removed swap set (the object itself, samples and all) back: undo of remove."""
+        self._check_swap_name(swap.name)
+        self._check_swap_regions(swap.name, swap.regions)
+        self.swap_sets[swap.name] = swap
+        self.revision += 1
+
+    def remove_swap_set(self, name: str) -> SwapSet:
+        swap = self.swap_set(name)
+        del self.swap_sets[name]
+        self.revision += 1
+        return swap
+
+    def rename_swap_set(self, old: str, new: str) -> None:
+        swap = self.swap_set(old)
+        if new == old:
+            return
+        self._check_swap_name(new)
+        # keep the creation order
+        self.swap_sets = {new if n == old else n: s for n, s in self.swap_sets.items()}
+        swap.name = new
+        self.revision += 1
+
+    def set_swap_sample(self, name: str, region: str, muscle: int, level: int,
+                        image: np.ndarray) -> None:
+        """Store a swap set's sample (the rect's size or the whole canvas, as set_sample)."""
+        swap = self.swap_set(name)
+        self._check_state(region, muscle, level)
+        if region not in swap.regions:
+            raise CharacterError(f"character {self.name!r}: swap set {name!r} does not cover "
+                                 f"region {region!r} (it covers {list(swap.regions)})")
+        what = f"character {self.name!r}: swap set {name!r} sample {sample_filename(region, muscle, level)}"
+        swap.samples[(region, muscle, level)] = self._fit_to_rect(region, to_rgba(image, what), what)
+        self.revision += 1
+
+    def clear_swap_sample(self, name: str, region: str, muscle: int, level: int) -> np.ndarray | None:
+        """Remove a swap set's sample (the state falls back to the base); the old one or None."""
+        old = self.swap_set(name).samples.pop((region, muscle, level), None)
+        if old is not None:
+            self.revision += 1
+        return old
+
+    def sample_of(self, state: State, swap: str | None = None) -> np.ndarray | None:
+        """The sample a state shows with swap set `swap` on: the set's own where it covers the
+        CR and fills the state, else the base sample (None when neither is painted)."""
+        found = self.swap_sets.get(swap) if swap is not None else None
+        if found is not None and state[0] in found.regions and state in found.samples:
+            return found.samples[state]
+        return self.samples.get(state)
+
+    def swap_view(self, name: str) -> "SwapSetView":
+        """The set seen as a character (its CRs, its samples): what the Character page edits
+        when the grid shows a swap set. One view per set object, so editors can cache by it."""
+        swap = self.swap_set(name)
+        if swap._view is None or swap._view.base is not self:
+            swap._view = SwapSetView(self, swap)
+        return swap._view
+
+    def swap_images(self) -> dict[str, np.ndarray]:
+        """Every swap-set sample under its file name (relative to the character folder)."""
+        return {swap_filename(swap.name, *state): img
+                for swap in self.swap_sets.values() for state, img in swap.samples.items()}
+
+    def _fit_swap_samples(self, region: str) -> None:
+        w, h = self.rects[region][2:]
+        for swap in self.swap_sets.values():
+            for state, img in list(swap.samples.items()):
+                if state[0] == region and img.shape[:2] != (h, w):
+                    fitted = np.zeros((h, w, 4), np.uint8)
+                    ch, cw = min(h, img.shape[0]), min(w, img.shape[1])
+                    fitted[:ch, :cw] = img[:ch, :cw]
+                    swap.samples[state] = fitted
+
+    def _swap_manifest(self) -> dict:
+        if not self.swap_sets:
+            return {}
+        out = {}
+        for swap in self.swap_sets.values():
+            samples: dict[str, dict[str, dict[str, str]]] = {}
+            for (region, muscle, level) in sorted(swap.samples):
+                samples.setdefault(region, {}).setdefault(MUSCLES[muscle].name, {})[str(level)] = \
+                    swap_filename(swap.name, region, muscle, level)
+            out[swap.name] = {"regions": list(swap.regions), "samples": samples}
+        return {"swap_sets": out}
+
+    def _load_swap_sets(self, d, file_for, where) -> None:
+        """The manifest's "swap_sets" (absent in older characters): a malformed list is a
+        CharacterError; a damaged sample is skipped and recorded in `problems`."""
+        if not isinstance(d, dict):
+            raise CharacterError(f"{where}: 'swap_sets' must map a set name to its regions "
+                                 "and samples")
+        revision = self.revision
+        for name, entry in d.items():
+            if not isinstance(entry, dict) or not isinstance(entry.get("regions"), list) \
+                    or not all(isinstance(r, str) for r in entry["regions"]):
+                raise CharacterError(f"{where}: swap set {str(name)[:80]!r} needs a list of "
+                                     "regions")
+            try:
+                swap = self.add_swap_set(name, entry["regions"])
+            except CharacterError as err:
+                raise CharacterError(f"{where}: {err}") from None
+            for state, rel in _parse_sample_map(entry.get("samples", {}), self, where):
+                if state[0] not in swap.regions:
+                    self.problems.append(f"{where}: swap set {name!r} sample of region "
+                                         f"{state[0]!r}, which it does not cover")
+                    continue
+                try:
+                    path = file_for(rel)
+                    swap.samples[state] = self._fit_to_rect(state[0], read_png_rgba(path), str(path))
+                except CharacterError as err:
+                    self.problems.append(str(err))
+        self.revision = revision       # loading is not an edit
+
     # ---- files -------------------------------------------------------------------------
     def manifest(self) -> dict:
         samples: dict[str, dict[str, dict[str, str]]] = {}
@@ -296,6 +466,7 @@ class Character:
             "levels": self.levels, "neutral": NEUTRAL_FILE,
             "rects": {name: list(rect) for name, rect in self.rects.items()},
             "samples": samples,
+            **self._swap_manifest(),
         }
 
     def save(self, path: str | Path | None = None) -> None:
@@ -320,10 +491,14 @@ class Character:
                 fname = sample_filename(region, muscle, level)
                 wanted.add(fname)
                 atomic_write_bytes(folder / SAMPLES_DIR / fname, png_bytes(img))
+            swap_files = self.swap_images()
+            for rel, img in swap_files.items():
+                atomic_write_bytes(folder / rel, png_bytes(img))
             atomic_write_json(folder / MANIFEST, self.manifest())
             for stale in (folder / SAMPLES_DIR).glob("*.png"):
                 if stale.name not in wanted and stale.is_file() and not stale.is_symlink():
                     stale.unlink()
+            _drop_stale_swap_files(folder, set(swap_files))
         except OSError as err:
             raise CharacterError(f"{folder}: cannot save character ({err})") from None
 
@@ -332,6 +507,7 @@ class Character:
         files = {NEUTRAL_FILE: png_bytes(self.neutral)}
         for (region, muscle, level), img in self.samples.items():
             files[f"{SAMPLES_DIR}/{sample_filename(region, muscle, level)}"] = png_bytes(img)
+        files.update({rel: png_bytes(img) for rel, img in self.swap_images().items()})
         return self.manifest(), files
 
     @classmethod
@@ -364,7 +540,63 @@ class Character:
                 ch.samples[state] = ch._fit_to_rect(state[0], img, str(path))
             except CharacterError as err:
                 ch.problems.append(str(err))
+        ch._load_swap_sets(d.get("swap_sets", {}), file_for, where)
         return ch
+
+
+class SwapSetView:
+    """A swap set seen as a character: the set's CRs (`regions`, `states`), its own samples
+    (`samples`, `set_sample`, `clear_sample`); everything else (neutral, rects, levels, name,
+    revision, set_neutral, set_rect...) is the character's. Editors written for a character
+    (the Character page's grid, paint strokes, imports, undo commands) edit a set through it."""
+
+    def __init__(self, base: Character, swap: SwapSet):
+        self.base, self.swap = base, swap
+
+    def __getattr__(self, attr):
+        return getattr(self.base, attr)
+
+    @property
+    def samples(self) -> dict[State, np.ndarray]:
+        return self.swap.samples
+
+    @property
+    def regions(self) -> list[CharacterRegion]:
+        return [r for r in self.base.regions if r.name in self.swap.regions]
+
+    def states(self, region: str | None = None) -> list[State]:
+        if region is not None and region not in self.swap.regions:
+            return []
+        return [s for s in self.base.states(region) if s[0] in self.swap.regions]
+
+    def has_sample(self, region: str, muscle: int, level: int) -> bool:
+        return (region, muscle, level) in self.swap.samples
+
+    def fill_count(self, region: str) -> tuple[int, int]:
+        states = self.states(region)
+        return sum(s in self.swap.samples for s in states), len(states)
+
+    def set_sample(self, region: str, muscle: int, level: int, image: np.ndarray) -> None:
+        self.base.set_swap_sample(self.swap.name, region, muscle, level, image)
+
+    def clear_sample(self, region: str, muscle: int, level: int) -> np.ndarray | None:
+        return self.base.clear_swap_sample(self.swap.name, region, muscle, level)
+
+
+def _drop_stale_swap_files(folder: Path, wanted: set[str]) -> None:
+    """Swap-set PNGs the manifest no longer names (a cleared sample, a removed or renamed set)."""
+    root = folder / SWAPS_DIR
+    if root.is_symlink() or not root.is_dir():
+        return
+    for sub in root.iterdir():
+        if sub.is_symlink() or not sub.is_dir():
+            continue
+        for stale in sub.glob("*.png"):
+            if f"{SWAPS_DIR}/{sub.name}/{stale.name}" not in wanted and stale.is_file() \
+                    and not stale.is_symlink():
+                stale.unlink()
+        if not any(sub.iterdir()):
+            sub.rmdir()
 
 
 MAX_MANIFEST_BYTES = 16 * 1024 * 1024
@@ -378,6 +610,11 @@ def _refuse_links(folder: Path) -> None:
                    and not (folder / SAMPLES_DIR).is_symlink() else [])]:
         if path.is_symlink() or (path.exists() and not (path.is_dir() or path.is_file())):
             raise CharacterError(f"{path}: is a symbolic link or a special file; a character "
+                                 "is not written through links (nothing was written)")
+    swaps = folder / SWAPS_DIR
+    for path in [swaps, *(swaps.glob("*") if swaps.is_dir() and not swaps.is_symlink() else [])]:
+        if path.is_symlink() or (path.exists() and not path.is_dir()):
+            raise CharacterError(f"{path}: is a symbolic link or not a folder; a character "
                                  "is not written through links (nothing was written)")
 
 

@@ -6,6 +6,10 @@ as 255 * (1 - a) and the premultiplied colour a * rgba (uint8, in the CR rectang
 (region, muscle slot, level) -> sample with the fallback already resolved (nearest filled level
 of the same muscle, then neutral). A frame is then one copy of the neutral drawing and, for each
 non-neutral CR, one multiply and one add on its rectangle, in place (uint8).
+
+Swap sets (model.character.SwapSet): each CR may have an active swap set (`set_swap`, or
+`swaps=` per frame); its table is built the same way over the set's samples with the base
+samples under them (a state the set does not fill shows the base one).
 """
 from __future__ import annotations
 
@@ -72,6 +76,7 @@ class Compositor:
         self.character = character
         self.feather = feather
         self._built_revision = None
+        self.swaps: dict[str, str] = {}      # CR -> active swap set (set_swap)
         self._build()
 
     @property
@@ -100,10 +105,75 @@ class Compositor:
                 table.append([None] + [layer_of_level.get(fallback_level(set(filled), level))
                                        for level in range(1, ch.levels + 1)])
             self._choices.append((region.muscles, table))
+        self._build_swaps()
         self._built_revision = ch.revision
 
-    def _layer(self, state: State, x: int, y: int, feather: np.ndarray, opaque: bool) -> _Layer:
-        sample = self.character.samples[state]
+    def _build_swaps(self) -> None:
+        """Per (swap set, region index): the region's table with the set's samples over the
+        base ones, fallback resolved over both."""
+        ch = self.character
+        self._swap_choices: dict[tuple[str, int], list[list[int | None]]] = {}
+        base_layers = {layer.state: i for i, layer in enumerate(self._layers)}
+        for swap in getattr(ch, "swap_sets", {}).values():
+            for index, region in enumerate(ch.regions):
+                if region.name not in swap.regions:
+                    continue
+                x, y, w, h = ch.rects[region.name]
+                feather = rect_feather(w, h, self.feather)
+                opaque = bool((self._neutral[y:y + h, x:x + w, 3] == 255).all())
+                table = []
+                for muscle in region.muscles:
+                    layer_of_level = {}
+                    for k in range(1, ch.levels + 1):
+                        state = (region.name, muscle, k)
+                        if state in swap.samples:
+                            layer_of_level[k] = len(self._layers)
+                            self._layers.append(self._layer(state, x, y, feather, opaque,
+                                                            swap.samples[state]))
+                        elif state in base_layers:
+                            layer_of_level[k] = base_layers[state]
+                    filled = set(layer_of_level)
+                    table.append([None] + [layer_of_level.get(fallback_level(filled, level))
+                                           for level in range(1, ch.levels + 1)])
+                self._swap_choices[(swap.name, index)] = table
+
+    def set_swap(self, region: str, name: str | None) -> None:
+        """Show CR `region` with swap set `name` (None: the base samples) from the next frame.
+        A set the character lacks, or one not covering the CR, shows the base samples."""
+        self.character.region(region)
+        if name is None:
+            self.swaps.pop(region, None)
+        else:
+            self.swaps[region] = name
+
+    def resolve_swaps(self, swaps=None) -> dict[str, str]:
+        """CR -> swap set for one frame: `set_swap`'s choices updated by `swaps` (a mapping or
+        (CR, set) pairs; CR "" = every CR the set covers, e.g. from a swap trigger)."""
+        out = dict(self.swaps)
+        pairs = swaps.items() if isinstance(swaps, dict) else (swaps or ())
+        sets = getattr(self.character, "swap_sets", {})
+        for region, name in pairs:
+            if name not in sets:
+                continue
+            for covered in sets[name].regions:
+                if region in ("", covered):
+                    out[covered] = name
+        return out
+
+    def _tables(self, swaps) -> list:
+        active = self.resolve_swaps(swaps)
+        if not active:
+            return self._choices
+        tables = []
+        for index, (muscles, table) in enumerate(self._choices):
+            name = active.get(self.character.regions[index].name)
+            tables.append((muscles, self._swap_choices.get((name, index), table)))
+        return tables
+
+    def _layer(self, state: State, x: int, y: int, feather: np.ndarray, opaque: bool,
+               sample: np.ndarray | None = None) -> _Layer:
+        if sample is None:
+            sample = self.character.samples[state]
         weight = (feather * (sample[:, :, 3].astype(np.float32) / 255.0))[:, :, None]
         keep = np.repeat(np.rint(255.0 * (1.0 - weight)).astype(np.uint8), 4, axis=2)
         premult = np.rint(sample * weight).astype(np.uint8)
@@ -112,7 +182,7 @@ class Compositor:
         return _Layer(state, slice(y, y + h), slice(x, x + w), opaque, keep, premult,
                       weight.astype(np.float32), sample)
 
-    def _active_layers(self, state: np.ndarray) -> list[int]:
+    def _active_layers(self, state: np.ndarray, swaps=None) -> list[int]:
         """Layers to blend, in region order: per CR its strongest muscle (the single-active-
         muscle assumption), at the level of its intensity, after fallback."""
         state = np.asarray(state, dtype=np.float32)
@@ -123,7 +193,7 @@ class Compositor:
         values = state.tolist()
         levels = self.character.levels
         active = []
-        for muscles, table in self._choices:
+        for muscles, table in self._tables(swaps):
             best_slot, best = -1, 0.0
             for slot, m in enumerate(muscles):
                 if values[m] > best:
@@ -134,13 +204,15 @@ class Compositor:
                     active.append(layer)
         return active
 
-    def used_states(self, state: np.ndarray) -> list[State]:
+    def used_states(self, state: np.ndarray, swaps=None) -> list[State]:
         """The samples a state vector shows (after fallback), for the GUI's state display."""
-        return [self._layers[i].state for i in self._active_layers(state)]
+        return [self._layers[i].state for i in self._active_layers(state, swaps)]
 
-    def composite(self, state: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
-        """RGBA uint8 (H, W, 4) of the character for one 16-muscle state vector."""
-        layers = self._active_layers(state)
+    def composite(self, state: np.ndarray, out: np.ndarray | None = None,
+                  swaps=None) -> np.ndarray:
+        """RGBA uint8 (H, W, 4) of the character for one 16-muscle state vector; `swaps` adds
+        this frame's swap sets (see resolve_swaps) to those set with set_swap."""
+        layers = self._active_layers(state, swaps)
         if out is None:
             out = self._neutral.copy()
         else:

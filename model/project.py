@@ -520,6 +520,7 @@ class Project:
         images = {NEUTRAL_FILE: character.neutral}
         for (region, muscle, level), img in character.samples.items():
             images[f"{SAMPLES_DIR}/{sample_filename(region, muscle, level)}"] = img
+        images.update(character.swap_images())      # swap sets' samples: the same path
         files = {}
         for rel, img in images.items():
             hit = cache.get(rel)
@@ -864,6 +865,7 @@ class Project:
         from model.character import SAMPLES_DIR, sample_filename
         for (region, muscle, level), img in character.samples.items():
             images[f"{SAMPLES_DIR}/{sample_filename(region, muscle, level)}"] = img
+        images.update(character.swap_images())
         for rel, img in images.items():  # unchanged images are saved by reference, not re-encoded
             key = files.get(rel)
             if key in stored.files:
@@ -1321,6 +1323,13 @@ def _write_character_manifests(folder: Path, characters: dict, result: storage.S
             region: {muscle: {level: local.get(rel, rel) for level, rel in by_level.items()}
                      for muscle, by_level in by_muscle.items()}
             for region, by_muscle in manifest.get("samples", {}).items()}
+        if "swap_sets" in manifest:     # a swap set's samples, likewise
+            manifest["swap_sets"] = {
+                name: {**entry, "samples": {
+                    region: {muscle: {level: local.get(rel, rel) for level, rel in by_level.items()}
+                             for muscle, by_level in by_muscle.items()}
+                    for region, by_muscle in entry.get("samples", {}).items()}}
+                for name, entry in manifest["swap_sets"].items()}
         manifest[DERIVED_MARK] = True
         path = folder / root / CHARACTER_MANIFEST
         try:

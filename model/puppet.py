@@ -22,7 +22,8 @@ from dataclasses import replace
 import numpy as np
 
 from model.analysis import FrameResult, RegionState, state_vector
-from model.behaviours import AutoBlink, AutoBlinkSettings, Idle, Trigger, Triggers
+from model.behaviours import (AutoBlink, AutoBlinkSettings, Idle, Trigger, Triggers,
+                              swaps_for_keys)
 from model.errors import CoartError
 from model.head_motion import HeadMotion, HeadPose, check_head_settings
 from model.response import ResponseCurves
@@ -143,6 +144,11 @@ class PuppetChain:
         self.triggers.reset()
         self.head.reset()
 
+    def swaps(self) -> list[tuple[str, str]]:
+        """The swap sets the triggers show now, for Compositor.composite(swaps=): a swap
+        changes which samples are shown, not the state, so it travels beside the result."""
+        return self.triggers.swaps()
+
     def head_pose(self, result: FrameResult) -> HeadPose:
         """The character's head motion for this frame (neutral unless enabled)."""
         return self.head(result.points)
@@ -190,3 +196,13 @@ class PuppetChain:
                              if values[best] > 0 else RegionState(-1, 0.0, math.nan))
         fake = FrameResult(0, np.asarray(state, np.float32), "tracked", regions)
         return self.process(fake).state
+
+
+def take_swaps(take, settings: dict | None) -> list[list[tuple[str, str]]] | None:
+    """Per frame of a recorded take, the swap sets its recorded trigger keys showed under the
+    "puppet" setting `settings` (None when no binding swaps or the take has no trigger record):
+    for rendering or replaying a take exactly as performed."""
+    bindings = [Trigger.from_dict(t) for t in check_puppet_settings(settings or {})["triggers"]]
+    if take.triggers is None or not any(t.swap is not None for t in bindings):
+        return None
+    return [swaps_for_keys(bindings, take.triggers_at(i)) for i in range(len(take))]

@@ -205,7 +205,7 @@ def render_take(project, character: Character | str | Path, out: str | Path, *, 
                 states: str | Path | np.ndarray | None = None, side_by_side: bool = False,
                 fps: float | None = None, feather: int | None = None, force: bool = False,
                 size: tuple[int, int] | None = None, background=None, smooth: bool = False,
-                progress: Progress = None, cancel: Cancel = None) -> RenderResult:
+                swaps=None, progress: Progress = None, cancel: Cancel = None) -> RenderResult:
     """Render a performance with `character` (a Character, or a name/folder resolved through
     `project`) to `out` (.mp4, .mov, .webm, .gif or a folder of RGBA PNGs).
 
@@ -218,7 +218,9 @@ def render_take(project, character: Character | str | Path, out: str | Path, *, 
     new or empty; `force` replaces one holding only an earlier sequence.
     `size` (w, h) fits each frame (aspect kept); `background` (model.background.Background)
     fills the character's transparent surround, or keeps it (transparent: PNG, .mov, .webm).
-    Rendered from a video, a movie output carries that video's sound."""
+    Rendered from a video, a movie output carries that video's sound.
+    `swaps` (per frame: Compositor.composite's swaps, e.g. model.puppet.take_swaps of a take)
+    shows the swap sets the performance's triggers chose."""
     from model.analysis import read_states_csv
     from model.background import fill_surround, fit_frame
     from model.frames import open_source
@@ -264,7 +266,9 @@ def render_take(project, character: Character | str | Path, out: str | Path, *, 
             for count, (img, state, normalised) in enumerate(stream, start=1):
                 if cancel is not None and cancel():
                     raise CancelledError("render cancelled; nothing was written")
-                frame = compositor.composite(state)
+                frame = compositor.composite(
+                    state, swaps=swaps[count - 1] if swaps is not None and count <= len(swaps)
+                    else None)
                 if side_by_side:
                     frame = side_by_side_frame(img, normalised, frame)
                 frame = fill_surround(fit_frame(frame, out_size), background)

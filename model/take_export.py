@@ -30,9 +30,11 @@ def export_take(project, take: Take, character: Character, kind: str, out: Path,
     elif kind == "json":
         write_take_json(take, out)
     else:
+        from model.puppet import take_swaps
         from model.render import render_take
         render_take(project, character, out, states=take.states, fps=take.fps,
-                    background=background, force=force, progress=progress, cancel=cancel)
+                    background=background, force=force, progress=progress, cancel=cancel,
+                    swaps=take_swaps(take, project.settings.get("puppet", {})))
     if progress is not None:
         progress(1.0, f"wrote {out}")
     return out

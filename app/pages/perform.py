@@ -581,7 +581,7 @@ class PerformPage(Page):
         def start(take: Take) -> None:
             self.stop()
             self.replaying = take_id
-            self._start(ReplayFeed(take))
+            self._start(ReplayFeed(take, self.project.settings.get("puppet", {})))
         return self._run(Worker(load_take, self.project, take_id, callbacks=False),
                          "Loading the take", start)
 

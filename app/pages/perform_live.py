@@ -110,11 +110,18 @@ class ReplayFeed:
     confidence = raw_state = head = None
 
     def set_puppet(self, settings: dict) -> None:
-        pass
+        self.puppet = settings
 
-    def __init__(self, take: Take):
+    def __init__(self, take: Take, puppet: dict | None = None):
         self.take = take
         self.fps = take.fps
+        self.puppet = puppet or {}      # the bindings that find the take's swap sets again
+
+    def swaps_at(self, index: int) -> list[tuple[str, str]]:
+        """The swap sets the take's recorded trigger keys showed in frame `index`."""
+        from model.behaviours import Trigger, swaps_for_keys
+        bindings = [Trigger.from_dict(t) for t in self.puppet.get("triggers", [])]
+        return swaps_for_keys(bindings, self.take.triggers_at(index))
 
     def open(self) -> None:
         pass
@@ -293,6 +300,13 @@ class LiveThread(QThread):
         take = getattr(self.feed, "take", None)
         return take.triggers_at(index) if take is not None else ()
 
+    def _swaps_on(self, index: int, chain) -> list[tuple[str, str]]:
+        """The swap sets shown in this frame: the live triggers', or a take's as recorded."""
+        if chain is not None:
+            return chain.swaps()
+        swaps_at = getattr(self.feed, "swaps_at", None)
+        return swaps_at(index) if swaps_at is not None else []
+
     def _wait_for_gui(self) -> bool:
         """Until the GUI has taken the last result; False when asked to stop meanwhile."""
         while not self._taken.wait(0.05):
@@ -320,7 +334,7 @@ class LiveThread(QThread):
             self._compositor = Compositor(character, self.feather)
         state, pairs, leds, status, normalised = self.feed.process(
             index, img, self._compositor.character.levels)
-        composite = self._compositor.composite(state)
+        composite = self._compositor.composite(state, swaps=self._swaps_on(index, chain))
         head = getattr(self.feed, "head", None)
         moving = chain is not None and chain.head.enabled and head is not None
         if moving:
