@@ -333,6 +333,24 @@ class Character:
                                  f"more distinct CRs of {known}, got {list(regions)}")
         return tuple(r for r in known if r in regions)     # the character's order
 
+    def check_swap_set(self, name: str, regions=None) -> None:
+        """CharacterError unless `name` (covering `regions`, when given) can be a new swap set:
+        editors check before they push an undo step."""
+        self._check_swap_name(name)
+        if regions is not None:
+            self._check_swap_regions(name, regions)
+
+    def set_swap_regions(self, name: str, regions) -> dict[State, np.ndarray]:
+        """Change the CRs a swap set covers; returns the samples of the CRs it no longer covers
+        (dropped; for undo)."""
+        swap = self.swap_set(name)
+        swap.regions = self._check_swap_regions(name, regions)
+        dropped = {s: img for s, img in swap.samples.items() if s[0] not in swap.regions}
+        for state in dropped:
+            del swap.samples[state]
+        self.revision += 1
+        return dropped
+
     def add_swap_set(self, name: str, regions) -> SwapSet:
         """A new, empty swap set covering `regions` (every state falls back to the base)."""
         self._check_swap_name(name)

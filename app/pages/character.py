@@ -10,6 +10,12 @@ the neutral drawing (drag to move/resize). "Edit neutral drawing" puts the neutr
 itself on the canvas. Right, the brush, the onion opacities, import (file, drag a file onto a
 grid cell, or paste) with scale and offset, and a live composite of the selected state.
 
+Swap sets (issue 16 §1): above the grid, the panel choosing which samples the grid and canvas
+edit — the base samples or a swap set (an alternative set for some CRs, e.g. "surprised" eyes,
+shown while a swap trigger is held) — and creating, renaming, deleting sets and choosing their
+CRs. While a set is shown the page edits it through `Character.swap_view` (the set seen as a
+character), so painting, importing and clearing work as for base samples, each one undo step.
+
 Characters: the project's own (``PROJECT/characters/``) and the bundled ones (copied into the
 project when chosen); new (from an image or blank), duplicate, rename, populate from the
 training video (a worker with progress and Cancel; populating over an existing character asks
@@ -32,6 +38,8 @@ from PySide6.QtWidgets import (QApplication, QButtonGroup, QColorDialog, QComboB
 
 from app.pages.base import Page
 from app.pages.character_commands import (NEUTRAL_TARGET, AddCharacterCommand,
+                                          AddSwapSetCommand, RemoveSwapSetCommand,
+                                          RenameSwapSetCommand, SetSwapRegionsCommand,
                                           CharacterLibrary, PaintStrokeCommand,
                                           RenameCharacterCommand, ReplaceCharacterCommand,
                                           SetRectCommand,
@@ -48,6 +56,7 @@ from widgets.paint_canvas import PaintCanvas
 from widgets.preview import PreviewPane
 from widgets.rect_editor import RectEditor
 from widgets.state_grid import StateGrid
+from widgets.swap_sets import SwapSetPanel
 
 IMAGE_FILTER = "Images (*.png *.jpg *.jpeg *.bmp *.tif *.tiff);;All files (*)"
 BUNDLED_SUFFIX = " (bundled)"
@@ -106,6 +115,7 @@ class CharacterPage(Page):
         self._actor_worker: Worker | None = None
         self._populate_worker: Worker | None = None
         self._syncing = False
+        self.swap_name: str | None = None           # the swap set the grid edits (None: base)
         self._build()
 
     # -- construction -----------------------------------------------------------------------
@@ -198,7 +208,7 @@ class CharacterPage(Page):
         side_layout.addWidget(self.preview, 1)
 
         splitter = QSplitter(Qt.Orientation.Horizontal)
-        splitter.addWidget(self.grid)
+        splitter.addWidget(self._grid_column())
         splitter.addWidget(middle)
         splitter.addWidget(side)
         splitter.setStretchFactor(1, 1)
@@ -207,6 +217,21 @@ class CharacterPage(Page):
         layout.addLayout(bar)
         layout.addWidget(splitter, 1)
         self.setStyleSheet(CHECKED_BUTTON_STYLE)
+
+    def _grid_column(self) -> QWidget:
+        """The swap-set panel above the state grid."""
+        self.swap_panel = SwapSetPanel()
+        self.swap_panel.editingChanged.connect(self.edit_swap_set)
+        self.swap_panel.createRequested.connect(self.new_swap_set)
+        self.swap_panel.renameRequested.connect(self.rename_swap_set)
+        self.swap_panel.deleteRequested.connect(self.delete_swap_set)
+        self.swap_panel.regionsRequested.connect(self.set_swap_regions)
+        column = QWidget()
+        layout = QVBoxLayout(column)
+        layout.setContentsMargins(0, 0, 0, 0)
+        layout.addWidget(self.swap_panel)
+        layout.addWidget(self.grid, 1)
+        return column
 
     def _install_paint_shortcuts(self) -> None:
         """Krita's paint keys wherever the focus is while this page is shown (a window
@@ -314,9 +339,20 @@ class CharacterPage(Page):
         super().set_project(project, undo_stack)
 
     def character(self) -> Character | None:
+        """The character the grid edits: the project's, or its swap set shown (a view)."""
         if self.library is None or self.character_name not in self.library:
             return None
-        return self.library.get(self.character_name)
+        return self._editing(self.library.get(self.character_name))
+
+    def base_character(self) -> Character | None:
+        character = self.character()
+        return getattr(character, "base", character)
+
+    def _editing(self, character: Character):
+        if self.swap_name is not None and self.swap_name not in character.swap_sets:
+            self.swap_name = None          # deleted or renamed by undo: back to the base
+            self.target = None
+        return character if self.swap_name is None else character.swap_view(self.swap_name)
 
     def needs(self) -> str | None:
         if self.library is None:
@@ -338,6 +374,7 @@ class CharacterPage(Page):
         for w in (self.duplicate_button, self.rename_button, self.grid, self.views,
                   self.import_file_button, self.paste_button, self.clear_button):
             w.setEnabled(enabled)
+        self._refresh_swaps(getattr(character, "base", character))
         if character is None:
             self.info_label.setText("No character yet: populate one from the training video, "
                                     "choose a bundled one, or start a new one.")
@@ -424,7 +461,8 @@ class CharacterPage(Page):
             self.preview.set_caption("neutral drawing")
             return
         filled = "" if target in character.samples else " — empty: paint or import"
-        self.target_label.setText(f"{describe_target(target)}{filled}")
+        swap = f"swap set {self.swap_name}: " if self.swap_name is not None else ""
+        self.target_label.setText(f"{swap}{describe_target(target)}{filled}")
         x, y, w, h = character.rects[target[0]]
         self._set_onion("neutral", character.neutral[y:y + h, x:x + w])
         self._set_onion("neighbour", neighbour_level(character, target))
@@ -584,6 +622,77 @@ class CharacterPage(Page):
             self._push(SetSampleCommand(self.project, character, state, None,
                                         f"Clear {describe_target(state)}"))
 
+    # -- swap sets --------------------------------------------------------------------------
+    def _refresh_swaps(self, character: Character | None) -> None:
+        if character is None:
+            self.swap_panel.show_sets([], [], None)
+            self.swap_panel.setEnabled(False)
+            return
+        self.swap_panel.setEnabled(True)
+        sets = []
+        for swap in character.swap_sets.values():
+            view = character.swap_view(swap.name)
+            sets.append((swap.name, swap.regions, len(swap.samples), len(view.states())))
+        self.swap_panel.show_sets([r.name for r in character.regions], sets, self.swap_name)
+
+    @Slot(object)
+    def edit_swap_set(self, name: str | None) -> None:
+        """Show swap set `name` (None: the base samples) in the grid and on the canvas."""
+        if name == self.swap_name:
+            return
+        self.swap_name = name
+        if self.target != NEUTRAL_TARGET:
+            self.target = None
+        self.refresh()
+
+    @Slot(str, list)
+    def new_swap_set(self, name: str, regions: list) -> None:
+        character = self.base_character()
+        if character is None:
+            return
+        try:
+            character.check_swap_set(name, regions)
+        except CoartError as err:
+            self.report_error("New swap set", err)
+            return
+        self._push(AddSwapSetCommand(self.project, character, name, regions))
+        self.edit_swap_set(name)
+
+    @Slot(str, str)
+    def rename_swap_set(self, old: str, new: str) -> None:
+        character = self.base_character()
+        if character is None or new == old:
+            return
+        try:
+            character.check_swap_set(new)
+        except CoartError as err:
+            self.report_error("Rename swap set", err)
+            return
+        self.swap_name = new
+        self._push(RenameSwapSetCommand(self.project, character, old, new))
+
+    @Slot(str)
+    def delete_swap_set(self, name: str) -> None:
+        character = self.base_character()
+        if character is None or name not in character.swap_sets:
+            return
+        self.swap_name = None
+        self.target = None
+        self._push(RemoveSwapSetCommand(self.project, character, name))
+
+    @Slot(str, list)
+    def set_swap_regions(self, name: str, regions: list) -> None:
+        character = self.base_character()
+        if character is None or name not in character.swap_sets:
+            return
+        try:
+            character._check_swap_regions(name, regions)
+        except CoartError as err:
+            self.report_error("Swap set CRs", err)
+            self.refresh()
+            return
+        self._push(SetSwapRegionsCommand(self.project, character, name, regions))
+
     # -- characters -------------------------------------------------------------------------
     @Slot(int)
     def _on_character_chosen(self, index: int) -> None:
@@ -604,6 +713,7 @@ class CharacterPage(Page):
         if name != self.character_name:
             self.character_name = name
             self.target = None
+            self.swap_name = None
             self._actor_frames.clear()
             self.refresh()
 

@@ -212,6 +212,12 @@ class SetRectCommand(ProjectCommand):
         self.old, self.new = tuple(old), tuple(new)
         self.samples_before = {s: img for s, img in character.samples.items() if s[0] == region}
         self.setObsolete(self.old == self.new)
+        # the swap sets' samples of the CR are cut or padded too (the page may be showing a
+        # swap set: the rect is the character's)
+        self.base = getattr(character, "base", character)
+        self.base_before = {s: img for s, img in self.base.samples.items() if s[0] == region}
+        self.swaps_before = {(swap, s): img for swap, set_ in self.base.swap_sets.items()
+                             for s, img in set_.samples.items() if s[0] == region}
 
     def apply(self) -> None:
         self.character.set_rect(self.region, self.new)
@@ -220,3 +226,73 @@ class SetRectCommand(ProjectCommand):
         self.character.set_rect(self.region, self.old)
         for state, image in self.samples_before.items():
             self.character.set_sample(*state, image)
+        for state, image in self.base_before.items():
+            self.base.set_sample(*state, image)
+        for (swap, state), image in self.swaps_before.items():
+            if swap in self.base.swap_sets:
+                self.base.set_swap_sample(swap, *state, image)
+
+
+# -- swap sets (issue 16 §1) ---------------------------------------------------------------------
+
+class AddSwapSetCommand(ProjectCommand):
+    """A new, empty swap set of a character; undo removes it (redo puts the same set back)."""
+
+    def __init__(self, project, character: Character, name: str, regions):
+        super().__init__(project, f"New swap set {name}")
+        self.character, self.name, self.regions = character, name, tuple(regions)
+        self.swap = None
+
+    def apply(self) -> None:
+        if self.swap is None:
+            self.swap = self.character.add_swap_set(self.name, self.regions)
+        else:
+            self.character.insert_swap_set(self.swap)
+
+    def revert(self) -> None:
+        self.character.remove_swap_set(self.swap.name)
+
+
+class RemoveSwapSetCommand(ProjectCommand):
+    """Delete a swap set, samples and all; undo puts the same set object back."""
+
+    def __init__(self, project, character: Character, name: str):
+        super().__init__(project, f"Delete swap set {name}")
+        self.character, self.swap = character, character.swap_set(name)
+
+    def apply(self) -> None:
+        self.character.remove_swap_set(self.swap.name)
+
+    def revert(self) -> None:
+        self.character.insert_swap_set(self.swap)
+
+
+class RenameSwapSetCommand(ProjectCommand):
+    def __init__(self, project, character: Character, old: str, new: str):
+        super().__init__(project, f"Rename swap set {old} to {new}")
+        self.character, self.old, self.new = character, old, new
+
+    def apply(self) -> None:
+        self.character.rename_swap_set(self.old, self.new)
+
+    def revert(self) -> None:
+        self.character.rename_swap_set(self.new, self.old)
+
+
+class SetSwapRegionsCommand(ProjectCommand):
+    """Change the CRs a swap set covers; undo restores them and the samples dropped."""
+
+    def __init__(self, project, character: Character, name: str, regions):
+        super().__init__(project, f"CRs of swap set {name}")
+        self.character, self.swap = character, character.swap_set(name)
+        self.old, self.new = self.swap.regions, tuple(regions)
+        self.dropped: dict = {}
+        self.setObsolete(set(self.old) == set(self.new))
+
+    def apply(self) -> None:
+        self.dropped = self.character.set_swap_regions(self.swap.name, self.new)
+
+    def revert(self) -> None:
+        self.character.set_swap_regions(self.swap.name, self.old)
+        for state, image in self.dropped.items():
+            self.character.set_swap_sample(self.swap.name, *state, image)
