@@ -166,3 +166,82 @@ def test_bars_show_confidence_and_behaviours_are_settings(qtbot, window, tmp_pat
         window.undo_stack.undo()
     assert puppet_of(window)["auto_blink"]["enabled"] is False
     assert not panel.blink_check.isChecked() and not panel.head_check.isChecked()
+
+
+def test_a_swap_trigger_shows_the_characters_swap_set_live_and_in_the_replay(qtbot, window, tmp_path):
+    """Swap sets (issue 16 §1): the performing character gets a magenta "surprised" set for
+    CR3; B forces CR3's blink (hold), S latches the set: while S is on the composite shows the
+    set's sample in CR3, and the take's replay shows it in the same frames."""
+    from model.behaviours import Trigger
+    from app.pages.character_commands import library_for
+    page = page_of(window)
+    actor = library_for(window.project).get("actor")
+    actor.add_swap_set("surprised", ["CR3"])
+    x, y, w, h = actor.rects["CR3"]
+    magenta = np.zeros((h, w, 4), np.uint8)
+    magenta[...] = (255, 0, 255, 255)
+    for region, muscle, level in actor.states("CR3"):
+        actor.set_swap_sample("surprised", region, muscle, level, magenta)
+    page.refresh()
+    panel = page.puppet_panel
+    panel.setCurrentIndex(panel.indexOf(panel.trigger_list.parentWidget()))
+    assert panel.trigger_swap.findData("surprised") >= 0
+    panel.trigger_key.setText("b")
+    panel.trigger_region.setCurrentIndex(panel.trigger_region.findData("CR3"))
+    panel.trigger_muscle.setCurrentIndex(panel.trigger_muscle.findData("palpebral_left"))
+    panel.trigger_mode.setCurrentText("hold")
+    panel.add_trigger_button.click()
+    panel.trigger_key.setText("s")
+    panel.trigger_swap.setCurrentIndex(panel.trigger_swap.findData("surprised"))
+    assert panel.trigger_region.currentData() == "" and not panel.trigger_muscle.isEnabled()
+    panel.trigger_mode.setCurrentText("latch")
+    panel.add_trigger_button.click()
+    triggers = [Trigger.from_dict(t) for t in puppet_of(window)["triggers"]]
+    assert triggers[1] == Trigger("S", "", -1, 0.0, "latch", swap="surprised")
+    assert panel.trigger_list.item(1).text() == "S → swap set surprised on its CRs (latch)"
+    window.undo_stack.undo()
+    assert len(puppet_of(window)["triggers"]) == 1
+    window.undo_stack.redo()
+    shoot(page, tmp_path, "perform_swap_trigger.png")
+
+    def centre(result):
+        return tuple(result.composite[y + h // 2, x + w // 2, :3].tolist())
+
+    play_fast(qtbot, page, 5)
+    page.setFocus()
+    qtbot.keyPress(page, Qt.Key.Key_B)
+    qtbot.waitUntil(lambda: page.last_result.state[6] == 1.0, timeout=10000)
+    assert centre(page.last_result) != (255, 0, 255)          # the base sample
+    qtbot.mouseClick(page.record_button, Qt.MouseButton.LeftButton)
+    page.setFocus()
+    qtbot.keyPress(page, Qt.Key.Key_S)
+    qtbot.keyRelease(page, Qt.Key.Key_S)
+    qtbot.waitUntil(lambda: centre(page.last_result) == (255, 0, 255), timeout=10000)
+    assert page.last_result.triggers == ("B", "S")
+    start = page.live.processed
+    qtbot.waitUntil(lambda: page.live.processed >= start + RECORDED_FRAMES, timeout=10000)
+    qtbot.keyPress(page, Qt.Key.Key_S)                        # latched off again
+    qtbot.keyRelease(page, Qt.Key.Key_S)
+    qtbot.waitUntil(lambda: page.last_result.triggers == ("B",), timeout=10000)
+    assert centre(page.last_result) != (255, 0, 255)
+    shoot(page, tmp_path, "perform_swap_live.png")
+    qtbot.mouseClick(page.record_button, Qt.MouseButton.LeftButton)
+    qtbot.waitUntil(lambda: page.takes_list.count() == 1, timeout=10000)
+    qtbot.keyRelease(page, Qt.Key.Key_B)
+    page.stop()
+    (info,) = list_takes(window.project)
+    take = load_take(window.project, info.id)
+    swapped = np.array(["S" in take.triggers_at(i) for i in range(len(take))])
+    assert swapped.sum() >= RECORDED_FRAMES and (~swapped).any()
+
+    shown = []
+    original = page.show_result
+    page.show_result = lambda result: (shown.append(result), original(result))
+    page.set_speed(None)
+    page.takes_list.setCurrentRow(0)
+    qtbot.mouseClick(page.replay_button, Qt.MouseButton.LeftButton)
+    qtbot.waitUntil(lambda: page.replaying == info.id, timeout=5000)
+    qtbot.waitUntil(lambda: page.live is None, timeout=10000)
+    assert shown
+    for result in shown:
+        assert (centre(result) == (255, 0, 255)) == bool(swapped[result.index]), result.index

@@ -259,6 +259,7 @@ class PerformPage(Page):
         self._fill_takes()
         self._show_puppet()
         character = self._current_character()
+        self.puppet_panel.set_swap_sets(character)     # for swap triggers
         if character is None:
             return
         levels = character.levels

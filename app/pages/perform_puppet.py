@@ -74,6 +74,7 @@ class PuppetPanel(QTabWidget):
                   self.trigger_intensity, self.trigger_mode, self.add_trigger_button,
                   self.remove_trigger_button):
             form.addWidget(w)
+        form.insertWidget(1, self._build_trigger_swap())
         layout = QVBoxLayout(box)
         layout.addWidget(QLabel("Keys force a CR's state while held (hold) or until pressed "
                                 "again (latch), while the Perform page has the keyboard focus."))
@@ -83,6 +84,46 @@ class PuppetPanel(QTabWidget):
         self.midi_label.setObjectName("midiStatus")
         layout.addWidget(self.midi_label)
         return box
+
+    def _build_trigger_swap(self) -> QComboBox:
+        """What a new trigger does: force a state, or show one of the character's swap sets."""
+        self.swap_sets: dict[str, tuple[str, ...]] = {}
+        self.trigger_swap = QComboBox()
+        self.trigger_swap.setObjectName("triggerSwap")
+        self.trigger_swap.setToolTip("Force a state, or show a swap set of the character "
+                                     "(its alternative samples) while the trigger is on")
+        self.trigger_swap.addItem("state", None)
+        self.trigger_swap.currentIndexChanged.connect(self._on_trigger_swap)
+        return self.trigger_swap
+
+    def set_swap_sets(self, character) -> None:
+        """The swap sets a swap trigger can show: the performing character's (None: none)."""
+        sets = {} if character is None else {n: s.regions for n, s in
+                                             getattr(character, "swap_sets", {}).items()}
+        if sets == self.swap_sets:
+            return
+        self.swap_sets = sets
+        current = self.trigger_swap.currentData()
+        self.trigger_swap.blockSignals(True)
+        self.trigger_swap.clear()
+        self.trigger_swap.addItem("state", None)
+        for name in sets:
+            self.trigger_swap.addItem(f"swap set {name}", name)
+        self.trigger_swap.setCurrentIndex(max(self.trigger_swap.findData(current), 0))
+        self.trigger_swap.blockSignals(False)
+        self._on_trigger_swap()
+
+    def _on_trigger_swap(self, _index=None) -> None:
+        """A swap trigger needs no muscle; its CR may be every CR the set covers ("")."""
+        swap = self.trigger_swap.currentData()
+        for w in (self.trigger_muscle, self.trigger_intensity):
+            w.setEnabled(swap is None)
+        has_all = self.trigger_region.count() and self.trigger_region.itemData(0) == ""
+        if swap is not None and not has_all:
+            self.trigger_region.insertItem(0, "the set's CRs", "")
+            self.trigger_region.setCurrentIndex(0)
+        elif swap is None and has_all:
+            self.trigger_region.removeItem(0)
 
     def _build_curves(self) -> QWidget:
         box = QWidget()
@@ -171,6 +212,7 @@ class PuppetPanel(QTabWidget):
                 self.trigger_region.clear()
                 for name, _ in self.regions:
                     self.trigger_region.addItem(name, name)
+                self._on_trigger_swap()
             for name, slider in self.sliders.items():
                 strength = self.settings["smoothing"].get(name, 0.0)
                 slider.setValue(round(strength * SLIDER_STEPS))
@@ -267,6 +309,11 @@ class PuppetPanel(QTabWidget):
         key = self.trigger_key.text().strip().upper()
         if not key:
             return
+        swap = self.trigger_swap.currentData()
+        if swap is not None:
+            self.add_trigger(Trigger(key, self.trigger_region.currentData() or "", -1, 0.0,
+                                     self.trigger_mode.currentText(), swap=swap))
+            return
         self.add_trigger(Trigger(key, self.trigger_region.currentData(),
                                  _muscle_id(self.trigger_muscle.currentData()),
                                  self.trigger_intensity.value(), self.trigger_mode.currentText()))
@@ -349,6 +396,8 @@ class PuppetPanel(QTabWidget):
 
 
 def _trigger_text(t: Trigger) -> str:
+    if t.swap is not None:
+        return f"{t.key} → swap set {t.swap} on {t.region or 'its CRs'} ({t.mode})"
     what = "neutral" if t.muscle < 0 else f"{MUSCLES[t.muscle].name} {t.intensity:.2f}"
     return f"{t.key} → {t.region}: {what} ({t.mode})"
 
