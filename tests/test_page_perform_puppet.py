@@ -218,13 +218,14 @@ def test_a_swap_trigger_shows_the_characters_swap_set_live_and_in_the_replay(qtb
     qtbot.keyRelease(page, Qt.Key.Key_S)
     qtbot.waitUntil(lambda: centre(page.last_result) == (255, 0, 255), timeout=10000)
     assert page.last_result.triggers == ("B", "S")
+    qtbot.wait(200)
+    shoot(page, tmp_path, "perform_swap_live.png")
     start = page.live.processed
     qtbot.waitUntil(lambda: page.live.processed >= start + RECORDED_FRAMES, timeout=10000)
     qtbot.keyPress(page, Qt.Key.Key_S)                        # latched off again
     qtbot.keyRelease(page, Qt.Key.Key_S)
     qtbot.waitUntil(lambda: page.last_result.triggers == ("B",), timeout=10000)
     assert centre(page.last_result) != (255, 0, 255)
-    shoot(page, tmp_path, "perform_swap_live.png")
     qtbot.mouseClick(page.record_button, Qt.MouseButton.LeftButton)
     qtbot.waitUntil(lambda: page.takes_list.count() == 1, timeout=10000)
     qtbot.keyRelease(page, Qt.Key.Key_B)

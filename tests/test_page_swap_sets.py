@@ -56,6 +56,16 @@ def test_create_a_swap_set_paint_it_and_undo_removes_it(qtbot, window):
     assert window.undo_stack.count() == steps + 2
     shoot(window, "character_swap_set.png")
 
+    # an import into another state of the set: one undo step, the base untouched
+    other = ("CR4", 7, 1)
+    _, _, w, h = pip.rects["CR4"]
+    green = np.zeros((h, w, 4), np.uint8)
+    green[..., 1], green[..., 3] = 200, 255
+    page.import_image(other, green, "green.png")
+    np.testing.assert_array_equal(pip.swap_set("surprised").samples[other], green)
+    assert not np.array_equal(pip.samples[other], green) and page.grid.is_filled(*other)
+    window.undo_stack.undo()
+    assert other not in pip.swap_set("surprised").samples
     window.undo_stack.undo()                                     # the stroke
     assert EYE_STATE not in pip.swap_set("surprised").samples
     window.undo_stack.undo()                                     # the new set

@@ -120,7 +120,9 @@ class PuppetPanel(QTabWidget):
             w.setEnabled(swap is None)
         has_all = self.trigger_region.count() and self.trigger_region.itemData(0) == ""
         if swap is not None and not has_all:
-            self.trigger_region.insertItem(0, "the set's CRs", "")
+            self.trigger_region.insertItem(0, "all", "")      # every CR the set covers
+            self.trigger_region.setItemData(0, "Every CR the swap set covers",
+                                            Qt.ItemDataRole.ToolTipRole)
             self.trigger_region.setCurrentIndex(0)
         elif swap is None and has_all:
             self.trigger_region.removeItem(0)
