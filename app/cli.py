@@ -143,6 +143,9 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--character", required=True)
     s.add_argument("--out", required=True)
     s.add_argument("--states", help="render this states CSV instead of analysing a video")
+    s.add_argument("--take", metavar="NAME_OR_ID",
+                   help="render this recorded take of the project (its states, and the swap "
+                        "sets its trigger keys showed)")
     s.add_argument("--side-by-side", action="store_true")
     s.add_argument("--fps", type=fps_argument)
     s.add_argument("--force", action="store_true",

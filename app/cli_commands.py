@@ -224,20 +224,41 @@ def cmd_render(args, progress_for) -> int:
     from model.project import Project
     from model.render import render_take
 
-    if not args.video and not args.states:
-        raise CoartError("render needs a VIDEO to analyse or --states STATES.csv")
+    take = getattr(args, "take", None)
+    if not args.video and not args.states and not take:
+        raise CoartError("render needs a VIDEO to analyse, --states STATES.csv or --take TAKE")
+    if take and args.states:
+        raise CoartError("render: give --states or --take, not both")
     if not Path(args.character).is_dir():
         check_name("character", args.character)
     size, background = parse_size(args.size), parse_background(args.background, default=None)
     project = Project.open(args.project)
+    states, fps, swaps = args.states, args.fps, None
+    if take:
+        states, take_fps, swaps = _take_to_render(project, take)
+        fps = fps or take_fps
     # render_take checks --out (model.outputs) before any work and writes it atomically.
-    result = render_take(project, args.character, args.out, video=args.video, states=args.states,
-                         side_by_side=args.side_by_side, fps=args.fps, size=size,
+    result = render_take(project, args.character, args.out, video=args.video, states=states,
+                         side_by_side=args.side_by_side, fps=fps, size=size,
                          background=background, force=args.force, smooth=args.smooth,
-                         progress=progress_for("render"))
+                         swaps=swaps, progress=progress_for("render"))
     _say(f"wrote {result.out}: {result.frames} frames ({result.kind}, "
          f"{result.size[0]}x{result.size[1]}, {result.fps:g} fps)")
     return 0
+
+
+def _take_to_render(project, name_or_id: str):
+    """(states, fps, swaps per frame) of the project's take named `name_or_id` (or of that
+    id): the states as recorded, the swap sets found again from its trigger keys."""
+    from model.puppet import take_swaps
+    from model.takes import list_takes, load_take
+    infos = list_takes(project)
+    info = next((i for i in infos if name_or_id in (i.id, i.name)), None)
+    if info is None:
+        known = ", ".join(i.name for i in infos) or "none"
+        raise CoartError(f"{project.path}: no take {name_or_id!r} (takes: {known})")
+    take = load_take(project, info.id)
+    return take.states, take.fps, take_swaps(take, project.settings.get("puppet", {}))
 
 
 def cmd_propose(args, progress_for) -> int:

@@ -6,6 +6,8 @@ from __future__ import annotations
 
 import json
 import shutil
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -24,6 +26,7 @@ from model.takes import TakeRecorder, add_take, load_take
 from tests.project_helpers import LABELS, write_tiny_session
 
 W, H = 320, 240
+ROOT = Path(__file__).resolve().parent.parent
 
 
 @pytest.fixture
@@ -357,3 +360,19 @@ def test_a_take_with_a_swap_trigger_replays_and_renders_identically(path, tmp_pa
     for i, f in enumerate(written):
         np.testing.assert_array_equal(read_png_rgba(f)[..., :3], live[i][..., :3])
     assert swaps_for_keys([Trigger("S", "", -1, 0.0, "latch", swap="surprised")], ()) == []
+    # the command line renders the take the same way (its states, the swaps from its keys)
+    project.save()
+    cli_out = tmp_path / "cli_frames"
+    run = subprocess.run([sys.executable, "-m", "app.cli", "render", str(path), "--character",
+                          "eyes", "--take", "swap_take", "--out", str(cli_out)],
+                         cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert run.returncode == 0, run.stderr
+    written = sorted(cli_out.glob("*.png"))
+    assert len(written) == 12
+    for i, f in enumerate(written):
+        np.testing.assert_array_equal(read_png_rgba(f)[..., :3], live[i][..., :3])
+    run = subprocess.run([sys.executable, "-m", "app.cli", "render", str(path), "--character",
+                          "eyes", "--take", "nope", "--out", str(tmp_path / "x")],
+                         cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert run.returncode == 2 and "no take 'nope' (takes: swap_take)" in run.stderr
+    assert len(run.stderr.strip().splitlines()) == 1
