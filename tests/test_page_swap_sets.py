@@ -66,6 +66,15 @@ def test_create_a_swap_set_paint_it_and_undo_removes_it(qtbot, window):
     assert not np.array_equal(pip.samples[other], green) and page.grid.is_filled(*other)
     window.undo_stack.undo()
     assert other not in pip.swap_set("surprised").samples
+    # start a state of the set from its base sample: one undo step
+    third = ("CR3", 4, 2)
+    click_state(qtbot, page, third)
+    qtbot.mouseClick(page.swap_panel.copy_base_button, Qt.MouseButton.LeftButton)
+    np.testing.assert_array_equal(pip.swap_set("surprised").samples[third], pip.samples[third])
+    assert page.grid.is_filled(*third)
+    window.undo_stack.undo()
+    assert third not in pip.swap_set("surprised").samples
+    click_state(qtbot, page, EYE_STATE)
     window.undo_stack.undo()                                     # the stroke
     assert EYE_STATE not in pip.swap_set("surprised").samples
     window.undo_stack.undo()                                     # the new set

@@ -8,7 +8,7 @@ one undo command, then calls `show_sets` again with the character's new sets.
 Signals: `editingChanged(name or None)` when the user picks the set to edit (None = the base
 samples); `createRequested(name, [CR, ...])`, `renameRequested(old, new)`,
 `deleteRequested(name)`, `regionsRequested(name, [CR, ...])` (a CR checked or unchecked while a
-set is shown). While the base samples are shown, the CR checks choose the CRs of the next new set.
+set is shown), `copyBaseRequested()` (start the selected state of the set from its base sample). While the base samples are shown, the CR checks choose the CRs of the next new set.
 """
 from __future__ import annotations
 
@@ -27,6 +27,7 @@ class SwapSetPanel(QGroupBox):
     renameRequested = Signal(str, str)
     deleteRequested = Signal(str)
     regionsRequested = Signal(str, list)
+    copyBaseRequested = Signal()             # copy the base sample into the selected state
 
     def __init__(self, parent: QWidget | None = None):
         super().__init__("Swap sets", parent)
@@ -49,6 +50,10 @@ class SwapSetPanel(QGroupBox):
         self.rename_button.clicked.connect(self._on_rename)
         self.delete_button = QPushButton("Delete")
         self.delete_button.clicked.connect(self._on_delete)
+        self.copy_base_button = QPushButton("Start from the base sample")
+        self.copy_base_button.setToolTip("Copy the base sample of the selected state into the "
+                                         "swap set, to paint over")
+        self.copy_base_button.clicked.connect(self.copyBaseRequested)
         self.region_list = QListWidget()
         self.region_list.setObjectName("swapSetRegions")
         # the CRs side by side, wrapped: a short list that does not widen the grid's column
@@ -76,6 +81,7 @@ class SwapSetPanel(QGroupBox):
         layout.addLayout(buttons)
         layout.addWidget(QLabel("CRs (of the shown set, or of a new one)"))
         layout.addWidget(self.region_list)
+        layout.addWidget(self.copy_base_button)
         layout.addWidget(self.status_label)
         self.show_sets([], [], None)
 
@@ -107,6 +113,7 @@ class SwapSetPanel(QGroupBox):
                 self.region_list.addItem(item)
             self.rename_button.setEnabled(shown is not None)
             self.delete_button.setEnabled(shown is not None)
+            self.copy_base_button.setVisible(shown is not None)
             self.new_button.setEnabled(bool(self._regions))
             self.status_label.setText(
                 "Editing the base samples" if shown is None else

@@ -226,6 +226,7 @@ class CharacterPage(Page):
         self.swap_panel.renameRequested.connect(self.rename_swap_set)
         self.swap_panel.deleteRequested.connect(self.delete_swap_set)
         self.swap_panel.regionsRequested.connect(self.set_swap_regions)
+        self.swap_panel.copyBaseRequested.connect(self.copy_base_sample)
         column = QWidget()
         layout = QVBoxLayout(column)
         layout.setContentsMargins(0, 0, 0, 0)
@@ -679,6 +680,20 @@ class CharacterPage(Page):
         self.swap_name = None
         self.target = None
         self._push(RemoveSwapSetCommand(self.project, character, name))
+
+    def copy_base_sample(self) -> None:
+        """The selected state of the shown swap set starts as a copy of its base sample."""
+        character, state = self.character(), self._selected_state()
+        base = getattr(character, "base", None)
+        if base is None or state is None:
+            return
+        sample = base.samples.get(state)
+        if sample is None:
+            self.status_message.emit(f"{describe_target(state)} has no base sample to copy")
+            return
+        self._push(SetSampleCommand(self.project, character, state, sample.copy(),
+                                    f"Copy the base sample into swap set {self.swap_name}: "
+                                    f"{describe_target(state)}"))
 
     @Slot(str, list)
     def set_swap_regions(self, name: str, regions: list) -> None:
