@@ -46,7 +46,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from model.catalogue import MUSCLES, N_MUSCLES
+from model.catalogue import MUSCLES, N_MUSCLES, PSEUDO_BASE, components, muscle_name
 from model.errors import CancelledError, SourceError, TrainingError
 from model.leds import LedParams
 from model.regions import Template
@@ -60,10 +60,20 @@ class RegionState:
     muscle: int       # -1 = neutral
     intensity: float  # 0 for neutral
     distance: float   # to the nearest signature; NaN when the LEDs were lost
+    # A pseudo-muscle's id (model.catalogue.pseudo_id) when the state is a combination: every
+    # muscle of it is at `intensity`, and `muscle` is its first, for readers of one muscle.
+    combination: int = -1
+
+    @property
+    def muscles(self) -> tuple[int, ...]:
+        """The muscles this state drives: none, one, or a combination's."""
+        return components(self.combination if self.combination >= 0 else self.muscle)
 
     def name(self) -> str:
         if self.muscle < 0:
             return "neutral"
+        if self.combination >= 0:
+            return f"{muscle_name(self.combination)}@{self.intensity:.2f}"
         return f"{MUSCLES[self.muscle].name}@{self.intensity:.2f}"
 
 
@@ -343,6 +353,8 @@ class Analyzer:
         self._warped_box: np.ndarray | None = None  # the folded path's, until last_normalised is read
         self._previous = {n: NEUTRAL_STATE for n in self.region_names}
         self.median = NeutralMedian(len(self.region_names)) if neutral_median else None
+        # CRs with pseudo-muscles: their class labels PSEUDO_BASE + j become combination states.
+        self._pseudo = {n: models[n] for n in self.region_names if models[n].combinations}
 
     @staticmethod
     def _check_models(template: Template, models: dict[str, RegionModel],
@@ -355,6 +367,9 @@ class Analyzer:
             if not np.array_equal(models[r.name].pixel_index, r.pixel_index(template.frame_size)):
                 raise TrainingError(f"region {r.name}: its polygon changed since it was trained; "
                                     f"retrain it")
+            if tuple(models[r.name].combinations) != tuple(r.combinations):
+                raise TrainingError(f"region {r.name}: its combinations (pseudo-muscles) changed "
+                                    f"since it was trained; retrain it")
         first = models[template.regions[0].name]
         wanted = (laplacian_ksize if laplacian_ksize is not None else first.laplacian_ksize,
                   first.blur, first.feather_width)
@@ -418,7 +433,7 @@ class Analyzer:
             fade = 1.0
             if ease and self._lost_run > self.hold_frames:
                 fade = max(0.0, 1.0 - (self._lost_run - self.hold_frames) / max(self.ease_frames, 1))
-            states = {n: (RegionState(s.muscle, s.intensity * fade, math.nan) if fade > 0
+            states = {n: (RegionState(s.muscle, s.intensity * fade, math.nan, s.combination) if fade > 0
                           else NEUTRAL_STATE) for n, s in self._previous.items()}
             return FrameResult(index, state_vector(states.values()), reg.status, states, None, 0.0)
         return self._tracked_result(index, reg, self.classify_features(self.features(img, reg.points)))
@@ -426,6 +441,8 @@ class Analyzer:
     def _tracked_result(self, index: int, reg: FrameRegistration,
                         states: dict[str, RegionState]) -> FrameResult:
         self._lost_run = 0
+        if self._pseudo:
+            states = combination_states(states, self._pseudo)
         self._previous = states
         return FrameResult(index, state_vector(states.values()), reg.status, states, reg.points,
                            reg.confidence)
@@ -600,7 +617,22 @@ def state_vector(states) -> np.ndarray:
     for s in states:
         if s.muscle >= 0:
             vector[s.muscle] = s.intensity
+            if s.combination >= 0:   # a pseudo-muscle drives all its muscles
+                vector[list(components(s.combination))] = s.intensity
     return vector
+
+
+def combination_states(states: dict[str, RegionState], models: dict[str, RegionModel]
+                       ) -> dict[str, RegionState]:
+    """`states` with each class label PSEUDO_BASE + j of a CR's model made the state of its
+    j-th combination (muscle = the combination's first muscle)."""
+    out = dict(states)
+    for name, model in models.items():
+        s = states.get(name)
+        if s is not None and s.muscle >= PSEUDO_BASE:
+            combination = model.state_id(s.muscle)
+            out[name] = RegionState(components(combination)[0], s.intensity, s.distance, combination)
+    return out
 
 
 # ---- states CSV ------------------------------------------------------------------------------

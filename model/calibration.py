@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from model.catalogue import GESTURES
+from model.catalogue import COMBINE, GESTURES, combination_gesture
 from model.labels import Labels, Segment
 from model.leds import LedParams, automatic_thresholds
 
@@ -29,6 +29,23 @@ GESTURE_PROMPTS: dict[str, str] = {
     "frown": "Frown",
     "chin_crinkle": "Crinkle your chin",
 }
+
+
+def gesture_prompt(gesture: str) -> str:
+    """The prompt of a gesture; a combination's joins its parts' ("Smile and pull your mouth
+    corners sideways")."""
+    parts = gesture.split(COMBINE)
+    return " and ".join([GESTURE_PROMPTS[parts[0]]]
+                        + [GESTURE_PROMPTS[p][0].lower() + GESTURE_PROMPTS[p][1:] for p in parts[1:]])
+
+
+def combination_gestures(template) -> tuple[str, ...]:
+    """The gestures of the template's combinations (pseudo-muscles), once each, in CR order:
+    append them to the script's gestures to calibrate them (calibration_script(gestures=...))."""
+    return tuple(dict.fromkeys(combination_gesture(c) for r in template.regions
+                               for c in r.combinations))
+
+
 # Seconds of each step of one take. Onset, hold and release become the positive, apex and
 # negative segments; the relax before a take is neutral and unlabelled.
 STEP_SECONDS = {"relax": 1.5, "onset": 1.0, "hold": 1.5, "release": 1.0}
@@ -59,13 +76,13 @@ class Prompt:
         """The large line: "Smile — 3 of 6"."""
         if self.gesture is None:
             return "Get ready: look at the camera and relax"
-        return f"{GESTURE_PROMPTS[self.gesture]} — {self.take} of {self.takes}"
+        return f"{gesture_prompt(self.gesture)} — {self.take} of {self.takes}"
 
     def step_words(self) -> list[tuple[str, bool]]:
         """The take's steps in order with the current one marked: relax … smile … hold … relax."""
         if self.gesture is None:
             return [("relax", True)]
-        verb = GESTURE_PROMPTS[self.gesture].split()[0].lower()
+        verb = gesture_prompt(self.gesture).split()[0].lower()
         words = [("relax", "relax"), (verb, "onset"), ("hold", "hold"), ("relax", "release")]
         return [(word, step == self.step) for word, step in words]
 
@@ -73,7 +90,9 @@ class Prompt:
 def calibration_script(fps: float, reps: int = 6, gestures: tuple[str, ...] = GESTURES,
                        step_seconds: dict[str, float] | None = None,
                        countdown_seconds: float = COUNTDOWN_SECONDS) -> list[Prompt]:
-    """Countdown, then for every gesture `reps` takes of relax, onset, hold, release."""
+    """Countdown, then for every gesture `reps` takes of relax, onset, hold, release. `gestures`
+    may include combinations (GESTURES + combination_gestures(template)): their takes are
+    labelled like any other."""
     seconds = {**STEP_SECONDS, **(step_seconds or {})}
     frames_of = {step: max(1, round(s * fps)) for step, s in seconds.items()}
     script = [Prompt(None, 0, reps, "countdown", 0, max(1, round(countdown_seconds * fps)))]

@@ -70,3 +70,86 @@ def gesture_of_muscle(muscle_id: int) -> str:
 
 def is_gesture(name: str) -> bool:
     return name in GESTURES
+
+
+# ---- co-articulation pseudo-muscles (issue 16 §6) ------------------------------------------
+# A CR may hold a *combination* of its own muscles (a wide smile fires zygomatic and risorius
+# together) as one more trained state, a pseudo-muscle. In files a combination is written as
+# its muscles' catalogue names joined by "+" ("zygomatic_left+risorius_left"); its calibration
+# gesture is its muscles' gestures joined by "+" in muscle-id order ("smile+cheek_pinch").
+# In memory it has an id past the 16 muscles that encodes its muscles, so the id alone names
+# it: PSEUDO_BASE + the bit mask of its muscle ids (2 or more bits).
+COMBINE = "+"
+PSEUDO_BASE = N_MUSCLES
+
+
+def pseudo_id(muscles) -> int:
+    """The pseudo-muscle id of a combination of two or more distinct muscle ids."""
+    ids = sorted({int(m) for m in muscles})
+    if len(ids) < 2 or not all(0 <= m < N_MUSCLES for m in ids):
+        raise ValueError(f"a combination needs two or more distinct muscle ids 0..{N_MUSCLES - 1}, "
+                         f"got {list(muscles)}")
+    return PSEUDO_BASE + sum(1 << m for m in ids)
+
+
+def is_pseudo(muscle_id: int) -> bool:
+    return muscle_id >= PSEUDO_BASE
+
+
+def components(muscle_id: int) -> tuple[int, ...]:
+    """The muscles a state id stands for: itself for a muscle, the combined ones (by id) for a
+    pseudo-muscle, () for neutral (-1)."""
+    if muscle_id < 0:
+        return ()
+    if muscle_id < PSEUDO_BASE:
+        return (int(muscle_id),)
+    mask = int(muscle_id) - PSEUDO_BASE
+    return tuple(m for m in range(N_MUSCLES) if mask >> m & 1)
+
+
+def muscle_name(muscle_id: int) -> str:
+    """A muscle's catalogue name, or a combination's "name+name" (also the file name part)."""
+    return COMBINE.join(MUSCLES[m].name for m in components(muscle_id))
+
+
+def combination_gesture(muscle_id: int) -> str:
+    """The calibration gesture of a pseudo-muscle: its muscles' gestures joined by "+"."""
+    return COMBINE.join(MUSCLES[m].gesture for m in components(muscle_id))
+
+
+def parse_combination(text: object) -> int:
+    """The pseudo-muscle id of "name+name[+...]"; ValueError saying what is wrong."""
+    if not isinstance(text, str) or COMBINE not in text or len(text) > 1024:
+        raise ValueError(f"a combination is muscle names joined by {COMBINE!r} (e.g. "
+                         f'"zygomatic_left+risorius_left"), got {str(text)[:60]!r}')
+    names = text.split(COMBINE)
+    known = {m.name: m.id for m in MUSCLES}
+    unknown = [n for n in names if n not in known]
+    if unknown:
+        raise ValueError(f"combination {text!r} names unknown muscle {unknown[0]!r}")
+    if len(set(names)) != len(names):
+        raise ValueError(f"combination {text!r} names a muscle twice")
+    return pseudo_id(known[n] for n in names)
+
+
+def muscle_id_of_name(name: str) -> int:
+    """A muscle's or a combination's id from muscle_name(); KeyError when it names neither."""
+    if COMBINE in name:
+        try:
+            return parse_combination(name)
+        except ValueError:
+            raise KeyError(name) from None
+    return muscle_by_name(name).id
+
+
+def is_combination_gesture(name: object) -> bool:
+    """Two or more distinct catalogue gestures joined by "+" (a pseudo-muscle's gesture)."""
+    if not isinstance(name, str) or COMBINE not in name:
+        return False
+    parts = name.split(COMBINE)
+    return len(set(parts)) == len(parts) and all(p in GESTURES for p in parts)
+
+
+def is_label_gesture(name: object) -> bool:
+    """A gesture a labelled segment may name: a catalogue one or a combination of them."""
+    return name in GESTURES or is_combination_gesture(name)

@@ -16,7 +16,7 @@ from model.regions import Region, Template
 
 def copy_region(region: Region, *, name: str | None = None) -> Region:
     return Region(region.name if name is None else name, tuple(region.muscles),
-                  np.array(region.polygon, dtype=np.float64, copy=True))
+                  np.array(region.polygon, dtype=np.float64, copy=True), region.combinations)
 
 
 def copy_template(template: Template) -> Template:
@@ -34,8 +34,9 @@ def labels_equal(a: Labels | None, b: Labels | None) -> bool:
 
 
 def same_region(a: Region, b: Region) -> bool:
-    """Same name, muscles and vertices."""
+    """Same name, muscles, combinations (pseudo-muscles) and vertices."""
     return (a.name == b.name and tuple(a.muscles) == tuple(b.muscles)
+            and tuple(a.combinations) == tuple(b.combinations)
             and a.polygon.shape == b.polygon.shape
             and bool(np.array_equal(a.polygon, b.polygon)))
 

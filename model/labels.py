@@ -13,7 +13,9 @@ from pathlib import Path
 
 import numpy as np
 
-from model.catalogue import GESTURES, PHASES, gesture_of_muscle, muscles_of_gesture
+from model.catalogue import (COMBINE, GESTURES, PHASES, PSEUDO_BASE, combination_gesture,
+                             gesture_of_muscle, is_combination_gesture, is_label_gesture,
+                             muscles_of_gesture)
 from model.errors import LabelError
 from model.fileio import atomic_write_json, read_json
 from model.names import name_problem
@@ -96,13 +98,17 @@ class Labels:
         """Names of the CRs a segment holds for."""
         if segment.regions is not None:
             return frozenset(segment.regions)
+        if is_combination_gesture(segment.gesture):   # the CRs holding that combination
+            return frozenset(r.name for r in template.regions
+                             if any(combination_gesture(c) == segment.gesture
+                                    for c in r.combinations))
         touched = (template.region_of_muscle(m) for m in muscles_of_gesture(segment.gesture))
         return frozenset(r.name for r in touched if r is not None)
 
     def segments_for(self, region: Region, template: Template) -> list[Segment]:
         """The segments that hold for `region` (gesture touches it, or the override names it)."""
         return [s for s in self.segments
-                if s.gesture in GESTURES and region.name in self.scope(s, template)]
+                if is_label_gesture(s.gesture) and region.name in self.scope(s, template)]
 
     def takes(self, segments: list[Segment]) -> list[list[Segment]]:
         """Group segments into takes: a positive opens a take for its (gesture, scope); apex and
@@ -147,7 +153,7 @@ class Labels:
         index = {id(s): i for i, s in enumerate(self.segments)}
         by_gesture: dict[str, list[Segment]] = {}
         for s in self.segments:
-            if s.gesture in GESTURES and s.start <= s.end:
+            if is_label_gesture(s.gesture) and s.start <= s.end:
                 by_gesture.setdefault(s.gesture, []).append(s)
         for segs in by_gesture.values():
             segs.sort(key=lambda s: (s.start, s.end))
@@ -223,8 +229,9 @@ def _segment_from_dict(s: object, i: int, source: str) -> Segment:
 def _segment_problems(i: int, s: Segment, n_frames: int, region_names: set[str]) -> list[str]:
     where = s.describe(i)
     problems = []
-    if s.gesture not in GESTURES:
-        problems.append(f"{where}: unknown gesture {s.gesture!r} (known: {', '.join(GESTURES)})")
+    if not is_label_gesture(s.gesture):
+        problems.append(f"{where}: unknown gesture {s.gesture!r} (known: {', '.join(GESTURES)}; "
+                        f"a combination joins them with {COMBINE!r}, e.g. smile{COMBINE}cheek_pinch)")
     if s.phase not in PHASES:
         problems.append(f"{where}: unknown phase {s.phase!r} (known: {', '.join(PHASES)})")
     if s.start > s.end:
@@ -329,6 +336,11 @@ def neutral_scale(muscle_intensities: list[np.ndarray], positive_intensities: li
 
 
 def _muscle_of_take(gesture: str, region: Region) -> int | None:
+    """The class a take of `gesture` trains in `region`: a muscle id, or PSEUDO_BASE + j for the
+    region's j-th combination (the RegionModel's label of a pseudo-muscle)."""
+    for j, c in enumerate(region.combinations):
+        if combination_gesture(c) == gesture:
+            return PSEUDO_BASE + j
     for m in region.muscles:
         if gesture_of_muscle(m) == gesture:
             return m
@@ -356,8 +368,9 @@ def _foreign_neutral_frames(labels: Labels, region: Region, template: Template,
     segments (a one-sided label of the other side may overlap this side's take), at most
     `limit`, spread evenly over time so that every foreign gesture is represented."""
     foreign = [s for s in labels.segments
-               if s.gesture in GESTURES and s.phase in PHASES and s.start <= s.end
-               and region.name not in labels.scope(s, template)]
+               if is_label_gesture(s.gesture) and s.phase in PHASES and s.start <= s.end
+               and region.name not in labels.scope(s, template)
+               and not _fires_without_combination(s, region)]
     if not foreign or limit <= 0:
         return np.zeros(0, np.int64)
     candidates = np.unique(np.concatenate([_spilling_frames(s) for s in foreign]))
@@ -367,6 +380,15 @@ def _foreign_neutral_frames(labels: Labels, region: Region, template: Template,
     if len(candidates) > limit:
         candidates = candidates[np.linspace(0, len(candidates) - 1, limit).round().astype(int)]
     return candidates.astype(np.int64)
+
+
+def _fires_without_combination(segment: Segment, region: Region) -> bool:
+    """A combination gesture (for every CR) that fires muscles of `region`, which does not hold
+    the combination: its frames are no neutral of the region (nor one of its states)."""
+    if segment.regions is not None or not is_combination_gesture(segment.gesture):
+        return False
+    fired = {m for g in segment.gesture.split(COMBINE) for m in muscles_of_gesture(g)}
+    return bool(fired & set(region.muscles))
 
 
 def _spilling_frames(segment: Segment) -> np.ndarray:

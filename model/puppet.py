@@ -168,12 +168,14 @@ class PuppetChain:
         regions = {}
         for name, (muscle, intensity) in states.items():
             distance = result.regions[name].distance
-            regions[name] = RegionState(muscle, float(intensity) if muscle >= 0 else 0.0, distance)
+            analysed = result.regions[name]   # a combination stays one while its muscle does
+            regions[name] = RegionState(muscle, float(intensity) if muscle >= 0 else 0.0, distance,
+                                        analysed.combination if muscle == analysed.muscle >= 0 else -1)
         state = state_vector(regions.values())
         if self.curves:
             state = self.curves.apply(state)
             regions = {n: RegionState(s.muscle, float(state[s.muscle]) if s.muscle >= 0 else 0.0,
-                                      s.distance) for n, s in regions.items()}
+                                      s.distance, s.combination) for n, s in regions.items()}
         return replace(result, state=state, regions=regions)
 
     def process_all(self, results):

@@ -14,7 +14,7 @@ import cv2
 import numpy as np
 
 import resources
-from model.catalogue import MUSCLES, N_MUSCLES
+from model.catalogue import MUSCLES, N_MUSCLES, components, is_pseudo, muscle_name, parse_combination
 from model.errors import RegionError
 from model.fileio import MAX_IMAGE_PIXELS, atomic_write_json, read_json
 from model.names import name_problem
@@ -24,6 +24,7 @@ DEFAULT_TEMPLATE_PATH = Path(resources.__file__).parent / "default_template.json
 MAX_REGIONS = 64
 MAX_VERTICES = 10_000
 MAX_FRAME_SIDE = 16384
+MAX_COMBINATIONS = 64   # pseudo-muscles of one CR
 
 
 @dataclass
@@ -31,10 +32,14 @@ class Region:
     name: str
     muscles: tuple[int, ...]
     polygon: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+    # Pseudo-muscle ids (model.catalogue.pseudo_id) of the combinations of its own muscles that
+    # the CR is trained on as states of their own; regions.json "combinations" (optional).
+    combinations: tuple[int, ...] = ()
 
     def __post_init__(self) -> None:
         self.muscles = tuple(int(m) for m in self.muscles)
         self.polygon = np.asarray(self.polygon, dtype=np.float64).reshape(-1, 2)
+        self.combinations = tuple(int(c) for c in self.combinations)
 
     def mask(self, frame_size: tuple[int, int]) -> np.ndarray:
         """bool (h, w): True under the polygon."""
@@ -76,8 +81,11 @@ class Region:
         return np.clip(distance / float(width), 0.0, 1.0).astype(np.float32)
 
     def to_dict(self) -> dict:
-        return {"name": self.name, "muscles": list(self.muscles),
-                "polygon": [[float(x), float(y)] for x, y in self.polygon]}
+        d = {"name": self.name, "muscles": list(self.muscles),
+             "polygon": [[float(x), float(y)] for x, y in self.polygon]}
+        if self.combinations:   # absent when none: older templates round-trip unchanged
+            d["combinations"] = [muscle_name(c) for c in self.combinations]
+        return d
 
 
 @dataclass
@@ -149,6 +157,7 @@ class Template:
                 else:
                     owner[m] = r.name
             problems.extend(_same_gesture_problems(r))
+            problems.extend(_combination_problems(r))
         return problems
 
     def to_dict(self) -> dict:
@@ -194,7 +203,8 @@ class Template:
             raise RegionError(f"region {old}: the new name {new!r} is taken by another CR")
         self.region(old)
         return Template(self.frame_size, [Region(new if r.name == old else r.name, r.muscles,
-                                                 r.polygon.copy()) for r in self.regions])
+                                                 r.polygon.copy(), r.combinations)
+                                          for r in self.regions])
 
 
 def _region_from_dict(r: object, i: int, source: str) -> Region:
@@ -219,7 +229,39 @@ def _region_from_dict(r: object, i: int, source: str) -> Region:
                        and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in p)
                        for p in polygon)):
         raise RegionError(f"{source}: region {name}: polygon must be a list of [x, y] numbers")
-    return Region(name, tuple(muscles), np.array(polygon, dtype=np.float64).reshape(-1, 2))
+    return Region(name, tuple(muscles), np.array(polygon, dtype=np.float64).reshape(-1, 2),
+                  _combinations_from_list(r.get("combinations", []), name, source))
+
+
+def _combinations_from_list(raw: object, name: str, source: str) -> tuple[int, ...]:
+    """regions.json "combinations": a list of muscle names joined by "+", e.g.
+    ["zygomatic_left+risorius_left"]; RegionError naming the region otherwise."""
+    if not isinstance(raw, list) or len(raw) > MAX_COMBINATIONS:
+        raise RegionError(f"{source}: region {name}: combinations must be a list of at most "
+                          f"{MAX_COMBINATIONS} muscle names joined by '+', e.g. "
+                          f'["zygomatic_left+risorius_left"]')
+    try:
+        return tuple(parse_combination(text) for text in raw)
+    except ValueError as err:
+        raise RegionError(f"{source}: region {name}: {err}") from None
+
+
+def _combination_problems(r: Region) -> list[str]:
+    """A combination joins two or more muscles of its own CR, once."""
+    problems, seen = [], set()
+    for c in r.combinations:
+        if not is_pseudo(c) or len(components(c)) < 2 or c >= (1 << N_MUSCLES) + N_MUSCLES:
+            problems.append(f"region {r.name}: combination id {c} is not a combination of muscles")
+            continue
+        outside = [MUSCLES[m].name for m in components(c) if m not in r.muscles]
+        if outside:
+            problems.append(f"region {r.name}: combination {muscle_name(c)} combines "
+                            f"{', '.join(outside)}, not a muscle of {r.name} (only muscles of "
+                            f"the same CR combine)")
+        elif c in seen:
+            problems.append(f"region {r.name}: combination {muscle_name(c)} is listed twice")
+        seen.add(c)
+    return problems
 
 
 def _polygon_problems(r: Region, w: int, h: int) -> list[str]:
@@ -290,7 +332,8 @@ def merge_rois(rois: list[Region]) -> list[Region]:
         points = np.concatenate([r.polygon for r in members]).astype(np.float32)
         hull = cv2.convexHull(points).reshape(-1, 2).astype(np.float64)
         muscles = tuple(sorted({m for r in members for m in r.muscles}))
-        merged.append(Region(members[0].name, muscles, hull))
+        combinations = tuple(dict.fromkeys(c for r in members for c in r.combinations))
+        merged.append(Region(members[0].name, muscles, hull, combinations))
     return merged
 
 

@@ -591,13 +591,36 @@ def _sway_poses(n_frames: int, rng: np.random.Generator, roll_deg: float, shift:
             for r, x, y, s in zip(rolls, txs, tys, scales)]
 
 
-def _calibration_timeline(rng: np.random.Generator, reps: int):
-    """(truth (N,16), segments) of the nine gestures x ``reps`` takes with neutral gaps."""
+def combination_muscles(gesture: str) -> list[int]:
+    """The muscles a gesture fires: a catalogue gesture's, or all of a combination's parts'
+    ("smile+cheek_pinch": both zygomatics and both risorii, each CR's pair at once)."""
+    return sorted({m for part in gesture.split(catalogue.COMBINE) for m in muscles_of_gesture(part)})
+
+
+def with_combinations(regions: dict, gestures: tuple[str, ...]) -> dict:
+    """A copy of a regions.json dict where every CR holding a muscle of each part of a
+    combination gesture holds that combination ("combinations", e.g. CR5 gets
+    "zygomatic_left+risorius_left" for "smile+cheek_pinch")."""
+    out = json.loads(json.dumps(regions))
+    for region in out["regions"]:
+        held = set(region["muscles"])
+        for gesture in gestures:
+            picked = [[m for m in muscles_of_gesture(part) if m in held]
+                      for part in gesture.split(catalogue.COMBINE)]
+            if all(len(p) == 1 for p in picked):
+                combination = catalogue.muscle_name(catalogue.pseudo_id(p[0] for p in picked))
+                region.setdefault("combinations", []).append(combination)
+    return out
+
+
+def _calibration_timeline(rng: np.random.Generator, reps: int, combinations: tuple[str, ...] = ()):
+    """(truth (N,16), segments) of the nine gestures (then the combination gestures) x
+    ``reps`` takes with neutral gaps."""
     rows: list[np.ndarray] = [np.zeros((int(rng.integers(10, 16)), N_MUSCLES), np.float32)]
     segments: list[dict] = []
     start = len(rows[0])
-    for gesture in GESTURES:
-        muscles = list(muscles_of_gesture(gesture))
+    for gesture in GESTURES + tuple(combinations):
+        muscles = combination_muscles(gesture)
         for _ in range(reps):
             rise, hold, fall = (int(rng.integers(lo, hi)) for lo, hi in ((6, 16), (5, 12), (6, 16)))
             levels = np.concatenate([np.arange(1, rise + 1) / rise,            # positive: j / k
@@ -618,34 +641,53 @@ def _calibration_timeline(rng: np.random.Generator, reps: int):
 
 def make_calibration_session(seed: int = 0, reps: int = 6, size: tuple[int, int] = REFERENCE_SIZE,
                              noise_sigma: float = 1.0, sway: float = 1.0,
-                             actor: SyntheticActor | None = None) -> CalibrationSession:
-    """The guided calibration video: every gesture ``reps`` times, exactly labelled."""
+                             actor: SyntheticActor | None = None,
+                             combinations: tuple[str, ...] = ()) -> CalibrationSession:
+    """The guided calibration video: every gesture ``reps`` times, exactly labelled.
+
+    Opt-in `combinations` (gestures such as "smile+cheek_pinch", issue 16 §6): after the nine,
+    each is performed ``reps`` times with all its muscles at once, labelled under its name, and
+    the regions hold the combination (with_combinations). Without it nothing changes."""
     rng = np.random.default_rng(seed)
     actor = actor or SyntheticActor(seed, size)
-    truth, segments = _calibration_timeline(rng, reps)
+    truth, segments = _calibration_timeline(rng, reps, tuple(combinations))
     poses = _sway_poses(len(truth), rng, 1.5 * sway, 2.5 * sway, 1.5 * sway, 0.01 * sway)
     frames = actor.render_sequence(truth, poses, [Lighting()] * len(truth), rng, noise_sigma)
     return CalibrationSession(
-        frames=frames, labels={"neutral_frame": 0, "segments": segments}, regions=actor.regions(),
+        frames=frames, labels={"neutral_frame": 0, "segments": segments},
+        regions=with_combinations(actor.regions(), tuple(combinations)),
         truth=truth, leds=np.stack([actor.led_positions(p) for p in poses]))
 
 
 def _region_schedule(rng: np.random.Generator, n_frames: int, muscles: list[int],
-                     lead_in: int) -> np.ndarray:
+                     lead_in: int, combinations: list[list[int]] | None = None) -> np.ndarray:
     """Intensities (n_frames, 16) of one CR: random events of one muscle at a time, each a smooth
     ramp up, a hold and a ramp down at a random peak, separated by neutral gaps."""
     truth = np.zeros((n_frames, N_MUSCLES), np.float32)
     t = lead_in + int(rng.integers(0, 40))
+    options = [[m] for m in muscles] + list(combinations or [])
     while t < n_frames:
-        muscle = int(rng.choice(muscles))
+        # (the plain draw without combinations keeps the default performances as they were)
+        muscle = int(rng.choice(muscles)) if not combinations else options[int(rng.integers(len(options)))]
         rise, hold, fall = (int(rng.integers(lo, hi)) for lo, hi in ((5, 20), (3, 25), (5, 20)))
         peak = float(rng.uniform(0.35, 1.0))
         envelope = np.concatenate([np.arange(1, rise + 1) / rise, np.ones(hold),
                                    np.arange(fall, 0, -1) / (fall + 1)]) * peak
         end = min(t + len(envelope), n_frames)
-        truth[t:end, muscle] = envelope[:end - t]
+        truth[t:end, np.atleast_1d(muscle)] = envelope[:end - t, None]
         t = end + int(rng.integers(8, 50))
     return truth
+
+
+def _combinations_in(muscles: list[int], gestures: tuple[str, ...]) -> list[list[int]]:
+    """The muscle sets of the combination gestures a CR holding `muscles` performs."""
+    out = []
+    for gesture in gestures:
+        picked = [[m for m in muscles_of_gesture(part) if m in muscles]
+                  for part in gesture.split(catalogue.COMBINE)]
+        if all(len(p) == 1 for p in picked):
+            out.append([p[0] for p in picked])
+    return out
 
 
 def _lighting_course(n_frames: int, change: bool) -> list[Lighting]:
@@ -661,8 +703,12 @@ def _lighting_course(n_frames: int, change: bool) -> list[Lighting]:
 
 def make_performance(seed: int = 1, n_frames: int = 600, size: tuple[int, int] = REFERENCE_SIZE,
                      head_motion: bool = True, lighting_change: bool = True, noise_sigma: float = 2.0,
-                     actor: SyntheticActor | None = None) -> Performance:
+                     actor: SyntheticActor | None = None,
+                     combinations: tuple[str, ...] = ()) -> Performance:
     """A free performance: several CRs active at once, one muscle per CR at a time.
+
+    Opt-in `combinations` (gestures such as "smile+cheek_pinch"): a CR holding a muscle of each
+    part also performs the combination (both muscles at once) as one more choice of event.
 
     The actor's face (skin texture) comes from ``actor`` or ``SyntheticActor(0, size)`` - the same
     face as the default calibration session - while ``seed`` drives the performance itself."""
@@ -672,7 +718,9 @@ def make_performance(seed: int = 1, n_frames: int = 600, size: tuple[int, int] =
     muscles_by_region: dict[str, list[int]] = {}
     for m in MUSCLES:
         muscles_by_region.setdefault(m.default_region, []).append(m.id)
-    truth = sum(_region_schedule(rng, n_frames, ids, lead_in) for ids in muscles_by_region.values())
+    truth = sum(_region_schedule(rng, n_frames, ids, lead_in,
+                                 _combinations_in(ids, tuple(combinations)))
+                for ids in muscles_by_region.values())
     if head_motion:
         poses = _sway_poses(n_frames, rng, 4.0, 7.0, 4.0, 0.03)
         poses[:lead_in] = [HeadPose()] * lead_in

@@ -99,7 +99,10 @@ def training_record(template: Template, labels: Labels | None, name: str, *, led
         "labels": _digest({"neutral": None if labels is None else labels.neutral_frame,
                            "segments": segments}),
         "region": _digest({"polygon": region.polygon, "muscles": list(region.muscles),
-                           "frame_size": list(template.frame_size)}),
+                           "frame_size": list(template.frame_size),
+                           # only with pseudo-muscles: older records stay fresh
+                           **({"combinations": list(region.combinations)}
+                              if region.combinations else {})}),
         "registration": _digest({
             "leds": None if led_params is None else led_params.to_dict(),
             "reference": None if led_reference is None else np.asarray(led_reference).tolist(),
@@ -178,7 +181,8 @@ def train_regions(inputs: TrainingInputs, method: str, regions: list[str] | None
         try:
             outcome.models[name] = train_region(
                 name, d.X, d.muscle, d.intensity, d.take, method, pixel_index=d.pixel_index,
-                laplacian_ksize=d.laplacian_ksize, blur=d.blur, feather_width=d.feather_width)
+                laplacian_ksize=d.laplacian_ksize, blur=d.blur, feather_width=d.feather_width,
+                combinations=d.combinations)
         except TrainingError as err:
             outcome.failures[name] = str(err)
             report(name, 1.0, "not trained")

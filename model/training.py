@@ -44,7 +44,7 @@ import cv2
 import numpy as np
 from threadpoolctl import threadpool_limits
 
-from model.catalogue import MUSCLES, PHASES
+from model.catalogue import PHASES, PSEUDO_BASE, is_pseudo, muscle_name
 from model.errors import CancelledError, TrainingError
 from model.fileio import json_safe
 from model.labels import Labels, training_frames
@@ -79,12 +79,17 @@ class RegionModel:
     M: np.ndarray            # float32 (k, n_pix); (0, n_pix) for "pixels" (implicit identity)
     basis: np.ndarray        # float32 (n_pix, k); (n_pix, 0) for "pixels"
     signatures: np.ndarray   # float32 (n_train, k) unit rows
-    muscle: np.ndarray       # int16 (n_train,), -1 = neutral
+    muscle: np.ndarray       # int16 (n_train,), -1 = neutral, PSEUDO_BASE + j: combinations[j]
     intensity: np.ndarray    # float32 (n_train,)
     take: np.ndarray         # int16 (n_train,)
     laplacian_ksize: int = 3  # the descriptor this model was trained on (see Descriptor)
     blur: float = DESCRIPTOR_BLUR
     feather_width: float = FEATHER_WIDTH
+    combinations: tuple[int, ...] = ()  # pseudo-muscle ids of the labels PSEUDO_BASE + j
+
+    def state_id(self, label: int) -> int:
+        """A class label's state: -1 neutral, a muscle id, or a pseudo-muscle id."""
+        return self.combinations[label - PSEUDO_BASE] if label >= PSEUDO_BASE else int(label)
 
     @property
     def n_pixels(self) -> int:
@@ -125,7 +130,10 @@ class RegionModel:
                 "intensity": self.intensity, "take": self.take,
                 "laplacian_ksize": np.array(self.laplacian_ksize, np.int64),
                 "blur": np.array(self.blur, np.float64),
-                "feather_width": np.array(self.feather_width, np.float64)}
+                "feather_width": np.array(self.feather_width, np.float64),
+                # only with pseudo-muscles: older model files stay byte for byte the same
+                **({"combinations": np.array(self.combinations, np.int64)}
+                   if self.combinations else {})}
 
     @classmethod
     def from_arrays(cls, d: dict[str, np.ndarray], region: str | None = None) -> RegionModel:
@@ -150,7 +158,9 @@ class RegionModel:
             take=_typed(d, "take", np.int16, 1, where),
             laplacian_ksize=int(_typed(d, "laplacian_ksize", np.int64, 0, where)),
             blur=float(_typed(d, "blur", np.float64, 0, where)),
-            feather_width=float(_typed(d, "feather_width", np.float64, 0, where)))
+            feather_width=float(_typed(d, "feather_width", np.float64, 0, where)),
+            combinations=tuple(int(c) for c in _typed(d, "combinations", np.int64, 1, where))
+            if "combinations" in d else ())
         model._check_shapes(where)
         return model
 
@@ -166,8 +176,11 @@ class RegionModel:
         if not (len(self.muscle) == len(self.intensity) == len(self.take) == n_train) or n_train == 0:
             raise TrainingError(f"{where}: {n_train} signatures but {len(self.muscle)} muscles, "
                                 f"{len(self.intensity)} intensities, {len(self.take)} takes")
-        if self.muscle.min() < -1 or self.muscle.max() >= len(MUSCLES):
-            raise TrainingError(f"{where}: muscle ids outside -1..{len(MUSCLES) - 1}")
+        top = PSEUDO_BASE + len(self.combinations) - 1
+        if self.muscle.min() < -1 or self.muscle.max() > top:
+            raise TrainingError(f"{where}: muscle ids outside -1..{top}")
+        if not all(is_pseudo(c) for c in self.combinations):
+            raise TrainingError(f"{where}: combinations hold an id that is no pseudo-muscle")
         for name in ("M", "signatures", "intensity"):
             if not np.isfinite(getattr(self, name)).all():
                 raise TrainingError(f"{where}: {name} holds non-finite values")
@@ -391,15 +404,18 @@ def train_region(region: Region | str, X: np.ndarray, muscle: np.ndarray, intens
                  pixel_index: np.ndarray | None = None, k: int | None = None,
                  frame_size: tuple[int, int] = (320, 240), laplacian_ksize: int = 3,
                  blur: float = DESCRIPTOR_BLUR, feather_width: float = FEATHER_WIDTH,
-                 from_face: bool = True) -> RegionModel:
+                 from_face: bool = True, combinations: tuple[int, ...] | None = None) -> RegionModel:
     """Train one CR from X (n_train, n_pix): rows are the training frames' pixel vectors.
 
     With `from_face` the labels are first re-read from the face (face_intensities): the
     model's intensities are the frames' positions between neutral and apex.
     Without `pixel_index`, a Region's own pixel_index(frame_size) is used. `k` overrides the
     variance criterion (ignored for "pixels"). `laplacian_ksize`, `blur` and `feather_width`
-    record the descriptor X was computed with.
+    record the descriptor X was computed with. `combinations` (default: a Region's own) are
+    the pseudo-muscles of the labels PSEUDO_BASE + j.
     """
+    if combinations is None:
+        combinations = region.combinations if isinstance(region, Region) else ()
     name = region.name if isinstance(region, Region) else str(region)
     if method not in METHODS:
         raise TrainingError(f"region {name}: unknown training method {method!r} "
@@ -440,7 +456,8 @@ def train_region(region: Region | str, X: np.ndarray, muscle: np.ndarray, intens
     signatures = coeffs / np.maximum(np.linalg.norm(coeffs, axis=1, keepdims=True), EPS)
     return RegionModel(name, method, pixel_index, M, basis, signatures.astype(np.float32),
                        muscle, np.asarray(intensity, np.float32), np.asarray(take, np.int16),
-                       int(laplacian_ksize), float(blur), float(feather_width))
+                       int(laplacian_ksize), float(blur), float(feather_width),
+                       tuple(int(c) for c in combinations))
 
 
 # ---- the per-frame descriptor shared with analysis -------------------------------------------
@@ -502,6 +519,7 @@ class TrainingData:
     laplacian_ksize: int = 3
     blur: float = DESCRIPTOR_BLUR
     feather_width: float = FEATHER_WIDTH
+    combinations: tuple[int, ...] = ()  # the region's pseudo-muscles (labels PSEUDO_BASE + j)
 
 
 def collect_training_data(source, template: Template, labels: Labels, normaliser,
@@ -556,7 +574,8 @@ def collect_training_data(source, template: Template, labels: Labels, normaliser
         data[name] = TrainingData(name, frames[ok], X[name][ok], muscle[ok], intensity[ok],
                                   take[ok], index, lost=int((~ok).sum()),
                                   laplacian_ksize=descriptor.laplacian_ksize, blur=descriptor.blur,
-                                  feather_width=descriptor.feather_width)
+                                  feather_width=descriptor.feather_width,
+                                  combinations=template.region(name).combinations)
     return data
 
 
@@ -599,7 +618,8 @@ def train_all(source, template: Template, labels: Labels, normaliser, method: st
                                 f"positive segment of one of its gestures")
         models[name] = train_region(name, d.X, d.muscle, d.intensity, d.take, method, seed,
                                     pixel_index=d.pixel_index, laplacian_ksize=d.laplacian_ksize,
-                                    blur=d.blur, feather_width=d.feather_width)
+                                    blur=d.blur, feather_width=d.feather_width,
+                                    combinations=d.combinations)
     if progress is not None:
         progress(1.0, "trained")
     return models
@@ -631,7 +651,7 @@ def cross_validate(data: TrainingData, method: str = "ica", seed: int = 0, *,
         model = train_region(data.region, data.X[train], data.muscle[train], data.intensity[train],
                              data.take[train], method, seed, pixel_index=data.pixel_index,
                              laplacian_ksize=data.laplacian_ksize, blur=data.blur,
-                             feather_width=data.feather_width)
+                             feather_width=data.feather_width, combinations=data.combinations)
         predicted, intensity, _ = model.classify_batch(data.X[test])
         truth = data.muscle[test]
         np.add.at(confusion, ([position[int(m)] for m in truth],
@@ -643,7 +663,8 @@ def cross_validate(data: TrainingData, method: str = "ica", seed: int = 0, *,
     all_errors = np.concatenate(errors) if errors else np.zeros(0)
     return {"accuracy": float(np.trace(confusion) / total) if total else float("nan"),
             "intensity_mae": float(all_errors.mean()) if all_errors.size else float("nan"),
-            "states": ["neutral" if s < 0 else MUSCLES[s].name for s in states],
+            "states": ["neutral" if s < 0 else muscle_name(
+                s if s < PSEUDO_BASE else data.combinations[s - PSEUDO_BASE]) for s in states],
             "confusion": confusion.tolist(), "n_folds": int(len(folds))}
 
 

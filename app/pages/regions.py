@@ -25,7 +25,7 @@ from PySide6.QtWidgets import (QCheckBox, QComboBox, QFileDialog, QFormLayout, Q
 from app.pages.base import Page
 from app.pages.regions_commands import TemplateEditCommand
 from model.editing import copy_region, copy_template
-from model.catalogue import DEFAULT_REGION_TITLES, GESTURES, MUSCLES, N_MUSCLES
+from model.catalogue import DEFAULT_REGION_TITLES, GESTURES, MUSCLES, N_MUSCLES, components
 from model.errors import CoartError, RegionError
 from model.pose_frames import GestureView, PoseFrames, gesture_takes
 from model.regions import Region, Template, merge_rois
@@ -81,6 +81,9 @@ def with_muscle(template: Template, region_name: str, muscle: int, checked: bool
             region.muscles = tuple(sorted(others + [muscle])) if checked else tuple(others)
         elif checked and muscle in region.muscles:
             region.muscles = tuple(m for m in region.muscles if m != muscle)
+        # A combination (pseudo-muscle) goes with any of its muscles.
+        region.combinations = tuple(c for c in region.combinations
+                                    if set(components(c)) <= set(region.muscles))
     return edited
 
 
