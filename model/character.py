@@ -31,7 +31,8 @@ from pathlib import Path
 import numpy as np
 from PIL import Image
 
-from model.catalogue import MUSCLES, N_MUSCLES
+from model.catalogue import MUSCLES, N_MUSCLES, components, muscle_id_of_name, muscle_name, \
+    parse_combination
 from model.errors import CharacterError
 from model.fileio import atomic_write_bytes, atomic_write_json
 
@@ -53,6 +54,12 @@ Rect = tuple[int, int, int, int]      # (x, y, w, h) in the character's own pixe
 class CharacterRegion:
     name: str
     muscles: tuple[int, ...]
+    combinations: tuple[int, ...] = ()   # pseudo-muscle ids: one more row of states each
+
+    @property
+    def slots(self) -> tuple[int, ...]:
+        """The muscle ids of its states: its muscles, then its pseudo-muscles."""
+        return self.muscles + self.combinations
 
 
 def level_of(intensity: float, levels: int) -> int:
@@ -67,7 +74,7 @@ def level_centre(level: int, levels: int) -> float:
 
 
 def sample_filename(region: str, muscle: int, level: int) -> str:
-    return f"{region}_{MUSCLES[muscle].name}_{level}.png"
+    return f"{region}_{muscle_name(muscle)}_{level}.png"
 
 
 def to_rgba(img: np.ndarray, what: str) -> np.ndarray:
@@ -136,7 +143,8 @@ class Character:
         of objects with .name/.muscles). Without rects, each CR's rectangle is the template
         polygon's bounding box scaled from the template frame to the neutral drawing."""
         neutral = to_rgba(neutral, f"character {name!r}: neutral drawing")
-        regions = [CharacterRegion(r.name, tuple(int(m) for m in r.muscles)) for r in template.regions]
+        regions = [CharacterRegion(r.name, tuple(int(m) for m in r.muscles),
+                                   tuple(getattr(r, "combinations", ()))) for r in template.regions]
         if rects is None:
             rects = scaled_template_rects(template, neutral.shape[1], neutral.shape[0])
         ch = cls(name=name, regions=regions, neutral=neutral, rects=dict(rects), levels=levels)
@@ -156,6 +164,10 @@ class Character:
             seen.add(r.name)
             if not r.muscles or any(not 0 <= m < N_MUSCLES for m in r.muscles):
                 raise CharacterError(f"{where}: region {r.name!r} has unknown muscles {list(r.muscles)}")
+            if any(not set(components(c)) <= set(r.muscles) or len(components(c)) < 2
+                   for c in r.combinations):
+                raise CharacterError(f"{where}: region {r.name!r} has a combination of muscles "
+                                     f"it does not hold")
             if r.name not in self.rects:
                 raise CharacterError(f"{where}: region {r.name!r} has no placement rectangle")
             x, y, rw, rh = self.rects[r.name]
@@ -181,7 +193,7 @@ class Character:
     def states(self, region: str | None = None) -> list[State]:
         """Every CR state (filled or not), region by region, muscle by muscle, level by level."""
         regions = self.regions if region is None else [self.region(region)]
-        return [(r.name, m, k) for r in regions for m in r.muscles for k in range(1, self.levels + 1)]
+        return [(r.name, m, k) for r in regions for m in r.slots for k in range(1, self.levels + 1)]
 
     def has_sample(self, region: str, muscle: int, level: int) -> bool:
         return (region, muscle, level) in self.samples
@@ -270,7 +282,7 @@ class Character:
 
     def _check_state(self, region: str, muscle: int, level: int) -> None:
         r = self.region(region)
-        if muscle not in r.muscles:
+        if muscle not in r.slots:
             raise CharacterError(f"character {self.name!r}: muscle {muscle} does not act in region {region!r}")
         if not 1 <= level <= self.levels:
             raise CharacterError(f"character {self.name!r}: level {level} outside 1..{self.levels}")
@@ -288,11 +300,13 @@ class Character:
     def manifest(self) -> dict:
         samples: dict[str, dict[str, dict[str, str]]] = {}
         for (region, muscle, level) in sorted(self.samples):
-            samples.setdefault(region, {}).setdefault(MUSCLES[muscle].name, {})[str(level)] = \
+            samples.setdefault(region, {}).setdefault(muscle_name(muscle), {})[str(level)] = \
                 f"{SAMPLES_DIR}/{sample_filename(region, muscle, level)}"
         return {
             "format": FORMAT, "format_version": FORMAT_VERSION, "name": self.name,
-            "template": {"regions": [{"name": r.name, "muscles": list(r.muscles)} for r in self.regions]},
+            "template": {"regions": [{"name": r.name, "muscles": list(r.muscles),
+                                      **({"combinations": [muscle_name(c) for c in r.combinations]}
+                                         if r.combinations else {})} for r in self.regions]},
             "levels": self.levels, "neutral": NEUTRAL_FILE,
             "rects": {name: list(rect) for name, rect in self.rects.items()},
             "samples": samples,
@@ -412,7 +426,8 @@ def _check_header(d, path) -> None:
 
 def _parse_layout(d: dict, path: Path) -> tuple[list[CharacterRegion], dict[str, Rect], int]:
     try:
-        regions = [CharacterRegion(str(r["name"]), tuple(int(m) for m in r["muscles"]))
+        regions = [CharacterRegion(str(r["name"]), tuple(int(m) for m in r["muscles"]),
+                                   tuple(parse_combination(c) for c in r.get("combinations", [])))
                    for r in d["template"]["regions"]]
         rects = {}
         for name, rect in d["rects"].items():
@@ -440,13 +455,12 @@ def _relative(rel, path: Path, what: str) -> str:
 def _parse_sample_map(samples, ch: Character, path: Path):
     if not isinstance(samples, dict):
         raise CharacterError(f"{path}: 'samples' must map region -> muscle name -> level -> file")
-    names = {m.name: m.id for m in MUSCLES}
     for region, by_muscle in samples.items():
         for muscle_name, by_level in (by_muscle or {}).items() if isinstance(by_muscle, dict) else ():
             for level, rel in (by_level or {}).items() if isinstance(by_level, dict) else ():
                 where = f"{path}: sample {region}/{muscle_name}/{level}"
                 try:
-                    state = (region, names[muscle_name], int(level))
+                    state = (region, muscle_id_of_name(muscle_name), int(level))
                     ch._check_state(*state)
                     yield state, _relative(rel, path, f"sample {region}/{muscle_name}/{level}")
                 except (KeyError, ValueError, OverflowError):

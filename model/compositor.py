@@ -6,6 +6,10 @@ as 255 * (1 - a) and the premultiplied colour a * rgba (uint8, in the CR rectang
 (region, muscle slot, level) -> sample with the fallback already resolved (nearest filled level
 of the same muscle, then neutral). A frame is then one copy of the neutral drawing and, for each
 non-neutral CR, one multiply and one add on its rectangle, in place (uint8).
+
+Pseudo-muscles (issue 16 §6): a CR whose muscles of one of its combinations are all on shows the
+combination's sample (its nearest filled level); a combination without any sample falls back
+to the stronger single muscle's sample, as without pseudo-muscles.
 """
 from __future__ import annotations
 
@@ -15,7 +19,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from model.catalogue import N_MUSCLES
+from model.catalogue import N_MUSCLES, components
 from model.character import Character, State, level_of
 from model.errors import CharacterError
 
@@ -86,6 +90,7 @@ class Compositor:
         # (None = show neutral), fallback resolved. Plain Python lists: nine tiny lookups per
         # frame are faster than a dozen numpy calls on (9, 3) arrays.
         self._choices: list[tuple[tuple[int, ...], list[list[int | None]]]] = []
+        self._combination_choices: list[list[tuple[tuple[int, ...], list[int | None]]]] = []
         for region in ch.regions:
             x, y, w, h = ch.rects[region.name]
             feather = rect_feather(w, h, self.feather)
@@ -100,7 +105,27 @@ class Compositor:
                 table.append([None] + [layer_of_level.get(fallback_level(set(filled), level))
                                        for level in range(1, ch.levels + 1)])
             self._choices.append((region.muscles, table))
+            self._combination_choices.append(self._combination_tables(region, x, y, feather, opaque))
         self._built_revision = ch.revision
+
+    def _combination_tables(self, region, x: int, y: int, feather: np.ndarray, opaque: bool
+                            ) -> list[tuple[tuple[int, ...], list[int | None]]]:
+        """Per pseudo-muscle of the CR (most muscles first): its muscles and the layer of each
+        level 0..L, fallback to its nearest filled level resolved; no entry without samples."""
+        tables = []
+        for combination in sorted(region.combinations, key=lambda c: -len(components(c))):
+            filled = [k for k in range(1, self.character.levels + 1)
+                      if self.character.has_sample(region.name, combination, k)]
+            if not filled:
+                continue
+            layer_of_level = {}
+            for k in filled:
+                layer_of_level[k] = len(self._layers)
+                self._layers.append(self._layer((region.name, combination, k), x, y, feather, opaque))
+            tables.append((components(combination), [None] + [
+                layer_of_level[fallback_level(set(filled), level)]
+                for level in range(1, self.character.levels + 1)]))
+        return tables
 
     def _layer(self, state: State, x: int, y: int, feather: np.ndarray, opaque: bool) -> _Layer:
         sample = self.character.samples[state]
@@ -123,13 +148,15 @@ class Compositor:
         values = state.tolist()
         levels = self.character.levels
         active = []
-        for muscles, table in self._choices:
+        for (muscles, table), combinations in zip(self._choices, self._combination_choices):
             best_slot, best = -1, 0.0
             for slot, m in enumerate(muscles):
                 if values[m] > best:
                     best_slot, best = slot, values[m]
             if best_slot >= 0:
                 layer = table[best_slot][level_of(best, levels)]
+                if combinations:
+                    layer = _combination_layer(combinations, values, levels, layer)
                 if layer is not None:
                     active.append(layer)
         return active
@@ -164,6 +191,17 @@ class Compositor:
         rgb = np.divide(rgb, out_a, out=np.zeros_like(rgb), where=out_a > 0)
         dst[:, :, :3] = np.clip(rgb + 0.5, 0, 255)
         dst[:, :, 3:4] = np.clip(out_a * 255.0 + 0.5, 0, 255)
+
+
+def _combination_layer(combinations: list, values: list[float], levels: int,
+                       single: int | None) -> int | None:
+    """The sample of the first pseudo-muscle whose muscles are all on (a combination state: the
+    analysis drives them together), at the level of its strongest; `single` (the stronger single
+    muscle's sample) when none is."""
+    for muscles, table in combinations:
+        if all(values[m] > 0 for m in muscles):
+            return table[level_of(max(values[m] for m in muscles), levels)]
+    return single
 
 
 def synthetic_character(template, size: tuple[int, int] = (320, 240), seed: int = 0) -> Character:

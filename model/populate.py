@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
+from model.catalogue import PSEUDO_BASE
 from model.character import DEFAULT_LEVELS, Character, level_centre
 from model.errors import CancelledError, CharacterError, LabelError, LedError
 from model.labels import training_frames
@@ -29,8 +30,11 @@ def plan_samples(project, n_frames: int, levels: int) -> dict[tuple[str, int, in
     for region in project.template.regions:
         frames, muscle, intensity, _ = training_frames(project.labels, region, project.template,
                                                        n_frames=n_frames)
-        for m in region.muscles:
-            own = muscle == m
+        # (training label, state muscle): the muscles, then the pseudo-muscles (PSEUDO_BASE + j)
+        classes = [(m, m) for m in region.muscles] + [
+            (PSEUDO_BASE + j, c) for j, c in enumerate(region.combinations)]
+        for label, m in classes:
+            own = muscle == label
             if not own.any():
                 continue
             for k in range(1, levels + 1):

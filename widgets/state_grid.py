@@ -22,7 +22,7 @@ from PySide6.QtCore import QPoint, QRect, QRectF, QSize, Qt, Signal
 from PySide6.QtGui import QBrush, QColor, QFont, QImage, QPainter, QPen
 from PySide6.QtWidgets import QScrollArea, QWidget
 
-from model.catalogue import DEFAULT_REGION_TITLES, MUSCLES
+from model.catalogue import DEFAULT_REGION_TITLES, muscle_name
 from widgets.preview import as_display_array, checkerboard_pixmap, fit_rect, qimage_from_array
 
 State = tuple[str, int, int]          # (region name, muscle id, level 1..L)
@@ -297,7 +297,7 @@ class StateGrid(QScrollArea):
             if label.intersects(dirty):
                 painter.setPen(text_colour)
                 painter.drawText(label, Qt.AlignmentFlag.AlignVCenter | Qt.AlignmentFlag.AlignLeft,
-                                 MUSCLES[row.muscle].name)
+                                 muscle_name(row.muscle))
             for level in range(1, self._levels + 1):
                 cell = self.cell_rect(row.region, row.muscle, level)
                 if cell.adjusted(-4, -4, 4, 4).intersects(dirty):

@@ -380,7 +380,7 @@ class CharacterPage(Page):
         self.character_combo.blockSignals(False)
 
     def _refresh_grid(self, character: Character) -> None:
-        layout = (tuple((r.name, r.muscles) for r in character.regions), character.levels)
+        layout = (tuple((r.name, r.slots) for r in character.regions), character.levels)
         if layout != self._grid_layout or self._thumb_owner is not character:
             self.grid.set_states(*layout)
             self.grid.clear_thumbnails()

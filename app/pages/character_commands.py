@@ -144,11 +144,11 @@ def _store(character: Character, target: State | str, image: np.ndarray) -> None
 
 
 def describe_target(target: State | str) -> str:
-    from model.catalogue import MUSCLES
+    from model.catalogue import muscle_name
     if target == NEUTRAL_TARGET:
         return "neutral drawing"
     region, muscle, level = target
-    return f"{region} {MUSCLES[muscle].name} level {level}"
+    return f"{region} {muscle_name(muscle)} level {level}"
 
 
 class PaintStrokeCommand(ProjectCommand):
