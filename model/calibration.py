@@ -46,6 +46,11 @@ def combination_gestures(template) -> tuple[str, ...]:
                                for c in r.combinations))
 
 
+def session_gestures(template) -> tuple[str, ...]:
+    """The gestures a guided session asks for: the nine, then the template's combinations."""
+    return GESTURES + combination_gestures(template)
+
+
 # Seconds of each step of one take. Onset, hold and release become the positive, apex and
 # negative segments; the relax before a take is neutral and unlabelled.
 STEP_SECONDS = {"relax": 1.5, "onset": 1.0, "hold": 1.5, "release": 1.0}

@@ -9,8 +9,9 @@ import pytest
 
 from model.analysis import (Analyzer, FrameResult, RegionState, combination_states,
                             read_states_csv, state_vector, write_states_csv)
-from model.calibration import calibration_script, combination_gestures, proposed_labels
-from model.catalogue import (PSEUDO_BASE, combination_gesture, components, is_label_gesture,
+from model.calibration import (calibration_script, combination_gestures, proposed_labels,
+                               session_gestures)
+from model.catalogue import (GESTURES, PSEUDO_BASE, combination_gesture, components, is_label_gesture,
                              muscle_id_of_name, muscle_name, parse_combination, pseudo_id)
 from model.character import Character
 from model.compositor import Compositor
@@ -143,6 +144,8 @@ def test_calibration_script_includes_the_combination():
     script = calibration_script(10, reps=2, gestures=gestures)
     wide = [p for p in script if p.gesture == WIDE_SMILE]
     assert wide[0].headline() == "Smile and pull your mouth corners sideways — 1 of 2"
+    assert session_gestures(t)[-2:] == ("chin_crinkle", WIDE_SMILE)
+    assert session_gestures(load_default_template()) == GESTURES
     labels = proposed_labels(script, 10_000)
     assert {s.gesture for s in labels.segments} == {"smile", WIDE_SMILE}
     assert labels.validate(10_000, t) == []

@@ -297,7 +297,7 @@ class StateGrid(QScrollArea):
             if label.intersects(dirty):
                 painter.setPen(text_colour)
                 painter.drawText(label, Qt.AlignmentFlag.AlignVCenter | Qt.AlignmentFlag.AlignLeft,
-                                 muscle_name(row.muscle))
+                                 muscle_name(row.muscle).replace("+", " +\n"))  # a pseudo-muscle on lines
             for level in range(1, self._levels + 1):
                 cell = self.cell_rect(row.region, row.muscle, level)
                 if cell.adjusted(-4, -4, 4, 4).intersects(dirty):

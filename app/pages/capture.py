@@ -37,7 +37,7 @@ from app.pages.capture_commands import (RecordCalibrationCommand, SeedLedsComman
 from app.pages.capture_session import CalibrationRun, track_source, write_recording
 from app.workers import Worker
 from model.calibration import (COUNTDOWN_SECONDS, Prompt, bright_blobs, calibration_script,
-                               display_threshold, proposed_labels)
+                               display_threshold, proposed_labels, session_gestures)
 from model.errors import CoartError
 from model.frames import FrameSource, open_source
 from model.leds import LedParams, reference_from_clicks
@@ -659,7 +659,7 @@ class CapturePage(Page):
             return
         self.play_button.setChecked(False)
         fps = self.source.fps or 30.0
-        extra = {} if gestures is None else {"gestures": gestures}
+        extra = {"gestures": session_gestures(self.project.template) if gestures is None else gestures}
         script = calibration_script(fps, self.reps_spin.value(), step_seconds=step_seconds,
                                     countdown_seconds=countdown_seconds, **extra)
         self._session_fps = fps
