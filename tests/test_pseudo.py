@@ -349,3 +349,37 @@ def test_pseudo_muscle_is_recognised_on_combination_frames_and_reaches_the_compo
     comp = Compositor(ch)
     assert comp.used_states(results[-1].state) == [("CR5", LEFT_WIDE, 2)]
     assert not math.isnan(results[-1].regions["CR5"].distance)
+
+
+# ---- a project ---------------------------------------------------------------------------------
+def test_a_project_trains_saves_and_reopens_its_pseudo_muscles(tmp_path):
+    from model.frames import write_video
+    from model.project import Project
+    ramp = np.concatenate([np.arange(1, 11) / 10, np.ones(5), np.arange(9, -1, -1) / 10])
+    states = np.zeros((80, 16), np.float32)
+    states[10:35, [9, 10]] = ramp[:, None]
+    states[45:70, [9, 10, 11, 12]] = ramp[:, None]
+    actor = SyntheticActor(seed=0)
+    video = tmp_path / "calib.mp4"
+    write_video(video, np.stack([actor.render(s) for s in states]), 25.0)
+    segments = []
+    for gesture, start in (("smile", 10), (WIDE_SMILE, 45)):
+        for phase, a, b in (("positive", 0, 9), ("apex", 10, 14), ("negative", 15, 24)):
+            segments.append({"gesture": gesture, "phase": phase, "start": start + a,
+                             "end": start + b})
+    regions = template_with({"CR5": ["zygomatic_left+risorius_left"],
+                             "CR6": ["zygomatic_right+risorius_right"]})
+    regions["regions"] = [r for r in regions["regions"] if r["name"] in ("CR5", "CR6")]
+    project = Project.create(tmp_path / "p.coart", video, labels=Labels.from_dict(
+        {"neutral_frame": 0, "segments": segments}), regions=Template.from_dict(regions))
+    outcome = project.train("pca")
+    assert outcome.failures == {}
+    project.save()
+    reopened = Project.open(tmp_path / "p.coart", lock=False)
+    assert reopened.template.region("CR5").combinations == (LEFT_WIDE,)
+    assert reopened.models["CR6"].combinations == (pseudo_id((10, 12)),)
+    assert reopened.stale_regions() == {}
+    frame = actor.render(states[57])
+    result = reopened.analyzer().analyze_source(np.stack([actor.render(states[0]), frame]))[1]
+    assert result.regions["CR5"].combination == LEFT_WIDE
+    assert result.state[11] > 0 and result.state[12] > 0
