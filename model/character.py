@@ -74,7 +74,8 @@ def level_centre(level: int, levels: int) -> float:
 
 
 def sample_filename(region: str, muscle: int, level: int) -> str:
-    return f"{region}_{muscle_name(muscle)}_{level}.png"
+    # A pseudo-muscle's "a+b" is written "a-b" in file names (project asset names have no "+").
+    return f"{region}_{muscle_name(muscle).replace('+', '-')}_{level}.png"
 
 
 def to_rgba(img: np.ndarray, what: str) -> np.ndarray:

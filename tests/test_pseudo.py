@@ -303,7 +303,7 @@ def test_a_single_muscle_still_shows_its_own_sample(character):
 
 def test_a_character_with_pseudo_samples_saves_and_loads(character, tmp_path):
     character.save(tmp_path / "pseudo")
-    assert (tmp_path / "pseudo" / "samples" / "CR5_zygomatic_left+risorius_left_2.png").is_file()
+    assert (tmp_path / "pseudo" / "samples" / "CR5_zygomatic_left-risorius_left_2.png").is_file()
     manifest = json.loads((tmp_path / "pseudo" / "character.json").read_text())
     assert manifest["template"]["regions"][5]["combinations"] == ["zygomatic_left+risorius_left"]
     loaded = Character.load(tmp_path / "pseudo")
@@ -374,11 +374,16 @@ def test_a_project_trains_saves_and_reopens_its_pseudo_muscles(tmp_path):
         {"neutral_frame": 0, "segments": segments}), regions=Template.from_dict(regions))
     outcome = project.train("pca")
     assert outcome.failures == {}
+    ch = Character.new("wide", project.template, np.full((240, 320, 3), 128, np.uint8), levels=2)
+    ch.set_sample("CR5", LEFT_WIDE, 2, colour(ch, "CR5", (0, 0, 255)))
+    project.add_character(ch)
     project.save()
     reopened = Project.open(tmp_path / "p.coart", lock=False)
     assert reopened.template.region("CR5").combinations == (LEFT_WIDE,)
     assert reopened.models["CR6"].combinations == (pseudo_id((10, 12)),)
     assert reopened.stale_regions() == {}
+    assert reopened.character("wide").has_sample("CR5", LEFT_WIDE, 2)
+    assert reopened.character("wide").region("CR5").combinations == (LEFT_WIDE,)
     frame = actor.render(states[57])
     result = reopened.analyzer().analyze_source(np.stack([actor.render(states[0]), frame]))[1]
     assert result.regions["CR5"].combination == LEFT_WIDE
