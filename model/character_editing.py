@@ -8,6 +8,7 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
+from model.catalogue import components
 from model.character import Character, State, level_centre, to_rgba
 from model.compositor import Compositor
 from model.populate import plan_samples
@@ -55,7 +56,7 @@ def state_preview(character: Character, state: State) -> np.ndarray:
     one_muscle = Character(character.name, character.regions, character.neutral,
                            character.rects, character.levels, samples)
     vector = np.zeros(16, np.float32)
-    vector[muscle] = level_centre(level, character.levels)
+    vector[list(components(muscle))] = level_centre(level, character.levels)  # a pseudo: all
     return Compositor(one_muscle).composite(vector)
 
 

@@ -14,7 +14,7 @@ import cv2
 import numpy as np
 from PIL import GifImagePlugin, Image
 
-from model.catalogue import MUSCLES
+from model.catalogue import components, muscle_name
 from model.character import Character, level_centre, load_character
 from model.compositor import DEFAULT_FEATHER, Compositor, feather_of
 from model.errors import CancelledError, RenderError
@@ -302,11 +302,11 @@ def contact_sheet(character: Character, scale: float = 0.5, feather: int = DEFAU
     blank = np.full((th, tw, 3), 255, np.uint8)
     rows = [[tile(character.neutral, "neutral")] + [blank] * (character.levels - 1)]
     for r in character.regions:
-        for m in r.muscles:
+        for m in r.slots:   # the muscles, then the pseudo-muscles (all their muscles on)
             row = []
             for k in range(1, character.levels + 1):
                 state = np.zeros(16, np.float32)
-                state[m] = level_centre(k, character.levels)
-                row.append(tile(comp.composite(state), f"{r.name} {MUSCLES[m].name} {k}"))
+                state[list(components(m))] = level_centre(k, character.levels)
+                row.append(tile(comp.composite(state), f"{r.name} {muscle_name(m)} {k}"))
             rows.append(row)
     return np.concatenate([np.concatenate(row, axis=1) for row in rows], axis=0)

@@ -388,3 +388,14 @@ def test_a_project_trains_saves_and_reopens_its_pseudo_muscles(tmp_path):
     result = reopened.analyzer().analyze_source(np.stack([actor.render(states[0]), frame]))[1]
     assert result.regions["CR5"].combination == LEFT_WIDE
     assert result.state[11] > 0 and result.state[12] > 0
+
+
+def test_state_preview_and_contact_sheet_show_the_pseudo_muscle(character):
+    from model.character_editing import state_preview
+    from model.render import contact_sheet
+    preview = state_preview(character, ("CR5", LEFT_WIDE, 2))
+    assert centre_of(character, preview, "CR5") == (0, 0, 255)
+    sheet = contact_sheet(character, scale=0.25)
+    # the neutral row, three muscles and a combination for CR5, three for each other CR
+    rows = 1 + sum(len(r.slots) for r in character.regions)
+    assert sheet.shape[0] == rows * round(240 * 0.25)

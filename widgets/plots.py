@@ -15,7 +15,7 @@ import numpy as np
 import pyqtgraph as pg
 from PySide6 import QtCore, QtWidgets
 
-from model.catalogue import MUSCLES
+from model.catalogue import muscle_name
 from widgets.common import fit_axis_to_labels, muscle_colour
 
 Qt = QtCore.Qt
@@ -150,14 +150,15 @@ class SignatureScatter(pg.PlotWidget):
 
     @staticmethod
     def _describe(muscle: int, intensity: float) -> str:
-        return "neutral" if muscle < 0 else f"{MUSCLES[muscle].name} {intensity:.2f}"
+        return "neutral" if muscle < 0 else f"{muscle_name(muscle)} {intensity:.2f}"
 
     def _fill_legend(self, muscles: list[int]) -> None:
         self.legend.clear()
         for m in muscles:
             swatch = pg.ScatterPlotItem(size=9, brush=pg.mkBrush(*muscle_colour(m)),
                                         pen=pg.mkPen(20, 20, 20))
-            self.legend.addItem(swatch, "neutral" if m < 0 else f"{m} {MUSCLES[m].name}")
+            self.legend.addItem(swatch, "neutral" if m < 0 else
+                                f"{m} {muscle_name(m)}" if m < 16 else muscle_name(m))
 
     def _on_click(self, _item, points, _ev) -> None:
         if len(points):

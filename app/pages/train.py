@@ -375,7 +375,8 @@ class TrainPage(Page):
             self.heatmap.setMatrix(np.asarray(report["confusion"], np.int64),
                                    [state_title(s) for s in report["states"]])
         self.report_summary.setText("\n".join(lines))
-        self.scatter.setPoints(project_2d(model.signatures), model.muscle, model.intensity)
+        self.scatter.setPoints(project_2d(model.signatures),   # pseudo-muscles by their ids
+                               [model.state_id(int(m)) for m in model.muscle], model.intensity)
 
     @staticmethod
     def _report_line(report: dict) -> str:
