@@ -15,6 +15,7 @@ import cv2
 import numpy as np
 
 from model.errors import RenderError
+from model.imaging import over_colour, premultiply, unpremultiply
 
 _HEX = re.compile(r"#?([0-9a-fA-F]{6})")
 _SIZE = re.compile(r"(\d+)[xX](\d+)")
@@ -68,12 +69,7 @@ def apply_background(rgba: np.ndarray, background: Background) -> np.ndarray:
     """RGBA (alpha kept) for a transparent background, else RGB over the colour."""
     if background.transparent:
         return rgba
-    rgb = rgba[:, :, :3]
-    if rgba[:, :, 3].min() == 255:
-        return np.ascontiguousarray(rgb)
-    a = rgba[:, :, 3:4].astype(np.float32) * np.float32(1.0 / 255.0)
-    ground = np.asarray(background.colour, np.float32).reshape(1, 1, 3)
-    return np.clip(rgb.astype(np.float32) * a + ground * (1.0 - a) + 0.5, 0, 255).astype(np.uint8)
+    return over_colour(rgba, background.colour)
 
 
 def fill_surround(rgba: np.ndarray, background: Background | None) -> np.ndarray:
@@ -97,13 +93,9 @@ def fit_frame(rgba: np.ndarray, size: tuple[int, int] | None) -> np.ndarray:
         return rgba
     scale = min(out_w / w, out_h / h)
     new_w, new_h = max(1, round(w * scale)), max(1, round(h * scale))
-    alpha = rgba[:, :, 3:4].astype(np.float32) * np.float32(1.0 / 255.0)
-    premult = np.concatenate([rgba[:, :, :3].astype(np.float32) * alpha, alpha * 255.0], axis=2)
     interpolation = cv2.INTER_AREA if scale < 1 else cv2.INTER_LINEAR
-    scaled = cv2.resize(premult, (new_w, new_h), interpolation=interpolation)
-    a = scaled[:, :, 3:4] / 255.0
-    rgb = np.divide(scaled[:, :, :3], a, out=np.zeros_like(scaled[:, :, :3]), where=a > 1e-6)
-    scaled_rgba = np.clip(np.concatenate([rgb, scaled[:, :, 3:4]], axis=2) + 0.5, 0, 255).astype(np.uint8)
+    scaled_rgba = unpremultiply(cv2.resize(premultiply(rgba), (new_w, new_h),
+                                           interpolation=interpolation))
     out = np.zeros((out_h, out_w, 4), np.uint8)
     x0, y0 = (out_w - new_w) // 2, (out_h - new_h) // 2
     out[y0:y0 + new_h, x0:x0 + new_w] = scaled_rgba

@@ -10,6 +10,7 @@ import numpy as np
 
 from model.character import Character, State, level_centre, to_rgba
 from model.compositor import Compositor
+from model.imaging import premultiply, unpremultiply
 from model.populate import plan_samples
 from model.registration import registrar_for
 from model.warp import PoseNormaliser
@@ -20,21 +21,16 @@ def place_image(image: np.ndarray, width: int, height: int, scale: float = 1.0,
     """`image` (any uint8 gray/RGB/RGBA) fitted into a width x height RGBA sample, aspect kept,
     times `scale`, centred and moved by `offset` pixels; outside it is transparent. Colours are
     resampled premultiplied so edges do not darken."""
-    rgba = to_rgba(image, "imported image").astype(np.float32)
+    rgba = to_rgba(image, "imported image")
     h, w = rgba.shape[:2]
     fit = min(width / w, height / h) * scale
     # Pixel centres sit at +0.5: the half-pixel term keeps the scaled picture centred.
     dx = (width - w * fit) / 2 + offset[0] + 0.5 * (fit - 1)
     dy = (height - h * fit) / 2 + offset[1] + 0.5 * (fit - 1)
     matrix = np.array([[fit, 0, dx], [0, fit, dy]], np.float32)
-    alpha = rgba[:, :, 3:4] / 255.0
-    premultiplied = np.concatenate([rgba[:, :, :3] * alpha, rgba[:, :, 3:4]], axis=2)
-    warped = cv2.warpAffine(premultiplied, matrix, (width, height), flags=cv2.INTER_LINEAR,
+    warped = cv2.warpAffine(premultiply(rgba), matrix, (width, height), flags=cv2.INTER_LINEAR,
                             borderMode=cv2.BORDER_CONSTANT, borderValue=(0, 0, 0, 0))
-    a = warped[:, :, 3:4] / 255.0
-    rgb = np.divide(warped[:, :, :3], a, out=np.zeros_like(warped[:, :, :3]), where=a > 0)
-    out = np.concatenate([rgb, warped[:, :, 3:4]], axis=2)
-    return np.clip(np.rint(out), 0, 255).astype(np.uint8)
+    return unpremultiply(warped)
 
 
 def sample_for_import(character: Character, state: State, image: np.ndarray, scale: float,

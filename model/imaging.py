@@ -3,6 +3,7 @@ per-pixel coverage, and erasing. RGBA images are uint8 (h, w, 4), straight (not 
 alpha, as in the character format."""
 from __future__ import annotations
 
+import cv2
 import numpy as np
 
 
@@ -19,6 +20,34 @@ def composite_over(base: np.ndarray, rgb: np.ndarray, alpha: np.ndarray) -> np.n
     out[..., :3] = np.rint(np.clip(out_rgb, 0.0, 1.0) * 255.0)
     out[..., 3] = np.rint(np.clip(out_a, 0.0, 1.0) * 255.0)
     return np.where((alpha > 0)[..., None], out, base)
+
+
+def over_colour(image: np.ndarray, colour) -> np.ndarray:
+    """RGB uint8 of `image` (h, w, 4), straight alpha, 'over' a flat `colour` (r, g, b); an RGB
+    image, or an opaque one, comes back as its colour channels unchanged."""
+    rgb = np.ascontiguousarray(image[:, :, :3])
+    if image.shape[2] == 3 or image[:, :, 3].min() == 255:
+        return rgb
+    weight = image[:, :, 3].astype(np.float32) * np.float32(1.0 / 255.0)
+    ground = np.empty_like(rgb)
+    ground[:] = colour
+    return cv2.blendLinear(rgb, ground, weight, 1.0 - weight)
+
+
+def premultiply(rgba: np.ndarray) -> np.ndarray:
+    """float32 (h, w, 4): colour times alpha, alpha kept 0..255; resampled in this form, a
+    picture's edges do not darken (undo with `unpremultiply`)."""
+    rgba = rgba.astype(np.float32)
+    alpha = rgba[:, :, 3:4] / 255.0
+    return np.concatenate([rgba[:, :, :3] * alpha, rgba[:, :, 3:4]], axis=2)
+
+
+def unpremultiply(premult: np.ndarray) -> np.ndarray:
+    """uint8 straight-alpha RGBA from `premultiply`'s form (e.g. after a resize or warp);
+    colour 0 where alpha is 0."""
+    a = premult[:, :, 3:4] / 255.0
+    rgb = np.divide(premult[:, :, :3], a, out=np.zeros_like(premult[:, :, :3]), where=a > 0)
+    return np.clip(np.rint(np.concatenate([rgb, premult[:, :, 3:4]], axis=2)), 0, 255).astype(np.uint8)
 
 
 def erase(base: np.ndarray, strength: np.ndarray) -> np.ndarray:

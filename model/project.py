@@ -60,8 +60,9 @@ import numpy as np
 
 from model import editing, storage
 from model.character import Character
-from model.errors import (CharacterError, CoartError, LedError, ProjectLoadError,
-                          ProjectSaveError, RegionError, SourceError, TrainingError)
+from model.errors import (CharacterError, CoartError, LabelError, LedError,  # noqa: F401
+                          ProjectLoadError, ProjectSaveError, RegionError, SourceError,
+                          TrainingError)
 from model.events import DocumentEvents
 from model.labels import Labels
 from model.leds import LedParams
@@ -74,7 +75,8 @@ from model.project_format import (CHARACTERS_DIR, DEFAULT_SETTINGS, DERIVED_MARK
                                   VIDEO_KEY, parse_stored_seeds)
 from model.project_format import decode_settings as _decode_settings
 from model.regions import Template
-from model.training import RegionModel
+from model.registration import METHODS as REGISTRATIONS  # noqa: F401 (for the rule methods)
+from model.training import METHODS, RegionModel  # noqa: F401 (METHODS: for the rule methods)
 
 __all__ = ["Project", "DEFAULT_SETTINGS", "DOCUMENT_KIND", "VIDEO_KEY", "CHARACTERS_DIR",
            "DERIVED_MARK", "REPORTS_KEY", "TRAINED_ON_KEY", "LED_SEEDS_KEY", "MAX_SEED_FRAME",

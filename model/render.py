@@ -19,6 +19,7 @@ from model.character import Character, level_centre, load_character
 from model.compositor import DEFAULT_FEATHER, Compositor, feather_of
 from model.errors import CancelledError, RenderError
 from model.frames import check_fps, write_video
+from model.imaging import over_colour
 from model.outputs import FRAME_NAME, OutputError, atomic_file, atomic_frames_folder, check_output_target
 from model.registration import is_session_video, registrar_for
 from model.video_av import GIF_MIN_DELAY_CS, VIDEO_SUFFIXES, frame_rate
@@ -58,20 +59,6 @@ def output_kind(out: str | Path) -> str:
     return kind
 
 
-def flatten(rgba: np.ndarray, background=BACKGROUND) -> np.ndarray:
-    """RGBA uint8 -> RGB uint8 over a flat background colour (RGB comes back as it is)."""
-    rgb = np.ascontiguousarray(rgba[:, :, :3])
-    if rgba.shape[2] == 3:
-        return rgb
-    alpha = rgba[:, :, 3]
-    if alpha.min() == 255:
-        return rgb
-    weight = alpha.astype(np.float32) * np.float32(1.0 / 255.0)
-    ground = np.empty_like(rgb)
-    ground[:] = background
-    return cv2.blendLinear(rgb, ground, weight, 1.0 - weight)
-
-
 def side_by_side_frame(frame: np.ndarray, normalised: np.ndarray | None, character: np.ndarray) -> np.ndarray:
     """input | pose-normalised | character, as one RGBA image of the input's height (the
     character scaled to it; a lost normalised frame is drawn black)."""
@@ -80,7 +67,7 @@ def side_by_side_frame(frame: np.ndarray, normalised: np.ndarray | None, charact
     panes = [np.repeat(np.clip(np.rint(p), 0, 255).astype(np.uint8)[:, :, None], 3, axis=2)
              if p.ndim == 2 else p[:, :, :3] for p in panes]
     ch_h, ch_w = character.shape[:2]
-    scaled = cv2.resize(flatten(character), (max(1, round(ch_w * h / ch_h)), h), interpolation=cv2.INTER_AREA)
+    scaled = cv2.resize(over_colour(character, BACKGROUND), (max(1, round(ch_w * h / ch_h)), h), interpolation=cv2.INTER_AREA)
     rgb = np.concatenate(panes + [scaled], axis=1)
     return np.concatenate([rgb, np.full((h, rgb.shape[1], 1), 255, np.uint8)], axis=2)
 
@@ -133,7 +120,7 @@ def write_gif(target: str | Path, frames: Iterable[np.ndarray], fps: float) -> i
                 written += 1
 
             for rgba in frames:
-                img = Image.fromarray(flatten(rgba), "RGB")
+                img = Image.fromarray(over_colour(rgba, BACKGROUND), "RGB")
                 if palette is None:
                     palette, size = img.quantize(colors=255), img.size
                     header, _ = GifImagePlugin.getheader(palette.copy(), info={"loop": 0})
@@ -295,7 +282,7 @@ def contact_sheet(character: Character, scale: float = 0.5, feather: int = DEFAU
     tw, th = max(1, round(w * scale)), max(1, round(h * scale))
 
     def tile(rgba: np.ndarray, label: str) -> np.ndarray:
-        img = cv2.resize(flatten(rgba), (tw, th), interpolation=cv2.INTER_AREA)
+        img = cv2.resize(over_colour(rgba, BACKGROUND), (tw, th), interpolation=cv2.INTER_AREA)
         cv2.putText(img, label, (3, 11), cv2.FONT_HERSHEY_SIMPLEX, 0.33, (180, 0, 0), 1, cv2.LINE_AA)
         return img
 

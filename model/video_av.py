@@ -36,6 +36,7 @@ from pathlib import Path
 import numpy as np
 
 from model.errors import CancelledError, RenderError
+from model.imaging import over_colour
 
 WHITE = (255, 255, 255)
 Progress = Callable[[float, str], None] | None
@@ -107,18 +108,6 @@ def even_size(size: tuple[int, int]) -> tuple[int, int]:
     return w + (w & 1), h + (h & 1)
 
 
-def flatten_rgba(rgba: np.ndarray, background=WHITE) -> np.ndarray:
-    """RGB uint8 of an RGBA frame composited over a flat colour (straight alpha)."""
-    rgb = rgba[:, :, :3]
-    alpha = rgba[:, :, 3:4]
-    if alpha.min() == 255:
-        return np.ascontiguousarray(rgb)
-    a = alpha.astype(np.float32) * np.float32(1.0 / 255.0)
-    ground = np.asarray(background, np.float32).reshape(1, 1, 3)
-    out = rgb.astype(np.float32) * a + ground * (1.0 - a)
-    return np.clip(out + 0.5, 0, 255).astype(np.uint8)
-
-
 def _as_channels(frame: np.ndarray, channels: int, background, where: str) -> np.ndarray:
     """uint8 frame with 1 (gray), 3 (RGB) or 4 (RGBA) channels from gray / RGB / RGBA."""
     frame = np.asarray(frame)
@@ -137,7 +126,7 @@ def _as_channels(frame: np.ndarray, channels: int, background, where: str) -> np
         if frame.shape[2] == 4:
             return frame
         return np.concatenate([frame, np.full(frame.shape[:2] + (1,), 255, np.uint8)], 2)
-    rgb = flatten_rgba(frame, background) if frame.shape[2] == 4 else frame
+    rgb = over_colour(frame, background)
     if channels == 1:
         weights = np.array([0.299, 0.587, 0.114], np.float32)
         return np.clip(rgb.astype(np.float32) @ weights + 0.5, 0, 255).astype(np.uint8)
