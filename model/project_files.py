@@ -66,29 +66,10 @@ class ProjectFiles:
         video = Path(video)
         source = open_source(video, working_size=tuple(template.frame_size))
         try:
-            n_frames = len(source)
-            if labels is not None:
-                labels.check(n_frames, template, source=f"labels for {video}")
-            neutral = labels.neutral_frame if labels is not None else 0
-            if not 0 <= neutral < n_frames:
-                raise LabelError(f"neutral frame {neutral} is past the end of {video} "
-                                 f"({n_frames} frames)")
-            params = led_params or LedParams()
-            neutral_img = source.read(neutral)
-            face = None
-            if registration == "markerless":
-                from model.markerless import neutral_reference
-                leds, face = neutral_reference(neutral_img, template, frame=neutral,
-                                               where=f"neutral frame {neutral} of {video}")
-            elif led_seeds is not None:
-                led_seeds = parse_led_seeds(led_seeds)
-                leds, params = _reference_from_seeds(neutral_img, led_seeds, params)
-            else:
-                leds = detect_leds(neutral_img, params)
-                if leds is not None:
-                    params = learn_bounds(neutral_img, leds, params)
-                elif require_leds:
-                    raise LedError(_leds_not_found(source, neutral, video, params))
+            neutral = _checked_neutral(source, labels, template, video)
+            leds, params, face, led_seeds = _neutral_reference(
+                source, neutral, template, video, registration, led_params or LedParams(),
+                led_seeds, require_leds)
         finally:
             source.close()
         project = cls(template, labels, led_params=params, led_reference=leds,
@@ -345,6 +326,42 @@ class ProjectFiles:
         for name, key in model_keys.items():
             self._encoded_models[name] = (self.models[name], stored[key])
         self._adopt_saved_characters(characters, stored)
+
+
+# ---- the neutral frame of a new project -------------------------------------------------------
+
+def _checked_neutral(source, labels: Labels | None, template: Template, video: Path) -> int:
+    """The neutral frame of ``labels`` (0 without), once the labels fit the video."""
+    n_frames = len(source)
+    if labels is not None:
+        labels.check(n_frames, template, source=f"labels for {video}")
+    neutral = labels.neutral_frame if labels is not None else 0
+    if not 0 <= neutral < n_frames:
+        raise LabelError(f"neutral frame {neutral} is past the end of {video} "
+                         f"({n_frames} frames)")
+    return neutral
+
+
+def _neutral_reference(source, neutral: int, template: Template, video: Path, registration: str,
+                       params: LedParams, led_seeds, require_leds: bool):
+    """(reference points or None, LED parameters, markerless face or None, the seeds) from the
+    neutral frame: the face's box (markerless), the technician's clicks, or the detected LEDs."""
+    img = source.read(neutral)
+    if registration == "markerless":
+        from model.markerless import neutral_reference
+        leds, face = neutral_reference(img, template, frame=neutral,
+                                       where=f"neutral frame {neutral} of {video}")
+        return leds, params, face, led_seeds
+    if led_seeds is not None:
+        led_seeds = parse_led_seeds(led_seeds)
+        leds, params = _reference_from_seeds(img, led_seeds, params)
+        return leds, params, None, led_seeds
+    leds = detect_leds(img, params)
+    if leds is not None:
+        params = learn_bounds(img, leds, params)
+    elif require_leds:
+        raise LedError(_leds_not_found(source, neutral, video, params))
+    return leds, params, None, None
 
 
 # ---- the LED reference ------------------------------------------------------------------------
