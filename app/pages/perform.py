@@ -259,6 +259,7 @@ class PerformPage(Page):
         self._fill_takes()
         self._show_puppet()
         character = self._current_character()
+        self.puppet_panel.set_swap_sets(character)     # for swap triggers
         if character is None:
             return
         levels = character.levels
@@ -581,7 +582,7 @@ class PerformPage(Page):
         def start(take: Take) -> None:
             self.stop()
             self.replaying = take_id
-            self._start(ReplayFeed(take))
+            self._start(ReplayFeed(take, self.project.settings.get("puppet", {})))
         return self._run(Worker(load_take, self.project, take_id, callbacks=False),
                          "Loading the take", start)
 
