@@ -250,10 +250,14 @@ class Project(ProjectFiles, ProjectCharacterFiles, ProjectEngine):
         self.mark_dirty("leds")
 
     def set_setting(self, key: str, value) -> None:
-        """Change one setting (DEFAULT_SETTINGS), validated: CoartError naming it."""
+        """Change one setting (DEFAULT_SETTINGS), validated: CoartError naming it. The
+        registration method has its own rule (set_registration: it drops the models)."""
         if key not in DEFAULT_SETTINGS:
             raise CoartError(f"unknown setting {key!r} (settings are "
                              f"{', '.join(DEFAULT_SETTINGS)})")
+        if key == "registration":
+            self.set_registration(value)
+            return
         try:
             checked = _decode_settings({**self.settings, key: value})
         except ProjectLoadError as err:

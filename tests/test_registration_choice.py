@@ -106,3 +106,10 @@ def test_the_method_is_saved_with_the_project(project):
     reopened = Project.open(project.path)
     assert reopened.settings["registration"] == "markerless"
     assert isinstance(registrar_for(reopened), MarkerlessRegistrar)
+
+
+def test_the_generic_setting_path_obeys_the_same_rule(project):
+    # A script changing the setting directly must not keep models trained on the other method.
+    project.set_setting("registration", "markerless")
+    assert project.settings["registration"] == "markerless" and project.models == {}
+    assert isinstance(registrar_for(project), MarkerlessRegistrar)
