@@ -7,7 +7,10 @@ Enter or a double-click closes, Esc cancels; drag a vertex or the whole polygon;
 an edge or a double-click inserts a vertex, right-click deletes one. The list on the right names
 every CR with its muscles; check muscles to assign them (a muscle belongs to one CR: checking it
 moves it here), rename, delete, merge overlapping ROIs into CRs, save and load templates
-(regions.json, DESIGN §4; also File ▸ Import/Export CR template in the window).
+(regions.json, DESIGN §4; also File ▸ Import/Export CR template in the window). Under the
+muscles, the selected CR's combinations (pseudo-muscles, docs/puppet.md §6): "Add…" picks two or
+more of its muscles (widgets.combination_picker), "Remove" drops the selected one; either changes
+what the CR's model classifies, so that model is dropped (Project.replace_template).
 
 Every edit is one TemplateEditCommand (app/pages/regions_commands.py); the page redraws from
 the project in refresh(), after every step of the undo stack.
@@ -25,10 +28,12 @@ from PySide6.QtWidgets import (QCheckBox, QComboBox, QFileDialog, QFormLayout, Q
 from app.pages.base import Page
 from app.pages.regions_commands import TemplateEditCommand
 from model.editing import copy_region, copy_template
-from model.catalogue import DEFAULT_REGION_TITLES, GESTURES, MUSCLES, N_MUSCLES, components
+from model.catalogue import (DEFAULT_REGION_TITLES, GESTURES, MUSCLES, N_MUSCLES,
+                             combination_gesture, components, muscle_name, pseudo_id)
 from model.errors import CoartError, RegionError
 from model.pose_frames import GestureView, PoseFrames, gesture_takes
 from model.regions import Region, Template, merge_rois
+from widgets.combination_picker import CombinationPicker
 from widgets.polygon_editor import MIN_VERTICES, PolygonEditor
 
 TEMPLATE_FILTER = "CR templates (*.json)"
@@ -87,6 +92,21 @@ def with_muscle(template: Template, region_name: str, muscle: int, checked: bool
     return edited
 
 
+def with_combination(template: Template, region_name: str, muscles, present: bool) -> Template:
+    """A copy where the combination of `muscles` (ids, two or more of the CR's own) is listed in
+    `region_name` (appended, once) or not."""
+    combination = pseudo_id(muscles)
+    edited = copy_template(template)
+    region = edited.region(region_name)
+    others = tuple(c for c in region.combinations if c != combination)
+    region.combinations = others + (combination,) if present else others
+    return edited
+
+
+def combination_caption(combination: int) -> str:
+    return f"{muscle_name(combination)}  ({combination_gesture(combination)})"
+
+
 def describe_polygon_edit(old: np.ndarray, new: np.ndarray) -> str:
     if len(new) > len(old):
         return "insert a vertex in"
@@ -101,7 +121,9 @@ def region_caption(region: Region) -> str:
     head = f"{region.name} ({title})" if title else region.name
     muscles = ", ".join(MUSCLES[m].name for m in region.muscles if 0 <= m < N_MUSCLES)
     polygon = "" if len(region.polygon) >= MIN_VERTICES else "  — no polygon: draw one"
-    return f"{head}: {muscles or 'no muscle'}{polygon}"
+    n = len(region.combinations)
+    combined = f" + {n} combination{'s' * (n != 1)}" if n else ""
+    return f"{head}: {muscles or 'no muscle'}{combined}{polygon}"
 
 
 # ---- the page -----------------------------------------------------------------------------------
@@ -232,6 +254,21 @@ class RegionsPage(Page):
             item.setFlags(Qt.ItemFlag.ItemIsEnabled | Qt.ItemFlag.ItemIsUserCheckable)
             item.setCheckState(Qt.CheckState.Unchecked)
             self.muscle_list.addItem(item)
+        self.combination_list = QListWidget()
+        self.combination_list.setObjectName("combinationList")
+        self.combination_list.setToolTip("Combinations of the selected CR's muscles trained as "
+                                         "states of their own (pseudo-muscles), e.g. a wide "
+                                         "smile firing zygomatic and risorius together")
+        self.combination_list.setMaximumHeight(72)
+        self.combination_list.setWordWrap(True)
+        self.combination_list.setHorizontalScrollBarPolicy(Qt.ScrollBarPolicy.ScrollBarAlwaysOff)
+        self.add_combination_button = QPushButton("Add…")
+        self.add_combination_button.setToolTip("Combine two or more of the selected CR's muscles "
+                                               "into a pseudo-muscle (its model is dropped)")
+        self.remove_combination_button = QPushButton("Remove")
+        self.remove_combination_button.setToolTip("Remove the selected combination (the CR's "
+                                                  "model is dropped; Ctrl+Z undoes)")
+        self.combination_picker: CombinationPicker | None = None
         self.draw_button = QPushButton("Draw CR")
         self.draw_button.setToolTip("Click the vertices; Enter or a double-click closes, Esc "
                                     "cancels")
@@ -262,6 +299,12 @@ class RegionsPage(Page):
         crs_layout.addLayout(form)
         crs_layout.addWidget(QLabel("Muscles of the selected CR"))
         crs_layout.addWidget(self.muscle_list, 3)
+        combination_row = QHBoxLayout()
+        combination_row.addWidget(QLabel("Combinations"), 1)
+        combination_row.addWidget(self.add_combination_button)
+        combination_row.addWidget(self.remove_combination_button)
+        crs_layout.addLayout(combination_row)
+        crs_layout.addWidget(self.combination_list, 1)
         files = QHBoxLayout()
         files.addWidget(self.load_button)
         files.addWidget(self.save_button)
@@ -275,6 +318,9 @@ class RegionsPage(Page):
         self.region_list.currentRowChanged.connect(self._on_list_selected)
         self.name_edit.editingFinished.connect(self._on_rename)
         self.muscle_list.itemChanged.connect(self._on_muscle_toggled)
+        self.add_combination_button.clicked.connect(self.ask_combination)
+        self.remove_combination_button.clicked.connect(self.remove_selected_combination)
+        self.combination_list.currentRowChanged.connect(lambda _row: self._sync_combination_buttons())
         self.draw_button.clicked.connect(self.start_drawing)
         self.delete_button.clicked.connect(self._on_delete_clicked)
         self.merge_button.clicked.connect(self.merge_overlapping)
@@ -424,6 +470,7 @@ class RegionsPage(Page):
             self.muscle_list.setEnabled(region is not None)
             self.delete_button.setEnabled(region is not None)
             self._sync_muscles(region)
+            self._sync_combinations(region)
         finally:
             self._syncing = was_syncing
 
@@ -439,6 +486,23 @@ class RegionsPage(Page):
             item.setToolTip(f"{muscle.name}: exercised by {muscle.gesture}")
             item.setCheckState(Qt.CheckState.Checked if held else Qt.CheckState.Unchecked)
         self.muscle_list.blockSignals(False)
+
+    def _sync_combinations(self, region: Region | None) -> None:
+        self.combination_list.blockSignals(True)
+        self.combination_list.clear()
+        for combination in (region.combinations if region is not None else ()):
+            item = QListWidgetItem(combination_caption(combination))
+            item.setData(Qt.ItemDataRole.UserRole, int(combination))
+            self.combination_list.addItem(item)
+        self.combination_list.blockSignals(False)
+        self.combination_list.setEnabled(region is not None)
+        self._sync_combination_buttons()
+
+    def _sync_combination_buttons(self) -> None:
+        region = self._selected_region() if self.project is not None else None
+        self.add_combination_button.setEnabled(region is not None and len(region.muscles) >= 2)
+        self.remove_combination_button.setEnabled(
+            region is not None and self.combination_list.currentRow() >= 0)
 
     # -- selection ------------------------------------------------------------------------------
     @Slot(int)
@@ -558,6 +622,41 @@ class RegionsPage(Page):
                                      "(a muscle belongs to one CR)")
             return
         self._push(edited, f"{verb} {name} {'to' if checked else 'from'} {region.name}")
+
+    def ask_combination(self) -> None:
+        """Open the picker of the selected CR's muscles (window modal, not blocking); its OK
+        adds the combination as one command."""
+        region = self._selected_region()
+        if region is None or len(region.muscles) < 2:
+            return
+        muscles = [(m, MUSCLES[m].name, MUSCLES[m].gesture) for m in region.muscles
+                   if 0 <= m < N_MUSCLES]
+        picker = CombinationPicker(region.name, muscles,
+                                   [components(c) for c in region.combinations], self)
+        picker.accepted.connect(lambda: self.add_combination(region.name, picker.chosen()))
+        picker.finished.connect(lambda _result: picker.deleteLater())
+        self.combination_picker = picker
+        picker.open()
+
+    def add_combination(self, region_name: str, muscles) -> None:
+        """List the combination of `muscles` in `region_name` (one undoable command)."""
+        if region_name not in self.project.template.names():
+            return
+        combination = pseudo_id(muscles)
+        self._selected_name = region_name
+        self._push(with_combination(self.project.template, region_name, muscles, True),
+                   f"Add combination {muscle_name(combination)} to {region_name}")
+
+    @Slot()
+    def remove_selected_combination(self) -> None:
+        region = self._selected_region()
+        item = self.combination_list.currentItem()
+        if region is None or item is None:
+            return
+        combination = int(item.data(Qt.ItemDataRole.UserRole))
+        self._push(with_combination(self.project.template, region.name, components(combination),
+                                    False),
+                   f"Remove combination {muscle_name(combination)} from {region.name}")
 
     def merge_overlapping(self) -> None:
         """Merge every group of overlapping polygons into one CR (model.regions.merge_rois)."""
