@@ -8,7 +8,10 @@ at the playhead; [ and ] set the selected segment's start / end; Delete removes 
 under the playhead is shown beside the per-CR override of the selected take (for asymmetric
 gestures) and the list of problems (click one to jump to it). "Propose" segments the video from
 the motion energy (model.segmentation.propose_segments); the proposal is a draft until "Accept" makes it the
-labels in one undoable step.
+labels in one undoable step. The gestures are the nine of the catalogue and the template's
+combinations (pseudo-muscles: "smile+cheek_pinch" for a CR combining zygomatic and risorius,
+model.calibration.session_gestures), each with a timeline row; a combination take holds for the
+CRs that list that combination.
 
 Every edit of the project is one LabelsEditCommand (app/pages/labels_commands.py).
 """
@@ -25,7 +28,8 @@ from app.pages.base import Page
 from app.pages.labels_commands import LabelsEditCommand
 from model.editing import copy_labels
 from app.workers import Worker
-from model.catalogue import GESTURES
+from model.calibration import combination_gestures, session_gestures
+from model.catalogue import GESTURES, is_combination_gesture
 from model.errors import CoartError
 from model.labels import Labels, Segment
 from model.registration import registrar_for
@@ -69,8 +73,9 @@ class LabelsPage(Page):
     # -- construction ---------------------------------------------------------------------------
     def _build(self) -> None:
         self.gesture_combo = QComboBox()
-        self.gesture_combo.addItems(GESTURES)
-        self.gesture_combo.setToolTip("The gesture that P, A and N start a phase of")
+        self.gesture_combo.addItems(GESTURES)   # and the template's combinations: _sync_gestures
+        self.gesture_combo.setToolTip("The gesture that P, A and N start a phase of (a "
+                                      "combination, a+b, is a CR's pseudo-muscle)")
         self.scope_combo = QComboBox()
         self.scope_combo.setToolTip("Motion energy of the whole face or of one CR")
         self.propose_button = QPushButton("Propose segments")
@@ -187,6 +192,7 @@ class LabelsPage(Page):
         self._syncing = True
         try:
             self._sync_scopes()
+            self._sync_gestures()
             segments = self._segments()
             self.timeline.setSegments(segments)
             self._selected = self._selected if self._selected < len(segments) else -1
@@ -234,11 +240,27 @@ class LabelsPage(Page):
         self.scope_combo.setCurrentText(current if current in names else FACE)
         self.scope_combo.blockSignals(False)
 
+    def _sync_gestures(self) -> None:
+        """The gesture choice and the timeline rows: the nine and the template's combinations
+        (a combination no CR lists any more keeps its row while segments name it)."""
+        gestures = list(session_gestures(self.project.template))
+        if [self.gesture_combo.itemText(i) for i in range(self.gesture_combo.count())] != gestures:
+            current = self.gesture_combo.currentText()
+            self.gesture_combo.blockSignals(True)
+            self.gesture_combo.clear()
+            self.gesture_combo.addItems(gestures)
+            self.gesture_combo.setCurrentText(current if current in gestures else gestures[0])
+            self.gesture_combo.blockSignals(False)
+        named = [s.gesture for s in self._segments() if s.gesture not in gestures]
+        if self.timeline.rows() != gestures + list(dict.fromkeys(named)):
+            self.timeline.setRows(gestures)
+
     def _sync_problems(self) -> None:
         labels = self._labels()
         self._problems = ([] if labels is None else
                           find_problems(labels, self._n_frames, self.project.template,
-                                        energies=self._current_energy()))
+                                        energies=self._current_energy())
+                          + combination_problems(labels, self.project.template))
         self.problems_panel.show_problems(
             [f"frame {problem.frame}: {problem.message}" for problem in self._problems],
             "No labels yet: press P at the start of a take, or Propose segments"
@@ -505,6 +527,24 @@ class LabelsPage(Page):
         if problem.segment is not None:
             self.timeline.setSelectedIndex(problem.segment)
         self.timeline.setFocus()
+
+
+def combination_problems(labels: Labels, template) -> list[Problem]:
+    """What model.segmentation.find_problems leaves to the combinations (pseudo-muscles): a
+    combination of the template without a take, and takes of a combination that no CR lists
+    (they would train nothing)."""
+    labelled = {s.gesture for s in labels.segments if s.phase == "positive"}
+    first = labels.segments[0].start if labels.segments else 0
+    problems = [Problem(f"combination {g} has no take (no positive segment)", first, None)
+                for g in combination_gestures(template) if g not in labelled]
+    listed = set(combination_gestures(template))
+    for index, segment in enumerate(labels.segments):
+        if (segment.phase == "positive" and is_combination_gesture(segment.gesture)
+                and segment.gesture not in listed and segment.regions is None):
+            problems.append(Problem(f"segment {index}: no CR lists the combination "
+                                    f"{segment.gesture} (add it on Regions)",
+                                    segment.start, index))
+    return problems
 
 
 def _energy_of_project(video, template, led_reference, registrar, neutral_frame, ksize, *,
