@@ -80,3 +80,27 @@ def test_markers_follow_points_and_status(view):
         overlay.setLeds(SAMPLE_LEDS, "great")
     with pytest.raises(ValueError, match="LED points"):
         overlay.setLeds(SAMPLE_LEDS[:3], "tracked")
+
+
+def test_markerless_labels_the_points_as_the_face_box(qtbot, view, tmp_path):
+    overlay = LedOverlay(view)
+    overlay.setLeds(SAMPLE_LEDS, "tracked")
+    assert overlay.pointLabels() == ["1 TL", "2 TR", "3 BL", "4 BR"]
+    assert overlay.statusText() == "tracked"
+    leds = view.grab().toImage()
+    overlay.setMethod("markerless")
+    assert overlay.method() == "markerless"
+    assert overlay.pointLabels() == ["face TL", "face TR", "face BL", "face BR"]
+    assert overlay.statusText() == "face box: tracked"
+    qtbot.wait(10)
+    face_box = view.grab().toImage()
+    face_box.save(str(tmp_path / "markerless.png"))
+    # The label beside the TL point is drawn differently (wider text): pixels there change.
+    x, y = (int(v) for v in view.mapFromImage(*SAMPLE_LEDS[0]).toTuple())
+    box = [(x + dx, y - dy) for dx in range(0, 60, 2) for dy in range(0, 24, 2)]
+    changed = sum(leds.pixel(px, py) != face_box.pixel(px, py) for px, py in box)
+    assert changed > 10
+    overlay.setMethod("leds")
+    assert overlay.pointLabels()[0] == "1 TL" and overlay.statusText() == "tracked"
+    with pytest.raises(ValueError, match="unknown registration method"):
+        overlay.setMethod("magnets")

@@ -2,7 +2,9 @@
 
 Markers are rings in the tracking status colour (``widgets.common.LED_STATUS_COLOURS``) labelled
 with their order and name (1 TL, 2 TR, 3 BL, 4 BR), joined by the glasses quadrilateral; the
-status is also written in the image's top-left corner.
+status is also written in the image's top-left corner. With markerless registration
+(``setMethod("markerless")``) the four points are the corners of the face box, not LEDs: they
+are labelled "face TL" … "face BR" (no LED numbering) and the status line says "face box".
 
 Seed mode (``startSeeding``): a prompt names the LED to click next, in TL, TR, BL, BR order; the
 fourth click emits ``seedPoints(pts)`` with a float64 ``(4, 2)`` array in that order and shows
@@ -20,6 +22,9 @@ from widgets.image_view import ImageView
 Qt = QtCore.Qt
 LED_NAMES = ("TL", "TR", "BL", "BR")
 LED_TITLES = ("top-left", "top-right", "bottom-left", "bottom-right")
+# What the four reference points are called, per registration method (model.registration).
+POINT_LABELS = {"leds": tuple(f"{i + 1} {name}" for i, name in enumerate(LED_NAMES)),
+                "markerless": tuple(f"face {name}" for name in LED_NAMES)}
 QUAD_ORDER = [0, 1, 3, 2, 0]  # TL -> TR -> BR -> BL -> TL draws the outline without crossing
 
 
@@ -33,10 +38,10 @@ class LedOverlay(QtCore.QObject):
         self._points: np.ndarray | None = None
         self._status: str | None = None
         self._seeds: list[np.ndarray] | None = None
+        self._method = "leds"
         self._markers = pg.ScatterPlotItem(size=16, brush=pg.mkBrush(None))
         self._quad = pg.PlotCurveItem()
-        self._labels = [pg.TextItem(f"{i + 1} {name}", anchor=(-0.25, 1.1))
-                        for i, name in enumerate(LED_NAMES)]
+        self._labels = [pg.TextItem(text, anchor=(-0.25, 1.1)) for text in POINT_LABELS["leds"]]
         self._status_text = pg.TextItem(anchor=(0, 0))
         seed_colour = LED_STATUS_COLOURS["seeded"]  # blue reads on the white LED blobs
         self._seed_markers = pg.ScatterPlotItem(symbol="+", size=22,
@@ -61,6 +66,26 @@ class LedOverlay(QtCore.QObject):
             raise ValueError(f"LED points: expected 4 (TL, TR, BL, BR), got {len(self._points)}")
         self._status = status
         self._redraw()
+
+    def setMethod(self, method: str) -> None:
+        """What the points are: "leds" (the glasses' LEDs) or "markerless" (the face box)."""
+        if method not in POINT_LABELS:
+            raise ValueError(f"LED overlay: unknown registration method {method!r} "
+                             f"(known: {', '.join(POINT_LABELS)})")
+        self._method = method
+        for label, text in zip(self._labels, POINT_LABELS[method]):
+            label.setText(text)
+        self._redraw()
+
+    def method(self) -> str:
+        return self._method
+
+    def pointLabels(self) -> list[str]:
+        """The texts beside the four points (TL, TR, BL, BR)."""
+        return [label.toPlainText() for label in self._labels]
+
+    def statusText(self) -> str:
+        return self._status_text.toPlainText()
 
     def leds(self) -> np.ndarray | None:
         return None if self._points is None else self._points.copy()
@@ -133,7 +158,8 @@ class LedOverlay(QtCore.QObject):
             if p is not None:
                 label.setPos(*p)
                 label.setColor(qcolor(colour))
-        self._status_text.setText(self._status or "")
+        what = "face box: " if self._method == "markerless" and self._status else ""
+        self._status_text.setText(what + (self._status or ""))
         self._status_text.setColor(qcolor(colour))
         self._status_text.setPos(-0.5, -0.5)
         self._redraw_seeding()

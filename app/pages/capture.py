@@ -440,6 +440,7 @@ class CapturePage(Page):
     def _show_method(self) -> None:
         method = self.method()
         self.registration_panel.show_method(method)
+        self.overlay.setMethod(method)   # LEDs numbered 1..4, or the face box's corners
         self.led_panel.setVisible(method == "leds")   # markerless: no LEDs, nothing to seed
         if method != "leds":
             self.overlay.cancelSeeding()
