@@ -72,8 +72,10 @@ def test_a_take_of_a_combination_no_cr_lists_is_a_problem(qtbot, page):
     qtbot.keyClick(tl, Qt.Key.Key_P)
     plain = copy_template(project.template)
     plain.region("CR5").combinations = ()
+    page.hide()                                  # edited on Regions, this page hidden
     project.replace_template(plain)
-    page.refresh()
+    with qtbot.waitSignal(page.needs_changed, timeout=1000):   # shown again: the badge follows
+        page.show()
     index = len(project.labels.segments) - 1
     assert [p.message for p in page._problems] == [
         f"segment {index}: no CR lists the combination {WIDE_SMILE} (add it on Regions)"]

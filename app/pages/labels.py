@@ -189,6 +189,7 @@ class LabelsPage(Page):
     def refresh(self) -> None:
         if self.project is None:
             return
+        shown_needs = self.needs()
         self._syncing = True
         try:
             self._sync_scopes()
@@ -204,6 +205,8 @@ class LabelsPage(Page):
             self._syncing = False
         self._show_energy()
         self._start_energy_if_needed()
+        if self.needs() != shown_needs:   # refreshed late (page hidden): the badge follows
+            self.needs_changed.emit()
 
     def needs(self) -> str | None:
         if self.project is None:
