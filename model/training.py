@@ -60,6 +60,8 @@ K_MAX = 10
 # signature): choose_k's Gram matrix and FastICA's whitening grow with the square (and cube)
 # of the frames, and a spread sample spans the same few leading components.
 BASIS_FRAMES = 1200
+# Frames whose coefficients are computed at once (a float64 copy of this many, not of all).
+COEFFICIENT_ROWS = 1024
 ICA_MAX_ITER = 400
 DESCRIPTOR_BLUR = 2.0
 FEATHER_WIDTH = 16.0
@@ -256,20 +258,62 @@ def _typed(d: dict, key: str, dtype, ndim: int, where: str) -> np.ndarray:
 
 
 # ---- fitting ---------------------------------------------------------------------------------
-def choose_k(C: np.ndarray, variance_kept: float = VARIANCE_KEPT, k_max: int = K_MAX) -> int:
+def choose_k(C: np.ndarray, variance_kept: float = VARIANCE_KEPT, k_max: int = K_MAX, *,
+             gram: np.ndarray | None = None) -> int:
     """Basis size for C (n_pix x n_train): one component for the face common to every frame
     plus the principal components explaining `variance_kept` of how the frames differ from
     their mean (the common face dwarfs the expressions, so a plain variance criterion on C
     would keep only it).
 
-    Past BASIS_FRAMES frames the criterion is read on that many (basis_sample)."""
+    Past BASIS_FRAMES frames the criterion is read on that many (basis_sample). `gram`:
+    whitening_gram of that sample, when the caller has it (train_region shares it with
+    fit_basis)."""
     C = basis_sample(C)
-    variation = C - C.mean(axis=1, keepdims=True)
-    # Eigenvalues of the small (n_train x n_train) Gram matrix = squared singular values.
-    eigenvalues = np.linalg.eigvalsh(variation.T @ variation)[::-1].clip(min=0)
-    energy = np.cumsum(eigenvalues)
-    k = 1 + int(np.searchsorted(energy / max(energy[-1], EPS), variance_kept) + 1)
-    return max(1, min(k, k_max, C.shape[1] - 1 if C.shape[1] > 1 else 1))
+    m = C.shape[1]
+    if gram is None:
+        gram = whitening_gram(C)
+    # The Gram matrix of the variation about the mean frame, from that of the frames centred
+    # over their pixels (their pixel sums are zero): H (G + p mu mu^T) H, H centring frames.
+    mu = C.mean(axis=0)
+    h = mu - mu.mean()
+    variation = gram - gram.mean(axis=0, keepdims=True)
+    variation -= variation.mean(axis=1, keepdims=True)
+    variation += C.shape[0] * np.outer(h, h)
+    # Only the leading eigenvalues matter: k is capped at k_max, so at most k_max - 1 of them
+    # are summed against the whole (the trace).
+    leading = _leading_eigen(variation, max(k_max - 1, 1), vectors=False).clip(min=0)
+    total = max(float(np.trace(variation)), EPS)
+    k = 1 + int(np.searchsorted(np.cumsum(leading) / total, variance_kept) + 1)
+    return max(1, min(k, k_max, m - 1 if m > 1 else 1))
+
+
+def whitening_gram(C: np.ndarray) -> np.ndarray:
+    """(n_train x n_train) Gram matrix of C's frames each centred over its pixels: what
+    FastICA whitens with (and, corrected, what choose_k reads)."""
+    XT = C.T - C.T.mean(axis=1, keepdims=True)
+    return XT @ XT.T
+
+
+# Below this many frames the full eigendecomposition is cheap and ARPACK has no room.
+ARPACK_MIN_FRAMES = 64
+
+
+def _leading_eigen(gram: np.ndarray, k: int, vectors: bool = True):
+    """The k largest eigenvalues (descending) of a symmetric matrix, and with `vectors` their
+    eigenvectors as columns. Measured on 1,200 frames: ARPACK 12 ms, LAPACK's full eigh 0.68 s
+    (and eigvalsh 0.17 s); the leading pairs agree to 1e-14."""
+    n = len(gram)
+    k = min(k, n)
+    if n < ARPACK_MIN_FRAMES or k >= n - 1:
+        if not vectors:
+            return np.linalg.eigvalsh(gram)[::-1][:k]
+        d, u = np.linalg.eigh(gram)
+        return d[::-1][:k], u[:, ::-1][:, :k]
+    from scipy.sparse.linalg import eigsh
+    # A fixed start vector: the same data gives the same basis on every run.
+    d, u = eigsh(gram, k=k, which="LA", v0=np.ones(n), tol=0, return_eigenvectors=True)
+    order = np.argsort(d)[::-1]
+    return (d[order], u[:, order]) if vectors else d[order]
 
 
 def basis_sample(C: np.ndarray, most: int = BASIS_FRAMES) -> np.ndarray:
@@ -279,27 +323,42 @@ def basis_sample(C: np.ndarray, most: int = BASIS_FRAMES) -> np.ndarray:
     return C[:, np.linspace(0, C.shape[1] - 1, most).round().astype(np.int64)]
 
 
-def fit_basis(C: np.ndarray, method: str, k: int, seed: int = 0) -> np.ndarray:
+def fit_basis(C: np.ndarray, method: str, k: int, seed: int = 0, *,
+              gram: np.ndarray | None = None) -> np.ndarray:
     """Basis images S (n_pix x k) of the data matrix C (n_pix x n_train), fitted on at most
-    BASIS_FRAMES of its frames (basis_sample)."""
+    BASIS_FRAMES of its frames (basis_sample). `gram`: whitening_gram of that sample."""
     C = basis_sample(C)
     if method == "pca":
         u, _, _ = np.linalg.svd(C - C.mean(axis=0, keepdims=True), full_matrices=False)
         return u[:, :k]
+    return _fast_ica(C, k, seed, whitening_gram(C) if gram is None else gram)
+
+
+def _fast_ica(C: np.ndarray, k: int, seed: int, gram: np.ndarray) -> np.ndarray:
+    """FastICA(n_components=k, whiten="unit-variance", whiten_solver="eigh") of C (pixels as
+    samples, frames as features), with its whitening done here on only the k leading
+    eigenpairs (scikit-learn decomposes the whole Gram matrix: the cube of the frames) and the
+    same rotation (its parallel FastICA on the whitened data, the same seeded start)."""
     # Imported here: scikit-learn takes ~1 s to import and analysis never fits a basis.
     from sklearn.decomposition import FastICA
     from sklearn.exceptions import ConvergenceWarning
-    # eigh whitening: far more samples (pixels) than features (frames), so the small
-    # covariance's eigendecomposition beats an SVD of C (measured 3x on the nine CRs).
-    ica = FastICA(n_components=k, whiten="unit-variance", whiten_solver="eigh",
-                  random_state=seed, max_iter=ICA_MAX_ITER, tol=1e-3)
+    n_pix, n_frames = C.shape
+    k = min(k, n_pix, n_frames)
+    XT = C.T - C.T.mean(axis=1, keepdims=True)
+    d, u = _leading_eigen(gram, k)
+    d = np.sqrt(np.maximum(d, np.finfo(d.dtype).eps * 10))
+    u *= np.sign(u[0])                        # scikit-learn's sign convention
+    K = (u / d).T                             # (k, n_frames) whitening
+    X1 = (K @ XT) * np.sqrt(n_pix)
+    w_init = np.random.RandomState(seed).normal(size=(k, k))
+    ica = FastICA(whiten=False, w_init=w_init, max_iter=ICA_MAX_ITER, tol=1e-3)
     with warnings.catch_warnings():
         # A not-quite-converged unmixing still spans the same whitened subspace; the
         # signatures are computed through the very M used for classification, so they agree.
         warnings.simplefilter("ignore", ConvergenceWarning)
-        # Near-duplicate frames (a held neutral) give tiny eigenvalues; only the top k are kept.
-        warnings.filterwarnings("ignore", "There are some small singular values", UserWarning)
-        return ica.fit_transform(C)
+        ica.fit(X1.T)
+    S = (ica.components_ @ (K @ XT)).T
+    return S / np.std(S, axis=0, keepdims=True)
 
 
 APEX_LABEL = 0.999      # a training label at least this high is the muscle's apex state
@@ -422,8 +481,7 @@ def train_region(region: Region | str, X: np.ndarray, muscle: np.ndarray, intens
     if X.shape[1] != pixel_index.size:
         raise TrainingError(f"region {name}: training vectors have {X.shape[1]} pixels, "
                             f"the region {pixel_index.size}")
-    C = X.T.astype(np.float64)
-    n_pix = C.shape[0]
+    n_pix = X.shape[1]
     if method == "pixels":
         M = np.zeros((0, n_pix), np.float32)
         basis = np.zeros((n_pix, 0), np.float32)
@@ -432,11 +490,16 @@ def train_region(region: Region | str, X: np.ndarray, muscle: np.ndarray, intens
         # The matrices are small (a few thousand pixels x a few hundred frames): BLAS threads
         # cost more than they give (measured: the SVD of choose_k took 0.6 s threaded, 5 ms not).
         with threadpool_limits(limits=1):
-            k = k or choose_k(C)
-            S = fit_basis(C, method, k, seed)
+            # Only the sample the basis is fitted on is held in float64 (rows of X gathered:
+            # columns of a float64 copy of all of it cost 0.1 s and 150 MB on a 9,000-frame CR).
+            C = basis_sample(X.T).astype(np.float64)
+            gram = whitening_gram(C) if method == "ica" or not k else None
+            k = k or choose_k(C, gram=gram)
+            S = fit_basis(C, method, k, seed, gram=gram)
             M_full = np.linalg.pinv(S)
         M, basis = M_full.astype(np.float32), S.astype(np.float32)
-        coeffs = (M_full @ C).T
+        coeffs = np.concatenate([(M_full @ X[start:start + COEFFICIENT_ROWS].T.astype(np.float64)).T
+                                 for start in range(0, len(X), COEFFICIENT_ROWS)])
     signatures = coeffs / np.maximum(np.linalg.norm(coeffs, axis=1, keepdims=True), EPS)
     return RegionModel(name, method, pixel_index, M, basis, signatures.astype(np.float32),
                        muscle, np.asarray(intensity, np.float32), np.asarray(take, np.int16),

@@ -75,3 +75,44 @@ def test_batched_analysis_keeps_the_temporal_options(demo, option):
     batched = analyzer.analyze_source(frames)
     assert_same_results(batched, single)
 
+
+
+def _expression_data(n_pix=900, n_frames=300, seed=1):
+    """A common face plus a few expressions and noise, pixels x frames (as train_region's C);
+    the expressions are sparse images (wrinkles), so ICA's optimum is well defined."""
+    rng = np.random.default_rng(seed)
+    face = 100 + 20 * rng.random((n_pix, 1))
+    modes = rng.laplace(size=(n_pix, 6)) ** 3 @ np.diag([9, 7, 5, 3, 2, 1.5])
+    return face + modes @ rng.random((6, n_frames)) + rng.normal(0, 0.5, (n_pix, n_frames))
+
+
+def test_leading_eigenpairs_are_lapacks():
+    from model.training import _leading_eigen, whitening_gram
+    gram = whitening_gram(_expression_data())
+    d, u = np.linalg.eigh(gram)
+    top_d, top_u = _leading_eigen(gram, 10)
+    np.testing.assert_allclose(top_d, d[::-1][:10], rtol=1e-10)
+    full = u[:, ::-1][:, :10]
+    np.testing.assert_allclose(np.abs(top_u.T @ full), np.eye(10), atol=1e-8)   # up to sign
+
+
+def test_choose_k_and_the_basis_are_those_of_the_full_decompositions():
+    """The basis fitted with the leading eigenpairs only is scikit-learn's FastICA with its
+    whole eigh whitening, and k is read off the full spectrum as before (issue 12)."""
+    import warnings
+
+    from sklearn.decomposition import FastICA
+
+    from model.training import ICA_MAX_ITER, choose_k, fit_basis
+    C = _expression_data()
+    variation = C - C.mean(axis=1, keepdims=True)
+    eigenvalues = np.linalg.eigvalsh(variation.T @ variation)[::-1].clip(min=0)
+    energy = np.cumsum(eigenvalues)
+    for kept in (0.5, 0.8, 0.95, 0.999):
+        expected = 1 + int(np.searchsorted(energy / energy[-1], kept) + 1)
+        assert choose_k(C, kept, k_max=10) == min(expected, 10)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        reference = FastICA(n_components=5, whiten="unit-variance", whiten_solver="eigh",
+                            random_state=0, max_iter=ICA_MAX_ITER, tol=1e-3).fit_transform(C)
+    np.testing.assert_allclose(fit_basis(C, "ica", 5, seed=0), reference, atol=1e-7 * np.abs(reference).max())
