@@ -186,6 +186,66 @@ def _open_capture(target: str | int, name: str) -> cv2.VideoCapture:
     return cap
 
 
+# Frames a reader thread hands over at once, and chunks it may decode ahead: one queue
+# hand-over per frame costs more than the GIL-free decode it overlaps at 320x240.
+PREFETCH_CHUNK = 8
+PREFETCH_CHUNKS = 4
+
+
+def prefetched(frames: Callable[[], Iterator[np.ndarray]]) -> Iterator[np.ndarray]:
+    """The frames of `frames()` in order, produced on a reader thread a few chunks ahead. The
+    thread stops when the consumer does (the generator closed or dropped); an error in it is
+    raised in the consumer."""
+    import queue
+
+    chunks: queue.Queue = queue.Queue(maxsize=PREFETCH_CHUNKS)
+    stop = threading.Event()
+    end = object()
+
+    def hand_over(item) -> bool:
+        while not stop.is_set():
+            try:
+                chunks.put(item, timeout=0.1)
+                return True
+            except queue.Full:
+                continue
+        return False
+
+    def read() -> None:
+        try:
+            chunk = []
+            for frame in frames():
+                chunk.append(frame)
+                if len(chunk) == PREFETCH_CHUNK:
+                    if not hand_over(chunk):
+                        return
+                    chunk = []
+                if stop.is_set():
+                    return
+            if chunk and not hand_over(chunk):
+                return
+            hand_over(end)
+        except BaseException as error:  # handed to the consumer, raised there
+            hand_over(error)
+
+    def consume() -> Iterator[np.ndarray]:
+        reader = threading.Thread(target=read, name="frame-reader", daemon=True)
+        reader.start()
+        try:
+            while True:
+                item = chunks.get()
+                if item is end:
+                    return
+                if isinstance(item, BaseException):
+                    raise item
+                yield from item
+        finally:
+            stop.set()
+            reader.join()
+
+    return consume()
+
+
 class VideoFileSource(FrameSource):
     """A video file through cv2.VideoCapture: random access by seeking, fast sequential iteration."""
 
@@ -241,16 +301,21 @@ class VideoFileSource(FrameSource):
         return to_working_gray(frame, self.size, colour_order="BGR")
 
     def __iter__(self) -> Iterator[np.ndarray]:
-        # A capture of its own, so iterating does not disturb random access (and vice versa).
-        cap = _open_capture(str(self._path), f"video {self._path}")
-        try:
-            for _ in range(self.count):
-                ok, frame = cap.read()
-                if not ok or frame is None:
-                    return
-                yield to_working_gray(frame, self.size, colour_order="BGR")
-        finally:
-            cap.release()
+        # A capture of its own, so iterating does not disturb random access (and vice versa),
+        # decoded on a reader thread: read() and the gray conversion release the GIL, so the
+        # decoding overlaps the consumer's work when a second core is free (the frames are
+        # the same, in the same order).
+        def decoded() -> Iterator[np.ndarray]:
+            cap = _open_capture(str(self._path), f"video {self._path}")
+            try:
+                for _ in range(self.count):
+                    ok, frame = cap.read()
+                    if not ok or frame is None:
+                        return
+                    yield to_working_gray(frame, self.size, colour_order="BGR")
+            finally:
+                cap.release()
+        return prefetched(decoded)
 
     def close(self) -> None:
         with self._lock:

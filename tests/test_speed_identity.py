@@ -116,3 +116,32 @@ def test_choose_k_and_the_basis_are_those_of_the_full_decompositions():
         reference = FastICA(n_components=5, whiten="unit-variance", whiten_solver="eigh",
                             random_state=0, max_iter=ICA_MAX_ITER, tol=1e-3).fit_transform(C)
     np.testing.assert_allclose(fit_basis(C, "ica", 5, seed=0), reference, atol=1e-7 * np.abs(reference).max())
+
+
+def test_video_iteration_on_a_reader_thread_gives_the_decoded_frames(tmp_path):
+    """Sequential frames come from a reader thread: the same frames as random access, in
+    order; a consumer that stops early stops the thread; a decode error reaches the consumer."""
+    import threading
+
+    from model.errors import SourceError
+    from model.frames import PREFETCH_CHUNK, open_source, prefetched, write_video
+    rng = np.random.default_rng(0)
+    clip = tmp_path / "clip.mp4"
+    write_video(clip, [rng.integers(0, 255, (240, 320), np.uint8) for _ in range(3 * PREFETCH_CHUNK + 3)], fps=30)
+    with open_source(clip) as source:
+        frames = list(source)
+        assert len(frames) == len(source)
+        for i in (0, 5, len(source) - 1):
+            assert np.array_equal(frames[i], source.read(i))
+        before = threading.active_count()
+        partial = iter(source)
+        assert np.array_equal(next(partial), frames[0])
+        partial.close()
+        assert threading.active_count() == before
+
+    def failing():
+        yield np.zeros((2, 2), np.uint8)
+        raise SourceError("cannot read frame 1 of video x")
+    stream = prefetched(failing)
+    with pytest.raises(SourceError, match="frame 1"):
+        list(stream)
