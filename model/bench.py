@@ -129,19 +129,22 @@ def _time_registration(analyzer, tracked: list) -> dict:
     return {k: _stats(v) for k, v in times.items() if v}
 
 
-def _time_total(analyzer, frames: np.ndarray) -> tuple[list[int], list]:
-    clock = time.perf_counter_ns
+def _time_total(analyzer, frames: np.ndarray) -> tuple[list[int], list, list[int]]:
+    """Live analysis frame by frame: (wall ns, results, CPU ns of this thread) per frame. The
+    thread's CPU time leaves out the waits for a core of a loaded host."""
+    clock, cpu = time.perf_counter_ns, time.thread_time_ns
     analyzer.reset()
-    samples, results = [], []
+    samples, results, cpu_samples = [], [], []
     for i, img in enumerate(frames):
-        t0 = clock()
+        c0, t0 = cpu(), clock()
         r = analyzer.analyze_frame(img, i)
         samples.append(clock() - t0)
+        cpu_samples.append(cpu() - c0)
         results.append(r)
-    return samples, results
+    return samples, results, cpu_samples
 
 
-def _sklearn_path(project, tracked: list, n_eval: int, quick: bool = False) -> dict:
+def _sklearn_path(project, data: dict, tracked: list, n_eval: int, quick: bool = False) -> dict:
     """Per CR: FastICA fitted on the CR's training vectors (frames as samples, as a newcomer to
     scikit-learn would, with as many components as our model) and a 1-NN classifier on the
     normalised training codes; per frame, per CR, FastICA.transform + KNeighborsClassifier.predict
@@ -159,7 +162,6 @@ def _sklearn_path(project, tracked: list, n_eval: int, quick: bool = False) -> d
     # Quick (the suite's smoke test): one CR, fitted on a few frames; the per-frame cost
     # timed below depends on the shapes only.
     regions = project.template.regions[:1] if quick else project.template.regions
-    data = project.training_data([r.name for r in regions])
     some = next(iter(data.values()))
     descriptor = Descriptor(project.led_reference, project.template, some.laplacian_ksize,
                             some.blur, some.feather_width)
@@ -236,9 +238,18 @@ def _time_markerless(n_frames: int) -> dict:
     return {**_stats(samples), "frames": n_frames, "lost_frames": int(lost)}
 
 
-def _time_training(project, regions=None) -> float:
+def _time_training(project, data: dict, quick: bool) -> float:
+    """A whole `Project.train` of every CR (tracking the calibration video included); quick:
+    the first CR's model fitted on its collected training data (the smoke test's figure)."""
     t0 = time.perf_counter()
-    project.train(regions=regions)
+    if quick:
+        from model.training import train_region
+        region = project.template.regions[0]
+        d = data[region.name]
+        train_region(region, d.X, d.muscle, d.intensity, d.take, pixel_index=d.pixel_index,
+                     frame_size=tuple(project.template.frame_size))
+    else:
+        project.train()  # retrains in memory; the demo on disk is kept
     return time.perf_counter() - t0
 
 
@@ -253,7 +264,7 @@ def _time_offline(project, video, n_frames: int) -> dict:
     from model.frames import open_source
     analyzer = project.analyzer()
     clock = time.perf_counter_ns
-    t0 = clock()
+    t0, cpu0 = clock(), time.process_time_ns()
     source = open_source(video, working_size=tuple(project.template.frame_size))
     try:
         frames = itertools.islice(iter(source), n_frames)
@@ -265,10 +276,11 @@ def _time_offline(project, video, n_frames: int) -> dict:
     finally:
         source.close()
     total_ms = (clock() - t0) / 1e6
+    cpu_ms = (time.process_time_ns() - cpu0) / 1e6   # every thread: reader, FFmpeg's, analysis
     per_batch = [sum(gaps[i:i + OFFLINE_BATCH]) / len(gaps[i:i + OFFLINE_BATCH])
                  for i in range(0, len(gaps), OFFLINE_BATCH)]
     return {"mean_ms": total_ms / max(n, 1), "median_ms": float(np.median(per_batch)) / 1e6,
-            "frames": n}
+            "cpu_mean_ms": cpu_ms / max(n, 1), "frames": n}
 
 
 def _time_startup(project_path: Path, video, frame_size, runs: int = 3) -> dict:
@@ -297,13 +309,12 @@ def _time_startup(project_path: Path, video, frame_size, runs: int = 3) -> dict:
     return {"median_s": float(np.median(walls)), "runs": runs}
 
 
-def _time_training_at(project, n_frames: int) -> dict:
+def _time_training_at(project, data: dict, n_frames: int) -> dict:
     """All CRs trained on the demo's training vectors grown to `n_frames` calibration frames
     (repeated with camera noise): seconds and peak traced memory of the training itself."""
     import tracemalloc
 
     from model.training import train_region
-    data = project.training_data()
     with project.training_source() as calibration:
         n_calibration = len(calibration)
     copies = n_frames / n_calibration
@@ -351,23 +362,24 @@ def run_bench(n_frames: int = 400, sklearn_frames: int = 100, progress: Progress
         analyzer = project.analyzer()
         say(0.1, "timing the stages")
         stage_times, tracked = _time_stages(analyzer, frames)
-        total_times, results = _time_total(analyzer, frames)
+        total_times, results, total_cpu = _time_total(analyzer, frames)
         registration = _time_registration(analyzer, tracked)
         say(0.3, "timing compositing")
         composite = _time_composite(project, results)
         say(0.4, "timing the scikit-learn path")
-        sk = _sklearn_path(project, tracked, sklearn_frames, quick)
+        # The calibration tracked and described once for every figure that needs it.
+        data = project.training_data([project.template.regions[0].name] if quick else None)
+        sk = _sklearn_path(project, data, tracked, sklearn_frames, quick)
         say(0.5, "timing the markerless registration")
         markerless = _time_markerless(n_frames)
         say(0.55, "timing the offline analysis (decode included)")
         offline = _time_offline(project, paths.performance_video, n_frames)
         say(0.6, "timing training")
-        # Retrains in memory; the demo on disk is kept.
-        train_s = _time_training(project, [project.template.regions[0].name] if quick else None)
-        scaled = [] if quick else [_time_training_at(project, n) for n in (2500, 9000)]
+        scaled = [] if quick else [_time_training_at(project, data, n) for n in (2500, 9000)]
+        train_s = _time_training(project, data, quick)
     startup = None if quick else _time_startup(project_path, paths.performance_video, size)
     stages = {k: _stats(v) for k, v in stage_times.items()}
-    total = _stats(total_times)
+    total = {**_stats(total_times), "cpu_median_ms": float(np.median(total_cpu)) / 1e6}
     sk_total = (stages["led_tracking"]["median_ms"] + stages["normalisation"]["median_ms"]
                 + sk["classification"]["median_ms"])
     say(1.0, "done")
@@ -400,6 +412,12 @@ REGISTRATION_LABELS = {"tracked_frame": "tracked frame", "reacquire_failed_dark"
                        "lost_frame_update": "lost frame (update)"}
 
 
+def _cpu(figures: dict, key: str, what: str) -> str:
+    """ ", CPU {what} x.xxx" when the report has that CPU-time figure (the run-queue waits of a
+    loaded host are in the wall times, not in it)."""
+    return f"; CPU {what} {figures[key]:.3f}" if key in figures else ""
+
+
 def format_report(r: dict) -> str:
     s = r["stages"]
     lines = [f"coart bench — demo performance, {r['frames']} frames, {r['frame_size'][0]}x"
@@ -411,9 +429,11 @@ def format_report(r: dict) -> str:
              f"  (photographed face, {r['registration']['markerless']['lost_frames']} lost)",
              f"  normalisation         {s['normalisation']['median_ms']:8.3f}",
              f"  classification (all)  {s['classification']['median_ms']:8.3f}",
-             f"  total analysis, live  {r['total']['median_ms']:8.3f}  (mean {r['total']['mean_ms']:.3f})",
+             f"  total analysis, live  {r['total']['median_ms']:8.3f}  (mean {r['total']['mean_ms']:.3f}"
+             f"{_cpu(r['total'], 'cpu_median_ms', 'median')})",
              f"  offline analyze, decode included: mean {r['offline']['mean_ms']:.3f}, "
-             f"median {r['offline']['median_ms']:.3f} ({r['offline']['frames']} frames, batched)",
+             f"median {r['offline']['median_ms']:.3f} ({r['offline']['frames']} frames, batched"
+             f"{_cpu(r['offline'], 'cpu_mean_ms', 'mean, all threads')})",
              f"  composite ({r['composite']['character']})  {r['composite']['median_ms']:8.3f}",
              f"  analysis + composite  {r['analysis_plus_composite_median_ms']:8.3f}",
              f"  scikit-learn path: classification {r['sklearn']['classification']['median_ms']:.3f}, "
