@@ -7,6 +7,9 @@ machine), measured here with their targets.
 - PreviewPane: one new uint8 frame + repaint at 640x480 (target < 1/60 s);
 - the event loop while a Worker runs numpy work: the longest gap between 10 ms ticks
   (target <= 100 ms).
+
+The Perform page itself (>= 60 fps, no stall > 50 ms of its own, frame intervals, run-queue
+waits of a loaded host told apart from the app's time) is measured by tests/bench_perform.py.
 """
 from __future__ import annotations
 
