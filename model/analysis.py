@@ -240,11 +240,27 @@ class _AllRegions:
         for projection, inputs, coefficients in self._projecting:
             # Measured: np.dot then assigning beats matmul(..., out=coefficients).
             coefficients[...] = np.dot(projection, pixels[inputs])
+        return self._similarities_of_coefficients()
+
+    def _similarities_of_coefficients(self) -> np.ndarray:
         c = self.coefficients
         c /= np.maximum(np.sqrt(np.einsum("ij,ij->i", c, c)), EPS)[:, None]  # padding stays 0
         np.matmul(self.signatures, c[:, :, None], out=self.similarity[:, :, None])
         self.similarity += self.padding
         return self.similarity
+
+    def _batch_similarities(self, pixels: np.ndarray, out: np.ndarray) -> None:
+        """similarities() of each row of `pixels` into `out` (frames, CRs, most signatures),
+        with the very same calls per frame, but the projections applied CR by CR to every
+        frame: each CR's projection (~130 kB) then stays in cache for the batch instead of all
+        of them (1.2 MB on the demo, more than L2) streaming in again for every frame."""
+        coefficients = np.zeros((len(pixels), *self.coefficients.shape), np.float32)
+        for row, (projection, inputs, own) in enumerate(self._projecting):
+            for frame, frame_pixels in zip(coefficients, pixels):
+                frame[row, :len(own)] = np.dot(projection, frame_pixels[inputs])
+        for frame, c in zip(out, coefficients):
+            self.coefficients[...] = c
+            frame[...] = self._similarities_of_coefficients()
 
     def classify_batch(self, pixels: np.ndarray, stabiliser: Stabiliser | None
                        ) -> list[list[RegionState]]:
@@ -258,8 +274,7 @@ class _AllRegions:
         # most numpy calls per frame, runs once on the whole batch, row by row the same.
         n, (n_regions, n_signatures) = len(pixels), self.similarity.shape
         similarity = np.empty((n, n_regions, n_signatures), np.float32)
-        for frame, row in zip(similarity, pixels):
-            frame[...] = self.similarities(row)
+        self._batch_similarities(pixels, similarity)
         if stabiliser is not None:
             return [[r.classify_stabilised(frame[row, :len(r.muscle)], stabiliser)
                      for row, r in enumerate(self.regions)] for frame in similarity]

@@ -145,3 +145,21 @@ def test_video_iteration_on_a_reader_thread_gives_the_decoded_frames(tmp_path):
     stream = prefetched(failing)
     with pytest.raises(SourceError, match="frame 1"):
         list(stream)
+
+
+def test_batched_similarities_are_bitwise_those_of_one_frame(demo):
+    """The batch applies each CR's projection to every frame before the next CR (cache
+    reuse), with the very calls of one frame: the similarities are equal bit for bit."""
+    project, frames = demo
+    analyzer = project.analyzer()
+    rows = []
+    for i, img in enumerate(frames[:16]):
+        reg = analyzer.registrar.update(img, i)
+        if reg.points is not None:
+            rows.append(analyzer.features(img, reg.points))
+    pixels = np.stack(rows)
+    classifier = analyzer.classifier
+    batched = np.empty((len(pixels), *classifier.similarity.shape), np.float32)
+    classifier._batch_similarities(pixels, batched)
+    single = np.stack([classifier.similarities(row).copy() for row in pixels])
+    assert np.array_equal(batched, single)
