@@ -91,9 +91,12 @@ def test_leading_eigenpairs_are_lapacks():
     gram = whitening_gram(_expression_data())
     d, u = np.linalg.eigh(gram)
     top_d, top_u = _leading_eigen(gram, 10)
-    np.testing.assert_allclose(top_d, d[::-1][:10], rtol=1e-10)
+    # To the precision of the largest (ARPACK's tolerance 0: machine precision of the matrix).
+    np.testing.assert_allclose(top_d, d[::-1][:10], rtol=0, atol=1e-12 * d.max())
+    # The expressions' eigenvectors up to sign; those of the noise only as a subspace.
     full = u[:, ::-1][:, :10]
-    np.testing.assert_allclose(np.abs(top_u.T @ full), np.eye(10), atol=1e-8)   # up to sign
+    np.testing.assert_allclose(np.abs(top_u[:, :6].T @ full[:, :6]), np.eye(6), atol=1e-8)
+    np.testing.assert_allclose(np.linalg.svd(top_u.T @ full, compute_uv=False), np.ones(10), atol=1e-6)
 
 
 def test_choose_k_and_the_basis_are_those_of_the_full_decompositions():
