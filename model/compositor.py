@@ -2,22 +2,27 @@
 
 Everything that does not depend on the frame is precomputed when the compositor is built (or
 rebuilt after the character changes): per sample, the blend weight a = feather(rect) * alpha,
-as 255 * (1 - a) and the premultiplied colour a * rgba (uint8, in the CR rectangle), and a lookup table
-(region, muscle slot, level) -> sample with the fallback already resolved (nearest filled level
-of the same muscle, then neutral). A frame is then one copy of the neutral drawing and, for each
-non-neutral CR, one multiply and one add on its rectangle, in place (uint8).
+as 255 * (1 - a) and the premultiplied colour a * rgba (uint8, in the CR rectangle;
+model.imaging.premultiplied_layer), and a lookup table (region, muscle slot, level) -> sample
+with the fallback already resolved (nearest filled level of the same muscle, then neutral).
+
+A frame's work scales with what changed, not with the canvas: the compositor keeps the frame
+it last produced and which sample each CR shows in it; a new state vector only redraws the
+rectangles of the CRs whose sample changed (restored from the neutral drawing, then every
+sample overlapping that rectangle blended again in region order, clipped to it), one multiply
+and one add per sample in place (uint8). The result is identical to a full composite.
 """
 from __future__ import annotations
 
 import time
 from dataclasses import dataclass
 
-import cv2
 import numpy as np
 
 from model.catalogue import N_MUSCLES
 from model.character import Character, State, level_of
 from model.errors import CharacterError
+from model.imaging import blend_premultiplied, composite_over, premultiplied_layer
 
 DEFAULT_FEATHER = 10
 
@@ -60,13 +65,27 @@ class _Layer:
     opaque: bool          # the neutral drawing is opaque under the rect: the uint8 fast path
     keep: np.ndarray      # uint8 (h, w, 4): 255 * (1 - weight), weight = feather * sample alpha
     premult: np.ndarray   # uint8 (h, w, 4): sample rgb * weight; alpha 255 - keep
-    weight: np.ndarray    # float32 (h, w, 1), for drawings with transparent parts
-    source: np.ndarray    # uint8 (h, w, 4): the sample itself, likewise
+    weight: np.ndarray    # float32 (h, w), for drawings with transparent parts
+    colour: np.ndarray    # float32 (h, w, 3): the sample's colour in [0, 1], likewise
+
+
+@dataclass
+class _Overlap:
+    """Region `other`'s rectangle clipped to a changed region's rectangle: where to blend it
+    (`dst`, canvas slices) and which part of its layers (`src`, layer slices)."""
+    other: int
+    dst: tuple[slice, slice]
+    src: tuple[slice, slice]
 
 
 class Compositor:
     """Composites state vectors with one character; rebuilds itself when the character is edited
-    (its `revision` changes), so the GUI can paint a sample and see it on the next frame."""
+    (its `revision` changes), so the GUI can paint a sample and see it on the next frame.
+
+    `composite(state)` returns a new array each call (updated incrementally from the
+    compositor's own frame, then copied). `composite(state, out)` with the array filled by the
+    previous call updates it in place, redrawing only the CRs whose sample changed: the
+    caller must give it back unmodified (any other array is filled in full)."""
 
     def __init__(self, character: Character, feather: int = DEFAULT_FEATHER):
         self.character = character
@@ -100,20 +119,25 @@ class Compositor:
                 table.append([None] + [layer_of_level.get(fallback_level(set(filled), level))
                                        for level in range(1, ch.levels + 1)])
             self._choices.append((region.muscles, table))
+        rects = [ch.rects[r.name] for r in ch.regions]
+        self._overlaps = _overlaps(rects)
+        self._rect_slices = [(slice(y, y + h), slice(x, x + w)) for x, y, w, h in rects]
+        self._frame = self._neutral.copy()            # the internal frame, kept up to date
+        self._target: np.ndarray | None = None        # the array last composited into
+        self._shown: list[int | None] = []            # the layer each CR shows in _target
         self._built_revision = ch.revision
 
     def _layer(self, state: State, x: int, y: int, feather: np.ndarray, opaque: bool) -> _Layer:
         sample = self.character.samples[state]
-        weight = (feather * (sample[:, :, 3].astype(np.float32) / 255.0))[:, :, None]
-        keep = np.repeat(np.rint(255.0 * (1.0 - weight)).astype(np.uint8), 4, axis=2)
-        premult = np.rint(sample * weight).astype(np.uint8)
-        premult[:, :, 3] = 255 - keep[:, :, 3]
+        weight = feather * (sample[:, :, 3].astype(np.float32) / 255.0)
+        keep, premult = premultiplied_layer(sample, weight)
         h, w = sample.shape[:2]
+        colour = sample[:, :, :3].astype(np.float32) / 255.0
         return _Layer(state, slice(y, y + h), slice(x, x + w), opaque, keep, premult,
-                      weight.astype(np.float32), sample)
+                      weight.astype(np.float32), colour)
 
-    def _active_layers(self, state: np.ndarray) -> list[int]:
-        """Layers to blend, in region order: per CR its strongest muscle (the single-active-
+    def _layer_per_region(self, state: np.ndarray) -> list[int | None]:
+        """Per CR the layer to show (None: neutral): its strongest muscle (the single-active-
         muscle assumption), at the level of its intensity, after fallback."""
         state = np.asarray(state, dtype=np.float32)
         if state.shape != (N_MUSCLES,):
@@ -122,48 +146,89 @@ class Compositor:
             self._build()
         values = state.tolist()
         levels = self.character.levels
-        active = []
+        chosen: list[int | None] = []
         for muscles, table in self._choices:
             best_slot, best = -1, 0.0
             for slot, m in enumerate(muscles):
                 if values[m] > best:
                     best_slot, best = slot, values[m]
-            if best_slot >= 0:
-                layer = table[best_slot][level_of(best, levels)]
-                if layer is not None:
-                    active.append(layer)
-        return active
+            chosen.append(table[best_slot][level_of(best, levels)] if best_slot >= 0 else None)
+        return chosen
+
+    def _active_layers(self, state: np.ndarray) -> list[int]:
+        """Layers to blend, in region order."""
+        return [i for i in self._layer_per_region(state) if i is not None]
 
     def used_states(self, state: np.ndarray) -> list[State]:
         """The samples a state vector shows (after fallback), for the GUI's state display."""
         return [self._layers[i].state for i in self._active_layers(state)]
 
     def composite(self, state: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
-        """RGBA uint8 (H, W, 4) of the character for one 16-muscle state vector."""
-        layers = self._active_layers(state)
-        if out is None:
-            out = self._neutral.copy()
+        """RGBA uint8 (H, W, 4) of the character for one 16-muscle state vector (see the class
+        docstring for `out`)."""
+        chosen = self._layer_per_region(state)
+        target = self._frame if out is None else out
+        if target is self._target:
+            self._update(target, chosen)
         else:
-            np.copyto(out, self._neutral)
-        for i in layers:
-            self._blend(out, self._layers[i])
+            self._full(target, chosen)
+        self._target, self._shown = target, chosen
+        return target.copy() if out is None else out
+
+    def composite_full(self, state: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+        """The same composite drawn from scratch (the reference the incremental path equals)."""
+        chosen = self._layer_per_region(state)
+        out = self._neutral.copy() if out is None else out
+        if out is self._target:
+            self._target = None
+        self._full(out, chosen)
         return out
 
-    def _blend(self, out: np.ndarray, layer: _Layer) -> None:
-        dst = out[layer.rows, layer.cols]
+    def _full(self, out: np.ndarray, chosen: list[int | None]) -> None:
+        np.copyto(out, self._neutral)
+        for i in chosen:
+            if i is not None:
+                layer = self._layers[i]
+                self._blend(out[layer.rows, layer.cols], layer, (slice(None), slice(None)))
+
+    def _update(self, out: np.ndarray, chosen: list[int | None]) -> None:
+        """Redraw the rectangle of each CR whose layer changed: the neutral drawing, then every
+        chosen layer overlapping it in region order, clipped to it. Pixels of a rectangle are
+        each recomputed completely, so overlapping rectangles stay exact."""
+        neutral = self._neutral
+        for region, (now, before) in enumerate(zip(chosen, self._shown)):
+            if now == before:
+                continue
+            own = self._rect_slices[region]
+            out[own] = neutral[own]
+            for overlap in self._overlaps[region]:
+                i = chosen[overlap.other]
+                if i is not None:
+                    self._blend(out[overlap.dst], self._layers[i], overlap.src)
+
+    @staticmethod
+    def _blend(dst: np.ndarray, layer: _Layer, src: tuple[slice, slice]) -> None:
         if layer.opaque:
-            cv2.multiply(dst, layer.keep, dst=dst, scale=1.0 / 255.0)
-            cv2.add(dst, layer.premult, dst=dst)
+            blend_premultiplied(dst, layer.keep[src], layer.premult[src])
             return
         # Straight-alpha "over" onto a drawing with transparent parts.
-        d = dst.astype(np.float32)
-        w = layer.weight
-        dst_keep = d[:, :, 3:4] / 255.0 * (1.0 - w)
-        out_a = w + dst_keep
-        rgb = layer.source[:, :, :3] * w + d[:, :, :3] * dst_keep
-        rgb = np.divide(rgb, out_a, out=np.zeros_like(rgb), where=out_a > 0)
-        dst[:, :, :3] = np.clip(rgb + 0.5, 0, 255)
-        dst[:, :, 3:4] = np.clip(out_a * 255.0 + 0.5, 0, 255)
+        dst[...] = composite_over(dst, layer.colour[src], layer.weight[src])
+
+
+def _overlaps(rects: list[tuple[int, int, int, int]]) -> list[list[_Overlap]]:
+    """Per region, every region (itself included) whose rectangle meets its own, in region
+    order, with the clipped slices."""
+    table = []
+    for x, y, w, h in rects:
+        row = []
+        for other, (ox, oy, ow, oh) in enumerate(rects):
+            x0, y0 = max(x, ox), max(y, oy)
+            x1, y1 = min(x + w, ox + ow), min(y + h, oy + oh)
+            if x0 < x1 and y0 < y1:
+                row.append(_Overlap(other, (slice(y0, y1), slice(x0, x1)),
+                                    (slice(y0 - oy, y1 - oy), slice(x0 - ox, x1 - ox))))
+        table.append(row)
+    return table
 
 
 def synthetic_character(template, size: tuple[int, int] = (320, 240), seed: int = 0) -> Character:

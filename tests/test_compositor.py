@@ -155,3 +155,87 @@ def test_the_projects_feather_width_is_the_one_every_render_uses(monkeypatch, tm
     states = np.zeros((2, 16), np.float32)
     render.render_take(None, "characters/pip", tmp_path / "a.gif", states=states)
     assert used == [DEFAULT_FEATHER]
+
+
+def random_character(template, size, seed, transparent_corner=True):
+    """Every state filled with random semi-transparent samples, a neutral with a transparent
+    corner (the float path) and the template's rects (several overlap)."""
+    rng = np.random.default_rng(seed)
+    w, h = size
+    neutral = rng.integers(0, 256, (h, w, 4), dtype=np.uint8)
+    neutral[:, :, 3] = 255
+    if transparent_corner:
+        neutral[: h // 3, : w // 3, 3] = rng.integers(0, 256, (h // 3, w // 3), dtype=np.uint8)
+    ch = Character.new("random", template, neutral)
+    for region, muscle, level in ch.states():
+        if rng.random() < 0.8:            # a few empty states exercise the fallback
+            _, _, rw, rh = ch.rects[region]
+            ch.set_sample(region, muscle, level, rng.integers(0, 256, (rh, rw, 4), dtype=np.uint8))
+    return ch
+
+
+def random_states(template, n, rng):
+    states = np.zeros((n, 16), np.float32)
+    for r in template.regions:
+        active = rng.random(n) < 0.6
+        pick = rng.choice(np.asarray(r.muscles), size=n)
+        states[np.arange(n)[active], pick[active]] = rng.uniform(0.0, 1.0, active.sum())
+    # Hold some frames so that only a few CRs change between neighbours, as in a performance.
+    hold = rng.random(n) < 0.5
+    for i in np.flatnonzero(hold[1:]) + 1:
+        keep = rng.random(16) < 0.8
+        states[i, keep] = states[i - 1, keep]
+    return states
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_incremental_composite_equals_the_full_composite_exactly(template, seed):
+    ch = random_character(template, (200, 150), seed)
+    rects = [ch.rects[r.name] for r in ch.regions]
+    assert any(max(a[0], b[0]) < min(a[0] + a[2], b[0] + b[2])
+               and max(a[1], b[1]) < min(a[1] + a[3], b[1] + b[3])
+               for i, a in enumerate(rects) for b in rects[i + 1:]), "no overlapping rects"
+    comp, reference = Compositor(ch), Compositor(ch)
+    rng = np.random.default_rng(seed)
+    out = None
+    for s in random_states(template, 120, rng):
+        fresh = comp.composite(s)                       # the internal frame, copied
+        out = comp.composite(s, out) if out is not None else comp.composite(s, fresh.copy())
+        full = reference.composite_full(s)
+        np.testing.assert_array_equal(fresh, full)
+        np.testing.assert_array_equal(out, full)
+
+
+def test_incremental_composite_follows_edits_and_foreign_arrays(template):
+    ch = random_character(template, (200, 150), 5, transparent_corner=False)
+    comp = Compositor(ch)
+    s = state(m9=0.9, m0=0.3)
+    out = comp.composite(s, np.zeros((150, 200, 4), np.uint8))
+    put(ch, "CR5", 9, 4, 11)                            # an edit rebuilds: the next frame is full
+    np.testing.assert_array_equal(comp.composite(s, out), Compositor(ch).composite_full(s))
+    other = np.full_like(out, 3)                        # not the array last filled: full composite
+    np.testing.assert_array_equal(comp.composite(state(m0=0.3), other),
+                                  Compositor(ch).composite_full(state(m0=0.3)))
+
+
+def test_a_1024_px_character_composites_only_what_changed(template, monkeypatch):
+    """Counted, not timed: an unchanged state blends nothing; one CR changing blends only the
+    samples overlapping its rectangle."""
+    from model.compositor import synthetic_character
+    ch = synthetic_character(template, size=(1365, 1024))
+    comp = Compositor(ch)
+    blended = []
+    real = Compositor._blend
+    monkeypatch.setattr(Compositor, "_blend",
+                        staticmethod(lambda dst, layer, src: (blended.append(layer.state),
+                                                              real(dst, layer, src))))
+    s = state(m0=0.5, m9=0.5, m15=0.9)
+    out = comp.composite(s, np.empty((1024, 1365, 4), np.uint8))
+    blended.clear()
+    comp.composite(s, out)
+    assert blended == []
+    s2 = s.copy()
+    s2[15] = 0.1                                       # CR8 changes level
+    comp.composite(s2, out)
+    assert {b[0] for b in blended} <= {"CR8", "CR5", "CR6", "CR7"} and ("CR8", 15, 1) in blended
+    np.testing.assert_array_equal(out, Compositor(ch).composite_full(s2))
