@@ -4,8 +4,10 @@ The face is one parametric drawing: every CR state redraws the whole face with o
 parameter set to the level's intensity and keeps the CR's rectangle as the sample, so a sample
 agrees with the neutral drawing wherever that muscle does not act. Each feature that a muscle
 moves is kept at least a feather width (10 px) inside its CR's rectangle, so the compositor's
-feathered border falls on unchanged pixels. Drawn at 4x and reduced with area averaging, which
-gives clean anti-aliased ink lines and flat cel shading.
+feathered border falls on unchanged pixels. The drawing is parametric in a 320 x 350 design
+space and rendered at SCALE times that (default 3.2: 1024 x 1120 px, the artist's resolution,
+independent of the 320 x 240 analysis frame), supersampled (4x at scale 1, 2x from scale 2 on)
+and reduced with area averaging, which gives clean anti-aliased ink lines and flat cel shading.
 
 Outside the head, ears and hair the drawing is transparent, so an export's background
 (`--background`, a chroma key, alpha in .mov/.webm/PNG) fills exactly the surround. The alpha
@@ -13,7 +15,7 @@ comes from drawing the face twice, over black and over white: a pixel's coverage
 1 - (on_white - on_black) / 255 and its premultiplied colour is the black-ground render; both
 are reduced together and un-premultiplied, so anti-aliased edges carry no ground colour.
 
-    .venv/bin/python -m characters.make_cartoon [OUT_DIR]     # default characters/pip
+    .venv/bin/python -m characters.make_cartoon [OUT_DIR] [--scale S]   # default characters/pip, 3.2
 """
 from __future__ import annotations
 
@@ -26,8 +28,9 @@ import numpy as np
 from model.character import Character, level_centre
 from model.regions import load_default_template
 
-W, H = 320, 350
-SS = 4                      # supersampling factor
+W, H = 320, 350             # the design space: every coordinate below is in it
+SCALE = 3.2                 # output pixels per design unit: 1024 x 1120 px
+_px = 4.0                   # supersampled raster pixels per design unit, set by _draw_over
 INK = (58, 38, 36)
 SKIN = (252, 212, 178)
 SKIN_SHADE = (230, 176, 144)
@@ -39,7 +42,8 @@ WHITE = (255, 255, 255)
 IRIS = (70, 130, 120)
 LIP = (200, 96, 92)
 
-# Placement rectangles [x, y, w, h] on pip's face (not where an actor's features are).
+# Placement rectangles [x, y, w, h] on pip's face in design units (not where an actor's features
+# are); scaled_rects gives them in output pixels.
 RECTS = {
     "CR0": (70, 56, 66, 80), "CR1": (126, 84, 68, 56), "CR2": (184, 56, 66, 80),
     "CR3": (72, 128, 76, 56), "CR4": (172, 128, 76, 56), "CR7": (132, 164, 56, 52),
@@ -52,12 +56,22 @@ SQUINT_L, SQUINT_R, BLINK_L, BLINK_R = 4, 5, 6, 7
 SNARL, SMILE_L, SMILE_R, PINCH_L, PINCH_R, FROWN_L, FROWN_R, CHIN = range(8, 16)
 
 
+def supersampling(scale: float) -> int:
+    """Raster pixels per output pixel: 4x at the small scale, 2x for large drawings (whose
+    strokes are several pixels wide already)."""
+    return 4 if scale < 2 else 2
+
+
+def scaled_rects(scale: float = SCALE) -> dict[str, tuple[int, int, int, int]]:
+    return {name: tuple(int(round(v * scale)) for v in rect) for name, rect in RECTS.items()}
+
+
 def pts(points) -> np.ndarray:
-    return np.round(np.asarray(points, dtype=np.float64) * SS).astype(np.int32).reshape(-1, 1, 2)
+    return np.round(np.asarray(points, dtype=np.float64) * _px).astype(np.int32).reshape(-1, 1, 2)
 
 
 def line(img, points, color, width):
-    cv2.polylines(img, [pts(points)], False, color, max(1, round(width * SS)), cv2.LINE_AA)
+    cv2.polylines(img, [pts(points)], False, color, max(1, round(width * _px)), cv2.LINE_AA)
 
 
 def fill(img, points, color):
@@ -65,9 +79,9 @@ def fill(img, points, color):
 
 
 def ellipse(img, centre, axes, color, width=-1, angle=0.0, arc=(0, 360)):
-    c = tuple(int(round(v * SS)) for v in centre)
-    a = tuple(int(round(v * SS)) for v in axes)
-    cv2.ellipse(img, c, a, angle, arc[0], arc[1], color, -1 if width < 0 else max(1, round(width * SS)),
+    c = tuple(int(round(v * _px)) for v in centre)
+    a = tuple(int(round(v * _px)) for v in axes)
+    cv2.ellipse(img, c, a, angle, arc[0], arc[1], color, -1 if width < 0 else max(1, round(width * _px)),
                 cv2.LINE_AA)
 
 
@@ -116,7 +130,7 @@ def draw_hair(img):
     """Hair = the head ellipse grown a little, above a fringe line that drops into sideburns,
     plus a scalloped crown; one mask, outlined along its contour."""
     h, w = img.shape[:2]
-    yy, xx = np.mgrid[0:h, 0:w].astype(np.float32) / SS
+    yy, xx = np.mgrid[0:h, 0:w].astype(np.float32) / np.float32(_px)
     u = (xx - 160) / 128
     inside = u ** 2 + ((yy - 188) / 148) ** 2 <= 1.0
     fringe = 76 + 40 * u ** 6 - 10 * np.exp(-((xx - 138) / 26) ** 2) + 4 * np.sin(xx / 9)
@@ -126,7 +140,7 @@ def draw_hair(img):
     line(img, bezier((110, 50), (140, 42), (170, 46)), HAIR_LIGHT, 3)
     line(img, bezier((190, 52), (210, 50), (226, 60)), HAIR_LIGHT, 3)
     contours, _ = cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
-    cv2.drawContours(img, contours, -1, INK, 3 * SS, cv2.LINE_AA)
+    cv2.drawContours(img, contours, -1, INK, max(1, round(3 * _px)), cv2.LINE_AA)
 
 
 def draw_brow(img, side, lateral, medial, knit):
@@ -262,14 +276,20 @@ def draw_chin(img, crinkle):
         ellipse(img, (px, py - 3 * crinkle), (1.6, 1.2), CREASE)
 
 
-def draw_face(params: dict[int, float]) -> np.ndarray:
-    """RGBA uint8 (H, W, 4) of pip with muscle intensities `params` (catalogue id -> 0..1),
-    transparent outside the character."""
-    on_black = _draw_over(0, params).astype(np.float32)
-    on_white = _draw_over(255, params).astype(np.float32)
+def output_size(scale: float = SCALE) -> tuple[int, int]:
+    return int(round(W * scale)), int(round(H * scale))
+
+
+def draw_face(params: dict[int, float], scale: float = SCALE) -> np.ndarray:
+    """RGBA uint8 of pip, output_size(scale), with muscle intensities `params` (catalogue
+    id -> 0..1), transparent outside the character."""
+    on_black = _draw_over(0, params, scale).astype(np.float32)
+    on_white = _draw_over(255, params, scale).astype(np.float32)
     coverage = np.clip(1.0 - (on_white - on_black).mean(axis=2, keepdims=True) / 255.0, 0.0, 1.0)
-    small_colour = cv2.resize(on_black, (W, H), interpolation=cv2.INTER_AREA)   # premultiplied
-    small_alpha = cv2.resize(coverage, (W, H), interpolation=cv2.INTER_AREA)[:, :, None]
+    del on_white
+    size = output_size(scale)
+    small_colour = cv2.resize(on_black, size, interpolation=cv2.INTER_AREA)   # premultiplied
+    small_alpha = cv2.resize(coverage, size, interpolation=cv2.INTER_AREA)[:, :, None]
     colour = np.divide(small_colour, small_alpha, out=np.zeros_like(small_colour), where=small_alpha > 1e-4)
     alpha = np.rint(small_alpha * 255.0)
     rgba = np.concatenate([np.clip(np.rint(colour), 0, 255), alpha], axis=2).astype(np.uint8)
@@ -277,12 +297,16 @@ def draw_face(params: dict[int, float]) -> np.ndarray:
     return rgba
 
 
-def _draw_over(ground: int, params: dict[int, float]) -> np.ndarray:
+def _draw_over(ground: int, params: dict[int, float], scale: float) -> np.ndarray:
     """The supersampled RGB drawing over a flat gray level `ground`."""
     def p(muscle: int) -> float:
         return float(params.get(muscle, 0.0))
 
-    img = np.full((H * SS, W * SS, 3), ground, np.uint8)
+    global _px   # the drawing helpers' design-unit -> raster-pixel factor
+    ss = supersampling(scale)
+    _px = scale * ss
+    w, h = output_size(scale)
+    img = np.full((h * ss, w * ss, 3), ground, np.uint8)
     draw_head(img)
     draw_hair(img)
     draw_forehead_lines(img, -1, p(FRONTALIS_L))
@@ -305,11 +329,14 @@ def level_intensity(level: int, levels: int) -> float:
     return min(1.0, level_centre(level, levels) + 0.5 / levels)
 
 
-def make_character(name: str = "pip") -> Character:
-    ch = Character.new(name, load_default_template(), draw_face({}), rects=RECTS)
-    for region, muscle, level in ch.states():
+def make_character(name: str = "pip", scale: float = SCALE, progress=None) -> Character:
+    ch = Character.new(name, load_default_template(), draw_face({}, scale), rects=scaled_rects(scale))
+    states = ch.states()
+    for done, (region, muscle, level) in enumerate(states):
+        if progress is not None:
+            progress(done / len(states), f"{region} {muscle} {level}")
         x, y, w, h = ch.rects[region]
-        face = draw_face({muscle: level_intensity(level, ch.levels)})
+        face = draw_face({muscle: level_intensity(level, ch.levels)}, scale)
         ch.set_sample(region, muscle, level, _over_neutral(face[y:y + h, x:x + w], ch.neutral[y:y + h, x:x + w]))
     return ch
 
@@ -324,9 +351,16 @@ def _over_neutral(sample: np.ndarray, neutral: np.ndarray) -> np.ndarray:
 
 
 def main(argv: list[str]) -> int:
-    out = Path(argv[0]) if argv else Path(__file__).resolve().parent / "pip"
-    make_character().save(out)
-    print(f"wrote {out}")
+    import argparse
+    parser = argparse.ArgumentParser(prog="make_cartoon", description="Draw the bundled character pip.")
+    parser.add_argument("out", nargs="?", type=Path, default=Path(__file__).resolve().parent / "pip")
+    parser.add_argument("--scale", type=float, default=SCALE,
+                        help=f"output pixels per design unit ({W}x{H}); default {SCALE}")
+    args = parser.parse_args(argv)
+    character = make_character(scale=args.scale)
+    character.save(args.out)
+    w, h = character.size
+    print(f"wrote {args.out} ({w}x{h})")
     return 0
 
 

@@ -92,3 +92,36 @@ def actor_training_frame(project, levels: int, state: State) -> np.ndarray | Non
     finally:
         source.close()
     return None
+
+
+# -- the brush engine's stroke maths (the paint canvas draws with them) ----------------------
+
+MIN_PRESSURE_SIZE = 0.1      # a dab at zero pressure keeps this fraction of the brush size
+
+
+class PointerSmoother:
+    """Exponential ("lazy mouse") smoothing of a stroke's pointer: each event moves the brush
+    the fraction 1 - `smoothing` of the way from where it is to the pointer (0 = no smoothing),
+    so the tremble of a hand or a mouse is filtered out of the line. `finish` jumps to the last
+    pointer position so a stroke ends where the pen was lifted."""
+
+    def __init__(self, point, pressure: float = 1.0, smoothing: float = 0.0):
+        self.smoothing = float(np.clip(smoothing, 0.0, 0.95))
+        self.point = np.asarray(point, np.float64).copy()
+        self.pressure = float(pressure)
+
+    def follow(self, point, pressure: float = 1.0) -> tuple[np.ndarray, float]:
+        follow = 1.0 - self.smoothing
+        self.point = self.point + follow * (np.asarray(point, np.float64) - self.point)
+        self.pressure = self.pressure + follow * (float(pressure) - self.pressure)
+        return self.point.copy(), self.pressure
+
+
+def dab_shape(size: float, pressure: float, size_follows: bool,
+              opacity_follows: bool) -> tuple[float, float]:
+    """(diameter, strength) of one dab at a pen `pressure` in [0, 1]: the size and/or the
+    dab's strength (a factor of the brush opacity) follow the pressure; a mouse gives 1.0."""
+    pressure = float(np.clip(pressure, 0.0, 1.0))
+    diameter = size * (MIN_PRESSURE_SIZE + (1.0 - MIN_PRESSURE_SIZE) * pressure) if size_follows \
+        else size
+    return max(diameter, 0.5), (pressure if opacity_follows else 1.0)

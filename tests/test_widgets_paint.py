@@ -264,3 +264,83 @@ def test_switching_tool_mid_drag_commits_the_stroke_so_far(qtbot, canvas):
     qtbot.mouseMove(canvas, at(canvas, 70, 40))
     qtbot.mouseRelease(canvas, Qt.MouseButton.LeftButton, pos=at(canvas, 70, 40))
     assert len(strokes) == 1 and canvas.layer()[10, 50, 3] == 255
+
+
+# -- the brush engine: anti-aliased continuous strokes, smoothing, tablet pressure ------------
+
+def test_a_mouse_drag_paints_a_continuous_antialiased_stroke(qtbot, canvas):
+    canvas.set_layer(np.zeros((H, W, 4), np.uint8))
+    canvas.set_colour(QColor(0, 0, 255))
+    canvas.set_brush_size(7)
+    canvas.set_hardness(0.5)
+    strokes = record(canvas.strokeCommitted)
+    # A diagonal drag with few, far-apart events: dabs must fill the gaps between them.
+    drag(qtbot, canvas, [(8, 8), (30, 20), (52, 32), (72, 44)])
+    assert len(strokes) == 1
+    layer = canvas.layer()
+    alpha = layer[:, :, 3].astype(int)
+    for t in np.linspace(0.0, 1.0, 60):                 # every point of the path is covered
+        x, y = 8 + t * 64, 8 + t * 36
+        assert alpha[int(y), int(x)] >= 250, (x, y)
+    edge = alpha[(alpha > 0) & (alpha < 255)]
+    assert edge.size > 40 and len(np.unique(edge)) > 10   # soft, many intermediate alphas
+    assert (layer[alpha > 0][:, :3] == (0, 0, 255)).all()  # colour not darkened at the edge
+    x0, y0, old, new = strokes[0]
+    canvas.apply_patch(x0, y0, old)                     # the stroke's undo patch
+    assert not canvas.layer().any()
+
+
+def test_smoothing_filters_a_trembling_pointer(qtbot, canvas):
+    def spread(smoothing):
+        canvas.set_layer(np.zeros((H, W, 4), np.uint8))
+        canvas.set_smoothing(smoothing)
+        canvas.set_brush_size(2)
+        canvas.set_hardness(1.0)
+        zigzag = [(10 + 3 * i, 30 + (6 if i % 2 else -6)) for i in range(18)]
+        drag(qtbot, canvas, zigzag[:-1] + [(10 + 3 * 17, 30)])
+        rows = np.flatnonzero(canvas.layer()[:, 20:55, 3].max(axis=1) > 128)
+        return rows.max() - rows.min()
+
+    assert spread(0.8) < spread(0.0) - 4
+
+
+def tablet(kind, canvas, x, y, pressure):
+    from PySide6.QtCore import QEvent
+    from PySide6.QtGui import QInputDevice, QPointingDevice, QTabletEvent
+    device = QPointingDevice("pen", 1, QInputDevice.DeviceType.Stylus,
+                             QPointingDevice.PointerType.Pen,
+                             QInputDevice.Capability.Position | QInputDevice.Capability.Pressure,
+                             1, 3)
+    pos = QPointF(canvas.layer_to_widget(x + 0.5, y + 0.5))
+    button = Qt.MouseButton.LeftButton
+    event = QTabletEvent(getattr(QEvent.Type, kind), device, pos, canvas.mapToGlobal(pos), pressure,
+                         0.0, 0.0, 0.0, 0.0, 0.0, Qt.KeyboardModifier.NoModifier, button,
+                         Qt.MouseButton.NoButton if kind == "TabletRelease" else button)
+    QApplication.sendEvent(canvas, event)
+    assert event.isAccepted()
+
+
+def pen_stroke(canvas, pressure):
+    canvas.set_layer(np.zeros((H, W, 4), np.uint8))
+    tablet("TabletPress", canvas, 20, 30, pressure)
+    for x in range(22, 62, 4):
+        tablet("TabletMove", canvas, x, 30, pressure)
+    tablet("TabletRelease", canvas, 60, 30, pressure)
+    return canvas.layer()[:, :, 3]
+
+
+def test_tablet_pressure_sets_the_dab_size_and_opacity(qtbot, canvas):
+    canvas.set_brush_size(16)
+    canvas.set_hardness(0.8)
+    strokes = record(canvas.strokeCommitted)
+    canvas.set_pressure_response(size=True, opacity=False)
+    light, firm = pen_stroke(canvas, 0.2), pen_stroke(canvas, 1.0)
+    assert len(strokes) == 2                             # one stroke per pen-down
+
+    def width(alpha):
+        return int((alpha[:, 40] > 0).sum())
+    assert width(light) < width(firm) / 2 and light[30, 40] == firm[30, 40] == 255
+    canvas.set_pressure_response(size=False, opacity=True)
+    light, firm = pen_stroke(canvas, 0.2), pen_stroke(canvas, 1.0)
+    assert width(light) == width(firm)
+    assert firm[30, 40] == 255 and abs(int(light[30, 40]) - 51) <= 2   # 0.2 of full opacity

@@ -5,7 +5,14 @@ any tool), [ and ] shrink / grow the brush, wheel zooms about the cursor, space-
 middle-drag pans, Esc cancels the stroke in progress. Onion-skin layers (neutral drawing,
 actor's training frame, neighbouring level, ...) are drawn underneath, each with its own opacity.
 
-A stroke (press, moves, release) stamps round dabs along the mouse path into a coverage mask
+The brush engine: a round dab with size, hardness (the width of its smooth fall-off; even a
+hard brush keeps a one-pixel anti-aliased edge) and opacity, stamped every DAB_SPACING of its
+diameter along the stroke; the pointer is smoothed (lazy mouse, `set_smoothing`); with a
+tablet, the pen's pressure (QTabletEvent) sets each dab's size and/or strength
+(`set_pressure_response`), interpolated between events. The Qt-free maths are in
+model.character_editing (PointerSmoother, dab_shape) and below.
+
+A stroke (press, moves, release) stamps round dabs along the brush path into a coverage mask
 (max of the dab weights, so overlapping dabs never exceed the brush opacity — Krita's "wash"
 mode), and the layer under the stroke is recomputed from its state at the press. On release the
 canvas emits `strokeCommitted(x0, y0, old_patch, new_patch)`: only the changed bounding box, old
@@ -17,10 +24,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from PySide6.QtCore import QPointF, QRect, QRectF, Qt, Signal
+from PySide6.QtCore import QEvent, QPointF, QRect, QRectF, Qt, Signal
 from PySide6.QtGui import QColor, QImage, QPainter, QPen
 from PySide6.QtWidgets import QWidget
 
+from model.character_editing import PointerSmoother, dab_shape
 from model.imaging import composite_over, erase  # noqa: F401 (the canvas's blends)
 from widgets.preview import as_display_array, checkerboard_pixmap, fit_rect, qimage_from_array
 
@@ -28,6 +36,7 @@ TOOLS = ("brush", "eraser", "picker")
 MIN_BRUSH_SIZE, MAX_BRUSH_SIZE = 1.0, 500.0
 SIZE_STEP = 1.25            # [ and ] scale the brush diameter by this factor
 DAB_SPACING = 0.1           # distance between dabs, as a fraction of the brush diameter
+DEFAULT_SMOOTHING = 0.4     # lazy mouse: each event moves the brush 60 % of the way
 MIN_ZOOM, MAX_ZOOM = 0.05, 64.0
 WHEEL_ZOOM_STEP = 1.25
 
@@ -46,11 +55,12 @@ def union_box(a: Box | None, b: Box | None) -> Box | None:
 
 
 def stamp_dab(coverage: np.ndarray, cx: float, cy: float, diameter: float,
-              hardness: float) -> Box | None:
+              hardness: float, strength: float = 1.0) -> Box | None:
     """Stamp one round dab centred at (cx, cy) (layer pixel coordinates, pixel centres at
     +0.5) into `coverage` (H, W) float32 by taking the maximum. The weight is 1 inside
     hardness x radius and falls smoothly to 0 at the radius; the fall-off is at least one
-    pixel wide so a hard brush is still antialiased. Returns the touched box or None."""
+    pixel wide so a hard brush is still antialiased; the weight is scaled by `strength` (pen
+    pressure). Returns the touched box or None."""
     h, w = coverage.shape
     radius = diameter / 2.0
     x0, y0 = max(int(np.floor(cx - radius)), 0), max(int(np.floor(cy - radius)), 0)
@@ -63,6 +73,8 @@ def stamp_dab(coverage: np.ndarray, cx: float, cy: float, diameter: float,
     falloff_width = max(radius * (1.0 - hardness), 1.0)
     t = np.clip((radius - distance) / falloff_width, 0.0, 1.0)
     weight = t * t * (3.0 - 2.0 * t)            # smoothstep: soft shoulder, no hard ring
+    if strength != 1.0:
+        weight *= np.float32(strength)
     np.maximum(coverage[y0:y1, x0:x1], weight, out=coverage[y0:y1, x0:x1])
     return (x0, y0, x1, y1)
 
@@ -94,7 +106,9 @@ class _OnionLayer:
 class _Stroke:
     base: np.ndarray          # the whole layer as it was at the press
     coverage: np.ndarray      # (H, W) float32 max of the dab weights so far
-    last_point: np.ndarray    # (2,) layer coordinates of the previous event
+    last_point: np.ndarray    # (2,) layer coordinates of the brush at the previous event
+    smoother: PointerSmoother
+    last_pressure: float = 1.0
     carried: float = 0.0      # distance travelled since the last dab
     dirty: Box | None = None
 
@@ -121,6 +135,9 @@ class PaintCanvas(QWidget):
         self._size = 12.0
         self._hardness = 0.7
         self._opacity = 1.0
+        self._smoothing = DEFAULT_SMOOTHING
+        self._size_follows_pressure = True
+        self._opacity_follows_pressure = False
         self._colour = QColor(0, 0, 0)
         self._zoom = 1.0
         self._offset = QPointF(0, 0)          # widget position of the layer's top-left corner
@@ -242,6 +259,22 @@ class PaintCanvas(QWidget):
     def colour(self) -> QColor:
         return QColor(self._colour)
 
+    def set_smoothing(self, smoothing: float) -> None:
+        """Lazy-mouse smoothing 0 (none) .. 0.95 (strong) of the strokes to come."""
+        self._smoothing = float(np.clip(smoothing, 0.0, 0.95))
+        self.brushChanged.emit()
+
+    def smoothing(self) -> float:
+        return self._smoothing
+
+    def set_pressure_response(self, size: bool, opacity: bool) -> None:
+        """Whether a tablet pen's pressure sets the dab size and/or its opacity."""
+        self._size_follows_pressure, self._opacity_follows_pressure = bool(size), bool(opacity)
+        self.brushChanged.emit()
+
+    def pressure_response(self) -> tuple[bool, bool]:
+        return self._size_follows_pressure, self._opacity_follows_pressure
+
     def grow_brush(self) -> None:
         self.set_brush_size(max(self._size + 1, round(self._size * SIZE_STEP)))
 
@@ -284,28 +317,40 @@ class PaintCanvas(QWidget):
         return QPointF(self._offset.x() + x * self._zoom, self._offset.y() + y * self._zoom)
 
     # -- painting ---------------------------------------------------------------------------
-    def _begin_stroke(self, pos: QPointF) -> None:
+    def _begin_stroke(self, pos: QPointF, pressure: float = 1.0) -> None:
         point = self.widget_to_layer(pos)
         self._stroke = _Stroke(base=self._layer.copy(),
                                coverage=np.zeros(self._layer.shape[:2], np.float32),
-                               last_point=point)
-        self._stamp([point])
+                               last_point=point, last_pressure=pressure,
+                               smoother=PointerSmoother(point, pressure, self._smoothing))
+        self._stamp([point], [pressure])
 
-    def _continue_stroke(self, pos: QPointF) -> None:
+    def _continue_stroke(self, pos: QPointF, pressure: float = 1.0, finish: bool = False) -> None:
+        """Dabs from the brush's last position to the smoothed pointer (to the pointer itself
+        when `finish`), the pressure interpolated between the two events."""
         stroke = self._stroke
-        point = self.widget_to_layer(pos)
+        raw = self.widget_to_layer(pos)
+        if finish:
+            point = raw
+        else:
+            point, pressure = stroke.smoother.follow(raw, pressure)
         spacing = max(self._size * DAB_SPACING, 0.5)
-        centres, stroke.carried = dab_centres(stroke.last_point, point, spacing, stroke.carried)
-        stroke.last_point = point
-        self._stamp(centres)
+        start, start_pressure = stroke.last_point, stroke.last_pressure
+        centres, stroke.carried = dab_centres(start, point, spacing, stroke.carried)
+        length = float(np.hypot(*(point - start)))
+        fractions = (np.hypot(*(centres - start).T) / length) if length > 0 else np.ones(len(centres))
+        stroke.last_point, stroke.last_pressure = point, pressure
+        self._stamp(centres, start_pressure + fractions * (pressure - start_pressure))
 
-    def _stamp(self, centres) -> None:
+    def _stamp(self, centres, pressures) -> None:
         """Stamp dabs into the coverage and recompute the layer under them from the base."""
         stroke = self._stroke
         touched: Box | None = None
-        for cx, cy in centres:
-            touched = union_box(touched, stamp_dab(stroke.coverage, cx, cy, self._size,
-                                                   self._hardness))
+        for (cx, cy), pressure in zip(centres, pressures):
+            diameter, strength = dab_shape(self._size, pressure, self._size_follows_pressure,
+                                           self._opacity_follows_pressure)
+            touched = union_box(touched, stamp_dab(stroke.coverage, cx, cy, diameter,
+                                                   self._hardness, strength))
         if touched is None:
             return
         stroke.dirty = union_box(stroke.dirty, touched)
@@ -397,8 +442,28 @@ class PaintCanvas(QWidget):
             self.setCursor(Qt.CursorShape.OpenHandCursor if self._space_held
                            else Qt.CursorShape.CrossCursor)
         elif event.button() == Qt.MouseButton.LeftButton and self._stroke is not None:
-            self._continue_stroke(event.position())
+            self._continue_stroke(event.position(), self._stroke.last_pressure, finish=True)
             self._finish_stroke()
+
+    def tabletEvent(self, event) -> None:  # noqa: N802
+        """A pen: strokes with its pressure (accepted, so Qt sends no mouse events for it).
+        Panning, picking and the keys stay with the mouse handlers."""
+        kind = event.type()
+        pos, pressure = event.position(), float(event.pressure())
+        if kind == QEvent.Type.TabletPress and event.button() == Qt.MouseButton.LeftButton \
+                and self._layer.size and self._tool != "picker" and not self._space_held \
+                and not event.modifiers() & Qt.KeyboardModifier.ControlModifier:
+            self._begin_stroke(pos, pressure)
+        elif kind == QEvent.Type.TabletMove and self._stroke is not None:
+            self._hover = pos
+            self._continue_stroke(pos, pressure)
+        elif kind == QEvent.Type.TabletRelease and self._stroke is not None:
+            self._continue_stroke(pos, self._stroke.last_pressure, finish=True)
+            self._finish_stroke()
+        else:
+            event.ignore()         # let Qt turn it into mouse events (pan, pick, hover)
+            return
+        event.accept()
 
     def wheelEvent(self, event) -> None:  # noqa: N802
         steps = event.angleDelta().y() / 120.0
