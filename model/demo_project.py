@@ -19,7 +19,7 @@ PROJECT_NAME = "demo.coart"
 ACTOR_CHARACTER = "actor"
 BUNDLED_CHARACTER = "pip"
 STAMP_NAME = "demo_project.json"
-DEMO_PROJECT_VERSION = 4
+DEMO_PROJECT_VERSION = 5      # 5: pip redrawn at 1024 x 1120
 
 Progress = Callable[[float, str], None] | None
 Cancel = Callable[[], bool] | None
