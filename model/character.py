@@ -213,7 +213,10 @@ class Character:
         """Store a sample; it must be the region rectangle's size or the whole canvas (then cut)."""
         self._check_state(region, muscle, level)
         what = f"character {self.name!r}: sample {sample_filename(region, muscle, level)}"
-        self.samples[(region, muscle, level)] = self._fit_to_rect(region, to_rgba(image, what), what)
+        sample = self._fit_to_rect(region, to_rgba(image, what), what)
+        # Never the caller's array: a stored sample is only replaced, never changed in place,
+        # which is what lets a compositor keep the layers of the samples that did not change.
+        self.samples[(region, muscle, level)] = sample.copy() if sample is image else sample
         self.revision += 1
 
     def clear_sample(self, region: str, muscle: int, level: int) -> np.ndarray | None:
@@ -280,7 +283,7 @@ class Character:
         if img.shape[:2] == (h, w):
             return img
         if img.shape[:2] == self.neutral.shape[:2]:
-            return np.ascontiguousarray(img[y:y + h, x:x + w])
+            return img[y:y + h, x:x + w].copy()
         raise CharacterError(f"{what}: size {img.shape[1]}x{img.shape[0]} is neither the {w}x{h} "
                              f"rectangle of region {region!r} nor the whole drawing")
 

@@ -91,6 +91,7 @@ class Compositor:
         self.character = character
         self.feather = feather
         self._built_revision = None
+        self._layer_cache: dict[State, tuple] = {}
         self._build()
 
     @property
@@ -105,6 +106,9 @@ class Compositor:
         # (None = show neutral), fallback resolved. Plain Python lists: nine tiny lookups per
         # frame are faster than a dozen numpy calls on (9, 3) arrays.
         self._choices: list[tuple[tuple[int, ...], list[list[int | None]]]] = []
+        # A rebuild after an edit recomputes only the layers whose sample array, rectangle or
+        # neutral opacity changed (stored samples are replaced, never edited in place).
+        cache, self._layer_cache = self._layer_cache, {}
         for region in ch.regions:
             x, y, w, h = ch.rects[region.name]
             feather = rect_feather(w, h, self.feather)
@@ -114,8 +118,16 @@ class Compositor:
                 filled = [k for k in range(1, ch.levels + 1) if ch.has_sample(region.name, muscle, k)]
                 layer_of_level = {}
                 for k in filled:
+                    state = (region.name, muscle, k)
+                    key = (ch.samples[state], (x, y, w, h), opaque)
+                    cached = cache.get(state)
+                    if cached is not None and cached[0] is key[0] and cached[1:3] == key[1:]:
+                        layer = cached[3]
+                    else:
+                        layer = self._layer(state, x, y, feather, opaque)
+                    self._layer_cache[state] = (*key, layer)
                     layer_of_level[k] = len(self._layers)
-                    self._layers.append(self._layer((region.name, muscle, k), x, y, feather, opaque))
+                    self._layers.append(layer)
                 table.append([None] + [layer_of_level.get(fallback_level(set(filled), level))
                                        for level in range(1, ch.levels + 1)])
             self._choices.append((region.muscles, table))

@@ -239,3 +239,22 @@ def test_a_1024_px_character_composites_only_what_changed(template, monkeypatch)
     comp.composite(s2, out)
     assert {b[0] for b in blended} <= {"CR8", "CR5", "CR6", "CR7"} and ("CR8", 15, 1) in blended
     np.testing.assert_array_equal(out, Compositor(ch).composite_full(s2))
+
+
+def test_an_edit_rebuilds_only_the_layer_of_the_sample_that_changed(template, monkeypatch):
+    ch = random_character(template, (200, 150), 7, transparent_corner=False)
+    comp = Compositor(ch)
+    built = []
+    real = Compositor._layer
+    monkeypatch.setattr(Compositor, "_layer",
+                        lambda self, state, *a: (built.append(state), real(self, state, *a))[1])
+    put(ch, "CR5", 9, 2, 40)
+    s = state(m9=0.4)
+    frame = comp.composite(s)
+    assert built == [("CR5", 9, 2)]
+    np.testing.assert_array_equal(frame, Compositor(ch).composite_full(s))
+    built.clear()
+    x, y, w, h = ch.rects["CR0"]
+    ch.set_rect("CR0", (x + 1, y, w, h))                # moved: that CR's layers, nothing else
+    comp.composite(s)
+    assert built and {b[0] for b in built} == {"CR0"}
