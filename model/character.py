@@ -459,7 +459,9 @@ def _parse_sample_map(samples, ch: Character, path: Path):
 
 
 def scaled_template_rects(template, width: int, height: int) -> dict[str, Rect]:
-    """Each CR polygon's bounding box, scaled from the template frame to a width x height drawing."""
+    """Each CR polygon's bounding box, scaled from the template frame to a width x height drawing:
+    the one mapping of CRs from the analysis frame onto a drawing of any resolution (new
+    characters, imported neutral drawings, the rect editor's reset)."""
     tw, th = template.frame_size
     sx, sy = width / tw, height / th
     rects = {}
@@ -471,6 +473,40 @@ def scaled_template_rects(template, width: int, height: int) -> dict[str, Rect]:
         x1, y1 = min(width, x1), min(height, y1)
         rects[r.name] = (int(x0), int(y0), int(max(1, x1 - x0)), int(max(1, y1 - y0)))
     return rects
+
+
+DEFAULT_DRAWING_HEIGHT = 1024          # New ▸ Blank: the artist's canvas, not the analysis frame
+MIN_DRAWING_SIDE, MAX_DRAWING_SIDE = 64, 8192
+
+
+def default_drawing_size(template, height: int = DEFAULT_DRAWING_HEIGHT) -> tuple[int, int]:
+    """(width, height) of a new drawing `height` px high with the template frame's aspect."""
+    tw, th = template.frame_size
+    return max(1, int(round(height * tw / th))), int(height)
+
+
+def check_drawing_size(width, height) -> tuple[int, int]:
+    """The size as ints, or CharacterError naming what is wrong with it."""
+    try:
+        w, h = int(width), int(height)
+    except (TypeError, ValueError, OverflowError):
+        raise CharacterError(f"drawing size {width!r} x {height!r} is not two whole numbers") from None
+    if not (MIN_DRAWING_SIDE <= w <= MAX_DRAWING_SIDE and MIN_DRAWING_SIDE <= h <= MAX_DRAWING_SIDE):
+        raise CharacterError(f"drawing size {w}x{h}: each side must be {MIN_DRAWING_SIDE}.."
+                             f"{MAX_DRAWING_SIDE} px")
+    if w * h > MAX_PIXELS:
+        raise CharacterError(f"drawing size {w}x{h} is more than {MAX_PIXELS // (1024 * 1024)} "
+                             "Mpixel")
+    return w, h
+
+
+def blank_drawing(width: int, height: int, colour: tuple[int, int, int] = (255, 255, 255)) -> np.ndarray:
+    """A transparent RGBA drawing (colour `colour` where it is painted at zero alpha): whatever
+    is not painted is surround, which an export's background fills."""
+    w, h = check_drawing_size(width, height)
+    blank = np.zeros((h, w, 4), np.uint8)
+    blank[:, :, :3] = colour
+    return blank
 
 
 def resolve_character(name_or_dir: str | Path, project=None) -> Path:

@@ -8,6 +8,7 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
+from model.catalogue import N_MUSCLES
 from model.character import Character, State, level_centre, to_rgba
 from model.compositor import Compositor
 from model.populate import plan_samples
@@ -57,6 +58,21 @@ def state_preview(character: Character, state: State) -> np.ndarray:
     vector = np.zeros(16, np.float32)
     vector[muscle] = level_centre(level, character.levels)
     return Compositor(one_muscle).composite(vector)
+
+
+def combination_vector(pins: dict[str, tuple[int, float]],
+                       selected: tuple[State, float] | None = None) -> np.ndarray:
+    """The 16-muscle state vector of a combination of CR states: `pins` maps a region to
+    (muscle, intensity); `selected` (state, intensity) replaces its region's pin (one muscle
+    per CR, as the compositor plays it)."""
+    chosen = dict(pins)
+    if selected is not None:
+        (region, muscle, _level), intensity = selected
+        chosen[region] = (muscle, intensity)
+    vector = np.zeros(N_MUSCLES, np.float32)
+    for muscle, intensity in chosen.values():
+        vector[muscle] = max(vector[muscle], float(np.clip(intensity, 0.0, 1.0)))
+    return vector
 
 
 def neighbour_level(character: Character, state: State) -> np.ndarray | None:

@@ -32,6 +32,8 @@ class Answers(CharacterDialogs):
         self.image = None
         self.confirmations: list[bool] = []
         self.asked: list[str] = []
+        self.sizes: list = []
+        self.size_defaults: list = []
 
     def confirm(self, parent, title, question):
         self.asked.append(question)
@@ -42,6 +44,10 @@ class Answers(CharacterDialogs):
 
     def open_image(self, parent, title):
         return self.image
+
+    def ask_drawing_size(self, parent, default, aspect):
+        self.size_defaults.append(default)
+        return self.sizes.pop(0) if self.sizes else default
 
 
 class DiscardOnClose(Dialogs):

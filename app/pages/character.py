@@ -2,13 +2,21 @@
 
 Left, the grid of the character's states (region → muscle → level) with thumbnails and the fill
 count per CR; select a state to paint it. Middle, the paint canvas (Krita keys: B brush,
-E eraser, I picker or Ctrl-click, [ and ] size, wheel zoom, space/middle-drag pan) with onion
+E eraser, I picker or Ctrl-click, [ and ] size, wheel zoom, space/middle-drag pan; tablet
+pressure, stroke smoothing) fitted to the state's rectangle, at the drawing's resolution, with onion
 skins under the sample — the neutral drawing cut to the CR's rectangle, the actor's
 pose-normalised training frame for that state (computed in a worker, cached), the
 neighbouring level — each with its own opacity; or, on the second tab, each CR's rectangle on
 the neutral drawing (drag to move/resize). "Edit neutral drawing" puts the neutral drawing
-itself on the canvas. Right, the brush, the onion opacities, import (file, drag a file onto a
-grid cell, or paste) with scale and offset, and a live composite of the selected state.
+itself on the canvas. Right, the panels (widgets/paint_panels.py, widgets/composite_panel.py):
+the brush, the onion opacities, import (file, drag a file onto a grid cell, or paste) with scale
+and offset, and the live composite you can drive: the selected state's intensity on a slider,
+plus states pinned in other CRs.
+
+A character's resolution is its own: New ▸ Blank asks for the drawing's size (default 1024 px
+high, the template's aspect), and each CR's rectangle is mapped from the analysis frame onto
+the drawing (model.character.scaled_template_rects; also "Reset from the template" on the
+rectangles view).
 
 Characters: the project's own (``PROJECT/characters/``) and the bundled ones (copied into the
 project when chosen); new (from an image or blank), duplicate, rename, populate from the
@@ -24,11 +32,10 @@ from pathlib import Path
 import numpy as np
 from PySide6.QtCore import Qt, Slot
 from PySide6.QtGui import QColor, QImage, QKeySequence, QShortcut
-from PySide6.QtWidgets import (QApplication, QButtonGroup, QColorDialog, QComboBox,
-                               QDoubleSpinBox, QFileDialog, QFormLayout, QGroupBox, QHBoxLayout,
-                               QInputDialog, QLabel, QMenu, QMessageBox, QPushButton, QSlider,
-                               QSpinBox,
-                               QSplitter, QStackedWidget, QVBoxLayout, QWidget)
+from PySide6.QtWidgets import (QApplication, QButtonGroup, QColorDialog, QComboBox, QDialog,
+                               QFileDialog, QHBoxLayout, QInputDialog, QLabel, QMenu,
+                               QMessageBox, QPushButton, QSplitter, QStackedWidget, QVBoxLayout,
+                               QWidget)
 
 from app.pages.base import Page
 from app.pages.character_commands import (NEUTRAL_TARGET, AddCharacterCommand,
@@ -38,22 +45,28 @@ from app.pages.character_commands import (NEUTRAL_TARGET, AddCharacterCommand,
                                           SetSampleCommand, describe_target, library_for,
                                           target_image)
 from app.workers import Worker, run_with_progress
-from model.character import (BUNDLED_DIR, Character, State, bundled_characters,
-                             load_character, read_png_rgba)
-from model.character_editing import (actor_training_frame, neighbour_level,
-                                     sample_for_import, state_preview)
+from model.character import (BUNDLED_DIR, Character, State, blank_drawing, bundled_characters,
+                             default_drawing_size, load_character, read_png_rgba,
+                             scaled_template_rects)
+from model.character_editing import actor_training_frame, neighbour_level, sample_for_import
+from model.compositor import feather_of
 from model.errors import CoartError
+from widgets.canvas_size_dialog import CanvasSizeDialog
 from widgets.common import CHECKED_BUTTON_STYLE
+from widgets.composite_panel import LiveCompositePanel
 from widgets.paint_canvas import PaintCanvas
-from widgets.preview import PreviewPane
+from widgets.paint_panels import BrushPanel, ImportPanel, OnionPanel
 from widgets.rect_editor import RectEditor
 from widgets.state_grid import StateGrid
 
 IMAGE_FILTER = "Images (*.png *.jpg *.jpeg *.bmp *.tif *.tiff);;All files (*)"
 BUNDLED_SUFFIX = " (bundled)"
 BLANK_COLOUR = (255, 255, 255)
-ONIONS = (("neutral", "Neutral drawing", 40), ("actor", "Actor's training frame", 35),
-          ("neighbour", "Neighbouring level", 25))
+ONIONS = (("neutral", "Neutral drawing", 40, "Opacity of the neutral drawing under the sample"),
+          ("actor", "Actor's training frame", 35,
+           "Opacity of the actor's pose-normalised training frame for this state"),
+          ("neighbour", "Neighbouring level", 25,
+           "Opacity of the level below (else above), if painted"))
 
 
 def qimage_to_rgba(image: QImage) -> np.ndarray:
@@ -80,6 +93,12 @@ class CharacterDialogs:
         path, _ = QFileDialog.getOpenFileName(parent, title, "", IMAGE_FILTER)
         return Path(path) if path else None
 
+    def ask_drawing_size(self, parent: QWidget, default: tuple[int, int],
+                         aspect: float) -> tuple[int, int] | None:
+        """(width, height) of a new blank drawing, or None (cancelled)."""
+        dialog = CanvasSizeDialog(default, aspect, parent)
+        return dialog.drawing_size() if dialog.exec() == QDialog.DialogCode.Accepted else None
+
     def pick_colour(self, parent: QWidget, current: QColor) -> QColor | None:
         colour = QColorDialog.getColor(current, parent, "Brush colour",
                                        QColorDialog.ColorDialogOption.ShowAlphaChannel)
@@ -105,22 +124,27 @@ class CharacterPage(Page):
         self._actor_frames: dict[State, np.ndarray | None] = {}
         self._actor_worker: Worker | None = None
         self._populate_worker: Worker | None = None
-        self._syncing = False
         self._build()
 
     # -- construction -----------------------------------------------------------------------
     def _build(self) -> None:
         self.character_combo = QComboBox()
         self.character_combo.setMinimumWidth(180)
+        self.character_combo.setToolTip("The character to paint: the project's own, or a "
+                                        "bundled one (copied into the project when chosen)")
         self.character_combo.activated.connect(self._on_character_chosen)
         self.new_button = QPushButton("New")
+        self.new_button.setToolTip("A new character: from a neutral drawing (any size), or "
+                                   "blank at a size you choose (default 1024 px high)")
         new_menu = QMenu(self.new_button)
         new_menu.addAction("From a neutral image…", self.new_from_image)
-        new_menu.addAction("Blank", self.new_blank)
+        new_menu.addAction("Blank…", self.new_blank)
         self.new_button.setMenu(new_menu)
         self.duplicate_button = QPushButton("Duplicate")
+        self.duplicate_button.setToolTip("A copy of this character under a new name")
         self.duplicate_button.clicked.connect(self.duplicate_character)
         self.rename_button = QPushButton("Rename")
+        self.rename_button.setToolTip("Rename this character (undoable)")
         self.rename_button.clicked.connect(self.rename_character)
         self.populate_button = QPushButton("Populate from training video")
         self.populate_button.setToolTip("A character cut from the actor's own calibration "
@@ -137,21 +161,27 @@ class CharacterPage(Page):
 
         self.grid = StateGrid()
         self.grid.set_cell_size(60, 44)
+        self.grid.setToolTip("Every CR state (region, muscle, level): click to paint it, arrows "
+                             "to move, drop an image file on a cell to import it")
         self.grid.stateSelected.connect(self._on_state_selected)
         self.grid.stateActivated.connect(self._on_state_selected)
         self.grid.fileDropped.connect(self._on_file_dropped)
 
         self.canvas = PaintCanvas()
+        self.canvas.setToolTip("Paint the sample: B brush, E eraser, I picker (Ctrl-click), "
+                               "[ ] size, wheel zoom, space- or middle-drag pan, Esc cancels "
+                               "the stroke")
         self._install_paint_shortcuts()
         self.canvas.strokeCommitted.connect(self._on_stroke)
-        self.canvas.toolChanged.connect(self._sync_brush_controls)
-        self.canvas.brushChanged.connect(self._sync_brush_controls)
         self.target_label = QLabel()
         self.target_label.setObjectName("paintTarget")
         self.neutral_button = QPushButton("Edit neutral drawing")
         self.neutral_button.setCheckable(True)
+        self.neutral_button.setToolTip("Paint the neutral drawing itself instead of a state")
         self.neutral_button.toggled.connect(self._on_neutral_toggled)
         self.fit_button = QPushButton("Fit")
+        self.fit_button.setToolTip("Zoom to fit the state's rectangle in the canvas — key F "
+                                   "anywhere on this page")
         self.fit_button.clicked.connect(self.canvas.fit_view)
         paint_head = QHBoxLayout()
         paint_head.addWidget(self.target_label, 1)
@@ -164,16 +194,34 @@ class CharacterPage(Page):
         paint_layout.addWidget(self.canvas, 1)
 
         self.rect_editor = RectEditor()
+        self.rect_editor.setToolTip("Each CR's rectangle on the neutral drawing: drag to move, "
+                                    "drag an edge to resize, Esc cancels the drag")
         self.rect_editor.rectChanged.connect(self._on_rect_changed)
+        self.reset_rects_button = QPushButton("Reset from the template")
+        self.reset_rects_button.setToolTip("Place every CR's rectangle where the template's CR "
+                                           "lies, mapped from the analysis frame onto this "
+                                           "drawing (one undo step)")
+        self.reset_rects_button.clicked.connect(self.reset_rects)
+        rects_tab = QWidget()
+        rects_layout = QVBoxLayout(rects_tab)
+        rects_layout.setContentsMargins(0, 4, 0, 0)
+        rects_head = QHBoxLayout()
+        rects_head.addStretch(1)
+        rects_head.addWidget(self.reset_rects_button)
+        rects_layout.addLayout(rects_head)
+        rects_layout.addWidget(self.rect_editor, 1)
         # Two views of the middle pane; plain checkable buttons read well on the dark theme.
         self.views = QStackedWidget()
         self.views.addWidget(paint_tab)
-        self.views.addWidget(self.rect_editor)
+        self.views.addWidget(rects_tab)
         self.view_buttons = []
         view_group = QButtonGroup(self)
         view_bar = QHBoxLayout()
-        for index, text in enumerate(("Paint", "CR rectangles")):
+        for index, (text, tip) in enumerate((
+                ("Paint", "Paint the selected state (or the neutral drawing)"),
+                ("CR rectangles", "Place each CR's rectangle on the neutral drawing"))):
             button = QPushButton(text)
+            button.setToolTip(tip)
             button.setCheckable(True)
             button.setChecked(index == 0)
             button.clicked.connect(lambda _=False, i=index: self.show_view(i))
@@ -190,12 +238,25 @@ class CharacterPage(Page):
         side = QWidget()
         side_layout = QVBoxLayout(side)
         side_layout.setContentsMargins(4, 0, 4, 0)
-        side_layout.addWidget(self._build_brush_box())
-        side_layout.addWidget(self._build_onion_box())
-        side_layout.addWidget(self._build_import_box())
-        self.preview = PreviewPane(caption="live composite")
-        self.preview.setMinimumHeight(160)
-        side_layout.addWidget(self.preview, 1)
+        self.brush_panel = BrushPanel(self.canvas)
+        self.brush_panel.colourRequested.connect(self._choose_colour)
+        self.tool_buttons = self.brush_panel.tool_buttons
+        self.onion_panel = OnionPanel(ONIONS)
+        self.onion_panel.opacityChanged.connect(self._on_onion_opacity)
+        self.onion_sliders = self.onion_panel.sliders
+        self.import_panel = ImportPanel()
+        self.import_panel.fileRequested.connect(self.import_from_file)
+        self.import_panel.pasteRequested.connect(self.import_from_clipboard)
+        self.import_panel.clearRequested.connect(self.clear_state)
+        self.import_scale = self.import_panel.scale_spin
+        self.import_file_button = self.import_panel.file_button
+        self.paste_button = self.import_panel.paste_button
+        self.clear_button = self.import_panel.clear_button
+        self.composite_panel = LiveCompositePanel()
+        self.preview = self.composite_panel.preview
+        for panel in (self.brush_panel, self.onion_panel, self.import_panel):
+            side_layout.addWidget(panel)
+        side_layout.addWidget(self.composite_panel, 1)
 
         splitter = QSplitter(Qt.Orientation.Horizontal)
         splitter.addWidget(self.grid)
@@ -216,94 +277,12 @@ class CharacterPage(Page):
         self.paint_shortcuts: dict[str, QShortcut] = {}
         for key, action in (("B", lambda: self.canvas.set_tool("brush")), ("E", toggle_eraser),
                             ("I", lambda: self.canvas.set_tool("picker")),
-                            ("[", self.canvas.shrink_brush), ("]", self.canvas.grow_brush)):
+                            ("[", self.canvas.shrink_brush), ("]", self.canvas.grow_brush),
+                            ("F", self.canvas.fit_view)):
             shortcut = QShortcut(QKeySequence(key), self)
             shortcut.setContext(Qt.ShortcutContext.WindowShortcut)
             shortcut.activated.connect(action)
             self.paint_shortcuts[key] = shortcut
-
-    def _build_brush_box(self) -> QGroupBox:
-        box = QGroupBox("Brush")
-        self.tool_buttons: dict[str, QPushButton] = {}
-        group = QButtonGroup(box)
-        tools = QHBoxLayout()
-        for tool, text in (("brush", "Brush (B)"), ("eraser", "Eraser (E)"),
-                           ("picker", "Picker (I)")):
-            button = QPushButton(text)
-            button.setCheckable(True)
-            button.setToolTip(f"{text.split(' (')[0]} — key {text[-2]} anywhere on this page")
-            button.clicked.connect(lambda _=False, t=tool: self.canvas.set_tool(t))
-            group.addButton(button)
-            tools.addWidget(button)
-            self.tool_buttons[tool] = button
-        self.size_spin = QDoubleSpinBox()
-        self.size_spin.setRange(1, 500)
-        self.size_spin.setDecimals(0)
-        self.size_spin.setSuffix(" px")
-        self.size_spin.valueChanged.connect(self._on_size_spin)
-        self.hardness_slider = self._percent_slider(self.canvas.set_hardness)
-        self.opacity_slider = self._percent_slider(self.canvas.set_opacity)
-        self.colour_button = QPushButton()
-        self.colour_button.clicked.connect(self._choose_colour)
-        form = QFormLayout(box)
-        form.addRow(tools)
-        form.addRow("Size  [ ]", self.size_spin)
-        form.addRow("Hardness", self.hardness_slider)
-        form.addRow("Opacity", self.opacity_slider)
-        form.addRow("Colour", self.colour_button)
-        self._sync_brush_controls()
-        return box
-
-    def _percent_slider(self, setter) -> QSlider:
-        slider = QSlider(Qt.Orientation.Horizontal)
-        slider.setRange(0, 100)
-        slider.valueChanged.connect(lambda v: None if self._syncing else setter(v / 100.0))
-        return slider
-
-    def _build_onion_box(self) -> QGroupBox:
-        box = QGroupBox("Onion skin")
-        form = QFormLayout(box)
-        self.onion_sliders: dict[str, QSlider] = {}
-        for name, title, default in ONIONS:
-            slider = QSlider(Qt.Orientation.Horizontal)
-            slider.setRange(0, 100)
-            slider.setValue(default)
-            slider.valueChanged.connect(lambda v, n=name: self._on_onion_opacity(n, v))
-            form.addRow(title, slider)
-            self.onion_sliders[name] = slider
-        return box
-
-    def _build_import_box(self) -> QGroupBox:
-        box = QGroupBox("Import into the selected state")
-        self.import_scale = QSpinBox()
-        self.import_scale.setRange(5, 800)
-        self.import_scale.setValue(100)
-        self.import_scale.setSuffix(" %")
-        self.import_dx = QSpinBox()
-        self.import_dy = QSpinBox()
-        for spin in (self.import_dx, self.import_dy):
-            spin.setRange(-2000, 2000)
-            spin.setSuffix(" px")
-        self.import_file_button = QPushButton("File…")
-        self.import_file_button.clicked.connect(self.import_from_file)
-        self.paste_button = QPushButton("Paste")
-        self.paste_button.clicked.connect(self.import_from_clipboard)
-        self.clear_button = QPushButton("Clear state")
-        self.clear_button.clicked.connect(self.clear_state)
-        offset = QHBoxLayout()
-        offset.addWidget(self.import_dx)
-        offset.addWidget(self.import_dy)
-        buttons = QHBoxLayout()
-        for b in (self.import_file_button, self.paste_button, self.clear_button):
-            buttons.addWidget(b)
-        form = QFormLayout(box)
-        form.addRow("Scale", self.import_scale)
-        form.addRow("Offset x, y", offset)
-        form.addRow(buttons)
-        hint = QLabel("Or drop an image file on a grid cell.")
-        hint.setObjectName("hint")
-        form.addRow(hint)
-        return box
 
     # -- the document -----------------------------------------------------------------------
     def set_project(self, project, undo_stack) -> None:
@@ -336,16 +315,17 @@ class CharacterPage(Page):
         character = self._current_or_report()
         enabled = character is not None
         for w in (self.duplicate_button, self.rename_button, self.grid, self.views,
-                  self.import_file_button, self.paste_button, self.clear_button):
+                  self.import_panel, self.composite_panel):
             w.setEnabled(enabled)
         if character is None:
             self.info_label.setText("No character yet: populate one from the training video, "
                                     "choose a bundled one, or start a new one.")
             self.grid.set_states([], 1)
-            self.preview.set_image(None)
+            self.composite_panel.set_character(None)
             return
         self._refresh_grid(character)
         self._refresh_rects(character)
+        self.composite_panel.set_character(character, feather_of(self.project))
         if self.target is None or (self.target != NEUTRAL_TARGET
                                    and self.target not in character.states()):
             first = character.states()[0] if character.states() else None
@@ -418,10 +398,9 @@ class CharacterPage(Page):
         self.neutral_button.blockSignals(False)
         if target == NEUTRAL_TARGET:
             self.target_label.setText("Painting the neutral drawing")
-            for name, _, _ in ONIONS:
+            for name, *_ in ONIONS:
                 self.canvas.set_onion_layer(name, None)
-            self.preview.set_image(character.neutral)
-            self.preview.set_caption("neutral drawing")
+            self.composite_panel.set_selected(None)
             return
         filled = "" if target in character.samples else " — empty: paint or import"
         self.target_label.setText(f"{describe_target(target)}{filled}")
@@ -431,17 +410,18 @@ class CharacterPage(Page):
         self._set_onion("actor", self._actor_frames.get(target))
         if target not in self._actor_frames:
             self._request_actor_frame(character.levels, target)
-        self.preview.set_image(state_preview(character, target))
-        self.preview.set_caption(f"live composite: {describe_target(target)}")
+        if self.composite_panel.selected != target:
+            self.composite_panel.set_selected(target)
+        else:
+            self.composite_panel.refresh()
 
     def _set_onion(self, name: str, image: np.ndarray | None) -> None:
-        opacity = self.onion_sliders[name].value() / 100.0
-        self.canvas.set_onion_layer(name, image, opacity)
+        self.canvas.set_onion_layer(name, image, self.onion_panel.opacity(name))
 
-    @Slot(str, int)
-    def _on_onion_opacity(self, name: str, value: int) -> None:
+    @Slot(str, float)
+    def _on_onion_opacity(self, name: str, opacity: float) -> None:
         if name in self.canvas.onion_names():
-            self.canvas.set_onion_opacity(name, value / 100.0)
+            self.canvas.set_onion_opacity(name, opacity)
 
     def _request_actor_frame(self, levels: int, state: State) -> None:
         if self._actor_worker is not None or self.project is None:
@@ -500,23 +480,6 @@ class CharacterPage(Page):
         self.target = NEUTRAL_TARGET if checked else (self.grid.selected() or character.states()[0])
         self._show_target(character)
 
-    def _sync_brush_controls(self, *_args) -> None:
-        self._syncing = True
-        for tool, button in self.tool_buttons.items():
-            button.setChecked(self.canvas.tool() == tool)
-        self.size_spin.setValue(self.canvas.brush_size())
-        self.hardness_slider.setValue(round(self.canvas.hardness() * 100))
-        self.opacity_slider.setValue(round(self.canvas.opacity() * 100))
-        colour = self.canvas.colour()
-        self.colour_button.setText(colour.name())
-        self.colour_button.setStyleSheet(f"background: {colour.name()}; color: "
-                                         f"{'black' if colour.lightness() > 128 else 'white'}")
-        self._syncing = False
-
-    def _on_size_spin(self, value: float) -> None:
-        if not self._syncing:
-            self.canvas.set_brush_size(value)
-
     def _choose_colour(self) -> None:
         colour = self.dialogs.pick_colour(self, self.canvas.colour())
         if colour is not None:
@@ -529,6 +492,23 @@ class CharacterPage(Page):
         if character is not None:
             self._push(SetRectCommand(self.project, character, region, old, new))
 
+    def reset_rects(self) -> None:
+        """Every CR's rectangle where the template puts it, scaled onto this drawing: one undo
+        step (a macro of the per-CR moves)."""
+        character = self.character()
+        if character is None:
+            return
+        wanted = scaled_template_rects(self.project.template, *character.size)
+        moves = [(r.name, character.rects[r.name], wanted[r.name]) for r in character.regions
+                 if r.name in wanted and tuple(wanted[r.name]) != tuple(character.rects[r.name])]
+        if not moves:
+            self.status_message.emit("The rectangles already follow the template")
+            return
+        self.undo_stack.beginMacro(f"Reset {len(moves)} CR rectangles from the template")
+        for region, old, new in moves:
+            self._push(SetRectCommand(self.project, character, region, old, new))
+        self.undo_stack.endMacro()
+
     # -- import -----------------------------------------------------------------------------
     def _selected_state(self) -> State | None:
         return self.target if self.target not in (None, NEUTRAL_TARGET) else None
@@ -539,8 +519,8 @@ class CharacterPage(Page):
         if character is None:
             return
         try:
-            sample = sample_for_import(character, state, image, self.import_scale.value() / 100.0,
-                                       (self.import_dx.value(), self.import_dy.value()))
+            sample = sample_for_import(character, state, image, self.import_panel.scale(),
+                                       self.import_panel.offset())
         except CoartError as err:
             self.report_error("Import", err)
             return
@@ -635,10 +615,18 @@ class CharacterPage(Page):
         self._new_character(neutral)
 
     def new_blank(self) -> None:
-        # Transparent: whatever is not painted is surround, which an export's background fills.
-        w, h = self.project.template.frame_size
-        blank = np.zeros((h, w, 4), np.uint8)
-        blank[:, :, :3] = BLANK_COLOUR
+        """A transparent drawing of the size the artist asks for (default 1024 px high, the
+        template's aspect); the CR rectangles are mapped onto it from the analysis frame."""
+        template = self.project.template
+        tw, th = template.frame_size
+        size = self.dialogs.ask_drawing_size(self, default_drawing_size(template), tw / th)
+        if size is None:
+            return
+        try:
+            blank = blank_drawing(*size, colour=BLANK_COLOUR)
+        except CoartError as err:
+            self.report_error("New character", err)
+            return
         self._new_character(blank)
 
     def _new_character(self, neutral: np.ndarray) -> None:
