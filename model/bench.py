@@ -205,6 +205,27 @@ def _time_composite(project, results) -> dict:
     return stats
 
 
+def _time_composite_1024(results) -> dict:
+    """The bundled character drawn at 1024 px or more (pip, 1024 x 1120) on the demo
+    performance's states, into one reused frame: the compositor redraws only the CRs whose
+    sample changed (issue 13: at most 0.5 ms median)."""
+    from model.character import BUNDLED_DIR, Character, bundled_characters
+    from model.compositor import Compositor
+    characters = [Character.load(BUNDLED_DIR / n) for n in bundled_characters()]
+    character = next((c for c in characters if c.size[1] >= 1024), None)
+    if character is None:
+        return {"median_ms": float("nan"), "mean_ms": float("nan"), "character": None}
+    compositor = Compositor(character)
+    out = compositor.composite(np.zeros(16, np.float32))
+    clock = time.perf_counter_ns
+    samples = []
+    for r in results:
+        t0 = clock()
+        compositor.composite(r.state, out)
+        samples.append(clock() - t0)
+    return {**_stats(samples), "character": character.name, "size": list(character.size)}
+
+
 FACE_PHOTO = Path(__file__).resolve().parents[1] / "resources" / "face_photo.png"
 
 
@@ -355,6 +376,7 @@ def run_bench(n_frames: int = 400, sklearn_frames: int = 100, progress: Progress
         registration = _time_registration(analyzer, tracked)
         say(0.3, "timing compositing")
         composite = _time_composite(project, results)
+        composite_1024 = _time_composite_1024(results)
         say(0.4, "timing the scikit-learn path")
         sk = _sklearn_path(project, tracked, sklearn_frames, quick)
         say(0.5, "timing the markerless registration")
@@ -379,6 +401,7 @@ def run_bench(n_frames: int = 400, sklearn_frames: int = 100, progress: Progress
         "stages": stages, "total": total,
         "registration": {**registration, "markerless": markerless},
         "composite": composite,
+        "composite_1024": composite_1024,
         "analysis_plus_composite_median_ms": total["median_ms"] + composite["median_ms"],
         "sklearn": {"classification": sk["classification"], "frames": sk["frames"],
                     "regions": sk["regions"],
@@ -415,6 +438,9 @@ def format_report(r: dict) -> str:
              f"  offline analyze, decode included: mean {r['offline']['mean_ms']:.3f}, "
              f"median {r['offline']['median_ms']:.3f} ({r['offline']['frames']} frames, batched)",
              f"  composite ({r['composite']['character']})  {r['composite']['median_ms']:8.3f}",
+             *([f"  composite 1024 px ({c['character']} {c['size'][0]}x{c['size'][1]})  "
+                f"{c['median_ms']:8.3f}  (mean {c['mean_ms']:.3f})"]
+               if (c := r.get("composite_1024", {})).get("character") else []),
              f"  analysis + composite  {r['analysis_plus_composite_median_ms']:8.3f}",
              f"  scikit-learn path: classification {r['sklearn']['classification']['median_ms']:.3f}, "
              f"total ≈ {r['sklearn']['total_median_ms_estimate']:.3f}"

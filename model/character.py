@@ -476,7 +476,7 @@ def scaled_template_rects(template, width: int, height: int) -> dict[str, Rect]:
 
 
 DEFAULT_DRAWING_HEIGHT = 1024          # New ▸ Blank: the artist's canvas, not the analysis frame
-MIN_DRAWING_SIDE, MAX_DRAWING_SIDE = 64, 8192
+MIN_DRAWING_SIDE, MAX_DRAWING_SIDE = 64, 16384
 
 
 def default_drawing_size(template, height: int = DEFAULT_DRAWING_HEIGHT) -> tuple[int, int]:

@@ -141,3 +141,44 @@ def dab_shape(size: float, pressure: float, size_follows: bool,
     diameter = size * (MIN_PRESSURE_SIZE + (1.0 - MIN_PRESSURE_SIZE) * pressure) if size_follows \
         else size
     return max(diameter, 0.5), (pressure if opacity_follows else 1.0)
+
+
+def state_sheet(character: Character, margin: float = 0.15, gap: int = 6) -> np.ndarray:
+    """RGB uint8 contact sheet of every state at the drawing's own resolution: one row per
+    (region, muscle), one column per level, each tile the composite at the level's centre cut
+    to the CR's rectangle plus `margin` of it on each side, labelled; empty states are gray
+    (they play their fallback). For reviewing a character's states side by side."""
+    from model.catalogue import MUSCLES
+    from model.render import flatten
+    compositor = Compositor(character)
+    H, W = character.neutral.shape[:2]
+    rows = []
+    for region in character.regions:
+        x, y, w, h = character.rects[region.name]
+        mx, my = round(w * margin), round(h * margin)
+        x0, y0, x1, y1 = max(0, x - mx), max(0, y - my), min(W, x + w + mx), min(H, y + h + my)
+        for muscle in region.muscles:
+            tiles = []
+            for level in range(1, character.levels + 1):
+                vector = np.zeros(N_MUSCLES, np.float32)
+                vector[muscle] = level_centre(level, character.levels)
+                tile = flatten(compositor.composite(vector)[y0:y1, x0:x1]).copy()
+                if (region.name, muscle, level) not in character.samples:
+                    tile = (tile * 0.5 + 96).astype(np.uint8)
+                label = f"{region.name} {MUSCLES[muscle].name} {level}"
+                tile[:22] = (tile[:22] * 0.35).astype(np.uint8)      # a dark band under the label
+                cv2.putText(tile, label, (5, 16), cv2.FONT_HERSHEY_SIMPLEX, 0.45, (255, 255, 255),
+                            1, cv2.LINE_AA)
+                tiles.append(tile)
+            rows.append(tiles)
+    tile_w = max(t.shape[1] for row in rows for t in row)
+    heights = [max(t.shape[0] for t in row) for row in rows]
+    sheet = np.full((sum(heights) + gap * (len(rows) + 1),
+                     character.levels * (tile_w + gap) + gap, 3), 60, np.uint8)
+    top = gap
+    for row, height in zip(rows, heights):
+        for c, tile in enumerate(row):
+            left = gap + c * (tile_w + gap)
+            sheet[top:top + tile.shape[0], left:left + tile.shape[1]] = tile
+        top += height + gap
+    return sheet

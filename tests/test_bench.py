@@ -33,6 +33,7 @@ def test_bench_reports_every_stage_and_the_scikit_learn_path(quick_report):
     text = format_report(report)
     assert "total analysis" in text and "scikit-learn" in text and "re-acquire, all off" in text
     assert "markerless" in text and "offline analyze, decode included" in text
+    assert report["composite_1024"]["size"][1] >= 1024 and "composite 1024 px" in text
 
 
 def test_the_full_report_formats_start_up_and_training_at_scale(quick_report):

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from PySide6.QtCore import Qt
 from PySide6.QtWidgets import (QAbstractButton, QAbstractSlider, QAbstractSpinBox, QComboBox,
-                               QDialogButtonBox)
+                               QDialogButtonBox, QScrollBar, QTabBar)
 
 from model.character import default_drawing_size, scaled_template_rects
 from model.compositor import Compositor
@@ -152,11 +152,13 @@ def test_every_control_has_a_tooltip_and_the_paint_keys_are_named(qtbot, window)
     choose(page, "pip (bundled)")
     controls = [w for kind in (QAbstractButton, QAbstractSlider, QAbstractSpinBox, QComboBox)
                 for w in page.findChildren(kind)
-                if not type(w).__name__.startswith("QScrollBar")]
+                if not isinstance(w, QScrollBar) and not isinstance(w.parent(), QTabBar)]
     assert len(controls) > 25
     missing = [f"{type(w).__name__} {getattr(w, 'text', lambda: '')()!r}" for w in controls
                if not w.toolTip()]
     assert missing == []
+    tabs = page.panel_tabs
+    assert all(tabs.tabToolTip(i) for i in range(tabs.count()))
     tips = " ".join(w.toolTip() for w in controls + [page.canvas])
     for key in ("key B", "key E", "key I", "[ smaller, ] larger", "key F", "Ctrl-click", "Esc"):
         assert key in tips

@@ -134,15 +134,14 @@ class LiveCompositePanel(QGroupBox):
         if self.zoom_box.isChecked() and self.selected is not None:
             image = self._zoomed(image, self.selected[0])
         self.preview.set_image(image)
-        shown = [describe(*self._shown(region)) for region in self._regions_shown()]
-        self.preview.set_caption("live composite: " + (", ".join(shown) if shown else "neutral"))
+        self.preview.set_caption(self._caption())
         self.compositeChanged.emit()
 
-    def _regions_shown(self) -> list[str]:
-        regions = list(self._pins)
-        if self.selected is not None and self.selected[0] not in regions:
-            regions.append(self.selected[0])
-        return regions
+    def _caption(self) -> str:
+        """Short enough for the side panel: the selected state and how many are pinned."""
+        others = len([r for r in self._pins if self.selected is None or r != self.selected[0]])
+        main = describe(*self._shown(self.selected[0])) if self.selected is not None else "neutral"
+        return main + (f" + {others} pinned" if others else "")
 
     def _shown(self, region: str) -> tuple[str, int, float]:
         if self.selected is not None and self.selected[0] == region:

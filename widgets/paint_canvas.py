@@ -39,6 +39,7 @@ DAB_SPACING = 0.1           # distance between dabs, as a fraction of the brush 
 DEFAULT_SMOOTHING = 0.4     # lazy mouse: each event moves the brush 60 % of the way
 MIN_ZOOM, MAX_ZOOM = 0.05, 64.0
 WHEEL_ZOOM_STEP = 1.25
+CRISP_PIXELS_ZOOM = 6.0     # from this zoom on, pixels are drawn as squares
 
 
 # -- numpy painting core (no Qt) -------------------------------------------------------------
@@ -527,8 +528,10 @@ class PaintCanvas(QWidget):
         if w and h:
             target = QRectF(self._offset, self.layer_to_widget(w, h))
             painter.fillRect(target, self._checker)
-            # Crisp pixels when zoomed in (what the artist paints), smooth when zoomed out.
-            painter.setRenderHint(QPainter.RenderHint.SmoothPixmapTransform, self._zoom < 1)
+            # Crisp pixels when zoomed in far enough to see them (what the artist paints),
+            # smooth below that so line art at the drawing's resolution is not jagged.
+            painter.setRenderHint(QPainter.RenderHint.SmoothPixmapTransform,
+                                  self._zoom < CRISP_PIXELS_ZOOM)
             for onion in self._onions.values():
                 if onion.visible and onion.opacity > 0:
                     painter.setOpacity(onion.opacity)

@@ -34,8 +34,8 @@ from PySide6.QtCore import Qt, Slot
 from PySide6.QtGui import QColor, QImage, QKeySequence, QShortcut
 from PySide6.QtWidgets import (QApplication, QButtonGroup, QColorDialog, QComboBox, QDialog,
                                QFileDialog, QHBoxLayout, QInputDialog, QLabel, QMenu,
-                               QMessageBox, QPushButton, QSplitter, QStackedWidget, QVBoxLayout,
-                               QWidget)
+                               QMessageBox, QPushButton, QSizePolicy, QSplitter, QStackedWidget,
+                               QTabWidget, QVBoxLayout, QWidget)
 
 from app.pages.base import Page
 from app.pages.character_commands import (NEUTRAL_TARGET, AddCharacterCommand,
@@ -160,7 +160,7 @@ class CharacterPage(Page):
         bar.addWidget(self.info_label, 1)
 
         self.grid = StateGrid()
-        self.grid.set_cell_size(60, 44)
+        self.grid.set_cell_size(52, 40)
         self.grid.setToolTip("Every CR state (region, muscle, level): click to paint it, arrows "
                              "to move, drop an image file on a cell to import it")
         self.grid.stateSelected.connect(self._on_state_selected)
@@ -175,9 +175,12 @@ class CharacterPage(Page):
         self.canvas.strokeCommitted.connect(self._on_stroke)
         self.target_label = QLabel()
         self.target_label.setObjectName("paintTarget")
-        self.neutral_button = QPushButton("Edit neutral drawing")
+        # May be cut rather than widen the page past a 1280 px screen (its tooltip has it all).
+        self.target_label.setSizePolicy(QSizePolicy.Policy.Ignored, QSizePolicy.Policy.Preferred)
+        self.target_label.setMinimumWidth(60)
+        self.neutral_button = QPushButton("Neutral")
         self.neutral_button.setCheckable(True)
-        self.neutral_button.setToolTip("Paint the neutral drawing itself instead of a state")
+        self.neutral_button.setToolTip("Edit the neutral drawing itself instead of a state")
         self.neutral_button.toggled.connect(self._on_neutral_toggled)
         self.fit_button = QPushButton("Fit")
         self.fit_button.setToolTip("Zoom to fit the state's rectangle in the canvas — key F "
@@ -185,8 +188,6 @@ class CharacterPage(Page):
         self.fit_button.clicked.connect(self.canvas.fit_view)
         paint_head = QHBoxLayout()
         paint_head.addWidget(self.target_label, 1)
-        paint_head.addWidget(self.neutral_button)
-        paint_head.addWidget(self.fit_button)
         paint_tab = QWidget()
         paint_layout = QVBoxLayout(paint_tab)
         paint_layout.setContentsMargins(0, 4, 0, 0)
@@ -219,7 +220,7 @@ class CharacterPage(Page):
         view_bar = QHBoxLayout()
         for index, (text, tip) in enumerate((
                 ("Paint", "Paint the selected state (or the neutral drawing)"),
-                ("CR rectangles", "Place each CR's rectangle on the neutral drawing"))):
+                ("Rectangles", "Place each CR's rectangle on the neutral drawing"))):
             button = QPushButton(text)
             button.setToolTip(tip)
             button.setCheckable(True)
@@ -229,6 +230,8 @@ class CharacterPage(Page):
             view_bar.addWidget(button)
             self.view_buttons.append(button)
         view_bar.addStretch(1)
+        view_bar.addWidget(self.neutral_button)
+        view_bar.addWidget(self.fit_button)
         middle = QWidget()
         middle_layout = QVBoxLayout(middle)
         middle_layout.setContentsMargins(0, 0, 0, 0)
@@ -254,8 +257,19 @@ class CharacterPage(Page):
         self.clear_button = self.import_panel.clear_button
         self.composite_panel = LiveCompositePanel()
         self.preview = self.composite_panel.preview
-        for panel in (self.brush_panel, self.onion_panel, self.import_panel):
-            side_layout.addWidget(panel)
+        # The settings panels share one tab widget so the live composite keeps its height on
+        # a 1280 x 800 screen.
+        self.panel_tabs = QTabWidget()
+        for panel, title, tip in (
+                (self.brush_panel, "Brush", "Tool, size, hardness, opacity, smoothing, pressure"),
+                (self.onion_panel, "Onion skin", "What is shown under the sample"),
+                (self.import_panel, "Import", "Import a picture into the selected state")):
+            panel.setTitle("")
+            panel.setFlat(True)
+            index = self.panel_tabs.addTab(panel, title)
+            self.panel_tabs.setTabToolTip(index, tip)
+        self.panel_tabs.setSizePolicy(QSizePolicy.Policy.Preferred, QSizePolicy.Policy.Maximum)
+        side_layout.addWidget(self.panel_tabs)
         side_layout.addWidget(self.composite_panel, 1)
 
         splitter = QSplitter(Qt.Orientation.Horizontal)
@@ -263,7 +277,7 @@ class CharacterPage(Page):
         splitter.addWidget(middle)
         splitter.addWidget(side)
         splitter.setStretchFactor(1, 1)
-        splitter.setSizes([self.grid.surface.sizeHint().width() + 24, 560, 290])
+        splitter.setSizes([self.grid.surface.sizeHint().width() + 24, 560, 280])
         layout = QVBoxLayout(self)
         layout.addLayout(bar)
         layout.addWidget(splitter, 1)
@@ -363,6 +377,9 @@ class CharacterPage(Page):
         layout = (tuple((r.name, r.muscles) for r in character.regions), character.levels)
         if layout != self._grid_layout or self._thumb_owner is not character:
             self.grid.set_states(*layout)
+            # As wide as its cells (no sideways scrolling); the canvas takes what is left.
+            self.grid.setMinimumWidth(min(520, self.grid.surface.sizeHint().width()
+                                          + self.grid.verticalScrollBar().sizeHint().width() + 4))
             self.grid.clear_thumbnails()
             self._thumb_sources = {}
             self._grid_layout = layout
@@ -404,6 +421,7 @@ class CharacterPage(Page):
             return
         filled = "" if target in character.samples else " — empty: paint or import"
         self.target_label.setText(f"{describe_target(target)}{filled}")
+        self.target_label.setToolTip(self.target_label.text())
         x, y, w, h = character.rects[target[0]]
         self._set_onion("neutral", character.neutral[y:y + h, x:x + w])
         self._set_onion("neighbour", neighbour_level(character, target))
