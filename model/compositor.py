@@ -62,11 +62,13 @@ class _Layer:
     state: State
     rows: slice
     cols: slice
-    opaque: bool          # the neutral drawing is opaque under the rect: the uint8 fast path
+    opaque: bool          # the neutral drawing is opaque under the whole rect
     keep: np.ndarray      # uint8 (h, w, 4): 255 * (1 - weight), weight = feather * sample alpha
     premult: np.ndarray   # uint8 (h, w, 4): sample rgb * weight; alpha 255 - keep
-    weight: np.ndarray    # float32 (h, w), for drawings with transparent parts
+    weight: np.ndarray    # float32 (h, w), for the pixels where the drawing is transparent
     colour: np.ndarray    # float32 (h, w, 3): the sample's colour in [0, 1], likewise
+    soft: tuple[np.ndarray, np.ndarray] | None   # (rows, cols) in the rect where the neutral
+                                                 # drawing's alpha < 255 (None: opaque)
 
 
 @dataclass
@@ -134,6 +136,14 @@ class Compositor:
         rects = [ch.rects[r.name] for r in ch.regions]
         self._overlaps = _overlaps(rects)
         self._rect_slices = [(slice(y, y + h), slice(x, x + w)) for x, y, w, h in rects]
+        # Pixels an incremental redraw of each region touches (its rect restored, then every
+        # overlapping rect's part blended) against a full frame (the copy of the whole drawing,
+        # a memcpy, counted at a third of a blended pixel, then every rect).
+        self._redraw_cost = [w * h + sum((o.dst[0].stop - o.dst[0].start)
+                                         * (o.dst[1].stop - o.dst[1].start) for o in row)
+                             for (x, y, w, h), row in zip(rects, self._overlaps)]
+        self._rect_area = [w * h for x, y, w, h in rects]
+        self._copy_cost = self._neutral.shape[0] * self._neutral.shape[1] // 3
         self._frame = self._neutral.copy()            # the internal frame, kept up to date
         self._target: np.ndarray | None = None        # the array last composited into
         self._shown: list[int | None] = []            # the layer each CR shows in _target
@@ -145,8 +155,9 @@ class Compositor:
         keep, premult = premultiplied_layer(sample, weight)
         h, w = sample.shape[:2]
         colour = sample[:, :, :3].astype(np.float32) / 255.0
+        soft = None if opaque else np.nonzero(self._neutral[y:y + h, x:x + w, 3] < 255)
         return _Layer(state, slice(y, y + h), slice(x, x + w), opaque, keep, premult,
-                      weight.astype(np.float32), colour)
+                      weight.astype(np.float32), colour, soft)
 
     def _layer_per_region(self, state: np.ndarray) -> list[int | None]:
         """Per CR the layer to show (None: neutral): its strongest muscle (the single-active-
@@ -180,7 +191,7 @@ class Compositor:
         docstring for `out`)."""
         chosen = self._layer_per_region(state)
         target = self._frame if out is None else out
-        if target is self._target:
+        if target is self._target and self._incremental_pays(chosen):
             self._update(target, chosen)
         else:
             self._full(target, chosen)
@@ -195,6 +206,14 @@ class Compositor:
             self._target = None
         self._full(out, chosen)
         return out
+
+    def _incremental_pays(self, chosen: list[int | None]) -> bool:
+        """Redrawing the changed CRs costs less than a whole frame (when most CRs change at
+        once, their overlapping rects would be blended several times)."""
+        changed = sum(cost for cost, now, before in zip(self._redraw_cost, chosen, self._shown)
+                      if now != before)
+        full = self._copy_cost + sum(a for a, i in zip(self._rect_area, chosen) if i is not None)
+        return changed <= full
 
     def _full(self, out: np.ndarray, chosen: list[int | None]) -> None:
         np.copyto(out, self._neutral)
@@ -220,11 +239,24 @@ class Compositor:
 
     @staticmethod
     def _blend(dst: np.ndarray, layer: _Layer, src: tuple[slice, slice]) -> None:
+        """Blend `layer`'s part `src` onto `dst`: the uint8 premultiplied form everywhere, then,
+        on the pixels where the neutral drawing is not opaque (which stay so whatever is
+        blended first: "over" an opaque pixel keeps it exactly opaque), the straight-alpha
+        "over" from the values they had. Which form a pixel gets depends on the pixel only, so
+        a clipped blend equals the whole one there."""
         if layer.opaque:
             blend_premultiplied(dst, layer.keep[src], layer.premult[src])
             return
-        # Straight-alpha "over" onto a drawing with transparent parts.
-        dst[...] = composite_over(dst, layer.colour[src], layer.weight[src])
+        h, w = layer.keep.shape[:2]
+        r0, r1, _ = src[0].indices(h)
+        c0, c1, _ = src[1].indices(w)
+        rows, cols = layer.soft
+        inside = (rows >= r0) & (rows < r1) & (cols >= c0) & (cols < c1)
+        rows, cols = rows[inside], cols[inside]
+        before = dst[rows - r0, cols - c0]
+        blend_premultiplied(dst, layer.keep[src], layer.premult[src])
+        dst[rows - r0, cols - c0] = composite_over(before, layer.colour[rows, cols],
+                                                   layer.weight[rows, cols])
 
 
 def _overlaps(rects: list[tuple[int, int, int, int]]) -> list[list[_Overlap]]:
