@@ -76,7 +76,8 @@ def test_the_canvas_fits_the_states_rectangle_at_the_drawings_resolution(qtbot, 
     canvas = page.canvas
     shown = canvas.layer_to_widget(w, h) - canvas.layer_to_widget(0, 0)
     # fitted: the rectangle fills the canvas along one side, at a modest zoom
-    assert max(shown.x() / canvas.width(), shown.y() / canvas.height()) > 0.9
+    assert max(shown.x() / canvas.width(), shown.y() / canvas.height()) > 0.75
+    assert canvas.has_context()                          # the face around it, dimmed
     assert canvas.zoom() < 4
     canvas.set_zoom(canvas.zoom() * 3)
     qtbot.keyClick(page.grid.surface, Qt.Key.Key_F)               # F fits, wherever the focus

@@ -40,6 +40,8 @@ DEFAULT_SMOOTHING = 0.4     # lazy mouse: each event moves the brush 60 % of the
 MIN_ZOOM, MAX_ZOOM = 0.05, 64.0
 WHEEL_ZOOM_STEP = 1.25
 CRISP_PIXELS_ZOOM = 6.0     # from this zoom on, pixels are drawn as squares
+CONTEXT_OPACITY = 0.45      # the drawing around the layer, dimmed
+CONTEXT_FIT_MARGIN = 24     # screen pixels of context kept around the layer by fit_view
 
 
 # -- numpy painting core (no Qt) -------------------------------------------------------------
@@ -132,6 +134,7 @@ class PaintCanvas(QWidget):
         self._layer = np.zeros((0, 0, 4), np.uint8)
         self._layer_image = QImage()
         self._onions: dict[str, _OnionLayer] = {}
+        self._context: tuple[np.ndarray, QImage, int, int] | None = None   # source, image, x, y
         self._tool = "brush"
         self._size = 12.0
         self._hardness = 0.7
@@ -205,6 +208,23 @@ class PaintCanvas(QWidget):
     def set_onion_visible(self, name: str, visible: bool) -> None:
         self._onions[name].visible = visible
         self.update()
+
+    def set_context(self, image: np.ndarray | None, x: int = 0, y: int = 0) -> None:
+        """The drawing around the layer (e.g. the whole neutral drawing around a CR's sample),
+        shown dimmed outside the layer so the artist sees where the rectangle sits; layer
+        pixel (0, 0) is the image's pixel (x, y). None removes it. Not painted on."""
+        if image is None:
+            self._context = None
+        elif self._context is None or self._context[0] is not image \
+                or self._context[2:] != (x, y):
+            pixels = as_display_array(image)
+            self._context = (image, qimage_from_array(pixels), int(x), int(y))
+        if self._view_fitted:
+            self.fit_view()
+        self.update()
+
+    def has_context(self) -> bool:
+        return self._context is not None
 
     def onion_names(self) -> list[str]:
         return list(self._onions)
@@ -288,7 +308,8 @@ class PaintCanvas(QWidget):
         w, h = self.layer_size()
         if w == 0 or h == 0:
             return
-        fitted = fit_rect(w, h, QRectF(self.rect()).adjusted(4, 4, -4, -4))
+        margin = CONTEXT_FIT_MARGIN if self._context is not None else 4
+        fitted = fit_rect(w, h, QRectF(self.rect()).adjusted(margin, margin, -margin, -margin))
         self._zoom = fitted.width() / w
         self._offset = fitted.topLeft()
         self._view_fitted = True
@@ -527,17 +548,28 @@ class PaintCanvas(QWidget):
         w, h = self.layer_size()
         if w and h:
             target = QRectF(self._offset, self.layer_to_widget(w, h))
-            painter.fillRect(target, self._checker)
             # Crisp pixels when zoomed in far enough to see them (what the artist paints),
             # smooth below that so line art at the drawing's resolution is not jagged.
             painter.setRenderHint(QPainter.RenderHint.SmoothPixmapTransform,
                                   self._zoom < CRISP_PIXELS_ZOOM)
+            if self._context is not None:
+                _, image, cx, cy = self._context
+                painter.setOpacity(CONTEXT_OPACITY)
+                painter.drawImage(QRectF(self.layer_to_widget(-cx, -cy),
+                                         self.layer_to_widget(image.width() - cx,
+                                                              image.height() - cy)), image)
+                painter.setOpacity(1.0)
+            painter.fillRect(target, self._checker)
             for onion in self._onions.values():
                 if onion.visible and onion.opacity > 0:
                     painter.setOpacity(onion.opacity)
                     painter.drawImage(target, onion.image)
             painter.setOpacity(1.0)
             painter.drawImage(target, self._layer_image)
+            if self._context is not None:
+                painter.setPen(QPen(QColor(255, 255, 255, 140), 1))
+                painter.setBrush(Qt.BrushStyle.NoBrush)
+                painter.drawRect(target.adjusted(-1, -1, 0, 0))
             self._draw_brush_outline(painter)
         painter.end()
 

@@ -417,12 +417,14 @@ class CharacterPage(Page):
             self.target_label.setText("Painting the neutral drawing")
             for name, *_ in ONIONS:
                 self.canvas.set_onion_layer(name, None)
+            self.canvas.set_context(None)
             self.composite_panel.set_selected(None)
             return
         filled = "" if target in character.samples else " — empty: paint or import"
         self.target_label.setText(f"{describe_target(target)}{filled}")
         self.target_label.setToolTip(self.target_label.text())
         x, y, w, h = character.rects[target[0]]
+        self.canvas.set_context(character.neutral, x, y)      # the face around the rectangle
         self._set_onion("neutral", character.neutral[y:y + h, x:x + w])
         self._set_onion("neighbour", neighbour_level(character, target))
         self._set_onion("actor", self._actor_frames.get(target))
