@@ -42,6 +42,7 @@ WHEEL_ZOOM_STEP = 1.25
 CRISP_PIXELS_ZOOM = 6.0     # from this zoom on, pixels are drawn as squares
 CONTEXT_OPACITY = 0.45      # the drawing around the layer, dimmed
 CONTEXT_FIT_MARGIN = 24     # screen pixels of context kept around the layer by fit_view
+CONTEXT_FIT_MAX_ZOOM = 3.0  # with a context, fit_view shows more of it rather than zoom past this
 
 
 # -- numpy painting core (no Qt) -------------------------------------------------------------
@@ -304,13 +305,19 @@ class PaintCanvas(QWidget):
 
     # -- view -------------------------------------------------------------------------------
     def fit_view(self) -> None:
-        """Zoom and centre so the whole layer is visible."""
+        """Zoom and centre so the whole layer is visible (with a context around it, at most
+        CONTEXT_FIT_MAX_ZOOM: a big screen shows more of the drawing, not blown-up pixels)."""
         w, h = self.layer_size()
         if w == 0 or h == 0:
             return
         margin = CONTEXT_FIT_MARGIN if self._context is not None else 4
         fitted = fit_rect(w, h, QRectF(self.rect()).adjusted(margin, margin, -margin, -margin))
         self._zoom = fitted.width() / w
+        if self._context is not None and self._zoom > CONTEXT_FIT_MAX_ZOOM:
+            self._zoom = CONTEXT_FIT_MAX_ZOOM
+            centre = fitted.center()
+            fitted = QRectF(centre.x() - w * self._zoom / 2, centre.y() - h * self._zoom / 2,
+                            w * self._zoom, h * self._zoom)
         self._offset = fitted.topLeft()
         self._view_fitted = True
         self.zoomChanged.emit(self._zoom)
