@@ -160,6 +160,6 @@ def test_every_control_has_a_tooltip_and_the_paint_keys_are_named(qtbot, window)
     assert missing == []
     tabs = page.panel_tabs
     assert all(tabs.tabToolTip(i) for i in range(tabs.count()))
-    tips = " ".join(w.toolTip() for w in controls + [page.canvas])
+    tips = " ".join(w.toolTip() for w in controls)
     for key in ("key B", "key E", "key I", "[ smaller, ] larger", "key F", "Ctrl-click", "Esc"):
         assert key in tips

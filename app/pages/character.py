@@ -7,7 +7,7 @@ pressure, stroke smoothing) fitted to the state's rectangle, at the drawing's re
 skins under the sample — the neutral drawing cut to the CR's rectangle, the actor's
 pose-normalised training frame for that state (computed in a worker, cached), the
 neighbouring level — each with its own opacity; or, on the second tab, each CR's rectangle on
-the neutral drawing (drag to move/resize). "Edit neutral drawing" puts the neutral drawing
+the neutral drawing (drag to move/resize). "Neutral" puts the neutral drawing
 itself on the canvas. Right, the panels (widgets/paint_panels.py, widgets/composite_panel.py):
 the brush, the onion opacities, import (file, drag a file onto a grid cell, or paste) with scale
 and offset, and the live composite you can drive: the selected state's intensity on a slider,
@@ -168,9 +168,6 @@ class CharacterPage(Page):
         self.grid.fileDropped.connect(self._on_file_dropped)
 
         self.canvas = PaintCanvas()
-        self.canvas.setToolTip("Paint the sample: B brush, E eraser, I picker (Ctrl-click), "
-                               "[ ] size, wheel zoom, space- or middle-drag pan, Esc cancels "
-                               "the stroke")
         self._install_paint_shortcuts()
         self.canvas.strokeCommitted.connect(self._on_stroke)
         self.target_label = QLabel()
@@ -219,7 +216,9 @@ class CharacterPage(Page):
         view_group = QButtonGroup(self)
         view_bar = QHBoxLayout()
         for index, (text, tip) in enumerate((
-                ("Paint", "Paint the selected state (or the neutral drawing)"),
+                ("Paint", "Paint the selected state (or the neutral drawing): B brush, "
+                          "E eraser, I picker (Ctrl-click), [ ] size, wheel zoom, F fit, "
+                          "space- or middle-drag pan, Esc cancels the stroke"),
                 ("Rectangles", "Place each CR's rectangle on the neutral drawing"))):
             button = QPushButton(text)
             button.setToolTip(tip)
