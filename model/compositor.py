@@ -103,7 +103,11 @@ class Compositor:
     def _build(self) -> None:
         ch = self.character
         self._neutral = np.ascontiguousarray(ch.neutral)
-        self._layers: list[_Layer] = []
+        # Layers are prepared on first use (building a compositor for a big character costs
+        # nothing until its states show: switching characters mid-performance does not stall
+        # a frame); _specs holds what each one needs.
+        self._layers: list[_Layer | None] = []
+        self._specs: list[tuple] = []
         # Per region: its muscles and, per muscle slot, the layer of each level 0..L
         # (None = show neutral), fallback resolved. Plain Python lists: nine tiny lookups per
         # frame are faster than a dozen numpy calls on (9, 3) arrays.
@@ -123,13 +127,13 @@ class Compositor:
                     state = (region.name, muscle, k)
                     key = (ch.samples[state], (x, y, w, h), opaque)
                     cached = cache.get(state)
+                    layer = None
                     if cached is not None and cached[0] is key[0] and cached[1:3] == key[1:]:
                         layer = cached[3]
-                    else:
-                        layer = self._layer(state, x, y, feather, opaque)
-                    self._layer_cache[state] = (*key, layer)
+                        self._layer_cache[state] = cached
                     layer_of_level[k] = len(self._layers)
                     self._layers.append(layer)
+                    self._specs.append((state, key, x, y, feather, opaque))
                 table.append([None] + [layer_of_level.get(fallback_level(set(filled), level))
                                        for level in range(1, ch.levels + 1)])
             self._choices.append((region.muscles, table))
@@ -149,8 +153,16 @@ class Compositor:
         self._shown: list[int | None] = []            # the layer each CR shows in _target
         self._built_revision = ch.revision
 
-    def _layer(self, state: State, x: int, y: int, feather: np.ndarray, opaque: bool) -> _Layer:
-        sample = self.character.samples[state]
+    def _layer_at(self, i: int) -> _Layer:
+        layer = self._layers[i]
+        if layer is None:
+            state, key, x, y, feather, opaque = self._specs[i]
+            layer = self._layers[i] = self._layer(state, key[0], x, y, feather, opaque)
+            self._layer_cache[state] = (*key, layer)
+        return layer
+
+    def _layer(self, state: State, sample: np.ndarray, x: int, y: int, feather: np.ndarray,
+               opaque: bool) -> _Layer:
         weight = feather * (sample[:, :, 3].astype(np.float32) / 255.0)
         keep, premult = premultiplied_layer(sample, weight)
         h, w = sample.shape[:2]
@@ -184,7 +196,7 @@ class Compositor:
 
     def used_states(self, state: np.ndarray) -> list[State]:
         """The samples a state vector shows (after fallback), for the GUI's state display."""
-        return [self._layers[i].state for i in self._active_layers(state)]
+        return [self._specs[i][0] for i in self._active_layers(state)]
 
     def composite(self, state: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
         """RGBA uint8 (H, W, 4) of the character for one 16-muscle state vector (see the class
@@ -219,7 +231,7 @@ class Compositor:
         np.copyto(out, self._neutral)
         for i in chosen:
             if i is not None:
-                layer = self._layers[i]
+                layer = self._layer_at(i)
                 self._blend(out[layer.rows, layer.cols], layer, (slice(None), slice(None)))
 
     def _update(self, out: np.ndarray, chosen: list[int | None]) -> None:
@@ -235,7 +247,7 @@ class Compositor:
             for overlap in self._overlaps[region]:
                 i = chosen[overlap.other]
                 if i is not None:
-                    self._blend(out[overlap.dst], self._layers[i], overlap.src)
+                    self._blend(out[overlap.dst], self._layer_at(i), overlap.src)
 
     @staticmethod
     def _blend(dst: np.ndarray, layer: _Layer, src: tuple[slice, slice]) -> None:

@@ -248,13 +248,16 @@ def test_an_edit_rebuilds_only_the_layer_of_the_sample_that_changed(template, mo
     real = Compositor._layer
     monkeypatch.setattr(Compositor, "_layer",
                         lambda self, state, *a: (built.append(state), real(self, state, *a))[1])
+    s = state(m9=0.4, m0=0.9)
+    comp.composite(s)
+    assert sorted(built) == [("CR0", 0, 4), ("CR5", 9, 2)]   # built on first use only
+    built.clear()
     put(ch, "CR5", 9, 2, 40)
-    s = state(m9=0.4)
     frame = comp.composite(s)
-    assert built == [("CR5", 9, 2)]
+    assert built == [("CR5", 9, 2)]                     # the one edited; CR0's layer is kept
     np.testing.assert_array_equal(frame, Compositor(ch).composite_full(s))
     built.clear()
     x, y, w, h = ch.rects["CR0"]
-    ch.set_rect("CR0", (x + 1, y, w, h))                # moved: that CR's layers, nothing else
+    ch.set_rect("CR0", (x + 1, y, w, h))                # moved: that CR's layer, nothing else
     comp.composite(s)
-    assert built and {b[0] for b in built} == {"CR0"}
+    assert built == [("CR0", 0, 4)]
