@@ -11,6 +11,13 @@ it last produced and which sample each CR shows in it; a new state vector only r
 rectangles of the CRs whose sample changed (restored from the neutral drawing, then every
 sample overlapping that rectangle blended again in region order, clipped to it), one multiply
 and one add per sample in place (uint8). The result is identical to a full composite.
+
+Swap sets (model.character.SwapSet): each CR may have an active swap set (`set_swap`, or
+`swaps=` per frame); its table is built the same way over the set's samples with the base
+samples under them (a state the set does not fill shows the base one).
+Pseudo-muscles (issue 16 §6): a CR whose muscles of one of its combinations are all on shows the
+combination's sample (its nearest filled level); a combination without any sample falls back
+to the stronger single muscle's sample, as without pseudo-muscles.
 """
 from __future__ import annotations
 
@@ -19,7 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from model.catalogue import N_MUSCLES
+from model.catalogue import N_MUSCLES, components
 from model.character import Character, State, level_of
 from model.errors import CharacterError
 from model.imaging import blend_premultiplied, composite_over, premultiplied_layer
@@ -93,7 +100,8 @@ class Compositor:
         self.character = character
         self.feather = feather
         self._built_revision = None
-        self._layer_cache: dict[State, tuple] = {}
+        self._layer_cache: dict[tuple, tuple] = {}
+        self.swaps: dict[str, str] = {}      # CR -> active swap set (set_swap)
         self._build()
 
     @property
@@ -114,7 +122,8 @@ class Compositor:
         self._choices: list[tuple[tuple[int, ...], list[list[int | None]]]] = []
         # A rebuild after an edit recomputes only the layers whose sample array, rectangle or
         # neutral opacity changed (stored samples are replaced, never edited in place).
-        cache, self._layer_cache = self._layer_cache, {}
+        self._cache, self._layer_cache = self._layer_cache, {}
+        self._combination_choices: list[list[tuple[tuple[int, ...], list[int | None]]]] = []
         for region in ch.regions:
             x, y, w, h = ch.rects[region.name]
             feather = rect_feather(w, h, self.feather)
@@ -125,18 +134,15 @@ class Compositor:
                 layer_of_level = {}
                 for k in filled:
                     state = (region.name, muscle, k)
-                    key = (ch.samples[state], (x, y, w, h), opaque)
-                    cached = cache.get(state)
-                    layer = None
-                    if cached is not None and cached[0] is key[0] and cached[1:3] == key[1:]:
-                        layer = cached[3]
-                        self._layer_cache[state] = cached
-                    layer_of_level[k] = len(self._layers)
-                    self._layers.append(layer)
-                    self._specs.append((state, key, x, y, feather, opaque))
+                    layer_of_level[k] = self._add_layer(None, state, ch.samples[state],
+                                                        (x, y, w, h), feather, opaque)
                 table.append([None] + [layer_of_level.get(fallback_level(set(filled), level))
                                        for level in range(1, ch.levels + 1)])
             self._choices.append((region.muscles, table))
+            self._combination_choices.append(
+                self._combination_tables(region, (x, y, w, h), feather, opaque))
+        self._build_swaps()
+        del self._cache
         rects = [ch.rects[r.name] for r in ch.regions]
         self._overlaps = _overlaps(rects)
         self._rect_slices = [(slice(y, y + h), slice(x, x + w)) for x, y, w, h in rects]
@@ -153,12 +159,109 @@ class Compositor:
         self._shown: list[int | None] = []            # the layer each CR shows in _target
         self._built_revision = ch.revision
 
+    def _add_layer(self, swap: str | None, state: State, sample: np.ndarray, rect, feather,
+                   opaque: bool) -> int:
+        """Register one sample's layer (prepared on first use, or reused from before the
+        rebuild when its sample array, rectangle and opacity are unchanged); its index."""
+        cache_key = (swap, state)
+        key = (sample, tuple(rect), opaque)
+        cached = self._cache.get(cache_key)
+        layer = None
+        if cached is not None and cached[0] is key[0] and cached[1:3] == key[1:]:
+            layer = cached[3]
+            self._layer_cache[cache_key] = cached
+        self._layers.append(layer)
+        self._specs.append((state, key, rect[0], rect[1], feather, opaque, cache_key))
+        return len(self._layers) - 1
+
+    def _combination_tables(self, region, rect, feather: np.ndarray, opaque: bool
+                            ) -> list[tuple[tuple[int, ...], list[int | None]]]:
+        """Per pseudo-muscle of the CR (most muscles first): its muscles and the layer of each
+        level 0..L, fallback to its nearest filled level resolved; no entry without samples."""
+        ch = self.character
+        tables = []
+        for combination in sorted(region.combinations, key=lambda c: -len(components(c))):
+            filled = [k for k in range(1, ch.levels + 1)
+                      if ch.has_sample(region.name, combination, k)]
+            if not filled:
+                continue
+            layer_of_level = {}
+            for k in filled:
+                state = (region.name, combination, k)
+                layer_of_level[k] = self._add_layer(None, state, ch.samples[state], rect,
+                                                    feather, opaque)
+            tables.append((components(combination), [None] + [
+                layer_of_level[fallback_level(set(filled), level)]
+                for level in range(1, ch.levels + 1)]))
+        return tables
+
+    def _build_swaps(self) -> None:
+        """Per (swap set, region index): the region's table with the set's samples over the
+        base ones, fallback resolved over both."""
+        ch = self.character
+        self._swap_choices: dict[tuple[str, int], list[list[int | None]]] = {}
+        base_layers = {spec[0]: i for i, spec in enumerate(self._specs)}
+        for swap in getattr(ch, "swap_sets", {}).values():
+            for index, region in enumerate(ch.regions):
+                if region.name not in swap.regions:
+                    continue
+                x, y, w, h = ch.rects[region.name]
+                feather = rect_feather(w, h, self.feather)
+                opaque = bool((self._neutral[y:y + h, x:x + w, 3] == 255).all())
+                table = []
+                for muscle in region.muscles:
+                    layer_of_level = {}
+                    for k in range(1, ch.levels + 1):
+                        state = (region.name, muscle, k)
+                        if state in swap.samples:
+                            layer_of_level[k] = self._add_layer(
+                                swap.name, state, swap.samples[state], (x, y, w, h), feather, opaque)
+                        elif state in base_layers:
+                            layer_of_level[k] = base_layers[state]
+                    filled = set(layer_of_level)
+                    table.append([None] + [layer_of_level.get(fallback_level(filled, level))
+                                           for level in range(1, ch.levels + 1)])
+                self._swap_choices[(swap.name, index)] = table
+
+    def set_swap(self, region: str, name: str | None) -> None:
+        """Show CR `region` with swap set `name` (None: the base samples) from the next frame.
+        A set the character lacks, or one not covering the CR, shows the base samples."""
+        self.character.region(region)
+        if name is None:
+            self.swaps.pop(region, None)
+        else:
+            self.swaps[region] = name
+
+    def resolve_swaps(self, swaps=None) -> dict[str, str]:
+        """CR -> swap set for one frame: `set_swap`'s choices updated by `swaps` (a mapping or
+        (CR, set) pairs; CR "" = every CR the set covers, e.g. from a swap trigger)."""
+        out = dict(self.swaps)
+        pairs = swaps.items() if isinstance(swaps, dict) else (swaps or ())
+        sets = getattr(self.character, "swap_sets", {})
+        for region, name in pairs:
+            if name not in sets:
+                continue
+            for covered in sets[name].regions:
+                if region in ("", covered):
+                    out[covered] = name
+        return out
+
+    def _tables(self, swaps) -> list:
+        active = self.resolve_swaps(swaps)
+        if not active:
+            return self._choices
+        tables = []
+        for index, (muscles, table) in enumerate(self._choices):
+            name = active.get(self.character.regions[index].name)
+            tables.append((muscles, self._swap_choices.get((name, index), table)))
+        return tables
+
     def _layer_at(self, i: int) -> _Layer:
         layer = self._layers[i]
         if layer is None:
-            state, key, x, y, feather, opaque = self._specs[i]
+            state, key, x, y, feather, opaque, cache_key = self._specs[i]
             layer = self._layers[i] = self._layer(state, key[0], x, y, feather, opaque)
-            self._layer_cache[state] = (*key, layer)
+            self._layer_cache[cache_key] = (*key, layer)
         return layer
 
     def _layer(self, state: State, sample: np.ndarray, x: int, y: int, feather: np.ndarray,
@@ -171,7 +274,7 @@ class Compositor:
         return _Layer(state, slice(y, y + h), slice(x, x + w), opaque, keep, premult,
                       weight.astype(np.float32), colour, soft)
 
-    def _layer_per_region(self, state: np.ndarray) -> list[int | None]:
+    def _layer_per_region(self, state: np.ndarray, swaps=None) -> list[int | None]:
         """Per CR the layer to show (None: neutral): its strongest muscle (the single-active-
         muscle assumption), at the level of its intensity, after fallback."""
         state = np.asarray(state, dtype=np.float32)
@@ -182,26 +285,31 @@ class Compositor:
         values = state.tolist()
         levels = self.character.levels
         chosen: list[int | None] = []
-        for muscles, table in self._choices:
+        for (muscles, table), combinations in zip(self._tables(swaps), self._combination_choices):
             best_slot, best = -1, 0.0
             for slot, m in enumerate(muscles):
                 if values[m] > best:
                     best_slot, best = slot, values[m]
-            chosen.append(table[best_slot][level_of(best, levels)] if best_slot >= 0 else None)
+            layer = table[best_slot][level_of(best, levels)] if best_slot >= 0 else None
+            if combinations and best_slot >= 0:
+                layer = _combination_layer(combinations, values, levels, layer)
+            chosen.append(layer)
         return chosen
 
-    def _active_layers(self, state: np.ndarray) -> list[int]:
+    def _active_layers(self, state: np.ndarray, swaps=None) -> list[int]:
         """Layers to blend, in region order."""
-        return [i for i in self._layer_per_region(state) if i is not None]
+        return [i for i in self._layer_per_region(state, swaps) if i is not None]
 
-    def used_states(self, state: np.ndarray) -> list[State]:
+    def used_states(self, state: np.ndarray, swaps=None) -> list[State]:
         """The samples a state vector shows (after fallback), for the GUI's state display."""
-        return [self._specs[i][0] for i in self._active_layers(state)]
+        return [self._specs[i][0] for i in self._active_layers(state, swaps)]
 
-    def composite(self, state: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+    def composite(self, state: np.ndarray, out: np.ndarray | None = None,
+                  swaps=None) -> np.ndarray:
         """RGBA uint8 (H, W, 4) of the character for one 16-muscle state vector (see the class
-        docstring for `out`)."""
-        chosen = self._layer_per_region(state)
+        docstring for `out`); `swaps` adds this frame's swap sets (see resolve_swaps) to those
+        set with set_swap."""
+        chosen = self._layer_per_region(state, swaps)
         target = self._frame if out is None else out
         if target is self._target and self._incremental_pays(chosen):
             self._update(target, chosen)
@@ -210,9 +318,10 @@ class Compositor:
         self._target, self._shown = target, chosen
         return target.copy() if out is None else out
 
-    def composite_full(self, state: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+    def composite_full(self, state: np.ndarray, out: np.ndarray | None = None,
+                       swaps=None) -> np.ndarray:
         """The same composite drawn from scratch (the reference the incremental path equals)."""
-        chosen = self._layer_per_region(state)
+        chosen = self._layer_per_region(state, swaps)
         out = self._neutral.copy() if out is None else out
         if out is self._target:
             self._target = None
@@ -285,6 +394,17 @@ def _overlaps(rects: list[tuple[int, int, int, int]]) -> list[list[_Overlap]]:
                                     (slice(y0 - oy, y1 - oy), slice(x0 - ox, x1 - ox))))
         table.append(row)
     return table
+
+
+def _combination_layer(combinations: list, values: list[float], levels: int,
+                       single: int | None) -> int | None:
+    """The sample of the first pseudo-muscle whose muscles are all on (a combination state: the
+    analysis drives them together), at the level of its strongest; `single` (the stronger single
+    muscle's sample) when none is."""
+    for muscles, table in combinations:
+        if all(values[m] > 0 for m in muscles):
+            return table[level_of(max(values[m] for m in muscles), levels)]
+    return single
 
 
 def synthetic_character(template, size: tuple[int, int] = (320, 240), seed: int = 0) -> Character:

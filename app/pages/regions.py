@@ -25,7 +25,7 @@ from PySide6.QtWidgets import (QCheckBox, QComboBox, QFileDialog, QFormLayout, Q
 from app.pages.base import Page
 from app.pages.regions_commands import TemplateEditCommand
 from model.editing import copy_region, copy_template
-from model.catalogue import DEFAULT_REGION_TITLES, GESTURES, MUSCLES, N_MUSCLES
+from model.catalogue import DEFAULT_REGION_TITLES, GESTURES, MUSCLES, N_MUSCLES, components
 from model.errors import CoartError, RegionError
 from model.pose_frames import GestureView, PoseFrames, gesture_takes
 from model.regions import Region, Template, merge_rois
@@ -81,6 +81,9 @@ def with_muscle(template: Template, region_name: str, muscle: int, checked: bool
             region.muscles = tuple(sorted(others + [muscle])) if checked else tuple(others)
         elif checked and muscle in region.muscles:
             region.muscles = tuple(m for m in region.muscles if m != muscle)
+        # A combination (pseudo-muscle) goes with any of its muscles.
+        region.combinations = tuple(c for c in region.combinations
+                                    if set(components(c)) <= set(region.muscles))
     return edited
 
 
@@ -136,6 +139,8 @@ class RegionsPage(Page):
         self.take_spin = QSpinBox()
         self.take_spin.setPrefix("take ")
         self.take_spin.setRange(1, 1)
+        self.gesture_combo.setToolTip("The gesture whose apex is compared with the neutral frame")
+        self.take_spin.setToolTip("Which take of the gesture is shown (↑/↓ with the box focused)")
         self.laplacian_check = QCheckBox("Laplacian")
         self.laplacian_check.setToolTip("Difference of the Laplacian-filtered frames (what the "
                                         "classifier sees) instead of the raw frames")
@@ -157,6 +162,8 @@ class RegionsPage(Page):
         self.opacity_slider.setRange(0, 100)
         self.opacity_slider.setValue(DEFAULT_OPACITY_PERCENT)
         self.opacity_slider.setFixedWidth(140)
+        self.opacity_slider.setToolTip("Opacity of the difference image over the neutral frame "
+                                       "(←/→ with the slider focused)")
         self.note_label = QLabel()
         self.note_label.setObjectName("regionsNote")
         self.note_label.setWordWrap(True)
@@ -215,6 +222,8 @@ class RegionsPage(Page):
         self.region_list.setWordWrap(True)
         self.name_edit = QLineEdit()
         self.name_edit.setPlaceholderText("name of the selected CR")
+        self.name_edit.setToolTip("Rename the selected CR (Enter); its model and label "
+                                  "overrides follow the new name")
         self.muscle_list = QListWidget()
         self.muscle_list.setObjectName("muscleList")
         for muscle in MUSCLES:
@@ -227,11 +236,16 @@ class RegionsPage(Page):
         self.draw_button.setToolTip("Click the vertices; Enter or a double-click closes, Esc "
                                     "cancels")
         self.delete_button = QPushButton("Delete CR")
+        self.delete_button.setToolTip("Delete the selected CR and its model (Delete on the "
+                                      "canvas)")
         self.merge_button = QPushButton("Merge")
         self.merge_button.setToolTip("Merge CRs whose polygons overlap into one CR (convex hull, "
                                      "union of the muscles)")
         self.load_button = QPushButton("Load template…")
         self.save_button = QPushButton("Save template…")
+        self.load_button.setToolTip("Replace the CR template by a regions.json (models of "
+                                    "changed CRs are dropped; Ctrl+Z undoes)")
+        self.save_button.setToolTip("Save the CR template as a regions.json for another session")
         self.problems_label = QLabel()
         self.problems_label.setObjectName("regionsProblems")
         self.problems_label.setWordWrap(True)
