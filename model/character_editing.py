@@ -11,7 +11,7 @@ import numpy as np
 from model.catalogue import N_MUSCLES, components
 from model.character import Character, State, level_centre, to_rgba
 from model.compositor import Compositor
-from model.imaging import premultiply, unpremultiply
+from model.imaging import over_colour, premultiply, unpremultiply
 from model.populate import plan_samples
 from model.registration import registrar_for
 from model.warp import PoseNormaliser
@@ -67,7 +67,8 @@ def combination_vector(pins: dict[str, tuple[int, float]],
         chosen[region] = (muscle, intensity)
     vector = np.zeros(N_MUSCLES, np.float32)
     for muscle, intensity in chosen.values():
-        vector[muscle] = max(vector[muscle], float(np.clip(intensity, 0.0, 1.0)))
+        for m in components(muscle):          # a pseudo-muscle drives all of its muscles
+            vector[m] = max(vector[m], float(np.clip(intensity, 0.0, 1.0)))
     return vector
 
 
@@ -145,7 +146,7 @@ def state_sheet(character: Character, margin: float = 0.15, gap: int = 6) -> np.
     to the CR's rectangle plus `margin` of it on each side, labelled; empty states are gray
     (they play their fallback). For reviewing a character's states side by side."""
     from model.catalogue import MUSCLES
-    from model.render import flatten
+    from model.render import BACKGROUND
     compositor = Compositor(character)
     H, W = character.neutral.shape[:2]
     rows = []
@@ -158,7 +159,7 @@ def state_sheet(character: Character, margin: float = 0.15, gap: int = 6) -> np.
             for level in range(1, character.levels + 1):
                 vector = np.zeros(N_MUSCLES, np.float32)
                 vector[muscle] = level_centre(level, character.levels)
-                tile = flatten(compositor.composite(vector)[y0:y1, x0:x1]).copy()
+                tile = over_colour(compositor.composite(vector)[y0:y1, x0:x1], BACKGROUND).copy()
                 if (region.name, muscle, level) not in character.samples:
                     tile = (tile * 0.5 + 96).astype(np.uint8)
                 label = f"{region.name} {MUSCLES[muscle].name} {level}"

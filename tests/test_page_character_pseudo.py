@@ -67,6 +67,6 @@ def test_the_grid_shows_and_targets_the_pseudo_muscle(qtbot, wide_smile_project,
     cell = page.grid.cell_rect(*state)
     qtbot.mouseClick(page.grid.surface, Qt.MouseButton.LeftButton, pos=cell.center())
     assert page.target == state
-    qtbot.waitUntil(lambda: "zygomatic_left+risorius_left level 2" in page.preview.caption())
+    qtbot.waitUntil(lambda: "CR5 zygomatic_left+risorius_left" in page.preview.caption())
     if os.environ.get("PSEUDO_SHOTS"):
         win.grab().save(os.path.join(os.environ["PSEUDO_SHOTS"], "character_pseudo.png"))

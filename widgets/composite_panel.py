@@ -15,7 +15,7 @@ from PySide6.QtCore import Qt, Signal
 from PySide6.QtWidgets import (QCheckBox, QGroupBox, QHBoxLayout, QLabel, QPushButton, QSlider,
                                QVBoxLayout)
 
-from model.catalogue import MUSCLES
+from model.catalogue import muscle_name
 from model.character import Character, State, level_centre, level_of
 from model.character_editing import combination_vector
 from model.compositor import DEFAULT_FEATHER, Compositor
@@ -25,7 +25,7 @@ ZOOM_MARGIN = 0.25           # "Zoom to the CR": the rectangle plus this fractio
 
 
 def describe(region: str, muscle: int, intensity: float) -> str:
-    return f"{region} {MUSCLES[muscle].name} {intensity:.2f}"
+    return f"{region} {muscle_name(muscle)} {intensity:.2f}"   # a pseudo-muscle: "a+b"
 
 
 class LiveCompositePanel(QGroupBox):

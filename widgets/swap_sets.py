@@ -49,6 +49,7 @@ class SwapSetPanel(QGroupBox):
         self.rename_button.setToolTip("Rename the shown swap set to the name typed")
         self.rename_button.clicked.connect(self._on_rename)
         self.delete_button = QPushButton("Delete")
+        self.delete_button.setToolTip("Delete the shown swap set and its samples (undoable)")
         self.delete_button.clicked.connect(self._on_delete)
         self.copy_base_button = QPushButton("Start from the base sample")
         self.copy_base_button.setToolTip("Copy the base sample of the selected state into the "
