@@ -14,11 +14,12 @@ import cv2
 import numpy as np
 from PIL import GifImagePlugin, Image
 
-from model.catalogue import MUSCLES
+from model.catalogue import components, muscle_name
 from model.character import Character, level_centre, load_character
 from model.compositor import DEFAULT_FEATHER, Compositor, feather_of
 from model.errors import CancelledError, RenderError
 from model.frames import check_fps, write_video
+from model.imaging import over_colour
 from model.outputs import FRAME_NAME, OutputError, atomic_file, atomic_frames_folder, check_output_target
 from model.registration import is_session_video, registrar_for
 from model.video_av import GIF_MIN_DELAY_CS, VIDEO_SUFFIXES, frame_rate
@@ -58,20 +59,6 @@ def output_kind(out: str | Path) -> str:
     return kind
 
 
-def flatten(rgba: np.ndarray, background=BACKGROUND) -> np.ndarray:
-    """RGBA uint8 -> RGB uint8 over a flat background colour (RGB comes back as it is)."""
-    rgb = np.ascontiguousarray(rgba[:, :, :3])
-    if rgba.shape[2] == 3:
-        return rgb
-    alpha = rgba[:, :, 3]
-    if alpha.min() == 255:
-        return rgb
-    weight = alpha.astype(np.float32) * np.float32(1.0 / 255.0)
-    ground = np.empty_like(rgb)
-    ground[:] = background
-    return cv2.blendLinear(rgb, ground, weight, 1.0 - weight)
-
-
 def side_by_side_frame(frame: np.ndarray, normalised: np.ndarray | None, character: np.ndarray) -> np.ndarray:
     """input | pose-normalised | character, as one RGBA image of the input's height (the
     character scaled to it; a lost normalised frame is drawn black)."""
@@ -80,7 +67,7 @@ def side_by_side_frame(frame: np.ndarray, normalised: np.ndarray | None, charact
     panes = [np.repeat(np.clip(np.rint(p), 0, 255).astype(np.uint8)[:, :, None], 3, axis=2)
              if p.ndim == 2 else p[:, :, :3] for p in panes]
     ch_h, ch_w = character.shape[:2]
-    scaled = cv2.resize(flatten(character), (max(1, round(ch_w * h / ch_h)), h), interpolation=cv2.INTER_AREA)
+    scaled = cv2.resize(over_colour(character, BACKGROUND), (max(1, round(ch_w * h / ch_h)), h), interpolation=cv2.INTER_AREA)
     rgb = np.concatenate(panes + [scaled], axis=1)
     return np.concatenate([rgb, np.full((h, rgb.shape[1], 1), 255, np.uint8)], axis=2)
 
@@ -133,7 +120,7 @@ def write_gif(target: str | Path, frames: Iterable[np.ndarray], fps: float) -> i
                 written += 1
 
             for rgba in frames:
-                img = Image.fromarray(flatten(rgba), "RGB")
+                img = Image.fromarray(over_colour(rgba, BACKGROUND), "RGB")
                 if palette is None:
                     palette, size = img.quantize(colors=255), img.size
                     header, _ = GifImagePlugin.getheader(palette.copy(), info={"loop": 0})
@@ -205,7 +192,7 @@ def render_take(project, character: Character | str | Path, out: str | Path, *, 
                 states: str | Path | np.ndarray | None = None, side_by_side: bool = False,
                 fps: float | None = None, feather: int | None = None, force: bool = False,
                 size: tuple[int, int] | None = None, background=None, smooth: bool = False,
-                progress: Progress = None, cancel: Cancel = None) -> RenderResult:
+                swaps=None, progress: Progress = None, cancel: Cancel = None) -> RenderResult:
     """Render a performance with `character` (a Character, or a name/folder resolved through
     `project`) to `out` (.mp4, .mov, .webm, .gif or a folder of RGBA PNGs).
 
@@ -218,7 +205,9 @@ def render_take(project, character: Character | str | Path, out: str | Path, *, 
     new or empty; `force` replaces one holding only an earlier sequence.
     `size` (w, h) fits each frame (aspect kept); `background` (model.background.Background)
     fills the character's transparent surround, or keeps it (transparent: PNG, .mov, .webm).
-    Rendered from a video, a movie output carries that video's sound."""
+    Rendered from a video, a movie output carries that video's sound.
+    `swaps` (per frame: Compositor.composite's swaps, e.g. model.puppet.take_swaps of a take)
+    shows the swap sets the performance's triggers chose."""
     from model.analysis import read_states_csv
     from model.background import fill_surround, fit_frame
     from model.frames import open_source
@@ -264,7 +253,9 @@ def render_take(project, character: Character | str | Path, out: str | Path, *, 
             for count, (img, state, normalised) in enumerate(stream, start=1):
                 if cancel is not None and cancel():
                     raise CancelledError("render cancelled; nothing was written")
-                frame = compositor.composite(state)
+                frame = compositor.composite(
+                    state, swaps=swaps[count - 1] if swaps is not None and count <= len(swaps)
+                    else None)
                 if side_by_side:
                     frame = side_by_side_frame(img, normalised, frame)
                 frame = fill_surround(fit_frame(frame, out_size), background)
@@ -295,18 +286,18 @@ def contact_sheet(character: Character, scale: float = 0.5, feather: int = DEFAU
     tw, th = max(1, round(w * scale)), max(1, round(h * scale))
 
     def tile(rgba: np.ndarray, label: str) -> np.ndarray:
-        img = cv2.resize(flatten(rgba), (tw, th), interpolation=cv2.INTER_AREA)
+        img = cv2.resize(over_colour(rgba, BACKGROUND), (tw, th), interpolation=cv2.INTER_AREA)
         cv2.putText(img, label, (3, 11), cv2.FONT_HERSHEY_SIMPLEX, 0.33, (180, 0, 0), 1, cv2.LINE_AA)
         return img
 
     blank = np.full((th, tw, 3), 255, np.uint8)
     rows = [[tile(character.neutral, "neutral")] + [blank] * (character.levels - 1)]
     for r in character.regions:
-        for m in r.muscles:
+        for m in r.slots:   # the muscles, then the pseudo-muscles (all their muscles on)
             row = []
             for k in range(1, character.levels + 1):
                 state = np.zeros(16, np.float32)
-                state[m] = level_centre(k, character.levels)
-                row.append(tile(comp.composite(state), f"{r.name} {MUSCLES[m].name} {k}"))
+                state[list(components(m))] = level_centre(k, character.levels)
+                row.append(tile(comp.composite(state), f"{r.name} {muscle_name(m)} {k}"))
             rows.append(row)
     return np.concatenate([np.concatenate(row, axis=1) for row in rows], axis=0)
