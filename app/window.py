@@ -22,7 +22,7 @@ from PySide6.QtWidgets import (QDockWidget, QFileDialog, QFrame, QHBoxLayout, QL
 from app import actions as app_actions
 from app.autosave import Autosaver, RecoveryPrompt
 from app.pages import PAGE_KEYS, PAGES, Page, installed_page_keys, page_class, page_key
-from app.workers import Worker, run_with_progress
+from app.workers import Worker, run_with_progress, while_alive
 from model.errors import CoartError
 from model.settings import AppSettings, save_settings
 
@@ -435,8 +435,10 @@ class MainWindow(QMainWindow):
         # Always created: when the neutral frame's LEDs are not found, Capture asks for them.
         worker = Worker(Project.create, target, video, registration=registration, callbacks=False,
                         require_leds=False)
-        worker.signals.returned.connect(lambda project: self._on_created(project, target))
-        worker.signals.errored.connect(lambda err: self.show_exception("Cannot create project", err))
+        worker.signals.returned.connect(while_alive(
+                self, lambda project: self._on_created(project, target)))
+        worker.signals.errored.connect(while_alive(
+                self, lambda err: self.show_exception("Cannot create project", err)))
         run_with_progress(worker, f"Creating {target.name}", self)
 
     def _on_created(self, project: Any, path: Path) -> None:

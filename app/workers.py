@@ -22,12 +22,23 @@ from typing import Any, Callable
 
 from PySide6.QtCore import QObject, QRunnable, Qt, QThreadPool, Signal, Slot
 from PySide6.QtWidgets import QProgressDialog, QWidget
+from shiboken6 import isValid
 from threadpoolctl import threadpool_limits
 
 from model.errors import CancelledError
 
 # Emitting faster than this only queues paint work the user cannot see.
 PROGRESS_INTERVAL_S = 0.03
+
+
+def while_alive(owner: QObject, slot: Callable[..., Any]) -> Callable[..., None]:
+    """`slot` for a worker's signal, called only while `owner` (the page or window that started
+    the worker) still exists: a lambda slot is not disconnected when its owner is deleted, and
+    a result arriving after a page closed would touch deleted widgets."""
+    def deliver(*args: Any) -> None:
+        if isValid(owner):
+            slot(*args)
+    return deliver
 
 
 @functools.cache

@@ -148,3 +148,16 @@ def test_stop_all_cancels_running_workers_and_waits_for_them(qtbot):
     assert Worker.stop_all(timeout_ms=5000)
     assert all(worker.cancel_requested for worker in workers)
     qtbot.waitUntil(lambda: Worker.running_count() == 0, timeout=2000)  # finished delivered
+
+
+def test_a_result_after_its_owner_is_deleted_is_dropped(qtbot):
+    # A page closed while its worker ran must not receive the result (its widgets are gone).
+    from PySide6.QtWidgets import QWidget
+    from shiboken6 import delete
+    from app.workers import while_alive
+    owner, calls = QWidget(), []
+    slot = while_alive(owner, lambda value: calls.append(value))
+    slot(1)
+    delete(owner)
+    slot(2)
+    assert calls == [1]

@@ -41,7 +41,7 @@ from app.pages.capture_commands import (RecordCalibrationCommand, SeedLedsComman
                                         SetRegistrationCommand, led_params_command,
                                         neutral_frame, project_seeds)
 from app.pages.capture_session import CalibrationRun, track_source, write_recording
-from app.workers import Worker
+from app.workers import Worker, while_alive
 from model.calibration import (COUNTDOWN_SECONDS, Prompt, bright_blobs, calibration_script,
                                display_threshold, proposed_labels, session_gestures)
 from model.errors import CoartError
@@ -469,10 +469,13 @@ class CapturePage(Page):
             self.report_error("Registration", err)
             return
         worker = Worker(track_source, spec, self._working_size(), registrar)
-        worker.signals.progress.connect(lambda f, _t: self.registration_panel.set_progress(f))
-        worker.signals.returned.connect(lambda result: self._on_tracked(result, generation))
-        worker.signals.errored.connect(lambda err: self._on_track_failed(err, generation))
-        worker.signals.finished.connect(lambda: self._on_track_finished(worker))
+        worker.signals.progress.connect(while_alive(
+                self, lambda f, _t: self.registration_panel.set_progress(f)))
+        worker.signals.returned.connect(while_alive(
+                self, lambda result: self._on_tracked(result, generation)))
+        worker.signals.errored.connect(while_alive(
+                self, lambda err: self._on_track_failed(err, generation)))
+        worker.signals.finished.connect(while_alive(self, lambda: self._on_track_finished(worker)))
         self._track_worker = worker
         self.registration_panel.set_tracking(True, True)
         self.registration_panel.set_summary("tracking…")
@@ -579,8 +582,10 @@ class CapturePage(Page):
         folder = Path(tempfile.mkdtemp(prefix="coart-calibration-"))
         worker = Worker(write_recording, frames, self._session_fps, folder, self._params(),
                         labels.neutral_frame, callbacks=False)
-        worker.signals.returned.connect(lambda result: self._on_recording_saved(result, labels))
-        worker.signals.errored.connect(lambda err: self.report_error("Cannot save the recording", err))
+        worker.signals.returned.connect(while_alive(
+                self, lambda result: self._on_recording_saved(result, labels)))
+        worker.signals.errored.connect(while_alive(
+                self, lambda err: self.report_error("Cannot save the recording", err)))
         worker.start()
 
     def _on_recording_saved(self, result: tuple[Path, np.ndarray | None], labels) -> None:

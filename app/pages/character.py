@@ -52,7 +52,7 @@ from app.pages.character_commands import (NEUTRAL_TARGET, AddCharacterCommand,
                                           SetRectCommand,
                                           SetSampleCommand, describe_target, library_for,
                                           target_image)
-from app.workers import Worker, run_with_progress
+from app.workers import Worker, run_with_progress, while_alive
 from model.character import (BUNDLED_DIR, Character, State, blank_drawing, bundled_characters,
                              default_drawing_size, load_character, read_png_rgba,
                              scaled_template_rects)
@@ -485,8 +485,10 @@ class CharacterPage(Page):
         if self._actor_worker is not None or self.project is None:
             return
         worker = Worker(actor_training_frame, self.project, levels, state, callbacks=False)
-        worker.signals.returned.connect(lambda image, s=state: self._on_actor_frame(s, image))
-        worker.signals.errored.connect(lambda err, s=state: self._on_actor_failed(s, err))
+        worker.signals.returned.connect(while_alive(
+                self, lambda image, s=state: self._on_actor_frame(s, image)))
+        worker.signals.errored.connect(while_alive(
+                self, lambda err, s=state: self._on_actor_failed(s, err)))
         worker.signals.finished.connect(self._on_actor_worker_finished)
         self._actor_worker = worker.start()
 
@@ -833,9 +835,12 @@ class CharacterPage(Page):
             return None
         from model.populate import populate_character
         worker = Worker(populate_character, self.project, name, add=False, force=replace)
-        worker.signals.returned.connect(lambda ch: self._add_populated(ch, replace))
-        worker.signals.errored.connect(lambda err: self.report_error("Populate", err))
-        worker.signals.cancelled.connect(lambda: self.status_message.emit("Populate cancelled"))
+        worker.signals.returned.connect(while_alive(
+                self, lambda ch: self._add_populated(ch, replace)))
+        worker.signals.errored.connect(while_alive(
+                self, lambda err: self.report_error("Populate", err)))
+        worker.signals.cancelled.connect(while_alive(
+                self, lambda: self.status_message.emit("Populate cancelled")))
         worker.signals.finished.connect(self._on_populate_finished)
         self._populate_worker = worker
         run_with_progress(worker, f"Populating {name} from the training video", self)

@@ -29,7 +29,7 @@ from PySide6.QtWidgets import (QAbstractItemView, QComboBox, QHBoxLayout, QHeade
 
 from app.commands import ProjectCommand, SetValueCommand
 from app.pages.base import Page
-from app.workers import Worker
+from app.workers import Worker, while_alive
 from model.catalogue import DEFAULT_REGION_TITLES, MUSCLES
 from model.errors import CoartError
 from model.project import REPORTS_KEY
@@ -223,9 +223,12 @@ class TrainPage(Page):
         worker = Worker(train_regions, inputs, self.method(), regions,
                         on_region=self.region_progress.changed.emit)
         worker.signals.returned.connect(self._on_trained)
-        worker.signals.errored.connect(lambda err: self.report_error("Training failed", err))
-        worker.signals.cancelled.connect(lambda: self._on_stopped(names, "cancelled"))
-        worker.signals.errored.connect(lambda _err: self._on_stopped(names, "failed"))
+        worker.signals.errored.connect(while_alive(
+                self, lambda err: self.report_error("Training failed", err)))
+        worker.signals.cancelled.connect(while_alive(
+                self, lambda: self._on_stopped(names, "cancelled")))
+        worker.signals.errored.connect(while_alive(
+                self, lambda _err: self._on_stopped(names, "failed")))
         worker.signals.finished.connect(self._on_finished)
         self.worker = worker
         self._show_busy(True, f"Training {len(names)} CR{'s' * (len(names) != 1)} "
