@@ -31,9 +31,16 @@ lint: $(STAMP)
 clean-venv:
 	rm -rf $(VENV)
 
-# The README's pictures: each page of the demo project, rendered offscreen.
+# The README's pictures: each page of the demo project, rendered offscreen at the window's
+# default size and at a laptop's and a desktop's, plus the start screen (no project).
 screenshots: $(STAMP)
 	@mkdir -p docs/screenshots
 	@for page in capture regions labels train character perform; do \
 		QT_QPA_PLATFORM=offscreen $(VENV)/bin/coart --demo --page $$page \
-			--screenshot docs/screenshots/$$page.png || exit 1; done
+			--screenshot docs/screenshots/$$page.png || exit 1; \
+		for size in 1280x800 1920x1080; do \
+			QT_QPA_PLATFORM=offscreen $(VENV)/bin/coart --demo --page $$page --size $$size \
+				--screenshot docs/screenshots/$${page}_$$size.png || exit 1; done; done
+	@for size in 1280x800 1920x1080; do \
+		QT_QPA_PLATFORM=offscreen $(VENV)/bin/coart --page start --size $$size \
+			--screenshot docs/screenshots/start_$$size.png || exit 1; done

@@ -173,7 +173,8 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--frames", type=frame_count_argument, default=400)
 
     p.add_argument("--demo", action="store_true", help="open the GUI on the bundled demo")
-    p.add_argument("--page", help="open on this page (capture, regions, labels, train, character, perform)")
+    p.add_argument("--page", help="open on this page (capture, regions, labels, train, "
+                   "character, perform; start: the start screen)")
     p.add_argument("--screenshot", help="render the window offscreen to this PNG and exit")
     p.add_argument("--size", dest="window_size", type=window_size_argument, metavar="WxH",
                    help="the window's size, e.g. 1280x800 (with --screenshot: the picture's)")

@@ -147,6 +147,9 @@ def grab_screenshot(window: MainWindow, out: str | Path) -> bool:
     return window.grab().save(str(out))
 
 
+START_PAGE = "start"      # --page start: the start screen (recent projects, New, Open, demo)
+
+
 def open_start_project(window: MainWindow, project: str | None, demo: bool) -> bool:
     """The project from the command line; else the demo on --demo; else the last project
     (offering its recovery copy if the last session ended badly); else, on first launch or
@@ -197,7 +200,11 @@ def run_gui(project: str | None = None, demo: bool = False, page: str | None = N
 
 def show_and_run(app: QApplication, window: MainWindow, project: str | None, demo: bool,
                  page: str | None, screenshot: str | None) -> int:
-    opened = open_start_project(window, project, demo)
+    if page == START_PAGE and not project and not demo:
+        window.show_start_screen()          # the start screen itself, whatever was open last
+        opened, page = False, None
+    else:
+        opened = open_start_project(window, project, demo)
     if page:
         try:
             window.show_page(page)

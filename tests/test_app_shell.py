@@ -670,3 +670,19 @@ def test_a_drag_back_to_where_it_started_leaves_no_step_and_no_unsaved_mark(wind
         qtbot.keyClick(spin, Qt.Key.Key_Down)
     assert brightness(project) == 0 and window.undo_stack.count() == 0
     assert not window.is_dirty() and window.windowTitle() == "actor — CoArt Studio"
+
+
+def test_page_start_shows_the_start_screen_even_with_a_recent_project(tmp_path, monkeypatch):
+    # The README's start-screen picture: `coart --page start --screenshot X` must not reopen the
+    # last project.
+    from app import main
+    seen = {}
+    monkeypatch.setattr(main, "grab_screenshot",
+                        lambda window, path: seen.update(start=window.start_screen_shown()) or True)
+    monkeypatch.setattr(main, "open_start_project",
+                        lambda *a: pytest.fail("opened a project for --page start"))
+    monkeypatch.setattr(sys, "excepthook", sys.excepthook)
+    assert main.run_gui(page="start", screenshot=str(tmp_path / "s.png")) == 0
+    assert seen == {"start": True}
+    for widget in QApplication.topLevelWidgets():
+        widget.close()
