@@ -19,7 +19,8 @@ from typing import Callable
 import cv2
 import numpy as np
 
-from model.catalogue import GESTURES, gesture_of_muscle
+from model.calibration import combination_gestures
+from model.catalogue import GESTURES, gesture_of_muscle, is_combination_gesture
 from model.errors import CancelledError, LedError
 from model.labels import Labels, Segment
 from model.regions import Template
@@ -272,9 +273,27 @@ def find_problems(labels: Labels, n_frames: int, template: Template,
     first = labels.segments[0].start if labels.segments else 0
     problems += [Problem(f"gesture {g} has no take (no positive segment)", first, None)
                  for g in GESTURES if g not in labelled]
+    problems += combination_problems(labels, template)
     problems += count_problems(labels, takes_per_gesture)
     if energies is not None:
         problems += motion_problems(labels, energies, template, n_frames)
+    return problems
+
+
+def combination_problems(labels: Labels, template) -> list[Problem]:
+    """The combinations' (pseudo-muscles') problems: a combination of the template without a
+    take, and takes of a combination that no CR lists (they would train nothing)."""
+    labelled = {s.gesture for s in labels.segments if s.phase == "positive"}
+    first = labels.segments[0].start if labels.segments else 0
+    problems = [Problem(f"combination {g} has no take (no positive segment)", first, None)
+                for g in combination_gestures(template) if g not in labelled]
+    listed = set(combination_gestures(template))
+    for index, segment in enumerate(labels.segments):
+        if (segment.phase == "positive" and is_combination_gesture(segment.gesture)
+                and segment.gesture not in listed and segment.regions is None):
+            problems.append(Problem(f"segment {index}: no CR lists the combination "
+                                    f"{segment.gesture} (add it on Regions)",
+                                    segment.start, index))
     return problems
 
 

@@ -56,3 +56,15 @@ def test_a_rename_keeps_the_model_and_the_combination(tmp_path):
     assert project.replace_template(renamed, {"CR5": "mouth_l"}) == []
     assert project.models["mouth_l"] is trained
     assert project.template.region("mouth_l").combinations == (WIDE_SMILE,)
+
+
+def test_find_problems_names_a_combination_without_takes(tmp_path):
+    # The rule lives in the model, so the CLI and scripts see it as the Labels page does.
+    from model.segmentation import find_problems
+    project = make_project(tmp_path)
+    template = with_wide_smile(project.template)
+    n_frames = max(s.end for s in project.labels.segments) + 10
+    messages = [p.message for p in find_problems(project.labels, n_frames, template)]
+    assert "combination smile+cheek_pinch has no take (no positive segment)" in messages
+    assert not any("combination" in m for m in
+                   (p.message for p in find_problems(project.labels, n_frames, project.template)))

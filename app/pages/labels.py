@@ -28,8 +28,8 @@ from app.pages.base import Page
 from app.pages.labels_commands import LabelsEditCommand
 from model.editing import copy_labels
 from app.workers import Worker
-from model.calibration import combination_gestures, session_gestures
-from model.catalogue import GESTURES, is_combination_gesture
+from model.calibration import session_gestures
+from model.catalogue import GESTURES
 from model.errors import CoartError
 from model.labels import Labels, Segment
 from model.registration import registrar_for
@@ -262,8 +262,7 @@ class LabelsPage(Page):
         labels = self._labels()
         self._problems = ([] if labels is None else
                           find_problems(labels, self._n_frames, self.project.template,
-                                        energies=self._current_energy())
-                          + combination_problems(labels, self.project.template))
+                                        energies=self._current_energy()))
         self.problems_panel.show_problems(
             [f"frame {problem.frame}: {problem.message}" for problem in self._problems],
             "No labels yet: press P at the start of a take, or Propose segments"
@@ -530,24 +529,6 @@ class LabelsPage(Page):
         if problem.segment is not None:
             self.timeline.setSelectedIndex(problem.segment)
         self.timeline.setFocus()
-
-
-def combination_problems(labels: Labels, template) -> list[Problem]:
-    """What model.segmentation.find_problems leaves to the combinations (pseudo-muscles): a
-    combination of the template without a take, and takes of a combination that no CR lists
-    (they would train nothing)."""
-    labelled = {s.gesture for s in labels.segments if s.phase == "positive"}
-    first = labels.segments[0].start if labels.segments else 0
-    problems = [Problem(f"combination {g} has no take (no positive segment)", first, None)
-                for g in combination_gestures(template) if g not in labelled]
-    listed = set(combination_gestures(template))
-    for index, segment in enumerate(labels.segments):
-        if (segment.phase == "positive" and is_combination_gesture(segment.gesture)
-                and segment.gesture not in listed and segment.regions is None):
-            problems.append(Problem(f"segment {index}: no CR lists the combination "
-                                    f"{segment.gesture} (add it on Regions)",
-                                    segment.start, index))
-    return problems
 
 
 def _energy_of_project(video, template, led_reference, registrar, neutral_frame, ksize, *,
