@@ -51,7 +51,7 @@ def test_new_project_with_a_hidden_led_opens_capture_asking_for_the_clicks(qtbot
     page = win.pages["capture"]
     assert win.current_page_key() == "capture"
     assert page.leds_prompt.isVisible() and "click the four leds" in page.leds_prompt.text().lower()
-    assert page.overlay.isSeeding() and page.frame_index == 0
+    assert page.overlay.is_seeding() and page.frame_index == 0
     clicks = NEUTRAL_LEDS + [1.5, -1.0]
     page.overlay.seedPoints.emit(clicks)   # what the fourth click emits
     np.testing.assert_allclose(win.project.led_reference[[0, 2, 3]], NEUTRAL_LEDS[[0, 2, 3]], atol=0.5)

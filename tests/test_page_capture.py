@@ -34,12 +34,12 @@ def click_check(qtbot, box):
 
 
 def click_image(qtbot, view, x, y):
-    qtbot.mouseClick(view.viewport(), Qt.MouseButton.LeftButton, pos=view.mapFromImage(x, y))
+    qtbot.mouseClick(view.viewport(), Qt.MouseButton.LeftButton, pos=view.map_from_image(x, y))
 
 
 def strip_colour(page, frame):
     image = page.strip.grab().toImage()
-    x = int((frame + 0.5) / page.strip.frameCount() * image.width())
+    x = int((frame + 0.5) / page.strip.frame_count() * image.width())
     c = image.pixelColor(x, image.height() // 2)
     return c.red(), c.green(), c.blue()
 
@@ -55,10 +55,10 @@ def test_seed_leds_by_clicks_sets_the_reference_and_undo_restores(qtbot, window)
     project.mark_dirty("leds")
     assert page.needs() == "LED reference missing"
     qtbot.mouseClick(page.seed_button, Qt.MouseButton.LeftButton)
-    assert page.overlay.isSeeding()
+    assert page.overlay.is_seeding()
     for x, y in LED_CENTRES + 2.0:   # a little off: the seed snaps to the blobs
         click_image(qtbot, page.view, x, y)
-    assert not page.overlay.isSeeding()
+    assert not page.overlay.is_seeding()
     assert window.undo_stack.count() == 1
     np.testing.assert_allclose(project.led_reference, original, atol=0.3)
     assert np.allclose(project.extra[SEEDS_KEY]["0"], project.led_reference)
@@ -95,7 +95,7 @@ def test_threshold_drag_is_one_command_with_live_feedback(qtbot, window):
     assert f"Threshold {after} (fixed)" in page.feedback_label.text()
     # the view now redraws with the pixels above the threshold painted over the frame
     click_check(qtbot, page.show_mask)
-    assert page.view.hasOverlay()
+    assert page.view.has_overlay()
     stack.undo()
     assert project.led_params.threshold == before and page.threshold_slider.value() == before
     stack.undo()

@@ -84,7 +84,7 @@ def test_keys_step_start_phases_and_set_edges(qtbot, tmp_path):
     tl = page.timeline
     tl.setFocus()
     page.gesture_combo.setCurrentText("snarl")
-    tl.setPlayhead(100)
+    tl.set_playhead(100)
     qtbot.keyClick(tl, Qt.Key.Key_P)
     labels = page.project.labels
     assert [s.to_dict() for s in labels.segments] == [
@@ -120,7 +120,7 @@ def test_delete_key_removes_the_selected_segment(qtbot, page, project):
     segment = project.labels.segments[i]
     qtbot.mouseClick(page.timeline.viewport(), LEFT,
                      pos=at(page, (segment.start + segment.end) / 2, row_y(page, "frown")))
-    assert page.timeline.selectedIndex() == i and "frown apex" in page.segment_label.text()
+    assert page.timeline.selected_index() == i and "frown apex" in page.segment_label.text()
     qtbot.keyClick(page.timeline, Qt.Key.Key_Delete)
     assert len(project.labels.segments) == n - 1
     assert any("gap" in p.message for p in page._problems)   # positive .. negative now
@@ -130,7 +130,7 @@ def test_delete_key_removes_the_selected_segment(qtbot, page, project):
 
 def test_per_cr_override_applies_to_the_whole_take(qtbot, page, project):
     i = index_of(project.labels, "smile", "apex")
-    page.timeline.setSelectedIndex(i)
+    page.timeline.set_selected_index(i)
     assert [page.region_list.item(k).checkState() == Qt.CheckState.Checked
             for k in range(page.region_list.count())].count(True) == 2   # CR5 and CR6
     qtbot.mouseClick(page.all_regions_check, LEFT)
@@ -155,12 +155,12 @@ def test_problems_are_listed_and_clicking_one_jumps_to_it(qtbot, page, project):
     assert page.needs() == "1 problem"
     item = page.problem_list.item(0)
     assert "overlaps" in item.text() and "eye_blink" in item.text()
-    page.timeline.setPlayhead(0)
+    page.timeline.set_playhead(0)
     qtbot.mouseClick(page.problem_list.viewport(), LEFT,
                      pos=page.problem_list.visualItemRect(item).center())
     problem = page._problems[0]
     assert page.timeline.playhead() == problem.frame == project.labels.segments[i + 1].start
-    assert page.timeline.selectedIndex() == problem.segment == i + 1
+    assert page.timeline.selected_index() == problem.segment == i + 1
     assert "eye_blink apex" in page.segment_label.text()
     page.undo_stack.undo()
     assert page.needs() is None and page.problem_list.item(0).text() == "No problems"
@@ -207,14 +207,14 @@ def test_energy_curve_and_thumbnail_follow_the_video(qtbot, page, project):
     cr5 = page.timeline.energyCurve.yData
     assert cr5[smile[1].start:smile[1].end + 1].mean() > 2 * cr5[:10].mean()
     page.timeline.setFocus()
-    page.timeline.setPlayhead(40)
+    page.timeline.set_playhead(40)
     qtbot.keyClick(page.timeline, Qt.Key.Key_Right)
     qtbot.waitUntil(lambda: np.array_equal(page.thumbnail.image(), page._source.read(41)))
     assert "frame 41 of 357" in page.frame_label.text()
 
 
 def test_neutral_button_sets_the_neutral_frame_and_recomputes_energy(qtbot, page, project):
-    page.timeline.setPlayhead(5)
+    page.timeline.set_playhead(5)
     qtbot.mouseClick(page.neutral_button, LEFT)
     assert project.labels.neutral_frame == 5
     assert page.energy_bar.isVisible()           # a new neutral frame: new energy

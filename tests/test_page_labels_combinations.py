@@ -45,7 +45,7 @@ def test_the_combination_gesture_is_listed_and_labelled_with_keys(qtbot, page):
     tl.setFocus()
     start = free_frame(project.labels)
     for offset, key in ((0, Qt.Key.Key_P), (5, Qt.Key.Key_A), (10, Qt.Key.Key_N)):
-        tl.setPlayhead(start + offset)
+        tl.set_playhead(start + offset)
         qtbot.keyClick(tl, key)
     added = project.labels.segments[n:]
     assert [(s.gesture, s.phase, s.start) for s in added] == [
@@ -68,7 +68,7 @@ def test_a_take_of_a_combination_no_cr_lists_is_a_problem(qtbot, page):
     tl = page.timeline
     page.gesture_combo.setCurrentText(WIDE_SMILE)
     tl.setFocus()
-    tl.setPlayhead(free_frame(project.labels))
+    tl.set_playhead(free_frame(project.labels))
     qtbot.keyClick(tl, Qt.Key.Key_P)
     plain = copy_template(project.template)
     plain.region("CR5").combinations = ()

@@ -36,12 +36,12 @@ def page(qtbot, project):
     page.show()
     qtbot.waitExposed(page)
     page.set_project(project, stack)
-    page.editor.fitImage()
+    page.editor.fit_image()
     return page
 
 
 def at(page, x, y) -> QPoint:
-    return page.editor.mapFromImage(x, y)
+    return page.editor.map_from_image(x, y)
 
 
 def click(qtbot, page, x, y):
@@ -92,7 +92,7 @@ def test_escape_cancels_a_drawing_without_an_edit(qtbot, page, project):
     for x, y in [(20, 150), (60, 140), (70, 200)]:
         click(qtbot, page, x, y)
     qtbot.keyClick(page.editor, Qt.Key.Key_Escape)
-    assert not page.editor.isDrawing() and page.undo_stack.count() == 0
+    assert not page.editor.is_drawing() and page.undo_stack.count() == 0
     assert len(project.template.regions) == 9
 
 
@@ -127,7 +127,7 @@ def test_double_click_on_an_edge_inserts_and_right_click_deletes_a_vertex(qtbot,
     polygon = project.template.region("CR8").polygon.copy()
     a, b = polygon[0], polygon[1]
     mid = (a + b) / 2
-    page.editor.setSelectedIndex(8)
+    page.editor.set_selected_index(8)
     qtbot.mouseDClick(page.editor.viewport(), LEFT, pos=at(page, *mid))
     inserted = project.template.region("CR8").polygon
     assert len(inserted) == len(polygon) + 1
@@ -223,7 +223,7 @@ def test_loading_a_template_for_another_frame_size_names_the_file(qtbot, page, t
 
 def test_difference_overlay_shows_the_gesture_and_the_laplacian_toggle(qtbot, page):
     page.gesture_combo.setCurrentText("smile")
-    assert page.editor.hasOverlay()
+    assert page.editor.has_overlay()
     assert "smile, take 1 of 1" in page.note_label.text()
     raw = page.editor.overlayItem.image.copy()
     mouth, forehead = raw[150:200, 110:210], raw[20:60, 110:210]
@@ -232,14 +232,14 @@ def test_difference_overlay_shows_the_gesture_and_the_laplacian_toggle(qtbot, pa
     assert "(Laplacian)" in page.note_label.text()
     assert not np.array_equal(page.editor.overlayItem.image, raw)
     page.opacity_slider.setValue(20)
-    assert page.editor.overlayOpacity() == pytest.approx(0.2)
+    assert page.editor.overlay_opacity() == pytest.approx(0.2)
 
 
 def test_without_labels_the_page_says_what_to_do(qtbot, tmp_path):
     page = RegionsPage()
     qtbot.addWidget(page)
     page.set_project(make_project(tmp_path, labelled=False), QUndoStack(page))
-    assert not page.editor.hasOverlay()
+    assert not page.editor.has_overlay()
     assert "Labels page" in page.note_label.text()
 
 

@@ -356,7 +356,7 @@ def test_labels_thumbnail_follows_a_dragged_edge_and_bands_carry_letters(qtbot, 
     page = build_page(qtbot, project)
     i = index_of(project.labels, "smile", "negative")
     end = project.labels.segments[i].end
-    page.timeline.setPlayhead(0)
+    page.timeline.set_playhead(0)
     viewport = page.timeline.viewport()
     y = row_y(page, "smile")
     qtbot.mousePress(viewport, LEFT, pos=at(page, end + 0.5, y))
@@ -407,9 +407,9 @@ def test_regions_colour_scale_smooth_and_fill_options(qtbot, tmp_path):
     scale = page.scale_bar.pixmap().toImage()
     left, right = QColor(scale.pixel(2, 6)), QColor(scale.pixel(scale.width() - 3, 6))
     assert left.blue() > left.red() and right.red() > right.blue()   # blue darker, red brighter
-    assert page.editor.fillAlpha() == 0                  # outlines only by default
+    assert page.editor.fill_alpha() == 0                  # outlines only by default
     qtbot.mouseClick(page.fill_check, LEFT, pos=QPoint(8, page.fill_check.height() // 2))
-    assert page.editor.fillAlpha() > 0
+    assert page.editor.fill_alpha() > 0
     smooth_on = page.editor.grab().toImage()
     qtbot.mouseClick(page.smooth_check, LEFT, pos=QPoint(8, page.smooth_check.height() // 2))
     assert not page.smooth_check.isChecked()

@@ -17,15 +17,15 @@ def view(qtbot):
     qtbot.addWidget(w)
     w.show()
     qtbot.waitExposed(w)
-    w.fitImage()
+    w.fit_image()
     return w
 
 
 def test_click_reports_image_coordinates(qtbot, view):
     with qtbot.waitSignal(view.imageClicked) as blocker:
-        qtbot.mouseClick(view.viewport(), LEFT, pos=view.mapFromImage(100, 50))
+        qtbot.mouseClick(view.viewport(), LEFT, pos=view.map_from_image(100, 50))
     x, y = blocker.args
-    tol = view.imageUnitsPerPixel()
+    tol = view.image_units_per_pixel()
     assert abs(x - 100) <= tol and abs(y - 50) <= tol
 
 
@@ -38,7 +38,7 @@ def test_pixel_centres_map_to_integer_coordinates(view):
 def test_drag_pans_instead_of_clicking(qtbot, view):
     clicks = []
     view.imageClicked.connect(lambda x, y: clicks.append((x, y)))
-    start = view.mapFromImage(160, 120)
+    start = view.map_from_image(160, 120)
     before = view.viewBox.viewRect()
     qtbot.mousePress(view.viewport(), LEFT, pos=start)
     for dx in (10, 20, 40):
@@ -52,8 +52,8 @@ def test_signed_overlay_is_transparent_at_zero(view):
     diff = np.zeros((240, 320), np.float32)
     diff[100:120, 100:140] = 5.0
     diff[10:20, 10:20] = -2.0
-    view.setOverlay(diff, opacity=0.5)
-    assert view.hasOverlay() and view.overlayOpacity() == pytest.approx(0.5)
+    view.set_overlay(diff, opacity=0.5)
+    assert view.has_overlay() and view.overlay_opacity() == pytest.approx(0.5)
     lut = view.overlayItem.lut
     assert lut[128, 3] < 10 and lut[0, 3] == 255 and lut[255, 3] == 255
     assert view.overlayItem.levels[0] == pytest.approx(-5.0)
@@ -61,11 +61,11 @@ def test_signed_overlay_is_transparent_at_zero(view):
 
 def test_overlay_of_wrong_shape_is_refused(view):
     with pytest.raises(ValueError, match="overlay"):
-        view.setOverlay(np.zeros((10, 10)))
+        view.set_overlay(np.zeros((10, 10)))
 
 
 def test_new_image_of_other_size_drops_overlay_and_refits(view):
-    view.setOverlay(np.ones((240, 320)))
-    view.setImage(np.zeros((100, 50, 3), np.uint8))
-    assert not view.hasOverlay() and view.imageSize() == (50, 100)
+    view.set_overlay(np.ones((240, 320)))
+    view.set_image(np.zeros((100, 50, 3), np.uint8))
+    assert not view.has_overlay() and view.image_size() == (50, 100)
     assert view.viewBox.viewRect().contains(QtCore.QRectF(-0.5, -0.5, 50, 100))

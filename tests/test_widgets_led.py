@@ -19,27 +19,27 @@ def view(qtbot):
     qtbot.addWidget(w)
     w.show()
     qtbot.waitExposed(w)
-    w.fitImage()
+    w.fit_image()
     return w
 
 
 def click(qtbot, view, x, y):
-    qtbot.mouseClick(view.viewport(), LEFT, pos=view.mapFromImage(x, y))
+    qtbot.mouseClick(view.viewport(), LEFT, pos=view.map_from_image(x, y))
 
 
 def test_seed_by_four_clicks_emits_points_in_click_order(qtbot, view):
     overlay = LedOverlay(view)
-    overlay.setLeds(None, "lost")
-    overlay.startSeeding()
+    overlay.set_leds(None, "lost")
+    overlay.start_seeding()
     for x, y in SAMPLE_LEDS[:3]:
         click(qtbot, view, x, y)
-    assert overlay.isSeeding() and len(overlay.seedClicks()) == 3
+    assert overlay.is_seeding() and len(overlay.seed_clicks()) == 3
     with qtbot.waitSignal(overlay.seedPoints) as blocker:
         click(qtbot, view, *SAMPLE_LEDS[3])
     pts = blocker.args[0]
     assert pts.shape == (4, 2) and pts.dtype == np.float64
-    np.testing.assert_allclose(pts, SAMPLE_LEDS, atol=view.imageUnitsPerPixel())
-    assert not overlay.isSeeding() and overlay.status() == "seeded"
+    np.testing.assert_allclose(pts, SAMPLE_LEDS, atol=view.image_units_per_pixel())
+    assert not overlay.is_seeding() and overlay.status() == "seeded"
     np.testing.assert_array_equal(overlay.leds(), pts)
 
 
@@ -47,13 +47,13 @@ def test_backspace_takes_back_a_click_and_escape_cancels(qtbot, view):
     overlay = LedOverlay(view)
     seeds = []
     overlay.seedPoints.connect(seeds.append)
-    overlay.startSeeding()
+    overlay.start_seeding()
     click(qtbot, view, 10, 10)
     click(qtbot, view, 20, 10)
     qtbot.keyClick(view, Qt.Key.Key_Backspace)
-    assert len(overlay.seedClicks()) == 1
+    assert len(overlay.seed_clicks()) == 1
     qtbot.keyClick(view, Qt.Key.Key_Escape)
-    assert not overlay.isSeeding()
+    assert not overlay.is_seeding()
     click(qtbot, view, 30, 10)  # clicks outside seed mode do nothing
     assert seeds == [] and overlay.leds() is None
 
@@ -61,9 +61,9 @@ def test_backspace_takes_back_a_click_and_escape_cancels(qtbot, view):
 def test_seeding_screenshot_shows_prompt(qtbot, view, tmp_path):
     overlay = LedOverlay(view)
     before = view.grab().toImage()
-    overlay.startSeeding()
+    overlay.start_seeding()
     click(qtbot, view, *SAMPLE_LEDS[0])
-    assert "LED 2 of 4: TR" in overlay.promptText()
+    assert "LED 2 of 4: TR" in overlay.prompt_text()
     out = tmp_path / "led_seeding.png"
     assert view.grab().save(str(out))
     from PySide6.QtGui import QImage
@@ -72,23 +72,23 @@ def test_seeding_screenshot_shows_prompt(qtbot, view, tmp_path):
 
 def test_markers_follow_points_and_status(view):
     overlay = LedOverlay(view)
-    overlay.setLeds(SAMPLE_LEDS, "redetected")
+    overlay.set_leds(SAMPLE_LEDS, "redetected")
     assert overlay.status() == "redetected"
     xs, ys = overlay._markers.getData()
     np.testing.assert_array_equal(np.c_[xs, ys], SAMPLE_LEDS)
     with pytest.raises(ValueError, match="status"):
-        overlay.setLeds(SAMPLE_LEDS, "great")
+        overlay.set_leds(SAMPLE_LEDS, "great")
     with pytest.raises(ValueError, match="LED points"):
-        overlay.setLeds(SAMPLE_LEDS[:3], "tracked")
+        overlay.set_leds(SAMPLE_LEDS[:3], "tracked")
 
 
 def test_markerless_labels_the_points_as_the_face_box(qtbot, view, tmp_path):
     overlay = LedOverlay(view)
-    overlay.setLeds(SAMPLE_LEDS, "tracked")
+    overlay.set_leds(SAMPLE_LEDS, "tracked")
     assert overlay.pointLabels() == ["1 TL", "2 TR", "3 BL", "4 BR"]
     assert overlay.statusText() == "tracked"
     leds = view.grab().toImage()
-    overlay.setMethod("markerless")
+    overlay.set_method("markerless")
     assert overlay.method() == "markerless"
     assert overlay.pointLabels() == ["face TL", "face TR", "face BL", "face BR"]
     assert overlay.statusText() == "face box: tracked"
@@ -96,11 +96,11 @@ def test_markerless_labels_the_points_as_the_face_box(qtbot, view, tmp_path):
     face_box = view.grab().toImage()
     face_box.save(str(tmp_path / "markerless.png"))
     # The label beside the TL point is drawn differently (wider text): pixels there change.
-    x, y = (int(v) for v in view.mapFromImage(*SAMPLE_LEDS[0]).toTuple())
+    x, y = (int(v) for v in view.map_from_image(*SAMPLE_LEDS[0]).toTuple())
     box = [(x + dx, y - dy) for dx in range(0, 60, 2) for dy in range(0, 24, 2)]
     changed = sum(leds.pixel(px, py) != face_box.pixel(px, py) for px, py in box)
     assert changed > 10
-    overlay.setMethod("leds")
+    overlay.set_method("leds")
     assert overlay.pointLabels()[0] == "1 TL" and overlay.statusText() == "tracked"
     with pytest.raises(ValueError, match="unknown registration method"):
-        overlay.setMethod("magnets")
+        overlay.set_method("magnets")

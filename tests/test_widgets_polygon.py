@@ -18,12 +18,12 @@ def editor(qtbot):
     qtbot.addWidget(w)
     w.show()
     qtbot.waitExposed(w)
-    w.fitImage()
+    w.fit_image()
     return w
 
 
 def at(editor, x, y):
-    return editor.mapFromImage(x, y)
+    return editor.map_from_image(x, y)
 
 
 def click(qtbot, editor, x, y, button=LEFT, modifier=Qt.KeyboardModifier.NoModifier):
@@ -46,36 +46,36 @@ def record(signal):
 
 def test_draw_polygon_by_clicks_and_enter(qtbot, editor):
     added = record(editor.polygonAdded)
-    editor.startDrawing("CR5")
+    editor.start_drawing("CR5")
     clicked = [(104, 148), (142, 146), (148, 196), (108, 198)]
     for x, y in clicked:
         click(qtbot, editor, x, y)
-    assert len(editor.draftVertices()) == 4 and not added
+    assert len(editor.draft_vertices()) == 4 and not added
     qtbot.keyClick(editor, Qt.Key.Key_Return)
     assert len(added) == 1
     name, pts = added[0]
     assert name == "CR5"
-    np.testing.assert_allclose(pts, clicked, atol=editor.imageUnitsPerPixel())
-    assert not editor.isDrawing() and editor.count() == 1 and editor.selectedIndex() == 0
+    np.testing.assert_allclose(pts, clicked, atol=editor.image_units_per_pixel())
+    assert not editor.is_drawing() and editor.count() == 1 and editor.selected_index() == 0
 
 
 def test_backspace_removes_last_vertex_and_escape_cancels(qtbot, editor):
     added = record(editor.polygonAdded)
-    editor.startDrawing()
+    editor.start_drawing()
     for x, y in [(10, 10), (50, 10), (50, 50)]:
         click(qtbot, editor, x, y)
     qtbot.keyClick(editor, Qt.Key.Key_Backspace)
-    assert len(editor.draftVertices()) == 2
+    assert len(editor.draft_vertices()) == 2
     qtbot.keyClick(editor, Qt.Key.Key_Return)  # two vertices: cannot close yet
-    assert editor.isDrawing() and not added
+    assert editor.is_drawing() and not added
     qtbot.keyClick(editor, Qt.Key.Key_Escape)
-    assert not editor.isDrawing() and editor.count() == 0 and not added
+    assert not editor.is_drawing() and editor.count() == 0 and not added
 
 
 @pytest.mark.parametrize("click_first", [True, False], ids=["click+dclick", "bare-dclick"])
 def test_double_click_places_last_vertex_once_and_closes(qtbot, editor, click_first):
     added = record(editor.polygonAdded)
-    editor.startDrawing()
+    editor.start_drawing()
     for x, y in [(10, 10), (60, 10), (60, 60)]:
         click(qtbot, editor, x, y)
     if click_first:  # what a user's double-click delivers: a click, then the double-click
@@ -87,20 +87,20 @@ def test_double_click_places_last_vertex_once_and_closes(qtbot, editor, click_fi
 
 def test_click_on_first_vertex_closes(qtbot, editor):
     added = record(editor.polygonAdded)
-    editor.startDrawing()
+    editor.start_drawing()
     for x, y in [(10, 10), (60, 10), (60, 60), (10.5, 10.5)]:
         click(qtbot, editor, x, y)
     assert len(added) == 1 and len(added[0][1]) == 3
 
 
 def test_drawing_clicks_are_clamped_to_the_image(qtbot, editor):
-    editor.startDrawing()
+    editor.start_drawing()
     click(qtbot, editor, -3, -3)
-    np.testing.assert_array_equal(editor.draftVertices(), [[0, 0]])
+    np.testing.assert_array_equal(editor.draft_vertices(), [[0, 0]])
 
 
 def test_drag_vertex_emits_one_change_with_old_and_new(qtbot, editor):
-    editor.setPolygons([("CR0", SQUARE)])
+    editor.set_polygons([("CR0", SQUARE)])
     changed, preview = record(editor.polygonChanged), record(editor.polygonPreview)
     drag(qtbot, editor, (160, 160), (180, 190))
     assert len(changed) == 1 and len(preview) >= 2
@@ -109,24 +109,24 @@ def test_drag_vertex_emits_one_change_with_old_and_new(qtbot, editor):
     np.testing.assert_array_equal(old, SQUARE)
     expected = SQUARE.copy()
     expected[2] = (180, 190)
-    np.testing.assert_allclose(new, expected, atol=editor.imageUnitsPerPixel())
+    np.testing.assert_allclose(new, expected, atol=editor.image_units_per_pixel())
     np.testing.assert_array_equal(editor.polygon(0), new)
-    assert editor.selectedVertex() == 2
+    assert editor.selected_vertex() == 2
 
 
 def test_drag_inside_moves_whole_polygon_and_stays_in_image(qtbot, editor):
-    editor.setPolygons([("CR0", SQUARE)])
+    editor.set_polygons([("CR0", SQUARE)])
     changed = record(editor.polygonChanged)
     drag(qtbot, editor, (130, 130), (150, 120))
     assert len(changed) == 1
-    np.testing.assert_allclose(changed[0][2], SQUARE + (20, -10), atol=editor.imageUnitsPerPixel())
+    np.testing.assert_allclose(changed[0][2], SQUARE + (20, -10), atol=editor.image_units_per_pixel())
     drag(qtbot, editor, (150, 120), (400, 120))  # far past the right border
     assert len(changed) == 2
     assert changed[1][2][:, 0].max() == pytest.approx(319.0)
 
 
 def test_click_selects_and_empty_click_deselects(qtbot, editor):
-    editor.setPolygons([("A", SQUARE), ("B", SQUARE + 100)])
+    editor.set_polygons([("A", SQUARE), ("B", SQUARE + 100)])
     selected, changed = record(editor.polygonSelected), record(editor.polygonChanged)
     click(qtbot, editor, 230, 230)
     click(qtbot, editor, 20, 20)
@@ -134,25 +134,25 @@ def test_click_selects_and_empty_click_deselects(qtbot, editor):
 
 
 def test_shift_click_on_edge_inserts_vertex(qtbot, editor):
-    editor.setPolygons([("CR0", SQUARE)])
+    editor.set_polygons([("CR0", SQUARE)])
     changed = record(editor.polygonChanged)
     click(qtbot, editor, 130, 100, modifier=Qt.KeyboardModifier.ShiftModifier)
     assert len(changed) == 1
     new = changed[0][2]
     assert len(new) == 5
-    np.testing.assert_allclose(new[1], (130, 100), atol=editor.imageUnitsPerPixel())
+    np.testing.assert_allclose(new[1], (130, 100), atol=editor.image_units_per_pixel())
 
 
 def test_double_click_on_edge_inserts_vertex(qtbot, editor):
-    editor.setPolygons([("CR0", SQUARE)])
+    editor.set_polygons([("CR0", SQUARE)])
     changed = record(editor.polygonChanged)
     qtbot.mouseDClick(editor.viewport(), LEFT, pos=at(editor, 160, 125))
     assert len(changed) == 1 and len(changed[0][2]) == 5
-    np.testing.assert_allclose(changed[0][2][2], (160, 125), atol=editor.imageUnitsPerPixel())
+    np.testing.assert_allclose(changed[0][2][2], (160, 125), atol=editor.image_units_per_pixel())
 
 
 def test_right_click_deletes_vertex_but_keeps_a_triangle(qtbot, editor):
-    editor.setPolygons([("CR0", SQUARE)])
+    editor.set_polygons([("CR0", SQUARE)])
     changed = record(editor.polygonChanged)
     click(qtbot, editor, 100, 100, RIGHT)
     assert len(changed) == 1
@@ -162,7 +162,7 @@ def test_right_click_deletes_vertex_but_keeps_a_triangle(qtbot, editor):
 
 
 def test_delete_key_removes_selected_vertex_then_polygon(qtbot, editor):
-    editor.setPolygons([("CR0", np.vstack([SQUARE, [[130, 180]]]))])
+    editor.set_polygons([("CR0", np.vstack([SQUARE, [[130, 180]]]))])
     changed, removed = record(editor.polygonChanged), record(editor.polygonRemoved)
     click(qtbot, editor, 130, 180)  # selects vertex 4
     qtbot.keyClick(editor, Qt.Key.Key_Delete)
@@ -175,14 +175,14 @@ def test_delete_key_removes_selected_vertex_then_polygon(qtbot, editor):
 def test_setters_emit_nothing(qtbot, editor):
     signals = [editor.polygonAdded, editor.polygonChanged, editor.polygonRemoved]
     calls = [record(s) for s in signals]
-    editor.setPolygons([("A", SQUARE)])
-    editor.addPolygon("B", SQUARE + 10, index=0)
-    editor.setPolygon(1, SQUARE + 5)
-    editor.removePolygon(0)
+    editor.set_polygons([("A", SQUARE)])
+    editor.add_polygon("B", SQUARE + 10, index=0)
+    editor.set_polygon(1, SQUARE + 5)
+    editor.remove_polygon(0)
     assert all(not c for c in calls)
     assert [n for n, _ in editor.polygons()] == ["A"]
 
 
 def test_bad_polygon_is_refused(editor):
     with pytest.raises(ValueError, match="polygon"):
-        editor.setPolygons([("A", [[0, 0], [1, 1]])])
+        editor.set_polygons([("A", [[0, 0], [1, 1]])])

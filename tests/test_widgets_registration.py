@@ -32,7 +32,7 @@ def test_low_confidence_frames_are_violet_below_their_status(qtbot):
     assert rgb(image, 15, 10) == LED_STATUS_COLOURS["tracked"]
     assert rgb(image, 75, 10) == LED_STATUS_COLOURS["lost"]
     assert "low confidence" in strip.toolTip()
-    strip.setFrameCount(10)
+    strip.set_frame_count(10)
     assert strip.low_confidence_frames() == []
 
 

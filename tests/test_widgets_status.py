@@ -16,7 +16,7 @@ def strip(qtbot):
     qtbot.addWidget(w)
     w.show()
     qtbot.waitExposed(w)
-    w.setStatuses(["tracked"] * 50 + ["lost"] * 25 + ["redetected"] * 25)
+    w.set_statuses(["tracked"] * 50 + ["lost"] * 25 + ["redetected"] * 25)
     return w
 
 
@@ -36,7 +36,7 @@ def test_drag_scrubs_through_frames(qtbot, strip):
 
 
 def test_painted_colours_match_statuses(strip):
-    strip.setStatus(99, None)
+    strip.set_status(99, None)
     image = strip.grab().toImage()
     for x, status in [(100, "tracked"), (300, "lost"), (450, "redetected"), (498, None)]:
         assert image.pixelColor(x, 6) == QtGui.QColor(*LED_STATUS_COLOURS[status])
@@ -45,4 +45,4 @@ def test_painted_colours_match_statuses(strip):
 
 def test_unknown_status_is_refused(strip):
     with pytest.raises(ValueError, match="unknown status"):
-        strip.setStatuses(["tracked", "fine"])
+        strip.set_statuses(["tracked", "fine"])

@@ -21,9 +21,9 @@ def timeline(qtbot):
     qtbot.addWidget(w)
     w.show()
     qtbot.waitExposed(w)
-    w.setFrameCount(300)
-    w.setEnergy(np.sin(np.arange(300) / 10.0) ** 2)
-    w.setSegments(SMILE)
+    w.set_frame_count(300)
+    w.set_energy(np.sin(np.arange(300) / 10.0) ** 2)
+    w.set_segments(SMILE)
     return w
 
 
@@ -56,7 +56,7 @@ def test_drag_end_edge_emits_one_edit_with_snapped_frames(qtbot, timeline):
     assert edited == [(2, (143, 155), (143, 160))]
     assert preview and preview[-1] == (2, 143, 160)
     assert timeline.segments()[2][2:4] == (143, 160)
-    assert timeline.selectedIndex() == 2
+    assert timeline.selected_index() == 2
 
 
 def test_shared_boundary_moves_the_band_under_the_cursor(qtbot, timeline):
@@ -99,7 +99,7 @@ def test_scrub_in_energy_area_moves_playhead(qtbot, timeline):
 
 def test_keyboard_steps_playhead_and_requests_phases(qtbot, timeline):
     moved, requested = record(timeline.playheadMoved), record(timeline.phaseStartRequested)
-    timeline.setPlayhead(10)
+    timeline.set_playhead(10)
     timeline.setFocus()
     qtbot.keyClick(timeline, Qt.Key.Key_Right)
     qtbot.keyClick(timeline, Qt.Key.Key_Right, Qt.KeyboardModifier.ShiftModifier)
@@ -115,13 +115,13 @@ def test_keyboard_steps_playhead_and_requests_phases(qtbot, timeline):
 
 def test_brackets_set_selected_segment_start_and_end(qtbot, timeline):
     edited = record(timeline.segmentEdited)
-    timeline.setSelectedIndex(1)
+    timeline.set_selected_index(1)
     timeline.setFocus()
-    timeline.setPlayhead(133)
+    timeline.set_playhead(133)
     qtbot.keyClick(timeline, Qt.Key.Key_BracketLeft)
-    timeline.setPlayhead(145)
+    timeline.set_playhead(145)
     qtbot.keyClick(timeline, Qt.Key.Key_BracketRight)
-    timeline.setPlayhead(150)
+    timeline.set_playhead(150)
     qtbot.keyClick(timeline, Qt.Key.Key_BracketLeft)  # start after end: refused
     assert edited == [(1, (135, 142), (133, 142)), (1, (133, 142), (133, 145))]
 
@@ -130,29 +130,29 @@ def test_delete_requests_removal_of_selected(qtbot, timeline):
     requested = record(timeline.segmentDeleteRequested)
     timeline.setFocus()
     qtbot.keyClick(timeline, Qt.Key.Key_Delete)  # nothing selected
-    timeline.setSelectedIndex(2)
+    timeline.set_selected_index(2)
     qtbot.keyClick(timeline, Qt.Key.Key_Delete)
     assert requested == [(2,)]
 
 
 def test_problem_marker_click_jumps_playhead(qtbot, timeline):
     clicked, moved = record(timeline.problemClicked), record(timeline.playheadMoved)
-    timeline.setProblems([(200, "gap"), (250, "overlap")])
+    timeline.set_problems([(200, "gap"), (250, "overlap")])
     qtbot.mouseClick(timeline.viewport(), LEFT, pos=at(timeline, 250, 1.08))
     assert clicked == [(1,)] and moved == [(250,)]
 
 
 def test_accepts_model_segments_and_adds_rows_for_unknown_gestures(timeline):
-    timeline.setSegments([Segment("smile", "apex", 5, 9), Segment("wink", "positive", 1, 2)])
+    timeline.set_segments([Segment("smile", "apex", 5, 9), Segment("wink", "positive", 1, 2)])
     assert timeline.rows()[-1] == "wink"
     assert timeline.segments()[0][:4] == ("smile", "apex", 5, 9)
 
 
 def test_setters_emit_nothing_and_bad_input_is_refused(timeline):
     edited = record(timeline.segmentEdited)
-    timeline.setSegmentSpan(0, 100, 110)
+    timeline.set_segment_span(0, 100, 110)
     assert not edited
     with pytest.raises(ValueError, match="phase"):
-        timeline.setSegments([("smile", "hold", 1, 2)])
+        timeline.set_segments([("smile", "hold", 1, 2)])
     with pytest.raises(ValueError, match="energy"):
-        timeline.setEnergy(np.zeros(10))
+        timeline.set_energy(np.zeros(10))

@@ -44,10 +44,10 @@ class ImageView(pg.GraphicsView):
         self.setFocusPolicy(QtCore.Qt.FocusPolicy.StrongFocus)
         self.viewport().setMouseTracking(True)
         if image is not None:
-            self.setImage(image)
+            self.set_image(image)
 
     # ----------------------------------------------------------------------------- data
-    def setImage(self, image: np.ndarray, *, fit: bool | None = None) -> None:
+    def set_image(self, image: np.ndarray, *, fit: bool | None = None) -> None:
         """Show ``image`` (uint8/float ``(H, W)`` or ``(H, W, 3|4)``). The view is fitted to the
         image the first time and whenever its size changes, unless ``fit`` says otherwise."""
         img = np.asarray(image)
@@ -62,25 +62,25 @@ class ImageView(pg.GraphicsView):
             lo, hi = (float(finite.min()), float(finite.max())) if finite.size else (0.0, 1.0)
             self.imageItem.setImage(img, levels=(lo, hi if hi > lo else lo + 1.0))
         if self.overlayItem.image is not None and self.overlayItem.image.shape[:2] != img.shape[:2]:
-            self.clearOverlay()
+            self.clear_overlay()
         if fit if fit is not None else size_changed:
-            self.fitImage()
+            self.fit_image()
 
     def image(self) -> np.ndarray | None:
         return self._image
 
-    def imageSize(self) -> tuple[int, int] | None:
+    def image_size(self) -> tuple[int, int] | None:
         """(width, height) of the current image, or None."""
         return None if self._image is None else (self._image.shape[1], self._image.shape[0])
 
-    def fitImage(self) -> None:
+    def fit_image(self) -> None:
         """Zoom so the whole image is visible."""
-        size = self.imageSize()
+        size = self.image_size()
         if size is not None:
             rect = QtCore.QRectF(PIXEL_CENTRE_OFFSET, PIXEL_CENTRE_OFFSET, size[0], size[1])
             self.viewBox.setRange(rect=rect, padding=0.02)
 
-    def setOverlay(self, data: np.ndarray, *, colormap: str = "CET-D1",
+    def set_overlay(self, data: np.ndarray, *, colormap: str = "CET-D1",
                    levels: tuple[float, float] | None = None, opacity: float = 0.7,
                    fade: bool = True) -> None:
         """Colour-map ``data`` (float ``(H, W)``, the image's size) over the image.
@@ -90,7 +90,7 @@ class ImageView(pg.GraphicsView):
         ``fade`` the colours' alpha grows with the distance from the map's zero, so unchanged
         pixels leave the image underneath visible."""
         arr = np.asarray(data, dtype=np.float32)
-        size = self.imageSize()
+        size = self.image_size()
         if arr.ndim != 2 or (size is not None and arr.shape != (size[1], size[0])):
             raise ValueError(f"overlay: expected a 2-D array of the image's shape "
                              f"{None if size is None else (size[1], size[0])}, got {arr.shape}")
@@ -106,30 +106,30 @@ class ImageView(pg.GraphicsView):
         self.overlayItem.setOpacity(opacity)
         self.overlayItem.show()
 
-    def setOverlayOpacity(self, opacity: float) -> None:
+    def set_overlay_opacity(self, opacity: float) -> None:
         self.overlayItem.setOpacity(float(np.clip(opacity, 0.0, 1.0)))
 
-    def overlayOpacity(self) -> float:
+    def overlay_opacity(self) -> float:
         return self.overlayItem.opacity()
 
-    def clearOverlay(self) -> None:
+    def clear_overlay(self) -> None:
         self.overlayItem.clear()
         self.overlayItem.hide()
 
-    def hasOverlay(self) -> bool:
+    def has_overlay(self) -> bool:
         return self.overlayItem.isVisible()
 
     # ----------------------------------------------------------------------- coordinates
-    def mapToImage(self, viewport_pos: QtCore.QPointF | QtCore.QPoint) -> QtCore.QPointF:
+    def map_to_image(self, viewport_pos: QtCore.QPointF | QtCore.QPoint) -> QtCore.QPointF:
         """Viewport (widget) position -> image coordinates."""
         return self.viewBox.mapSceneToView(self.mapToScene(QtCore.QPoint(
             round(viewport_pos.x()), round(viewport_pos.y()))))
 
-    def mapFromImage(self, x: float, y: float) -> QtCore.QPoint:
+    def map_from_image(self, x: float, y: float) -> QtCore.QPoint:
         """Image coordinates -> viewport position (for overlays and tests driving the mouse)."""
         return self.mapFromScene(self.viewBox.mapViewToScene(QtCore.QPointF(x, y)))
 
-    def imageUnitsPerPixel(self) -> float:
+    def image_units_per_pixel(self) -> float:
         """How many image pixels one screen pixel spans at the current zoom."""
         return float(self.viewBox.viewPixelSize()[0])
 
@@ -140,7 +140,7 @@ class ImageView(pg.GraphicsView):
         super().mousePressEvent(ev)
 
     def mouseMoveEvent(self, ev: QtGui.QMouseEvent) -> None:
-        p = self.mapToImage(ev.position())
+        p = self.map_to_image(ev.position())
         self.imageHovered.emit(p.x(), p.y())
         super().mouseMoveEvent(ev)
 
@@ -148,6 +148,6 @@ class ImageView(pg.GraphicsView):
         press, self._press_pos = self._press_pos, None
         if (ev.button() == QtCore.Qt.MouseButton.LeftButton and press is not None
                 and (ev.position() - press).manhattanLength() <= self.CLICK_SLOP_PX):
-            p = self.mapToImage(ev.position())
+            p = self.map_to_image(ev.position())
             self.imageClicked.emit(p.x(), p.y())
         super().mouseReleaseEvent(ev)

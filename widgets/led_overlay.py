@@ -3,10 +3,10 @@
 Markers are rings in the tracking status colour (``widgets.common.LED_STATUS_COLOURS``) labelled
 with their order and name (1 TL, 2 TR, 3 BL, 4 BR), joined by the glasses quadrilateral; the
 status is also written in the image's top-left corner. With markerless registration
-(``setMethod("markerless")``) the four points are the corners of the face box, not LEDs: they
+(``set_method("markerless")``) the four points are the corners of the face box, not LEDs: they
 are labelled "face TL" … "face BR" (no LED numbering) and the status line says "face box".
 
-Seed mode (``startSeeding``): a prompt names the LED to click next, in TL, TR, BL, BR order; the
+Seed mode (``start_seeding``): a prompt names the LED to click next, in TL, TR, BL, BR order; the
 fourth click emits ``seedPoints(pts)`` with a float64 ``(4, 2)`` array in that order and shows
 them as "seeded". Backspace takes back the last click, Esc cancels; dragging still pans.
 """
@@ -57,7 +57,7 @@ class LedOverlay(QtCore.QObject):
         self._redraw()
 
     # ----------------------------------------------------------------------------- data
-    def setLeds(self, points: np.ndarray | None, status: str | None = None) -> None:
+    def set_leds(self, points: np.ndarray | None, status: str | None = None) -> None:
         """Show four LEDs ``(4, 2)`` TL, TR, BL, BR (None hides them) with their status."""
         if status not in LED_STATUS_COLOURS:
             raise ValueError(f"LED overlay: unknown status {status!r}")
@@ -67,7 +67,7 @@ class LedOverlay(QtCore.QObject):
         self._status = status
         self._redraw()
 
-    def setMethod(self, method: str) -> None:
+    def set_method(self, method: str) -> None:
         """What the points are: "leds" (the glasses' LEDs) or "markerless" (the face box)."""
         if method not in POINT_LABELS:
             raise ValueError(f"LED overlay: unknown registration method {method!r} "
@@ -94,26 +94,26 @@ class LedOverlay(QtCore.QObject):
         return self._status
 
     # ---------------------------------------------------------------------------- seeding
-    def startSeeding(self) -> None:
+    def start_seeding(self) -> None:
         self._seeds = []
         self.view.setFocus()
         self._redraw()
         self.seedingChanged.emit(True)
 
-    def cancelSeeding(self) -> None:
+    def cancel_seeding(self) -> None:
         if self._seeds is not None:
             self._seeds = None
             self._redraw()
             self.seedingChanged.emit(False)
 
-    def isSeeding(self) -> bool:
+    def is_seeding(self) -> bool:
         return self._seeds is not None
 
-    def promptText(self) -> str:
+    def prompt_text(self) -> str:
         """What the seeding prompt asks for ("" outside seed mode)."""
         return self._prompt.toPlainText() if self._seeds is not None else ""
 
-    def seedClicks(self) -> np.ndarray:
+    def seed_clicks(self) -> np.ndarray:
         return as_points(self._seeds or [])
 
     def _on_click(self, x: float, y: float) -> None:
@@ -125,7 +125,7 @@ class LedOverlay(QtCore.QObject):
             return
         pts = as_points(self._seeds)
         self._seeds = None
-        self.setLeds(pts, "seeded")
+        self.set_leds(pts, "seeded")
         self.seedingChanged.emit(False)
         self.seedPoints.emit(pts.copy())
 
@@ -133,7 +133,7 @@ class LedOverlay(QtCore.QObject):
         if (watched is self.view and self._seeds is not None
                 and event.type() == QtCore.QEvent.Type.KeyPress):
             if event.key() == Qt.Key.Key_Escape:
-                self.cancelSeeding()
+                self.cancel_seeding()
                 return True
             if event.key() == Qt.Key.Key_Backspace:
                 if self._seeds:
@@ -165,7 +165,7 @@ class LedOverlay(QtCore.QObject):
         self._redraw_seeding()
 
     def _redraw_seeding(self) -> None:
-        seeds = self.seedClicks()
+        seeds = self.seed_clicks()
         self._seed_markers.setData(seeds[:, 0], seeds[:, 1])
         self._prompt.setVisible(self._seeds is not None)
         if self._seeds is None:
@@ -174,6 +174,6 @@ class LedOverlay(QtCore.QObject):
         self._prompt.setHtml(
             f'<span style="font-size:12pt; color:white">Click LED {k + 1} of 4: '
             f'<b>{LED_NAMES[k]}</b> ({LED_TITLES[k]})</span>')
-        size = self.view.imageSize() or (320, 240)
+        size = self.view.image_size() or (320, 240)
         self._prompt.setPos(size[0] / 2 - 0.5, size[1] - 1)
 

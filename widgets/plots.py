@@ -43,9 +43,9 @@ class ConfusionHeatmap(pg.PlotWidget):
         self.plotItem.setLabel("bottom", "predicted state")
         self.scene().sigMouseClicked.connect(self._on_scene_click)
         if matrix is not None:
-            self.setMatrix(matrix, labels)
+            self.set_matrix(matrix, labels)
 
-    def setMatrix(self, matrix: np.ndarray, labels: Sequence[str] | None = None) -> None:
+    def set_matrix(self, matrix: np.ndarray, labels: Sequence[str] | None = None) -> None:
         """``matrix[i, j]`` = how many samples of true state i were predicted as j."""
         counts = np.asarray(matrix)
         if counts.ndim != 2 or counts.shape[0] != counts.shape[1]:
@@ -126,9 +126,9 @@ class SignatureScatter(pg.PlotWidget):
         self.addItem(self.scatter)
         self.scatter.sigClicked.connect(self._on_click)
         if points is not None:
-            self.setPoints(points, muscles, intensities)
+            self.set_points(points, muscles, intensities)
 
-    def setPoints(self, points: np.ndarray, muscles: Sequence[int] | None = None,
+    def set_points(self, points: np.ndarray, muscles: Sequence[int] | None = None,
                   intensities: Sequence[float] | None = None) -> None:
         """``points`` (n, 2); ``muscles`` catalogue ids (-1 neutral, default all neutral);
         ``intensities`` in [0, 1] (default 1)."""

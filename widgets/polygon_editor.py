@@ -2,7 +2,7 @@
 
 Interactions (every finished edit emits exactly one signal, so the app pushes one undo command):
 
-- Drawing (after ``startDrawing(name)``): click to add vertices; Enter, a double-click or a click
+- Drawing (after ``start_drawing(name)``): click to add vertices; Enter, a double-click or a click
   on the first vertex closes the polygon (>= 3 vertices) -> ``polygonAdded(name, pts)``;
   Esc cancels; Backspace removes the last vertex. Dragging still pans.
 - Editing: click inside a polygon selects it (``polygonSelected(index)``, -1 = none); drag a
@@ -12,8 +12,8 @@ Interactions (every finished edit emits exactly one signal, so the app pushes on
   or Delete with a vertex selected, deletes it (polygons keep >= 3 vertices); Delete with only
   the polygon selected removes it -> ``polygonRemoved(index, name, pts)``; Esc deselects.
 
-The editor applies its own edits before emitting; the setters (``setPolygon``, ``addPolygon``,
-``removePolygon``, ...) emit nothing, so undo/redo can call them freely. Vertices are kept inside
+The editor applies its own edits before emitting; the setters (``set_polygon``, ``add_polygon``,
+``remove_polygon``, ...) emit nothing, so undo/redo can call them freely. Vertices are kept inside
 the image (pixel-centre coordinates, see ``widgets.image_view``).
 """
 from __future__ import annotations
@@ -100,7 +100,7 @@ class PolygonEditor(ImageView):
         self.imageHovered.connect(self._on_hover)
 
     # ------------------------------------------------------------------ data (no signals)
-    def setPolygons(self, polygons: Sequence[tuple[str, np.ndarray]]) -> None:
+    def set_polygons(self, polygons: Sequence[tuple[str, np.ndarray]]) -> None:
         """Replace every polygon by ``[(name, pts), ...]``; keeps the selection if it still
         exists."""
         for shape in self._shapes:
@@ -121,10 +121,10 @@ class PolygonEditor(ImageView):
     def polygon(self, index: int) -> np.ndarray:
         return self._shapes[index].pts.copy()
 
-    def polygonName(self, index: int) -> str:
+    def polygon_name(self, index: int) -> str:
         return self._shapes[index].name
 
-    def addPolygon(self, name: str, pts: np.ndarray, index: int | None = None) -> int:
+    def add_polygon(self, name: str, pts: np.ndarray, index: int | None = None) -> int:
         """Insert a polygon (at the end by default); returns its index."""
         index = len(self._shapes) if index is None else index
         self._shapes.insert(index, self._make_shape(name, self._checked(pts)))
@@ -133,7 +133,7 @@ class PolygonEditor(ImageView):
         self._restyle()
         return index
 
-    def setPolygon(self, index: int, pts: np.ndarray) -> None:
+    def set_polygon(self, index: int, pts: np.ndarray) -> None:
         shape = self._shapes[index]
         shape.pts = self._checked(pts)
         if self._selected_vertex is not None and index == self._selected \
@@ -142,11 +142,11 @@ class PolygonEditor(ImageView):
         self._redraw(shape)
         self._restyle()
 
-    def setPolygonName(self, index: int, name: str) -> None:
+    def set_polygon_name(self, index: int, name: str) -> None:
         self._shapes[index].name = name
         self._shapes[index].label.setText(name)
 
-    def removePolygon(self, index: int) -> None:
+    def remove_polygon(self, index: int) -> None:
         self._remove_items(self._shapes.pop(index))
         if index == self._selected:
             self._selected, self._selected_vertex = -1, None
@@ -154,13 +154,13 @@ class PolygonEditor(ImageView):
             self._selected -= 1
         self._restyle()
 
-    def selectedIndex(self) -> int:
+    def selected_index(self) -> int:
         return self._selected
 
-    def selectedVertex(self) -> int | None:
+    def selected_vertex(self) -> int | None:
         return self._selected_vertex
 
-    def setSelectedIndex(self, index: int) -> None:
+    def set_selected_index(self, index: int) -> None:
         """Select polygon ``index`` (-1 = none); emits polygonSelected when it changes."""
         index = index if 0 <= index < len(self._shapes) else -1
         changed = index != self._selected
@@ -170,33 +170,33 @@ class PolygonEditor(ImageView):
             self.polygonSelected.emit(index)
 
     # ------------------------------------------------------------------------- drawing
-    def startDrawing(self, name: str = "") -> None:
+    def start_drawing(self, name: str = "") -> None:
         """Enter drawing mode; the closed polygon gets ``name`` (default ``ROI<n>``)."""
         self._draft = []
         self._draft_name = name or self._free_name()
-        self.setSelectedIndex(-1)
+        self.set_selected_index(-1)
         self._update_draft()
         self.setFocus()
         self.drawingChanged.emit(True)
 
-    def isDrawing(self) -> bool:
+    def is_drawing(self) -> bool:
         return self._draft is not None
 
-    def draftVertices(self) -> np.ndarray:
+    def draft_vertices(self) -> np.ndarray:
         return as_points(self._draft or [])
 
-    def cancelDrawing(self) -> None:
+    def cancel_drawing(self) -> None:
         if self._draft is not None:
             self._end_draft()
 
-    def finishDrawing(self) -> bool:
+    def finish_drawing(self) -> bool:
         """Close the polygon being drawn; False (and still drawing) with < 3 vertices."""
         if self._draft is None or len(self._draft) < MIN_VERTICES:
             return False
         name, pts = self._draft_name, as_points(self._draft)
         self._end_draft()
-        index = self.addPolygon(name, pts)
-        self.setSelectedIndex(index)
+        index = self.add_polygon(name, pts)
+        self.set_selected_index(index)
         self.polygonAdded.emit(name, pts.copy())
         return True
 
@@ -214,7 +214,7 @@ class PolygonEditor(ImageView):
             return
         p = self._clamped(np.array([x, y]))
         if len(self._draft) >= MIN_VERTICES and self._near(self._draft[0], p):
-            self.finishDrawing()
+            self.finish_drawing()
             return
         self._draft.append(p)
         self._update_draft()
@@ -279,7 +279,7 @@ class PolygonEditor(ImageView):
             p = self._clamped(self._image_pos(ev))
             if not self._draft or not self._near(self._draft[-1], p):
                 self._draft.append(p)
-            self.finishDrawing()
+            self.finish_drawing()
         elif self._hit_vertex(self._image_pos(ev)) is None:
             edge = self._hit_edge(self._image_pos(ev))
             if edge is not None:
@@ -314,12 +314,12 @@ class PolygonEditor(ImageView):
         if inside is not None:
             self._begin_drag(inside, None, p, self._shapes[inside].pts.copy())
             return True
-        self.setSelectedIndex(-1)
+        self.set_selected_index(-1)
         return False
 
     def _begin_drag(self, index: int, vertex: int | None, p: np.ndarray,
                     before: np.ndarray) -> None:
-        self.setSelectedIndex(index)
+        self.set_selected_index(index)
         self._selected_vertex = vertex
         self._restyle()
         self._drag = _Drag(index, vertex, p, before, self._shapes[index].pts.copy())
@@ -329,9 +329,9 @@ class PolygonEditor(ImageView):
         key = ev.key()
         if self._draft is not None:
             if key in (Qt.Key.Key_Return, Qt.Key.Key_Enter):
-                self.finishDrawing()
+                self.finish_drawing()
             elif key == Qt.Key.Key_Escape:
-                self.cancelDrawing()
+                self.cancel_drawing()
             elif key == Qt.Key.Key_Backspace:
                 if self._draft:
                     self._draft.pop()
@@ -345,7 +345,7 @@ class PolygonEditor(ImageView):
             else:
                 self._remove_selected()
         elif key == Qt.Key.Key_Escape and self._selected >= 0:
-            self.setSelectedIndex(-1)
+            self.set_selected_index(-1)
         else:
             super().keyPressEvent(ev)
             return
@@ -361,7 +361,7 @@ class PolygonEditor(ImageView):
     def _remove_selected(self) -> None:
         index = self._selected
         name, pts = self._shapes[index].name, self._shapes[index].pts.copy()
-        self.removePolygon(index)
+        self.remove_polygon(index)
         self.polygonSelected.emit(-1)
         self.polygonRemoved.emit(index, name, pts)
 
@@ -373,19 +373,19 @@ class PolygonEditor(ImageView):
 
     def _commit(self, index: int, before: np.ndarray, after: np.ndarray,
                 vertex: int | None) -> None:
-        self.setPolygon(index, after)
-        self.setSelectedIndex(index)
+        self.set_polygon(index, after)
+        self.set_selected_index(index)
         self._selected_vertex = vertex
         self._restyle()
         self.polygonChanged.emit(index, before, after.copy())
 
     # ------------------------------------------------------------------------ geometry
     def _image_pos(self, ev: QtGui.QMouseEvent) -> np.ndarray:
-        p = self.mapToImage(ev.position())
+        p = self.map_to_image(ev.position())
         return np.array([p.x(), p.y()])
 
     def _tolerance(self) -> float:
-        return self.HANDLE_PX * self.imageUnitsPerPixel()
+        return self.HANDLE_PX * self.image_units_per_pixel()
 
     def _near(self, a: np.ndarray, b: np.ndarray) -> bool:
         return float(np.hypot(*(a - b))) <= self._tolerance()
@@ -422,7 +422,7 @@ class PolygonEditor(ImageView):
         return None
 
     def _bounds(self) -> tuple[np.ndarray, np.ndarray] | None:
-        size = self.imageSize()
+        size = self.image_size()
         return None if size is None else (np.zeros(2), np.array(size, float) - 1.0)
 
     def _clamped(self, p: np.ndarray) -> np.ndarray:
@@ -460,10 +460,10 @@ class PolygonEditor(ImageView):
         shape.handles.setData(shape.pts[:, 0], shape.pts[:, 1])
         shape.label.setPos(*shape.pts.mean(axis=0))
 
-    def fillAlpha(self) -> int:
+    def fill_alpha(self) -> int:
         return getattr(self, "_fill_alpha", DEFAULT_FILL_ALPHA)
 
-    def setFillAlpha(self, alpha: int) -> None:
+    def set_fill_alpha(self, alpha: int) -> None:
         """Opacity 0..255 of the polygons' fills (0: outlines only, the image stays visible)."""
         self._fill_alpha = int(alpha)
         self._restyle()
@@ -477,7 +477,7 @@ class PolygonEditor(ImageView):
             pen = QtGui.QPen(qcolor(colour), 3 if selected else 2)
             pen.setCosmetic(True)
             shape.outline.setPen(pen)
-            shape.outline.setBrush(QtGui.QBrush(qcolor(region_colour(index), self.fillAlpha())))
+            shape.outline.setBrush(QtGui.QBrush(qcolor(region_colour(index), self.fill_alpha())))
             brushes = [pg.mkBrush(colour)] * len(shape.pts)
             if selected and self._selected_vertex is not None:
                 brushes[self._selected_vertex] = pg.mkBrush(255, 60, 60)

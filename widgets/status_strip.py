@@ -34,7 +34,7 @@ class StatusStrip(QtWidgets.QWidget):
         return QtCore.QSize(400, 12)
 
     # ----------------------------------------------------------------------------- data
-    def setStatuses(self, statuses: Sequence[str | None]) -> None:
+    def set_statuses(self, statuses: Sequence[str | None]) -> None:
         """One status per frame; the length sets the frame count."""
         unknown = set(statuses) - set(_CODE)
         if unknown:
@@ -42,12 +42,12 @@ class StatusStrip(QtWidgets.QWidget):
         self._codes = np.array([_CODE[s] for s in statuses], np.uint8)
         self._refresh()
 
-    def setFrameCount(self, n_frames: int) -> None:
+    def set_frame_count(self, n_frames: int) -> None:
         """Start over with ``n_frames`` frames, none analysed yet."""
         self._codes = np.full(int(n_frames), _CODE[None], np.uint8)
         self._refresh()
 
-    def setStatus(self, frame: int, status: str | None) -> None:
+    def set_status(self, frame: int, status: str | None) -> None:
         """Update one frame (e.g. as the tracker advances)."""
         if status not in _CODE:
             raise ValueError(f"status strip: unknown status {status!r}")
@@ -57,10 +57,10 @@ class StatusStrip(QtWidgets.QWidget):
     def statuses(self) -> list[str | None]:
         return [STATUSES[c] for c in self._codes]
 
-    def frameCount(self) -> int:
+    def frame_count(self) -> int:
         return len(self._codes)
 
-    def setCurrentFrame(self, frame: int | None) -> None:
+    def set_current_frame(self, frame: int | None) -> None:
         self._current = frame
         self.update()
 
@@ -73,7 +73,7 @@ class StatusStrip(QtWidgets.QWidget):
         self.update()
 
     # ------------------------------------------------------------------------ drawing
-    def frameAt(self, x: float) -> int | None:
+    def frame_at(self, x: float) -> int | None:
         n = len(self._codes)
         if n == 0 or self.width() <= 0:
             return None
@@ -103,7 +103,7 @@ class StatusStrip(QtWidgets.QWidget):
             self._jump(ev.position().x())
 
     def _jump(self, x: float) -> None:
-        frame = self.frameAt(x)
+        frame = self.frame_at(x)
         if frame is not None and frame != self._current:
-            self.setCurrentFrame(frame)
+            self.set_current_frame(frame)
             self.frameClicked.emit(frame)

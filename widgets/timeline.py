@@ -103,7 +103,7 @@ class Timeline(pg.PlotWidget):
     segmentDeleteRequested = QtCore.Signal(int)
     playheadMoved = QtCore.Signal(int)
     phaseStartRequested = QtCore.Signal(str, int)       # phase name, frame
-    problemClicked = QtCore.Signal(int)                 # index into setProblems' list
+    problemClicked = QtCore.Signal(int)                 # index into set_problems' list
 
     EDGE_PX = 5      # grab distance around a band edge, in screen pixels
     MARKER_PX = 7
@@ -140,7 +140,7 @@ class Timeline(pg.PlotWidget):
         self._relayout()
 
     # ------------------------------------------------------------------ data (no signals)
-    def setFrameCount(self, n_frames: int) -> None:
+    def set_frame_count(self, n_frames: int) -> None:
         if n_frames < 1:
             raise ValueError(f"timeline: frame count must be >= 1, got {n_frames}")
         self._n_frames = int(n_frames)
@@ -151,10 +151,10 @@ class Timeline(pg.PlotWidget):
         self.vb.setLimits(xMin=lo - margin, xMax=hi + margin, minXRange=5)
         self.vb.setXRange(lo, hi, padding=0.01)
 
-    def frameCount(self) -> int:
+    def frame_count(self) -> int:
         return self._n_frames
 
-    def setEnergy(self, energy: np.ndarray | None) -> None:
+    def set_energy(self, energy: np.ndarray | None) -> None:
         """Motion energy per frame (any scale; drawn normalised). Sets the frame count when
         none was set; otherwise its length must match it."""
         if energy is None:
@@ -162,22 +162,22 @@ class Timeline(pg.PlotWidget):
             return
         values = np.asarray(energy, dtype=np.float64).ravel()
         if self._n_frames <= 1 and len(values) > 1:
-            self.setFrameCount(len(values))
+            self.set_frame_count(len(values))
         elif len(values) != self._n_frames:
             raise ValueError(f"timeline: energy has {len(values)} values for "
                              f"{self._n_frames} frames")
         peak = np.nanmax(values) if values.size else 0.0
         self.energyCurve.setData(np.arange(len(values)), values / peak if peak > 0 else values)
 
-    def setRows(self, gestures: Sequence[str]) -> None:
+    def set_rows(self, gestures: Sequence[str]) -> None:
         """Order of the gesture rows (default: the catalogue's calibration order)."""
         self._rows = list(gestures)
-        self.setSegments(self._spans)
+        self.set_segments(self._spans)
 
     def rows(self) -> list[str]:
         return list(self._rows)
 
-    def setSegments(self, segments: Sequence[Any]) -> None:
+    def set_segments(self, segments: Sequence[Any]) -> None:
         """Replace the bands; accepts ``model.labels.Segment`` objects, labels.json dicts or
         ``(gesture, phase, start, end[, regions])`` tuples. Unknown gestures get extra rows."""
         spans = [_as_span(s) for s in segments]
@@ -197,14 +197,14 @@ class Timeline(pg.PlotWidget):
     def segments(self) -> list[SegmentSpan]:
         return list(self._spans)
 
-    def setSegmentSpan(self, index: int, start: int, end: int) -> None:
+    def set_segment_span(self, index: int, start: int, end: int) -> None:
         self._spans[index] = self._spans[index]._replace(start=int(start), end=int(end))
         self._place_band(index)
 
-    def selectedIndex(self) -> int:
+    def selected_index(self) -> int:
         return self._selected
 
-    def setSelectedIndex(self, index: int) -> None:
+    def set_selected_index(self, index: int) -> None:
         """Select segment ``index`` (-1 = none); emits segmentSelected when it changes."""
         index = index if 0 <= index < len(self._spans) else -1
         if index == self._selected:
@@ -217,11 +217,11 @@ class Timeline(pg.PlotWidget):
     def playhead(self) -> int:
         return self._playhead
 
-    def setPlayhead(self, frame: int) -> None:
+    def set_playhead(self, frame: int) -> None:
         self._playhead = int(np.clip(frame, 0, self._n_frames - 1))
         self.playheadLine.setValue(self._playhead)
 
-    def setProblems(self, problems: Sequence[tuple[int, str]]) -> None:
+    def set_problems(self, problems: Sequence[tuple[int, str]]) -> None:
         """Markers ``[(frame, message), ...]`` above the curve (e.g. from Labels.validate)."""
         self._problems = [(int(f), str(m)) for f, m in problems]
         frames = [f for f, _ in self._problems]
@@ -348,14 +348,14 @@ class Timeline(pg.PlotWidget):
             self.problemClicked.emit(problem)
         elif hit is not None:
             index, part = hit
-            self.setSelectedIndex(index)
+            self.set_selected_index(index)
             s = self._spans[index]
             self._drag = _Drag(index, part, x, (s.start, s.end))
         elif y >= 0 or abs(x - self._playhead) <= self.EDGE_PX * self._frame_units_per_pixel():
             self._scrubbing = True
             self._user_moves_playhead(round(x))
         else:
-            self.setSelectedIndex(-1)
+            self.set_selected_index(-1)
             super().mousePressEvent(ev)
             return
         ev.accept()
@@ -399,10 +399,10 @@ class Timeline(pg.PlotWidget):
             start, end = start + delta, end + delta
         s = self._spans[drag.index]
         if (start, end) != (s.start, s.end):
-            self.setSegmentSpan(drag.index, start, end)
+            self.set_segment_span(drag.index, start, end)
             self.segmentPreview.emit(drag.index, start, end)
 
-    def draggedEdgeFrame(self) -> int | None:
+    def dragged_edge_frame(self) -> int | None:
         """The frame under the edge being dragged (a moved band's start), None when no drag."""
         drag = self._drag
         if drag is None:
@@ -420,7 +420,7 @@ class Timeline(pg.PlotWidget):
 
     def _user_moves_playhead(self, frame: int) -> None:
         before = self._playhead
-        self.setPlayhead(frame)
+        self.set_playhead(frame)
         if self._playhead != before:
             self.playheadMoved.emit(self._playhead)
 
@@ -455,5 +455,5 @@ class Timeline(pg.PlotWidget):
         after = (self._playhead, s.end) if part == "start" else (s.start, self._playhead)
         if after[0] > after[1] or after == before:
             return
-        self.setSegmentSpan(self._selected, *after)
+        self.set_segment_span(self._selected, *after)
         self.segmentEdited.emit(self._selected, before, after)

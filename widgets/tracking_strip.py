@@ -38,24 +38,24 @@ class TrackingStrip(StatusStrip):
                                  f"{len(statuses)} frames")
             registered = np.array([s not in (None, "lost") for s in statuses], bool)
             self._low = registered & (conf < self.low_confidence)
-        self.setStatuses(statuses)
+        self.set_statuses(statuses)
 
-    def setFrameCount(self, n_frames: int) -> None:
+    def set_frame_count(self, n_frames: int) -> None:
         self._low = np.zeros(int(n_frames), bool)
-        super().setFrameCount(n_frames)
+        super().set_frame_count(n_frames)
 
     def low_confidence_frames(self) -> list[int]:
         return [int(i) for i in np.flatnonzero(self._low)]
 
     def _refresh(self) -> None:
         super()._refresh()
-        low = int(self._low.sum()) if len(self._low) == self.frameCount() else 0
+        low = int(self._low.sum()) if len(self._low) == self.frame_count() else 0
         if low:
             self.setToolTip(f"{self.toolTip()}, low confidence (< {self.low_confidence:.2f}): {low}")
 
     def paintEvent(self, event: QtGui.QPaintEvent) -> None:
         super().paintEvent(event)
-        n = self.frameCount()
+        n = self.frame_count()
         if not n or len(self._low) != n or not self._low.any():
             return
         painter = QtGui.QPainter(self)

@@ -62,7 +62,7 @@ class VideoTransport(QWidget):
         self.scrubber.setValue(0)
         self.scrubber.blockSignals(False)
         self.scrubber.setEnabled(not live)
-        self.strip.setFrameCount(0 if live else n_frames)
+        self.strip.set_frame_count(0 if live else n_frames)
 
     def step(self, delta: int) -> None:
         if self.scrubber.isEnabled():
@@ -74,7 +74,7 @@ class VideoTransport(QWidget):
     def show_frame_text(self, text: str, current: int | None) -> None:
         """`text` beside the scrubber; `current` frame marked on the strip (None: live)."""
         self.frame_label.setText(text)
-        self.strip.setCurrentFrame(current)
+        self.strip.set_current_frame(current)
 
     def _on_play_toggled(self, playing: bool) -> None:
         self.play_button.setText("Pause" if playing else "Play")

@@ -129,7 +129,7 @@ class CapturePage(Page):
         self.led_panel = LedParamsPanel()
         self.led_panel.params_edited.connect(self._push_params)
         self.led_panel.mask_toggled.connect(lambda _on: self._draw_frame())
-        self.led_panel.seed_requested.connect(self.overlay.startSeeding)
+        self.led_panel.seed_requested.connect(self.overlay.start_seeding)
         self.session_panel = CalibrationPanel()
         self.session_panel.start_requested.connect(self.start_session)
         self.session_panel.stop_requested.connect(self.stop_session)
@@ -301,13 +301,13 @@ class CapturePage(Page):
         if self.frame is None:
             return
         registration = self._registration_now()
-        self.view.setImage(self.frame)
-        self.overlay.setLeds(registration.points, registration.status)
+        self.view.set_image(self.frame)
+        self.overlay.set_leds(registration.points, registration.status)
         self._show_readout(registration)
         if self.method() == "leds":
             self._show_led_feedback(registration.points is not None)
         else:
-            self.view.clearOverlay()
+            self.view.clear_overlay()
         total = "live" if self.is_live() else f"{self.frame_count()}"
         self.transport.show_frame_text(f"frame {self.frame_index + 1} / {total} · "
                                        f"{registration.status}",
@@ -325,7 +325,7 @@ class CapturePage(Page):
         threshold = display_threshold(self.frame, params)
         if threshold is None:
             self.led_panel.show_feedback("This frame has no bright spots at all.")
-            self.view.clearOverlay()
+            self.view.clear_overlay()
             return
         mask, blobs, in_range = bright_blobs(self.frame, threshold, params)
         kind = "automatic, first try" if params.threshold is None else "fixed"
@@ -334,10 +334,10 @@ class CapturePage(Page):
             f"{in_range} within the LED size range. "
             + ("LEDs found." if found else "LEDs NOT found: adjust or seed."))
         if self.show_mask.isChecked():
-            self.view.setOverlay(mask.astype(np.float32), colormap=MASK_COLORMAP,
+            self.view.set_overlay(mask.astype(np.float32), colormap=MASK_COLORMAP,
                                  levels=(0.0, 1.0), opacity=0.6)
         else:
-            self.view.clearOverlay()
+            self.view.clear_overlay()
 
     def _params(self) -> LedParams:
         return self.project.led_params if self.project is not None else LedParams()
@@ -440,10 +440,10 @@ class CapturePage(Page):
     def _show_method(self) -> None:
         method = self.method()
         self.registration_panel.show_method(method)
-        self.overlay.setMethod(method)   # LEDs numbered 1..4, or the face box's corners
+        self.overlay.set_method(method)   # LEDs numbered 1..4, or the face box's corners
         self.led_panel.setVisible(method == "leds")   # markerless: no LEDs, nothing to seed
         if method != "leds":
-            self.overlay.cancelSeeding()
+            self.overlay.cancel_seeding()
             self.leds_prompt.hide()
 
     # ---- whole-video tracking ------------------------------------------------------------------
@@ -524,7 +524,7 @@ class CapturePage(Page):
         self.cancel_tracking()
         if self.track is not None:
             self.track = None
-            self.strip.setFrameCount(self.frame_count())
+            self.strip.set_frame_count(self.frame_count())
             self.registration_panel.set_summary("registration changed: tracking again…")
             self.retrack_timer.start()
         self._live_index = None
@@ -611,7 +611,7 @@ class CapturePage(Page):
             f"The LEDs were not found on the neutral frame ({neutral}). Click the four LEDs: "
             "top-left, top-right, bottom-left, bottom-right (a hidden one where it should be).")
         self.leds_prompt.show()
-        self.overlay.startSeeding()
+        self.overlay.start_seeding()
 
     # ---- Page interface ------------------------------------------------------------------------
     def set_project(self, project: Any, undo_stack) -> None:

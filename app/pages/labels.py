@@ -174,8 +174,8 @@ class LabelsPage(Page):
                 self._n_frames = len(self._source)
             except CoartError as err:
                 self._source_error = str(err)
-        self.timeline.setFrameCount(max(1, self._frames_from_labels(project)))
-        self.timeline.setPlayhead(0)
+        self.timeline.set_frame_count(max(1, self._frames_from_labels(project)))
+        self.timeline.set_playhead(0)
         super().set_project(project, undo_stack)
         self._show_thumbnail()
 
@@ -195,9 +195,9 @@ class LabelsPage(Page):
             self._sync_scopes()
             self._sync_gestures()
             segments = self._segments()
-            self.timeline.setSegments(segments)
+            self.timeline.set_segments(segments)
             self._selected = self._selected if self._selected < len(segments) else -1
-            self.timeline.setSelectedIndex(self._selected)
+            self.timeline.set_selected_index(self._selected)
             self._sync_problems()
             self._sync_selection()
             self._sync_buttons()
@@ -256,7 +256,7 @@ class LabelsPage(Page):
             self.gesture_combo.blockSignals(False)
         named = [s.gesture for s in self._segments() if s.gesture not in gestures]
         if self.timeline.rows() != gestures + list(dict.fromkeys(named)):
-            self.timeline.setRows(gestures)
+            self.timeline.set_rows(gestures)
 
     def _sync_problems(self) -> None:
         labels = self._labels()
@@ -267,7 +267,7 @@ class LabelsPage(Page):
             [f"frame {problem.frame}: {problem.message}" for problem in self._problems],
             "No labels yet: press P at the start of a take, or Propose segments"
             if labels is None else "No problems")
-        self.timeline.setProblems([(p.frame, p.message) for p in self._problems])
+        self.timeline.set_problems([(p.frame, p.message) for p in self._problems])
 
     def _sync_selection(self) -> None:
         labels = self._labels()
@@ -312,7 +312,7 @@ class LabelsPage(Page):
         self._thumbnail_timer.start(0)
 
     def thumbnail_frame(self) -> int:
-        dragged = self.timeline.draggedEdgeFrame()
+        dragged = self.timeline.dragged_edge_frame()
         return self.timeline.playhead() if dragged is None else dragged
 
     @Slot()
@@ -320,7 +320,7 @@ class LabelsPage(Page):
         if self._source is None:
             return
         try:
-            self.thumbnail.setImage(self._source.read(self.thumbnail_frame()))
+            self.thumbnail.set_image(self._source.read(self.thumbnail_frame()))
         except CoartError as err:
             self.status_message.emit(str(err))
 
@@ -395,7 +395,7 @@ class LabelsPage(Page):
         energies = self._current_energy()
         scope = self.scope_combo.currentText()
         curve = None if energies is None else energies.get(scope, energies[FACE])
-        self.timeline.setEnergy(None if curve is None else np.nan_to_num(curve))
+        self.timeline.set_energy(None if curve is None else np.nan_to_num(curve))
 
     # -- proposal -------------------------------------------------------------------------------
     def propose(self) -> None:
@@ -524,10 +524,10 @@ class LabelsPage(Page):
         if not 0 <= row < len(self._problems):
             return
         problem = self._problems[row]
-        self.timeline.setPlayhead(problem.frame)
+        self.timeline.set_playhead(problem.frame)
         self._on_playhead_moved(problem.frame)
         if problem.segment is not None:
-            self.timeline.setSelectedIndex(problem.segment)
+            self.timeline.set_selected_index(problem.segment)
         self.timeline.setFocus()
 
 

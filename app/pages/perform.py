@@ -526,8 +526,8 @@ class PerformPage(Page):
 
     def show_result(self, result: LiveResult) -> None:
         if result.frame is not None:
-            self.input_view.setImage(result.frame)
-        self.led_overlay.setLeds(result.leds, result.led_status if result.leds is not None else None)
+            self.input_view.set_image(result.frame)
+        self.led_overlay.set_leds(result.leds, result.led_status if result.leds is not None else None)
         self.normalised_pane.set_image(result.normalised)
         self.character_pane.set_image(result.composite)
         if self.output_window.isVisible():

@@ -211,7 +211,7 @@ class RegionsPage(Page):
         self.editor = PolygonEditor()
         self.editor.setMinimumSize(420, 320)
 
-        self.editor.setFillAlpha(0)
+        self.editor.set_fill_alpha(0)
         left = QVBoxLayout()
         left.addLayout(bar)
         left.addLayout(scale)
@@ -227,9 +227,9 @@ class RegionsPage(Page):
         self.laplacian_check.toggled.connect(self._on_view_options)
         self.smooth_check.toggled.connect(self._on_view_options)
         self.fill_check.toggled.connect(
-            lambda on: self.editor.setFillAlpha(CR_FILL_ALPHA if on else 0))
+            lambda on: self.editor.set_fill_alpha(CR_FILL_ALPHA if on else 0))
         self.opacity_slider.valueChanged.connect(
-            lambda value: self.editor.setOverlayOpacity(value / 100.0))
+            lambda value: self.editor.set_overlay_opacity(value / 100.0))
         self.editor.polygonAdded.connect(self._on_polygon_added)
         self.editor.polygonChanged.connect(self._on_polygon_changed)
         self.editor.polygonRemoved.connect(self._on_polygon_removed)
@@ -381,16 +381,16 @@ class RegionsPage(Page):
             return
         self._shown_view_key = key
         view = self._gesture_view(key)
-        self.editor.setImage(view.neutral)
+        self.editor.set_image(view.neutral)
         if view.difference is None:
-            self.editor.clearOverlay()
+            self.editor.clear_overlay()
             self.scale_low.setText("")
             self.scale_high.setText("")
         else:
             difference = (smoothed_difference(view.difference) if self.smooth_check.isChecked()
                           else view.difference)
             peak = float(np.percentile(np.abs(difference), OVERLAY_PEAK_PERCENTILE)) or 1.0
-            self.editor.setOverlay(difference, colormap=DIFFERENCE_COLORMAP,
+            self.editor.set_overlay(difference, colormap=DIFFERENCE_COLORMAP,
                                    levels=(-peak, peak),
                                    opacity=self.opacity_slider.value() / 100.0)
             self.scale_low.setText(f"−{peak:.3g}")
@@ -439,7 +439,7 @@ class RegionsPage(Page):
         try:
             regions = self._regions()
             self._editor_rows = [i for i, r in enumerate(regions) if len(r.polygon) >= MIN_VERTICES]
-            self.editor.setPolygons([(regions[i].name, regions[i].polygon)
+            self.editor.set_polygons([(regions[i].name, regions[i].polygon)
                                      for i in self._editor_rows])
             self.region_list.clear()
             for region in regions:
@@ -462,8 +462,8 @@ class RegionsPage(Page):
             row = names.index(self._selected_name) if self._selected_name in names else -1
             self.region_list.setCurrentRow(row)
             editor_index = self._editor_rows.index(row) if row in self._editor_rows else -1
-            if self.editor.selectedIndex() != editor_index:
-                self.editor.setSelectedIndex(editor_index)
+            if self.editor.selected_index() != editor_index:
+                self.editor.set_selected_index(editor_index)
             region = self._selected_region()
             self.name_edit.setText(region.name if region else "")
             self.name_edit.setEnabled(region is not None)
@@ -539,7 +539,7 @@ class RegionsPage(Page):
             self._draw_target = region.name
         else:
             self._draw_target = None
-        self.editor.startDrawing(self._draw_target or free_region_name(self.project.template))
+        self.editor.start_drawing(self._draw_target or free_region_name(self.project.template))
 
     @Slot(bool)
     def _on_drawing_changed(self, drawing: bool) -> None:

@@ -375,10 +375,10 @@ class TrainPage(Page):
         else:
             lines.append(self._report_line(report))
             lines += per_state_lines(report)
-            self.heatmap.setMatrix(np.asarray(report["confusion"], np.int64),
+            self.heatmap.set_matrix(np.asarray(report["confusion"], np.int64),
                                    [state_title(s) for s in report["states"]])
         self.report_summary.setText("\n".join(lines))
-        self.scatter.setPoints(project_2d(model.signatures),   # pseudo-muscles by their ids
+        self.scatter.set_points(project_2d(model.signatures),   # pseudo-muscles by their ids
                                [model.state_id(int(m)) for m in model.muscle], model.intensity)
 
     @staticmethod

@@ -9,7 +9,7 @@ from widgets.image_view import ImageView
 
 def build() -> ImageView:
     view = ImageView(face())
-    view.setOverlay(difference(), opacity=0.8)
+    view.set_overlay(difference(), opacity=0.8)
     view.imageClicked.connect(lambda x, y: print(f"clicked image at ({x:.1f}, {y:.1f})"))
     view.resize(640, 480)
     return view

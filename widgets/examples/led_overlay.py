@@ -13,9 +13,9 @@ from widgets.led_overlay import LedOverlay
 def build() -> ImageView:
     view = ImageView(face())
     overlay = LedOverlay(view)
-    overlay.setLeds(SAMPLE_LEDS, "tracked")
+    overlay.set_leds(SAMPLE_LEDS, "tracked")
     overlay.seedPoints.connect(lambda pts: print("seed", pts.round(1).tolist()))
-    QtGui.QShortcut(QtGui.QKeySequence("S"), view, activated=overlay.startSeeding)
+    QtGui.QShortcut(QtGui.QKeySequence("S"), view, activated=overlay.start_seeding)
     view.resize(640, 480)
     return view
 

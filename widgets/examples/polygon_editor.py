@@ -12,16 +12,16 @@ from widgets.polygon_editor import PolygonEditor
 
 def build() -> PolygonEditor:
     editor = PolygonEditor(face())
-    editor.setOverlay(difference(), opacity=0.6)
-    editor.setPolygons([
+    editor.set_overlay(difference(), opacity=0.6)
+    editor.set_polygons([
         ("CR5", np.array([[112, 160], [158, 165], [158, 200], [116, 198]], float)),
         ("CR6", np.array([[162, 165], [208, 160], [204, 198], [162, 200]], float)),
     ])
-    editor.setSelectedIndex(1)
+    editor.set_selected_index(1)
     editor.polygonAdded.connect(lambda name, pts: print("added", name, pts.round(1).tolist()))
     editor.polygonChanged.connect(lambda i, old, new: print("changed", i, new.round(1).tolist()))
     editor.polygonRemoved.connect(lambda i, name, pts: print("removed", i, name))
-    QtGui.QShortcut(QtGui.QKeySequence("D"), editor, activated=lambda: editor.startDrawing())
+    QtGui.QShortcut(QtGui.QKeySequence("D"), editor, activated=lambda: editor.start_drawing())
     editor.resize(640, 480)
     return editor
 

@@ -20,8 +20,8 @@ def sample_statuses(n: int = 900) -> list:
 
 def build() -> StatusStrip:
     strip = StatusStrip()
-    strip.setStatuses(sample_statuses())
-    strip.setCurrentFrame(300)
+    strip.set_statuses(sample_statuses())
+    strip.set_current_frame(300)
     strip.frameClicked.connect(lambda f: print("jump to", f))
     strip.resize(640, 14)
     return strip

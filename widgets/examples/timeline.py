@@ -32,12 +32,12 @@ def sample_energy(n_frames: int) -> np.ndarray:
 
 def build() -> Timeline:
     timeline = Timeline()
-    timeline.setFrameCount(600)
-    timeline.setEnergy(sample_energy(600))
-    timeline.setSegments(sample_segments())
-    timeline.setProblems([(440, "gap between smile takes"), (585, "past the last take")])
-    timeline.setPlayhead(262)
-    timeline.setSelectedIndex(4)
+    timeline.set_frame_count(600)
+    timeline.set_energy(sample_energy(600))
+    timeline.set_segments(sample_segments())
+    timeline.set_problems([(440, "gap between smile takes"), (585, "past the last take")])
+    timeline.set_playhead(262)
+    timeline.set_selected_index(4)
     timeline.segmentEdited.connect(lambda i, old, new: print("edited", i, old, "->", new))
     timeline.playheadMoved.connect(lambda f: print("playhead", f))
     timeline.phaseStartRequested.connect(lambda phase, f: print("start", phase, "at", f))

@@ -19,7 +19,7 @@ def build() -> TrackingStrip:
     confidence[400:460] = 0.35
     strip = TrackingStrip()
     strip.set_track(statuses, confidence)
-    strip.setCurrentFrame(120)
+    strip.set_current_frame(120)
     strip.frameClicked.connect(lambda f: print("jump to", f))
     strip.resize(640, 14)
     return strip
