@@ -143,6 +143,9 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--character", required=True)
     s.add_argument("--out", required=True)
     s.add_argument("--states", help="render this states CSV instead of analysing a video")
+    s.add_argument("--take", metavar="NAME_OR_ID",
+                   help="render this recorded take of the project (its states, and the swap "
+                        "sets its trigger keys showed)")
     s.add_argument("--side-by-side", action="store_true")
     s.add_argument("--fps", type=fps_argument)
     s.add_argument("--force", action="store_true",
@@ -170,7 +173,8 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--frames", type=frame_count_argument, default=400)
 
     p.add_argument("--demo", action="store_true", help="open the GUI on the bundled demo")
-    p.add_argument("--page", help="open on this page (capture, regions, labels, train, character, perform)")
+    p.add_argument("--page", help="open on this page (capture, regions, labels, train, "
+                   "character, perform; start: the start screen)")
     p.add_argument("--screenshot", help="render the window offscreen to this PNG and exit")
     p.add_argument("--size", dest="window_size", type=window_size_argument, metavar="WxH",
                    help="the window's size, e.g. 1280x800 (with --screenshot: the picture's)")

@@ -84,6 +84,7 @@ def export_take(project, take: Take, character: Character, kind: str, out: Path,
     elif kind == "json":
         write_take_json(take, out)
     else:
+        from model.puppet import take_swaps
         from model.render import render_take
         shown = retimed(take, fps) if fps is not None else take
         with tempfile.TemporaryDirectory(prefix="coart-take-audio-") as folder:
@@ -93,7 +94,8 @@ def export_take(project, take: Take, character: Character, kind: str, out: Path,
                 audio = write_wav(Path(folder) / "sound.wav", take.audio, take.audio_rate)
             render_take(project, character, out, states=shown.states, fps=shown.fps,
                         background=background, size=size, force=force, audio_source=audio,
-                        head=shown.head, progress=progress, cancel=cancel)
+                        head=shown.head, progress=progress, cancel=cancel,
+                        swaps=take_swaps(shown, project.settings.get("puppet", {})))
     if progress is not None:
         progress(1.0, f"wrote {out}")
     return out

@@ -44,7 +44,7 @@ import cv2
 import numpy as np
 from threadpoolctl import threadpool_limits
 
-from model.catalogue import MUSCLES, PHASES
+from model.catalogue import PHASES, PSEUDO_BASE, is_pseudo, muscle_name
 from model.errors import CancelledError, TrainingError
 from model.fileio import json_safe
 from model.labels import Labels, training_frames
@@ -60,6 +60,8 @@ K_MAX = 10
 # signature): choose_k's Gram matrix and FastICA's whitening grow with the square (and cube)
 # of the frames, and a spread sample spans the same few leading components.
 BASIS_FRAMES = 1200
+# Frames whose coefficients are computed at once (a float64 copy of this many, not of all).
+COEFFICIENT_ROWS = 1024
 ICA_MAX_ITER = 400
 DESCRIPTOR_BLUR = 2.0
 FEATHER_WIDTH = 16.0
@@ -79,12 +81,17 @@ class RegionModel:
     M: np.ndarray            # float32 (k, n_pix); (0, n_pix) for "pixels" (implicit identity)
     basis: np.ndarray        # float32 (n_pix, k); (n_pix, 0) for "pixels"
     signatures: np.ndarray   # float32 (n_train, k) unit rows
-    muscle: np.ndarray       # int16 (n_train,), -1 = neutral
+    muscle: np.ndarray       # int16 (n_train,), -1 = neutral, PSEUDO_BASE + j: combinations[j]
     intensity: np.ndarray    # float32 (n_train,)
     take: np.ndarray         # int16 (n_train,)
     laplacian_ksize: int = 3  # the descriptor this model was trained on (see Descriptor)
     blur: float = DESCRIPTOR_BLUR
     feather_width: float = FEATHER_WIDTH
+    combinations: tuple[int, ...] = ()  # pseudo-muscle ids of the labels PSEUDO_BASE + j
+
+    def state_id(self, label: int) -> int:
+        """A class label's state: -1 neutral, a muscle id, or a pseudo-muscle id."""
+        return self.combinations[label - PSEUDO_BASE] if label >= PSEUDO_BASE else int(label)
 
     @property
     def n_pixels(self) -> int:
@@ -125,7 +132,10 @@ class RegionModel:
                 "intensity": self.intensity, "take": self.take,
                 "laplacian_ksize": np.array(self.laplacian_ksize, np.int64),
                 "blur": np.array(self.blur, np.float64),
-                "feather_width": np.array(self.feather_width, np.float64)}
+                "feather_width": np.array(self.feather_width, np.float64),
+                # only with pseudo-muscles: older model files stay byte for byte the same
+                **({"combinations": np.array(self.combinations, np.int64)}
+                   if self.combinations else {})}
 
     @classmethod
     def from_arrays(cls, d: dict[str, np.ndarray], region: str | None = None) -> RegionModel:
@@ -150,7 +160,9 @@ class RegionModel:
             take=_typed(d, "take", np.int16, 1, where),
             laplacian_ksize=int(_typed(d, "laplacian_ksize", np.int64, 0, where)),
             blur=float(_typed(d, "blur", np.float64, 0, where)),
-            feather_width=float(_typed(d, "feather_width", np.float64, 0, where)))
+            feather_width=float(_typed(d, "feather_width", np.float64, 0, where)),
+            combinations=tuple(int(c) for c in _typed(d, "combinations", np.int64, 1, where))
+            if "combinations" in d else ())
         model._check_shapes(where)
         return model
 
@@ -166,8 +178,11 @@ class RegionModel:
         if not (len(self.muscle) == len(self.intensity) == len(self.take) == n_train) or n_train == 0:
             raise TrainingError(f"{where}: {n_train} signatures but {len(self.muscle)} muscles, "
                                 f"{len(self.intensity)} intensities, {len(self.take)} takes")
-        if self.muscle.min() < -1 or self.muscle.max() >= len(MUSCLES):
-            raise TrainingError(f"{where}: muscle ids outside -1..{len(MUSCLES) - 1}")
+        top = PSEUDO_BASE + len(self.combinations) - 1
+        if self.muscle.min() < -1 or self.muscle.max() > top:
+            raise TrainingError(f"{where}: muscle ids outside -1..{top}")
+        if not all(is_pseudo(c) for c in self.combinations):
+            raise TrainingError(f"{where}: combinations hold an id that is no pseudo-muscle")
         for name in ("M", "signatures", "intensity"):
             if not np.isfinite(getattr(self, name)).all():
                 raise TrainingError(f"{where}: {name} holds non-finite values")
@@ -256,20 +271,62 @@ def _typed(d: dict, key: str, dtype, ndim: int, where: str) -> np.ndarray:
 
 
 # ---- fitting ---------------------------------------------------------------------------------
-def choose_k(C: np.ndarray, variance_kept: float = VARIANCE_KEPT, k_max: int = K_MAX) -> int:
+def choose_k(C: np.ndarray, variance_kept: float = VARIANCE_KEPT, k_max: int = K_MAX, *,
+             gram: np.ndarray | None = None) -> int:
     """Basis size for C (n_pix x n_train): one component for the face common to every frame
     plus the principal components explaining `variance_kept` of how the frames differ from
     their mean (the common face dwarfs the expressions, so a plain variance criterion on C
     would keep only it).
 
-    Past BASIS_FRAMES frames the criterion is read on that many (basis_sample)."""
+    Past BASIS_FRAMES frames the criterion is read on that many (basis_sample). `gram`:
+    whitening_gram of that sample, when the caller has it (train_region shares it with
+    fit_basis)."""
     C = basis_sample(C)
-    variation = C - C.mean(axis=1, keepdims=True)
-    # Eigenvalues of the small (n_train x n_train) Gram matrix = squared singular values.
-    eigenvalues = np.linalg.eigvalsh(variation.T @ variation)[::-1].clip(min=0)
-    energy = np.cumsum(eigenvalues)
-    k = 1 + int(np.searchsorted(energy / max(energy[-1], EPS), variance_kept) + 1)
-    return max(1, min(k, k_max, C.shape[1] - 1 if C.shape[1] > 1 else 1))
+    m = C.shape[1]
+    if gram is None:
+        gram = whitening_gram(C)
+    # The Gram matrix of the variation about the mean frame, from that of the frames centred
+    # over their pixels (their pixel sums are zero): H (G + p mu mu^T) H, H centring frames.
+    mu = C.mean(axis=0)
+    h = mu - mu.mean()
+    variation = gram - gram.mean(axis=0, keepdims=True)
+    variation -= variation.mean(axis=1, keepdims=True)
+    variation += C.shape[0] * np.outer(h, h)
+    # Only the leading eigenvalues matter: k is capped at k_max, so at most k_max - 1 of them
+    # are summed against the whole (the trace).
+    leading = _leading_eigen(variation, max(k_max - 1, 1), vectors=False).clip(min=0)
+    total = max(float(np.trace(variation)), EPS)
+    k = 1 + int(np.searchsorted(np.cumsum(leading) / total, variance_kept) + 1)
+    return max(1, min(k, k_max, m - 1 if m > 1 else 1))
+
+
+def whitening_gram(C: np.ndarray) -> np.ndarray:
+    """(n_train x n_train) Gram matrix of C's frames each centred over its pixels: what
+    FastICA whitens with (and, corrected, what choose_k reads)."""
+    XT = C.T - C.T.mean(axis=1, keepdims=True)
+    return XT @ XT.T
+
+
+# Below this many frames the full eigendecomposition is cheap and ARPACK has no room.
+ARPACK_MIN_FRAMES = 64
+
+
+def _leading_eigen(gram: np.ndarray, k: int, vectors: bool = True):
+    """The k largest eigenvalues (descending) of a symmetric matrix, and with `vectors` their
+    eigenvectors as columns. Measured on 1,200 frames: ARPACK 12 ms, LAPACK's full eigh 0.68 s
+    (and eigvalsh 0.17 s); the leading pairs agree to 1e-14."""
+    n = len(gram)
+    k = min(k, n)
+    if n < ARPACK_MIN_FRAMES or k >= n - 1:
+        if not vectors:
+            return np.linalg.eigvalsh(gram)[::-1][:k]
+        d, u = np.linalg.eigh(gram)
+        return d[::-1][:k], u[:, ::-1][:, :k]
+    from scipy.sparse.linalg import eigsh
+    # A fixed start vector: the same data gives the same basis on every run.
+    d, u = eigsh(gram, k=k, which="LA", v0=np.ones(n), tol=0, return_eigenvectors=True)
+    order = np.argsort(d)[::-1]
+    return (d[order], u[:, order]) if vectors else d[order]
 
 
 def basis_sample(C: np.ndarray, most: int = BASIS_FRAMES) -> np.ndarray:
@@ -279,27 +336,42 @@ def basis_sample(C: np.ndarray, most: int = BASIS_FRAMES) -> np.ndarray:
     return C[:, np.linspace(0, C.shape[1] - 1, most).round().astype(np.int64)]
 
 
-def fit_basis(C: np.ndarray, method: str, k: int, seed: int = 0) -> np.ndarray:
+def fit_basis(C: np.ndarray, method: str, k: int, seed: int = 0, *,
+              gram: np.ndarray | None = None) -> np.ndarray:
     """Basis images S (n_pix x k) of the data matrix C (n_pix x n_train), fitted on at most
-    BASIS_FRAMES of its frames (basis_sample)."""
+    BASIS_FRAMES of its frames (basis_sample). `gram`: whitening_gram of that sample."""
     C = basis_sample(C)
     if method == "pca":
         u, _, _ = np.linalg.svd(C - C.mean(axis=0, keepdims=True), full_matrices=False)
         return u[:, :k]
+    return _fast_ica(C, k, seed, whitening_gram(C) if gram is None else gram)
+
+
+def _fast_ica(C: np.ndarray, k: int, seed: int, gram: np.ndarray) -> np.ndarray:
+    """FastICA(n_components=k, whiten="unit-variance", whiten_solver="eigh") of C (pixels as
+    samples, frames as features), with its whitening done here on only the k leading
+    eigenpairs (scikit-learn decomposes the whole Gram matrix: the cube of the frames) and the
+    same rotation (its parallel FastICA on the whitened data, the same seeded start)."""
     # Imported here: scikit-learn takes ~1 s to import and analysis never fits a basis.
     from sklearn.decomposition import FastICA
     from sklearn.exceptions import ConvergenceWarning
-    # eigh whitening: far more samples (pixels) than features (frames), so the small
-    # covariance's eigendecomposition beats an SVD of C (measured 3x on the nine CRs).
-    ica = FastICA(n_components=k, whiten="unit-variance", whiten_solver="eigh",
-                  random_state=seed, max_iter=ICA_MAX_ITER, tol=1e-3)
+    n_pix, n_frames = C.shape
+    k = min(k, n_pix, n_frames)
+    XT = C.T - C.T.mean(axis=1, keepdims=True)
+    d, u = _leading_eigen(gram, k)
+    d = np.sqrt(np.maximum(d, np.finfo(d.dtype).eps * 10))
+    u *= np.sign(u[0])                        # scikit-learn's sign convention
+    K = (u / d).T                             # (k, n_frames) whitening
+    X1 = (K @ XT) * np.sqrt(n_pix)
+    w_init = np.random.RandomState(seed).normal(size=(k, k))
+    ica = FastICA(whiten=False, w_init=w_init, max_iter=ICA_MAX_ITER, tol=1e-3)
     with warnings.catch_warnings():
         # A not-quite-converged unmixing still spans the same whitened subspace; the
         # signatures are computed through the very M used for classification, so they agree.
         warnings.simplefilter("ignore", ConvergenceWarning)
-        # Near-duplicate frames (a held neutral) give tiny eigenvalues; only the top k are kept.
-        warnings.filterwarnings("ignore", "There are some small singular values", UserWarning)
-        return ica.fit_transform(C)
+        ica.fit(X1.T)
+    S = (ica.components_ @ (K @ XT)).T
+    return S / np.std(S, axis=0, keepdims=True)
 
 
 APEX_LABEL = 0.999      # a training label at least this high is the muscle's apex state
@@ -391,15 +463,18 @@ def train_region(region: Region | str, X: np.ndarray, muscle: np.ndarray, intens
                  pixel_index: np.ndarray | None = None, k: int | None = None,
                  frame_size: tuple[int, int] = (320, 240), laplacian_ksize: int = 3,
                  blur: float = DESCRIPTOR_BLUR, feather_width: float = FEATHER_WIDTH,
-                 from_face: bool = True) -> RegionModel:
+                 from_face: bool = True, combinations: tuple[int, ...] | None = None) -> RegionModel:
     """Train one CR from X (n_train, n_pix): rows are the training frames' pixel vectors.
 
     With `from_face` the labels are first re-read from the face (face_intensities): the
     model's intensities are the frames' positions between neutral and apex.
     Without `pixel_index`, a Region's own pixel_index(frame_size) is used. `k` overrides the
     variance criterion (ignored for "pixels"). `laplacian_ksize`, `blur` and `feather_width`
-    record the descriptor X was computed with.
+    record the descriptor X was computed with. `combinations` (default: a Region's own) are
+    the pseudo-muscles of the labels PSEUDO_BASE + j.
     """
+    if combinations is None:
+        combinations = region.combinations if isinstance(region, Region) else ()
     name = region.name if isinstance(region, Region) else str(region)
     if method not in METHODS:
         raise TrainingError(f"region {name}: unknown training method {method!r} "
@@ -422,8 +497,7 @@ def train_region(region: Region | str, X: np.ndarray, muscle: np.ndarray, intens
     if X.shape[1] != pixel_index.size:
         raise TrainingError(f"region {name}: training vectors have {X.shape[1]} pixels, "
                             f"the region {pixel_index.size}")
-    C = X.T.astype(np.float64)
-    n_pix = C.shape[0]
+    n_pix = X.shape[1]
     if method == "pixels":
         M = np.zeros((0, n_pix), np.float32)
         basis = np.zeros((n_pix, 0), np.float32)
@@ -432,15 +506,21 @@ def train_region(region: Region | str, X: np.ndarray, muscle: np.ndarray, intens
         # The matrices are small (a few thousand pixels x a few hundred frames): BLAS threads
         # cost more than they give (measured: the SVD of choose_k took 0.6 s threaded, 5 ms not).
         with threadpool_limits(limits=1):
-            k = k or choose_k(C)
-            S = fit_basis(C, method, k, seed)
+            # Only the sample the basis is fitted on is held in float64 (rows of X gathered:
+            # columns of a float64 copy of all of it cost 0.1 s and 150 MB on a 9,000-frame CR).
+            C = basis_sample(X.T).astype(np.float64)
+            gram = whitening_gram(C) if method == "ica" or not k else None
+            k = k or choose_k(C, gram=gram)
+            S = fit_basis(C, method, k, seed, gram=gram)
             M_full = np.linalg.pinv(S)
         M, basis = M_full.astype(np.float32), S.astype(np.float32)
-        coeffs = (M_full @ C).T
+        coeffs = np.concatenate([(M_full @ X[start:start + COEFFICIENT_ROWS].T.astype(np.float64)).T
+                                 for start in range(0, len(X), COEFFICIENT_ROWS)])
     signatures = coeffs / np.maximum(np.linalg.norm(coeffs, axis=1, keepdims=True), EPS)
     return RegionModel(name, method, pixel_index, M, basis, signatures.astype(np.float32),
                        muscle, np.asarray(intensity, np.float32), np.asarray(take, np.int16),
-                       int(laplacian_ksize), float(blur), float(feather_width))
+                       int(laplacian_ksize), float(blur), float(feather_width),
+                       tuple(int(c) for c in combinations))
 
 
 # ---- the per-frame descriptor shared with analysis -------------------------------------------
@@ -502,6 +582,7 @@ class TrainingData:
     laplacian_ksize: int = 3
     blur: float = DESCRIPTOR_BLUR
     feather_width: float = FEATHER_WIDTH
+    combinations: tuple[int, ...] = ()  # the region's pseudo-muscles (labels PSEUDO_BASE + j)
 
 
 def collect_training_data(source, template: Template, labels: Labels, normaliser,
@@ -556,7 +637,8 @@ def collect_training_data(source, template: Template, labels: Labels, normaliser
         data[name] = TrainingData(name, frames[ok], X[name][ok], muscle[ok], intensity[ok],
                                   take[ok], index, lost=int((~ok).sum()),
                                   laplacian_ksize=descriptor.laplacian_ksize, blur=descriptor.blur,
-                                  feather_width=descriptor.feather_width)
+                                  feather_width=descriptor.feather_width,
+                                  combinations=template.region(name).combinations)
     return data
 
 
@@ -599,7 +681,8 @@ def train_all(source, template: Template, labels: Labels, normaliser, method: st
                                 f"positive segment of one of its gestures")
         models[name] = train_region(name, d.X, d.muscle, d.intensity, d.take, method, seed,
                                     pixel_index=d.pixel_index, laplacian_ksize=d.laplacian_ksize,
-                                    blur=d.blur, feather_width=d.feather_width)
+                                    blur=d.blur, feather_width=d.feather_width,
+                                    combinations=d.combinations)
     if progress is not None:
         progress(1.0, "trained")
     return models
@@ -631,7 +714,7 @@ def cross_validate(data: TrainingData, method: str = "ica", seed: int = 0, *,
         model = train_region(data.region, data.X[train], data.muscle[train], data.intensity[train],
                              data.take[train], method, seed, pixel_index=data.pixel_index,
                              laplacian_ksize=data.laplacian_ksize, blur=data.blur,
-                             feather_width=data.feather_width)
+                             feather_width=data.feather_width, combinations=data.combinations)
         predicted, intensity, _ = model.classify_batch(data.X[test])
         truth = data.muscle[test]
         np.add.at(confusion, ([position[int(m)] for m in truth],
@@ -643,7 +726,8 @@ def cross_validate(data: TrainingData, method: str = "ica", seed: int = 0, *,
     all_errors = np.concatenate(errors) if errors else np.zeros(0)
     return {"accuracy": float(np.trace(confusion) / total) if total else float("nan"),
             "intensity_mae": float(all_errors.mean()) if all_errors.size else float("nan"),
-            "states": ["neutral" if s < 0 else MUSCLES[s].name for s in states],
+            "states": ["neutral" if s < 0 else muscle_name(
+                s if s < PSEUDO_BASE else data.combinations[s - PSEUDO_BASE]) for s in states],
             "confusion": confusion.tolist(), "n_folds": int(len(folds))}
 
 

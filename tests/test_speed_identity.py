@@ -75,3 +75,94 @@ def test_batched_analysis_keeps_the_temporal_options(demo, option):
     batched = analyzer.analyze_source(frames)
     assert_same_results(batched, single)
 
+
+
+def _expression_data(n_pix=900, n_frames=300, seed=1):
+    """A common face plus a few expressions and noise, pixels x frames (as train_region's C);
+    the expressions are sparse images (wrinkles), so ICA's optimum is well defined."""
+    rng = np.random.default_rng(seed)
+    face = 100 + 20 * rng.random((n_pix, 1))
+    modes = rng.laplace(size=(n_pix, 6)) ** 3 @ np.diag([9, 7, 5, 3, 2, 1.5])
+    return face + modes @ rng.random((6, n_frames)) + rng.normal(0, 0.5, (n_pix, n_frames))
+
+
+def test_leading_eigenpairs_are_lapacks():
+    from model.training import _leading_eigen, whitening_gram
+    gram = whitening_gram(_expression_data())
+    d, u = np.linalg.eigh(gram)
+    top_d, top_u = _leading_eigen(gram, 10)
+    # To the precision of the largest (ARPACK's tolerance 0: machine precision of the matrix).
+    np.testing.assert_allclose(top_d, d[::-1][:10], rtol=0, atol=1e-12 * d.max())
+    # The expressions' eigenvectors up to sign; those of the noise only as a subspace.
+    full = u[:, ::-1][:, :10]
+    np.testing.assert_allclose(np.abs(top_u[:, :6].T @ full[:, :6]), np.eye(6), atol=1e-8)
+    np.testing.assert_allclose(np.linalg.svd(top_u.T @ full, compute_uv=False), np.ones(10), atol=1e-6)
+
+
+def test_choose_k_and_the_basis_are_those_of_the_full_decompositions():
+    """The basis fitted with the leading eigenpairs only is scikit-learn's FastICA with its
+    whole eigh whitening, and k is read off the full spectrum as before (issue 12)."""
+    import warnings
+
+    from sklearn.decomposition import FastICA
+
+    from model.training import ICA_MAX_ITER, choose_k, fit_basis
+    C = _expression_data()
+    variation = C - C.mean(axis=1, keepdims=True)
+    eigenvalues = np.linalg.eigvalsh(variation.T @ variation)[::-1].clip(min=0)
+    energy = np.cumsum(eigenvalues)
+    for kept in (0.5, 0.8, 0.95, 0.999):
+        expected = 1 + int(np.searchsorted(energy / energy[-1], kept) + 1)
+        assert choose_k(C, kept, k_max=10) == min(expected, 10)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        reference = FastICA(n_components=5, whiten="unit-variance", whiten_solver="eigh",
+                            random_state=0, max_iter=ICA_MAX_ITER, tol=1e-3).fit_transform(C)
+    np.testing.assert_allclose(fit_basis(C, "ica", 5, seed=0), reference, atol=1e-7 * np.abs(reference).max())
+
+
+def test_video_iteration_on_a_reader_thread_gives_the_decoded_frames(tmp_path):
+    """Sequential frames come from a reader thread: the same frames as random access, in
+    order; a consumer that stops early stops the thread; a decode error reaches the consumer."""
+    import threading
+
+    from model.errors import SourceError
+    from model.frames import PREFETCH_CHUNK, open_source, prefetched, write_video
+    rng = np.random.default_rng(0)
+    clip = tmp_path / "clip.mp4"
+    write_video(clip, [rng.integers(0, 255, (240, 320), np.uint8) for _ in range(3 * PREFETCH_CHUNK + 3)], fps=30)
+    with open_source(clip) as source:
+        frames = list(source)
+        assert len(frames) == len(source)
+        for i in (0, 5, len(source) - 1):
+            assert np.array_equal(frames[i], source.read(i))
+        before = threading.active_count()
+        partial = iter(source)
+        assert np.array_equal(next(partial), frames[0])
+        partial.close()
+        assert threading.active_count() == before
+
+    def failing():
+        yield np.zeros((2, 2), np.uint8)
+        raise SourceError("cannot read frame 1 of video x")
+    stream = prefetched(failing)
+    with pytest.raises(SourceError, match="frame 1"):
+        list(stream)
+
+
+def test_batched_similarities_are_bitwise_those_of_one_frame(demo):
+    """The batch applies each CR's projection to every frame before the next CR (cache
+    reuse), with the very calls of one frame: the similarities are equal bit for bit."""
+    project, frames = demo
+    analyzer = project.analyzer()
+    rows = []
+    for i, img in enumerate(frames[:16]):
+        reg = analyzer.registrar.update(img, i)
+        if reg.points is not None:
+            rows.append(analyzer.features(img, reg.points))
+    pixels = np.stack(rows)
+    classifier = analyzer.classifier
+    batched = np.empty((len(pixels), *classifier.similarity.shape), np.float32)
+    classifier._batch_similarities(pixels, batched)
+    single = np.stack([classifier.similarities(row).copy() for row in pixels])
+    assert np.array_equal(batched, single)

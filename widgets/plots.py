@@ -15,7 +15,7 @@ import numpy as np
 import pyqtgraph as pg
 from PySide6 import QtCore, QtWidgets
 
-from model.catalogue import MUSCLES
+from model.catalogue import muscle_name
 from widgets.common import fit_axis_to_labels, muscle_colour
 
 Qt = QtCore.Qt
@@ -43,9 +43,9 @@ class ConfusionHeatmap(pg.PlotWidget):
         self.plotItem.setLabel("bottom", "predicted state")
         self.scene().sigMouseClicked.connect(self._on_scene_click)
         if matrix is not None:
-            self.setMatrix(matrix, labels)
+            self.set_matrix(matrix, labels)
 
-    def setMatrix(self, matrix: np.ndarray, labels: Sequence[str] | None = None) -> None:
+    def set_matrix(self, matrix: np.ndarray, labels: Sequence[str] | None = None) -> None:
         """``matrix[i, j]`` = how many samples of true state i were predicted as j."""
         counts = np.asarray(matrix)
         if counts.ndim != 2 or counts.shape[0] != counts.shape[1]:
@@ -126,9 +126,9 @@ class SignatureScatter(pg.PlotWidget):
         self.addItem(self.scatter)
         self.scatter.sigClicked.connect(self._on_click)
         if points is not None:
-            self.setPoints(points, muscles, intensities)
+            self.set_points(points, muscles, intensities)
 
-    def setPoints(self, points: np.ndarray, muscles: Sequence[int] | None = None,
+    def set_points(self, points: np.ndarray, muscles: Sequence[int] | None = None,
                   intensities: Sequence[float] | None = None) -> None:
         """``points`` (n, 2); ``muscles`` catalogue ids (-1 neutral, default all neutral);
         ``intensities`` in [0, 1] (default 1)."""
@@ -150,14 +150,15 @@ class SignatureScatter(pg.PlotWidget):
 
     @staticmethod
     def _describe(muscle: int, intensity: float) -> str:
-        return "neutral" if muscle < 0 else f"{MUSCLES[muscle].name} {intensity:.2f}"
+        return "neutral" if muscle < 0 else f"{muscle_name(muscle)} {intensity:.2f}"
 
     def _fill_legend(self, muscles: list[int]) -> None:
         self.legend.clear()
         for m in muscles:
             swatch = pg.ScatterPlotItem(size=9, brush=pg.mkBrush(*muscle_colour(m)),
                                         pen=pg.mkPen(20, 20, 20))
-            self.legend.addItem(swatch, "neutral" if m < 0 else f"{m} {MUSCLES[m].name}")
+            self.legend.addItem(swatch, "neutral" if m < 0 else
+                                f"{m} {muscle_name(m)}" if m < 16 else muscle_name(m))
 
     def _on_click(self, _item, points, _ev) -> None:
         if len(points):

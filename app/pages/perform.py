@@ -366,6 +366,7 @@ class PerformPage(Page):
         self._fill_takes()
         self._show_puppet()
         character = self._current_character()
+        self.puppet_panel.set_swap_sets(character)     # for swap triggers
         if character is None:
             return
         levels = character.levels
@@ -724,8 +725,8 @@ class PerformPage(Page):
 
     def show_result(self, result: LiveResult) -> None:
         if result.frame is not None:
-            self.input_view.setImage(result.frame)
-        self.led_overlay.setLeds(result.leds, result.led_status if result.leds is not None else None)
+            self.input_view.set_image(result.frame)
+        self.led_overlay.set_leds(result.leds, result.led_status if result.leds is not None else None)
         self.normalised_pane.set_image(result.normalised)
         self.character_pane.set_image(result.composite)
         if self.output_window.isVisible():
@@ -820,7 +821,7 @@ class PerformPage(Page):
         def start(take: Take) -> None:
             self.stop()
             self.replaying = take_id
-            self._start(ReplayFeed(take))
+            self._start(ReplayFeed(take, self.project.settings.get("puppet", {})))
         return self._run(Worker(load_take, self.project, take_id, callbacks=False),
                          "Loading the take", start)
 
