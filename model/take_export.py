@@ -95,7 +95,8 @@ def export_take(project, take: Take, character: Character, kind: str, out: Path,
             render_take(project, character, out, states=shown.states, fps=shown.fps,
                         background=background, size=size, force=force, audio_source=audio,
                         head=shown.head, progress=progress, cancel=cancel,
-                        swaps=take_swaps(shown, project.settings.get("puppet", {})))
+                        swaps=take_swaps(shown, {} if project is None
+                                              else project.settings.get("puppet", {})))
     if progress is not None:
         progress(1.0, f"wrote {out}")
     return out

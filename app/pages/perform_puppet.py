@@ -109,11 +109,10 @@ class PuppetPanel(QTabWidget):
         self.remove_trigger_button = QPushButton("Remove")
         self.remove_trigger_button.clicked.connect(self.remove_selected_trigger)
         form = FlowLayout()
-        for w in (self.trigger_key, self.trigger_region, self.trigger_muscle,
-                  self.trigger_intensity, self.trigger_mode, self.add_trigger_button,
-                  self.remove_trigger_button):
+        for w in (self.trigger_key, self._build_trigger_swap(), self.trigger_region,
+                  self.trigger_muscle, self.trigger_intensity, self.trigger_mode,
+                  self.add_trigger_button, self.remove_trigger_button):
             form.addWidget(w)
-        form.insertWidget(1, self._build_trigger_swap())
         layout = QVBoxLayout(box)
         intro = QLabel("Keys force a CR's state while held (hold) or until pressed "
                        "again (latch), while the Perform page has the keyboard focus.")
