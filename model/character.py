@@ -51,6 +51,7 @@ SAMPLES_DIR = "samples"
 SWAPS_DIR = "swaps"
 DEFAULT_LEVELS = 4
 MAX_LEVELS = 64                 # more intensity steps than anyone paints; bounds the grid
+MOSTLY_EMPTY = 0.5        # below this fraction of states drawn, Perform warns
 MAX_PIXELS = 64 * 1024 * 1024   # a larger "drawing" is refused before it is decoded (PNG bombs)
 BUNDLED_DIR = Path(__file__).resolve().parent.parent / "characters"
 
@@ -225,6 +226,21 @@ class Character:
         """(filled, total) states of one CR."""
         states = self.states(region)
         return sum(s in self.samples for s in states), len(states)
+
+    def emptiness_warning(self) -> str | None:
+        """A line for the performer when most of the face cannot move: fewer than
+        MOSTLY_EMPTY of the states drawn (a CR without any sample stays neutral while playing,
+        so a nearly empty character plays as a blank face). None when enough is drawn."""
+        counts = {r.name: self.fill_count(r.name) for r in self.regions}
+        filled = sum(f for f, _ in counts.values())
+        total = sum(t for _, t in counts.values())
+        if total == 0 or filled >= MOSTLY_EMPTY * total:
+            return None
+        blank = [name for name, (f, _) in counts.items() if f == 0]
+        still = (f"; {', '.join(blank)} {'has' if len(blank) == 1 else 'have'} none and "
+                 f"will stay neutral" if blank else "")
+        return (f"{self.name} has {filled} of {total} states drawn{still}. Draw or populate "
+                f"them on the Character page.")
 
     def fits(self, template) -> list[str]:
         """Problems that stop this character playing performances analysed with `template`."""

@@ -75,3 +75,16 @@ def test_state_sheet_tiles_every_state_at_the_drawings_resolution():
     assert sheet.shape[1] >= pip.levels * widest                  # tiles at full resolution
     rows = sum(len(r.muscles) for r in pip.regions)
     assert sheet.shape[0] >= rows * min(h for *_, h in pip.rects.values())
+
+
+def test_a_mostly_empty_character_warns_and_names_its_blank_crs():
+    from model.regions import load_default_template
+    template = load_default_template()
+    ch = Character.new("sketch", template, np.zeros((240, 320, 4), np.uint8))
+    warning = ch.emptiness_warning()
+    total = len(ch.states())
+    assert warning.startswith(f"sketch has 0 of {total} states drawn") and "CR1" in warning
+    for region, muscle, level in ch.states()[: total // 2 + 1]:
+        x, y, w, h = ch.rects[region]
+        ch.set_sample(region, muscle, level, np.full((h, w, 4), 255, np.uint8))
+    assert ch.emptiness_warning() is None

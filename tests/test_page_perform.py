@@ -258,6 +258,8 @@ def test_output_window_shows_only_the_character(qtbot, window):
     play_fast(qtbot, page, 3)
     qtbot.mouseClick(page.output_button, Qt.MouseButton.LeftButton)
     assert page.output_window.isVisible()
+    # One display: the output opens as a window, not full screen over the studio.
+    assert len(page.output_window.available_screens()) > 1 or not page.output_window.isFullScreen()
     start = page.frames_shown
     qtbot.waitUntil(lambda: page.frames_shown > start + 2, timeout=5000)
     np.testing.assert_array_equal(page.output_window.pane.image(), page.character_pane.image())
@@ -328,3 +330,17 @@ def test_export_to_a_refused_target_is_one_message_in_a_dialog(qtbot, demo_proje
         assert real.read_text() == "keep"
     finally:
         page.stop()
+
+
+def test_a_mostly_empty_character_is_announced_before_it_plays_as_a_blank_face(qtbot, window):
+    from model.character import Character
+    page = page_of(window)
+    drawn = page.character_key
+    blank = Character.new("sketch", window.project.template,
+                          np.zeros((240, 320, 4), np.uint8))
+    window.project.add_character(blank)
+    page.select_character("project:sketch")
+    assert not page.empty_banner.isHidden()
+    assert "sketch has 0 of" in page.empty_banner.text() and "CR1" in page.empty_banner.text()
+    page.select_character(drawn)                    # the demo's drawn character: no warning
+    assert page.empty_banner.isHidden()

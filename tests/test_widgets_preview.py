@@ -94,8 +94,9 @@ def test_output_window_full_screen_and_escape(qtbot):
     qtbot.waitExposed(window)
     assert window.isFullScreen() and window.isWindow()
     assert window.screen() is OutputWindow.available_screens()[0]
+    assert window.hint.isVisible() and "Esc" in window.hint.text()   # how to leave, for a while
     qtbot.keyClick(window, Qt.Key.Key_Escape)
-    assert not window.isFullScreen()
+    assert not window.isFullScreen() and not window.hint.isVisible()
     assert changes == [True, False]
     with pytest.raises(IndexError, match="no screen 7"):
         window.show_on_screen(7)

@@ -13,9 +13,11 @@ from __future__ import annotations
 import time
 
 import numpy as np
-from PySide6.QtCore import QRectF, Qt, Signal
+from PySide6.QtCore import QRectF, Qt, QTimer, Signal
 from PySide6.QtGui import QColor, QGuiApplication, QImage, QPainter, QPixmap, QScreen
-from PySide6.QtWidgets import QVBoxLayout, QWidget
+from PySide6.QtWidgets import QLabel, QVBoxLayout, QWidget
+
+HINT_MS = 4000      # how long the full-screen output window says how to leave
 
 _QIMAGE_FORMATS = {1: QImage.Format.Format_Grayscale8, 3: QImage.Format.Format_RGB888,
                    4: QImage.Format.Format_RGBA8888}
@@ -205,6 +207,15 @@ class OutputWindow(QWidget):
         layout.setContentsMargins(0, 0, 0, 0)
         layout.addWidget(self.pane)
         self.resize(640, 480)
+        # How to leave full screen, shown for a few seconds each time it starts.
+        self.hint = QLabel("Esc or double-click leaves full screen", self)
+        self.hint.setObjectName("fullScreenHint")
+        self.hint.setStyleSheet("QLabel#fullScreenHint { background: rgba(0, 0, 0, 170); "
+                                "color: white; padding: 8px 14px; border-radius: 6px; }")
+        self.hint.hide()
+        self._hint_timer = QTimer(self)
+        self._hint_timer.setSingleShot(True)
+        self._hint_timer.timeout.connect(self.hint.hide)
 
     @staticmethod
     def available_screens() -> list[QScreen]:
@@ -229,21 +240,38 @@ class OutputWindow(QWidget):
 
     def show_on_screen(self, screen: QScreen | int | None = None, full_screen: bool = True) -> None:
         """Show on `screen` (None = the primary one), full screen unless told otherwise."""
-        target = self._resolve_screen(screen)
+        target = self.resolve_screen(screen)
         self.setScreen(target)
         self.move(target.geometry().topLeft())
         if full_screen:
             self.showFullScreen()
+            self._show_hint()
         else:
             self.showNormal()
+            self.hint.hide()
         self.fullScreenChanged.emit(self.isFullScreen())
+
+    def _show_hint(self) -> None:
+        self.hint.adjustSize()
+        self._place_hint()
+        self.hint.raise_()
+        self.hint.show()
+        self._hint_timer.start(HINT_MS)
+
+    def _place_hint(self) -> None:
+        self.hint.move(max(0, (self.width() - self.hint.width()) // 2), 24)
+
+    def resizeEvent(self, event) -> None:  # noqa: N802
+        super().resizeEvent(event)
+        self._place_hint()        # going full screen resizes the window after it is shown
 
     def leave_full_screen(self) -> None:
         if self.isFullScreen():
             self.showNormal()
+            self.hint.hide()
             self.fullScreenChanged.emit(False)
 
-    def _resolve_screen(self, screen: QScreen | int | None) -> QScreen:
+    def resolve_screen(self, screen: QScreen | int | None) -> QScreen:
         if isinstance(screen, QScreen):
             return screen
         if screen is None:

@@ -224,6 +224,11 @@ class PerformPage(Page):
         self.stale_banner.setWordWrap(True)
         self.stale_banner.setStyleSheet(STALE_BANNER_STYLE)
         self.stale_banner.hide()
+        self.empty_banner = QLabel("")          # a mostly empty character plays as a blank face
+        self.empty_banner.setObjectName("emptyBanner")
+        self.empty_banner.setWordWrap(True)
+        self.empty_banner.setStyleSheet(STALE_BANNER_STYLE.replace("staleBanner", "emptyBanner"))
+        self.empty_banner.hide()
 
         self.input_view = ImageView()
         self.input_view.setMinimumSize(160, 120)
@@ -270,6 +275,7 @@ class PerformPage(Page):
         layout.addWidget(controls)
         layout.addWidget(self.source_line)
         layout.addWidget(self.stale_banner)
+        layout.addWidget(self.empty_banner)
         layout.addWidget(self.panes, 1)
         self.setStyleSheet(CHECKED_BUTTON_STYLE)
         self.setFocusPolicy(Qt.FocusPolicy.StrongFocus)    # trigger keys (keyPressEvent)
@@ -367,6 +373,9 @@ class PerformPage(Page):
         self._show_puppet()
         character = self._current_character()
         self.puppet_panel.set_swap_sets(character)     # for swap triggers
+        warning = None if character is None else character.emptiness_warning()
+        self.empty_banner.setVisible(warning is not None)
+        self.empty_banner.setText(f"⚠ {warning}" if warning else "")
         if character is None:
             return
         levels = character.levels
@@ -890,7 +899,11 @@ class PerformPage(Page):
     @Slot(bool)
     def _on_output_toggled(self, shown: bool) -> None:
         if shown:
-            self.output_window.show_on_screen(self.screen_combo.currentData())
+            # Full screen only on another display than the studio's: on a single display it
+            # would cover the studio (Esc or double-click still toggles full screen).
+            screen = self.screen_combo.currentData()
+            target = self.output_window.resolve_screen(screen)
+            self.output_window.show_on_screen(screen, full_screen=target is not self.screen())
             if self.last_result is not None:
                 self.output_window.set_image(self.last_result.composite)
         else:
