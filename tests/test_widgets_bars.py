@@ -108,3 +108,15 @@ def test_confidence_strip_and_lost_frames_grey_the_bars(qtbot, bars):
     assert shot.pixelColor(track.left() + 10, track.top() + 2) == QColor(LOST_FILL_COLOUR)
     with pytest.raises(ValueError, match="confidences"):
         bars.set_state(state, [(-1, 0)] * 3, [1.0])
+
+
+def test_a_combination_bar_names_the_pseudo_muscle(qtbot, bars):
+    from model.catalogue import pseudo_id
+    wide = pseudo_id((9, 11))
+    bars.set_state(frame_state(m9=0.6, m11=0.6), [(-1, 0), (wide, 3), (-1, 0)])
+    assert bars.bars()["CR5"] == BarState(wide, 3, pytest.approx(0.6))
+    shot = bars.grab().toImage()
+    track = bars.track_rect("CR5")
+    y = track.top() + 2
+    assert shot.pixelColor(track.left() + int(track.width() * 0.4), y).getRgb()[:3] == \
+        muscle_colour(9)

@@ -18,7 +18,7 @@ from PySide6.QtCore import QEvent, QPointF, QRect, QSize
 from PySide6.QtGui import QColor, QPainter, QPen, QStaticText
 from PySide6.QtWidgets import QSizePolicy, QWidget
 
-from model.catalogue import DEFAULT_REGION_TITLES, MUSCLES, N_MUSCLES
+from model.catalogue import DEFAULT_REGION_TITLES, N_MUSCLES, components, muscle_name
 from widgets.common import muscle_colour, qcolor
 
 ROW_HEIGHT = 22
@@ -90,7 +90,9 @@ class StateBars(QWidget):
             pairs = list(region_states)
             if len(pairs) != len(self._regions):
                 raise ValueError(f"{len(pairs)} region states for {len(self._regions)} CRs")
-        bars = [BarState(int(m), int(k), float(np.clip(state[m], 0.0, 1.0))) if m >= 0 else NEUTRAL
+        # m may be a pseudo-muscle (a combination): its bar is its strongest muscle's intensity.
+        bars = [BarState(int(m), int(k), float(np.clip(max(state[c] for c in components(m)),
+                                                        0.0, 1.0))) if m >= 0 else NEUTRAL
                 for m, k in pairs]
         # Repaint only the rows that changed: in a performance most CRs hold still.
         for row, (old, new) in enumerate(zip(self._bars, bars)):
@@ -183,7 +185,7 @@ class StateBars(QWidget):
 
     def _paint_track(self, painter: QPainter, track: QRect, bar: BarState) -> None:
         painter.fillRect(track, TRACK_COLOUR)
-        fill_colour = LOST_FILL_COLOUR if self.lost else qcolor(muscle_colour(bar.muscle))
+        fill_colour = LOST_FILL_COLOUR if self.lost else qcolor(muscle_colour(components(bar.muscle)[0] if bar.muscle >= 0 else -1))
         filled = QRect(track.left(), track.top(), round(track.width() * bar.intensity),
                        track.height())
         if bar.muscle >= 0:
@@ -199,7 +201,7 @@ class StateBars(QWidget):
             return
         # Progress-bar style: the label is drawn twice, clipped to the filled part in a colour
         # that reads on the muscle's colour, and to the empty track in white.
-        text = f"{MUSCLES[bar.muscle].name}  L{bar.level}  {bar.intensity:.2f}"
+        text = f"{muscle_name(bar.muscle)}  L{bar.level}  {bar.intensity:.2f}"
         on_fill = QColor("black") if _luminance(fill_colour) > 150 else QColor("white")
         for clip, colour in ((filled, on_fill),
                              (QRect(filled.right() + 1, track.top(), track.width(), track.height()),

@@ -13,9 +13,10 @@ from dataclasses import dataclass
 import numpy as np
 from PySide6.QtCore import QThread, Signal
 
+from model.catalogue import N_MUSCLES, components
 from model.character import Character, level_of
 from model.compositor import DEFAULT_FEATHER, Compositor
-from model.errors import CancelledError, CoartError
+from model.errors import CancelledError
 from model.takes import LED_STATUSES, Take, TakeRecorder
 
 
@@ -94,7 +95,9 @@ class AnalysisFeed:
         self.raw_state = result.state
         self.head = self.chain.head_pose(result)
         result = self.chain.process(result)
-        pairs = [(s.muscle, level_of(s.intensity, levels) if s.muscle >= 0 else 0)
+        # The bars name a combination (pseudo-muscle); takes store its first muscle (below).
+        pairs = [(s.combination if s.combination >= 0 else s.muscle,
+                  level_of(s.intensity, levels) if s.muscle >= 0 else 0)
                  for s in (result.regions[n] for n in self.regions)]
         normalised = None if result.led_status == "lost" else self.analyzer.last_normalised
         return (result.state, pairs, self.analyzer.last_points, result.led_status,
@@ -362,7 +365,7 @@ class LiveThread(QThread):
                             triggers=self._triggers_on(index, chain))
         with self._lock:
             if self._recorder is not None:
-                self._recorder.append(state, [m for m, _ in pairs], status or "lost",
+                self._recorder.append(state, [_single(m) for m, _ in pairs], status or "lost",
                                       img if self._recorder.keep_frames else None,
                                       () if chain is None else
                                       tuple(t.key for t in chain.triggers.active()),
@@ -375,3 +378,9 @@ class LiveThread(QThread):
         self.processed += 1
         if notify:
             self.resultReady.emit()
+
+
+def _single(muscle: int) -> int:
+    """A take's per-CR muscle: a combination is stored as its first muscle (the take's state
+    vector carries all of them)."""
+    return muscle if muscle < N_MUSCLES else components(muscle)[0]
