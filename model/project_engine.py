@@ -97,19 +97,18 @@ class ProjectEngine:
         """{CR: what changed since its model was trained} for the CRs whose model was trained
         on other labels, polygon, registration or descriptor than the project's now (models
         without a record of what they were trained on count as fresh)."""
-        from model.trainer import changed_since, training_record
+        from model.trainer import changed_since, training_records
         records = self.extra.get(TRAINED_ON_KEY) or {}
+        names = [n for n in self.template.names()
+                 if n in self.models and isinstance(records.get(n), dict)]
+        current = training_records(
+            self.template, self.labels, names, led_params=self.led_params,
+            led_reference=self.led_reference, led_seeds=self.led_seeds(),
+            laplacian_ksize=int(self.settings["laplacian_ksize"]),
+            registration=self.settings.get("registration", "leds"))
         stale = {}
-        for name in self.template.names():
-            record = records.get(name)
-            if name not in self.models or not isinstance(record, dict):
-                continue
-            current = training_record(
-                self.template, self.labels, name, led_params=self.led_params,
-                led_reference=self.led_reference, led_seeds=self.led_seeds(),
-                laplacian_ksize=int(self.settings["laplacian_ksize"]),
-                registration=self.settings.get("registration", "leds"))
-            changed = changed_since(record, current)
+        for name in names:
+            changed = changed_since(records[name], current[name])
             if changed:
                 stale[name] = ", ".join(changed)
         return stale

@@ -91,18 +91,17 @@ def training_record(template: Template, labels: Labels | None, name: str, *, led
     """Digests of the parts of the project CR `name`'s training reads: the segments that apply
     to it (per-CR overrides without their names, so a rename keeps the model fresh), its
     polygon and muscles, the registration, the descriptor."""
-    region = template.region(name)
-    segments = [] if labels is None else [
-        {"gesture": s.gesture, "phase": s.phase, "start": s.start, "end": s.end}
-        for s in labels.segments if s.regions is None or name in s.regions]
-    return {
-        "labels": _digest({"neutral": None if labels is None else labels.neutral_frame,
-                           "segments": segments}),
-        "region": _digest({"polygon": region.polygon, "muscles": list(region.muscles),
-                           "frame_size": list(template.frame_size),
-                           # only with pseudo-muscles: older records stay fresh
-                           **({"combinations": list(region.combinations)}
-                              if region.combinations else {})}),
+    return training_records(template, labels, [name], led_params=led_params,
+                            led_reference=led_reference, led_seeds=led_seeds,
+                            laplacian_ksize=laplacian_ksize, registration=registration)[name]
+
+
+def training_records(template: Template, labels: Labels | None, names, *, led_params: Any,
+                     led_reference: Any, led_seeds: dict, laplacian_ksize: int,
+                     registration: str) -> dict[str, dict[str, str]]:
+    """training_record of each CR in `names`, the parts they share digested once (the
+    sidebar's badges ask for every CR after each edit)."""
+    shared = {
         "registration": _digest({
             "leds": None if led_params is None else led_params.to_dict(),
             "reference": None if led_reference is None else np.asarray(led_reference).tolist(),
@@ -110,6 +109,29 @@ def training_record(template: Template, labels: Labels | None, name: str, *, led
             "method": registration}),
         "descriptor": _digest({"ksize": int(laplacian_ksize)}),
     }
+    label_digests: dict[tuple[int, ...], str] = {}
+    records = {}
+    for name in names:
+        region = template.region(name)
+        applying = () if labels is None else tuple(
+            i for i, s in enumerate(labels.segments) if s.regions is None or name in s.regions)
+        if applying not in label_digests:
+            segments = [] if labels is None else [
+                {"gesture": s.gesture, "phase": s.phase, "start": s.start, "end": s.end}
+                for s in (labels.segments[i] for i in applying)]
+            label_digests[applying] = _digest(
+                {"neutral": None if labels is None else labels.neutral_frame,
+                 "segments": segments})
+        records[name] = {
+            "labels": label_digests[applying],
+            "region": _digest({"polygon": region.polygon, "muscles": list(region.muscles),
+                               "frame_size": list(template.frame_size),
+                               # only with pseudo-muscles: older records stay fresh
+                               **({"combinations": list(region.combinations)}
+                                  if region.combinations else {})}),
+            **shared,
+        }
+    return records
 
 
 def changed_since(record: dict, current: dict) -> list[str]:

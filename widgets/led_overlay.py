@@ -72,6 +72,8 @@ class LedOverlay(QtCore.QObject):
         if method not in POINT_LABELS:
             raise ValueError(f"LED overlay: unknown registration method {method!r} "
                              f"(known: {', '.join(POINT_LABELS)})")
+        if method == getattr(self, "_method", None):
+            return                  # unchanged: no repaint (pages call this on every refresh)
         self._method = method
         for label, text in zip(self._labels, POINT_LABELS[method]):
             label.setText(text)

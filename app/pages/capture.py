@@ -625,17 +625,34 @@ class CapturePage(Page):
         except CoartError as err:   # a damaged seed is skipped by tracking; say so once
             self.report_error("Stored LED seeds", err)
 
+    def refresh_for(self, aspects: frozenset) -> None:
+        # A setting that is not the registration's (e.g. the puppet's) changes nothing shown
+        # here: skip redrawing the frame (a trivial edit must stay cheap on this page).
+        if self.project is not None and aspects <= {"settings"}:
+            self._show_method()
+            self._show_params()
+            if not self._registration_changed():
+                return
+        self.refresh()
+
+    def _registration_changed(self) -> bool:
+        """Whether the method, LED parameters, seeds or reference differ from those the frame
+        and the tracking strip were made with (then the tracking is invalidated)."""
+        params_key = (self.method(), self._params(), repr(project_seeds(self.project)),
+                      None if self.project.led_reference is None
+                      else self.project.led_reference.tobytes())
+        if self._shown_params == params_key:
+            return False
+        self._shown_params = params_key
+        self._invalidate_tracking()
+        return True
+
     def refresh(self) -> None:
         if self.project is None:
             return
         self._show_method()
         self._show_params()
-        params_key = (self.method(), self._params(), repr(project_seeds(self.project)),
-                      None if self.project.led_reference is None
-                      else self.project.led_reference.tobytes())
-        if self._shown_params != params_key:
-            self._shown_params = params_key
-            self._invalidate_tracking()
+        self._registration_changed()
         follow = self.source is None or self.showing_project_video
         try:
             video = Path(self.project.video_path())

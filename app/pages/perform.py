@@ -128,6 +128,7 @@ class PerformPage(Page):
         self.midi = None                           # model.midi_input.MidiTriggerInput
         self._midi_bridge = _MidiBridge(self)
         self._midi_bridge.event.connect(self.apply_trigger)
+        self._shown_at_rest: tuple | None = None       # the character shown while stopped
         self._stale_confirmed: dict | None = None   # the stale set the user chose to play with
         self.microphone = None                     # model.audio_input.MicrophoneRecorder
         self._sound: TakeSound | None = None
@@ -387,7 +388,10 @@ class PerformPage(Page):
             self._send_character(character)
             self.character_pane.set_caption(character.name)
         else:   # stopped: the character at rest, so the page shows what will perform
-            self.character_pane.set_image(character.neutral)
+            at_rest = (id(character), character.revision)
+            if at_rest != self._shown_at_rest:      # an unrelated edit repaints nothing
+                self._shown_at_rest = at_rest
+                self.character_pane.set_image(character.neutral)
             self.character_pane.set_caption(f"{character.name} — press Play")
 
     def stale_models(self) -> dict[str, str]:
@@ -738,6 +742,7 @@ class PerformPage(Page):
         self.led_overlay.set_leds(result.leds, result.led_status if result.leds is not None else None)
         self.normalised_pane.set_image(result.normalised)
         self.character_pane.set_image(result.composite)
+        self._shown_at_rest = None
         if self.output_window.isVisible():
             self.output_window.set_image(result.composite)
         self.bars.set_state(result.state, result.region_levels, result.confidence,

@@ -247,7 +247,13 @@ class PuppetPanel(QTabWidget):
 
     # -- the project's settings ---------------------------------------------------------------
     def load(self, settings: dict, regions, models: dict, fps: float = 30.0) -> None:
-        """Show `settings` (the project's "puppet" setting); emits nothing."""
+        """Show `settings` (the project's "puppet" setting); emits nothing. Loading what is
+        already shown does nothing (the page reloads on every settings edit)."""
+        shown = (copy.deepcopy(settings), [(n, tuple(m)) for n, m in regions],
+                 sorted((n, id(m)) for n, m in models.items()), fps)
+        if shown == getattr(self, "_shown_load", None):
+            return
+        self._shown_load = shown
         self._loading = True
         try:
             self.settings = check_puppet_settings(settings)
