@@ -22,6 +22,7 @@ def cmd_new(args, progress_for) -> int:
     # Project.create builds beside the target and renames at the end (all-or-nothing)
     if target.exists() and not args.force:
         raise CoartError(f"{target}: already exists (use --force to replace it)")
+    _check_new_project_place(target)
     labels = Labels.load(args.labels) if args.labels else None
     regions = Template.load(args.regions) if args.regions else None
     project = Project.create(target, args.video, labels=labels, regions=regions,
@@ -32,6 +33,20 @@ def cmd_new(args, progress_for) -> int:
          f"{'labels loaded' if project.labels else 'no labels yet (add them before training)'}"
          + (", LEDs seeded by hand" if args.seed_leds else ""))
     return 0
+
+
+def _check_new_project_place(target: Path) -> None:
+    """A new project goes into an existing folder that is not itself inside a project, as
+    every other output does (model.outputs): no folders made on the way, no nesting."""
+    from model.outputs import project_folder_of
+    parent = target.absolute().parent
+    if not parent.is_dir():
+        raise CoartError(f"{target}: the folder {parent} does not exist" if not parent.exists()
+                         else f"{target}: {parent} is not a folder")
+    inside = project_folder_of(parent)
+    if inside is not None:
+        raise CoartError(f"{target}: is inside the project {inside}; create projects outside "
+                         "project folders")
 
 
 def cmd_train(args, progress_for) -> int:
@@ -204,7 +219,9 @@ def cmd_populate(args, progress_for) -> int:
     from model.project import Project
 
     check_name("character", args.character)
-    project = Project.open(args.project, lock=True)
+    # Like train: a command that saves into the project refuses one with a damaged file (one
+    # line naming it) rather than saving over the damage; train --retrain-damaged repairs it.
+    project = Project.open(args.project, strict=True, lock=True)
     try:
         character = populate_character(project, args.character, force=args.force,
                                        progress=progress_for("populate"))
@@ -267,7 +284,7 @@ def cmd_propose(args, progress_for) -> int:
     from model.segmentation import propose_labels
 
     saving = args.out is None   # into the project: hold its lock from open to save
-    project = Project.open(args.project, lock=saving)
+    project = Project.open(args.project, strict=saving, lock=saving)   # strict: as populate
     try:
         if saving and project.labels is not None and not args.replace:
             raise CoartError(f"{args.project}: already has labels; write the proposal elsewhere "

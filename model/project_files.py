@@ -374,7 +374,7 @@ def _reference_from_seeds(img: np.ndarray, seeds, params: LedParams) -> tuple[np
     """The reference LEDs from four clicks on the neutral frame (each snapped to its blob when
     one is there; a hidden LED stays where it was clicked) and the bounds learned from the
     LEDs that were visible."""
-    clicks = parse_led_seeds(seeds)
+    clicks = _seeds_on_frame(parse_led_seeds(seeds), img.shape[1], img.shape[0])
     points, found = reference_from_clicks(img, clicks, params)
     return points, learn_bounds(img, points, params, visible=found) if found.any() else params
 
@@ -393,6 +393,23 @@ def parse_led_seeds(seeds) -> np.ndarray:
         points = np.zeros(0)
     if points.shape != (4, 2) or not np.isfinite(points).all():
         raise LedError(f"LED seeds need four x,y pairs (TL TR BL BR), got {np.asarray(seeds, dtype=object).tolist()!r}")
+    return points
+
+
+# Two clicks closer than this are one point: four of them cannot span the glasses' rectangle.
+MIN_SEED_SPACING_PX = 2.0
+
+
+def _seeds_on_frame(points: np.ndarray, width: int, height: int) -> np.ndarray:
+    """The four clicks when each is on the neutral frame and no two coincide, else LedError."""
+    outside = [(x, y) for x, y in points if not (0 <= x < width and 0 <= y < height)]
+    if outside:
+        raise LedError(f"LED seed ({outside[0][0]:g}, {outside[0][1]:g}) is outside the "
+                       f"{width}x{height} neutral frame (seeds are its pixels, TL TR BL BR)")
+    gaps = np.linalg.norm(points[:, None] - points[None], axis=-1)[np.triu_indices(4, 1)]
+    if gaps.min() < MIN_SEED_SPACING_PX:
+        raise LedError(f"LED seeds {points.tolist()!r}: two of the four points coincide; click "
+                       "each LED once (TL TR BL BR)")
     return points
 
 
