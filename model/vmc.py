@@ -24,7 +24,6 @@ others keep the default.
 """
 from __future__ import annotations
 
-import json
 import time
 from collections.abc import Callable, Mapping
 from pathlib import Path
@@ -163,14 +162,17 @@ def load_mapping(project=None, path: str | Path | None = None) -> BlendshapeMapp
     """The mapping from a JSON file when `path` is given, else the project's override
     (project.extra["vmc_mapping"]), else the default."""
     if path is not None:
+        # The bounded readers (model.fileio): no FIFO hang, no endless device, no deep nesting.
+        from model.fileio import JsonLimitError, parse_json, read_regular_bytes
         path = Path(path)
+        data = read_regular_bytes(path, VmcError, "the VMC mapping")
         try:
-            data = json.loads(path.read_text(encoding="utf-8"))
-        except (OSError, UnicodeDecodeError) as err:
-            raise VmcError(f"{path}: cannot read the VMC mapping ({err})") from None
-        except json.JSONDecodeError as err:
+            mapping = parse_json(data)
+        except JsonLimitError as err:
+            raise VmcError(f"{path}: the VMC mapping is refused ({err})") from None
+        except ValueError as err:   # not JSON, or not UTF-8 (UnicodeDecodeError)
             raise VmcError(f"{path}: the VMC mapping is not valid JSON ({err})") from None
-        return mapping_from_dict(data, str(path))
+        return mapping_from_dict(mapping, str(path))
     extra = getattr(project, "extra", None) or {}
     if EXTRA_KEY in extra:
         return mapping_from_dict(extra[EXTRA_KEY], f"project VMC mapping (extra[{EXTRA_KEY!r}])")

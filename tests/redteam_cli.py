@@ -25,7 +25,7 @@ ROOT = Path(__file__).resolve().parents[1]
 IGNORED = {".coart-lock"}   # the lock file is left in place by design (model/lock.py)
 
 
-def coart(*args, timeout=300) -> subprocess.CompletedProcess:
+def coart(*args, timeout=120) -> subprocess.CompletedProcess:
     env = dict(os.environ, PYTHONPATH=str(ROOT), QT_QPA_PLATFORM="offscreen")
     return subprocess.run([sys.executable, "-m", "app.cli", *map(str, args)], cwd=ROOT, env=env,
                           capture_output=True, text=True, timeout=timeout)
@@ -358,6 +358,47 @@ def cases(work: Path, info: dict) -> list[Case]:
                  watch=[P], out_dir=outs))
         if key != "the input video":   # propose reads no video but the project's own
             add(Case(f"propose: --out {key}", ["propose", P, "--out", target], watch=[P], out_dir=outs))
+    deep = "[" * 100_000 + "]" * 100_000
+    for key, flag in (("labels", "--labels"), ("regions", "--regions")):
+        add(Case(f"new: {key} nested 100000 deep", ["new", work / f"deep_{key}.coart", "--video", calib,
+                                                     flag, write(bad / f"deep_{key}.json", deep)], out_dir=work))
+        add(Case(f"new: {key} is /dev/zero", ["new", work / f"zero_{key}.coart", "--video", calib,
+                                              flag, "/dev/zero"], out_dir=work))
+        add(Case(f"new: {key} is a folder", ["new", work / f"dir_{key}.coart", "--video", calib,
+                                             flag, bad], out_dir=work))
+    add(Case("new: VIDEO is /dev/zero", ["new", work / "zero_video.coart", "--video", "/dev/zero"], out_dir=work))
+    add(Case("analyze: VIDEO is /dev/zero", ["analyze", P, "/dev/zero", "--out", outs / "z.csv"],
+             watch=[P], out_dir=outs))
+    add(Case("render: --states /dev/zero", ["render", P, "--states", "/dev/zero", "--character", "face",
+                                            "--out", outs / "z.gif"], watch=[P], out_dir=outs))
+    add(Case("analyze: --osc-map nested deep", A + ["--osc", "127.0.0.1:39539", "--osc-map",
+                                                    write(bad / "deep_map.json", deep)], watch=[P], out_dir=outs))
+    add(Case("analyze: --osc-map muscles not an object", A + ["--osc", "127.0.0.1:39539", "--osc-map",
+             write(bad / "map_types.json", '{"muscles": 5}')], watch=[P], out_dir=outs))
+    deep_copy, deep_setup = damaged("deep_manifest", lambda c: write(c / "project.json", deep))
+    add(Case("analyze: project.json nested deep", ["analyze", deep_copy, perf, "--out", outs / "dd.csv"],
+             watch=[deep_copy], out_dir=outs, setup=deep_setup))
+    header = "frame," + ",".join(f"m{i}" for i in range(16))
+    for key, row in (("negative intensity", "0," + ",".join(["-0.5"] * 16)),
+                     ("intensity above 1", "0," + ",".join(["7"] * 16)),
+                     ("huge frame number", "99999999999999999999," + ",".join(["0"] * 16)),
+                     ("negative frame number", "-3," + ",".join(["0"] * 16)),
+                     ("short row", "0,0.5")):
+        add(Case(f"render: --states {key}", ["render", P, "--states",
+                                             write(bad / f"states_{key.replace(' ', '_')}.csv", header + "\n" + row + "\n"),
+                                             "--character", "face", "--out", outs / "s.gif"], watch=[P], out_dir=outs))
+    link = outs / "link.csv"
+    if not link.exists():
+        link.symlink_to(outs / "target.csv")
+    for cmd in (["analyze", P, perf, "--out", link], ["track", P, perf, "--out", link],
+                ["render", P, perf, "--character", "face", "--out", outs / "link.mp4"]):
+        add(Case(f"{cmd[0]}: --out a symlink", cmd, watch=[P], out_dir=outs))
+    if not (outs / "link.mp4").exists():
+        (outs / "link.mp4").symlink_to(outs / "target.mp4")
+    for key, target in (("parent missing", work / "none" / "x.mp4"), ("inside the project", P / "x.mp4"),
+                        ("a file as its parent", calib / "x.mp4")):
+        add(Case(f"render: --out {key} (.mp4)", ["render", P, perf, "--character", "face", "--out", target],
+                 watch=[P], out_dir=outs))
     add(Case("analyze: --states-like good run (reference)", ["analyze", P, perf, "--out", states], expect=0))
     add(Case("render: --states good (reference)", ["render", P, "--states", states, "--character", "face",
                                                    "--out", outs / "good.gif"], expect=0))
@@ -373,7 +414,10 @@ def run_case(case: Case) -> dict:
         before = [tree_hash(p) for p in case.watch]
         files_before = listing(case.out_dir) if case.out_dir else set()
         started = time.monotonic()
-        out = coart(*case.args)
+        try:
+            out = coart(*case.args)
+        except subprocess.TimeoutExpired:
+            out = subprocess.CompletedProcess(case.args, -9, "", "hung: killed after 120 s\n")
         seconds = time.monotonic() - started
         changed = [str(p.name) for p, h in zip(case.watch, before) if tree_hash(p) != h]
         leftovers = sorted(listing(case.out_dir) - files_before) if case.out_dir and out.returncode else []

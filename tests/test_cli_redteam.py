@@ -69,3 +69,20 @@ def test_new_refuses_led_seeds_off_the_frame_or_on_top_of_each_other(session, tm
     out = coart("new", tmp_path / "p.coart", "--video", video, "--seed-leds", seeds)
     assert_one_line_error(out, needle)
     assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("mapping", ["deep", "/dev/zero", "nan"])
+def test_analyze_refuses_an_osc_map_that_is_deep_endless_or_not_finite(session, trained_project,
+                                                                        tmp_path, mapping):
+    # The mapping was read with a bare json.loads: a RecursionError traceback, no end on a device.
+    video, _, _ = session
+    if mapping == "deep":
+        mapping = tmp_path / "deep.json"
+        mapping.write_text("[" * 100_000 + "]" * 100_000)
+    elif mapping == "nan":
+        mapping = tmp_path / "nan.json"
+        mapping.write_text('{"muscles": {"0": [["mouthSmileLeft", NaN]]}}')
+    out = coart("analyze", trained_project, video, "--out", tmp_path / "a.csv",
+                "--osc", "127.0.0.1:39539", "--osc-map", mapping)
+    assert_one_line_error(out, "VMC mapping")
+    assert not (tmp_path / "a.csv").exists()
