@@ -399,6 +399,39 @@ def cases(work: Path, info: dict) -> list[Case]:
                         ("a file as its parent", calib / "x.mp4")):
         add(Case(f"render: --out {key} (.mp4)", ["render", P, perf, "--character", "face", "--out", target],
                  watch=[P], out_dir=outs))
+    def corrupt_character_png(c):
+        pngs = sorted((c / "characters").rglob("*.png"))
+        if pngs:
+            write(pngs[0], b"\x89PNG\r\n\x1a\n broken")
+
+    def corrupt_character_manifest(c):
+        for f in (c / "characters").rglob("*.json"):
+            write(f, "{broken")
+
+    # characters/FOLDER/character.json is derived (the project manifest holds the character), so
+    # breaking it is no damage: render works, populate --force rewrites it.
+    for name, damage, expect in (("corrupt character image", corrupt_character_png, 2),
+                                 ("corrupt derived character.json", corrupt_character_manifest, 0)):
+        copy, setup = damaged(name.replace(" ", "_").replace(".", ""), damage)
+        add(Case(f"render: {name}", ["render", copy, perf, "--character", "face", "--out", outs / "c.mp4"],
+                 watch=[copy], out_dir=outs, setup=setup, expect=expect))
+        add(Case(f"populate --force: {name}", ["populate", copy, "--character", "face", "--force"],
+                 watch=[] if expect == 0 else [copy], setup=setup, expect=expect))
+    from model.frames import write_video
+    import numpy as np
+    one = work / "one_frame.mp4"
+    if not one.exists():
+        write_video(one, np.zeros((1, 240, 320, 3), np.uint8), 30.0)
+    tiny = work / "tiny.mp4"
+    if not tiny.exists():
+        write_video(tiny, np.full((10, 8, 8, 3), 128, np.uint8), 30.0)
+    nolab = work / "nolabels.coart"
+    add(Case("new: one-frame black video (no LEDs)", ["new", work / "one.coart", "--video", one], out_dir=work))
+    add(Case("new: no labels (reference)", ["new", nolab, "--video", calib], expect=0))
+    add(Case("train: project without labels", ["train", nolab], watch=[nolab]))
+    add(Case("propose: project without labels (reference)", ["propose", nolab, "--out", outs / "nl.json"], expect=0))
+    # scaled to the working width, an 8x8 video is 320x320: another aspect than the template's
+    add(Case("analyze: an 8x8 video", ["analyze", P, tiny, "--out", outs / "tiny.csv"], watch=[P], out_dir=outs))
     add(Case("analyze: --states-like good run (reference)", ["analyze", P, perf, "--out", states], expect=0))
     add(Case("render: --states good (reference)", ["render", P, "--states", states, "--character", "face",
                                                    "--out", outs / "good.gif"], expect=0))
