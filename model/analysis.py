@@ -479,21 +479,31 @@ class Analyzer:
                 self._check_frame(img, i)
                 yield (i, img), self.registrar.update(img, i)
 
-        pending: list[tuple[np.ndarray, int, FrameRegistration, np.ndarray | None]] = []
+        batch = max(int(batch), 1)
+        # The features of a batch's tracked frames are written into one buffer, row by row:
+        # measured 20 us/frame for stacking fresh per-frame vectors (and their page faults).
+        rows = np.empty((batch, self.classifier.n_inputs), np.float32)
+        pending: list[tuple[np.ndarray, int, FrameRegistration, bool]] = []
+        n_tracked = 0
         for (i, img), reg in fill_gaps_stream(registered(), gap):
-            pending.append((img, i, reg, None if reg.points is None else self.features(img, reg.points)))
-            if len(pending) >= max(int(batch), 1):
-                yield from self._classify_pending(pending)
-                pending = []
-        yield from self._classify_pending(pending)
+            tracked = reg.points is not None
+            if tracked:
+                self.features(img, reg.points, out=rows[n_tracked])
+                n_tracked += 1
+            pending.append((img, i, reg, tracked))
+            if len(pending) >= batch:
+                yield from self._classify_pending(pending, rows[:n_tracked])
+                pending, n_tracked = [], 0
+        yield from self._classify_pending(pending, rows[:n_tracked])
 
-    def _classify_pending(self, pending: list) -> Iterator[tuple[np.ndarray, FrameResult]]:
-        """The results of frames whose features are computed, in order: the tracked ones
-        classified together, the lost ones holding the state before them."""
-        rows = [pixels for *_, pixels in pending if pixels is not None]
-        batched = iter(self.classifier.classify_batch(np.stack(rows), self.stabiliser) if rows else ())
-        for img, i, reg, pixels in pending:
-            if pixels is None:
+    def _classify_pending(self, pending: list, rows: np.ndarray
+                          ) -> Iterator[tuple[np.ndarray, FrameResult]]:
+        """The results of frames whose features are computed (`rows`, one per tracked frame of
+        `pending`), in order: the tracked ones classified together, the lost ones holding the
+        state before them."""
+        batched = iter(self.classifier.classify_batch(rows, self.stabiliser) if len(rows) else ())
+        for img, i, reg, tracked in pending:
+            if not tracked:
                 yield img, self.analyze_registered(img, i, reg)
                 continue
             states = next(batched)
@@ -502,20 +512,23 @@ class Analyzer:
             yield img, self._tracked_result(i, reg, dict(zip(self.region_names, states)))
 
     # The two stages of a tracked frame, public so that `coart bench` can time them apart.
-    def features(self, img: np.ndarray, leds: np.ndarray) -> np.ndarray:
+    def features(self, img: np.ndarray, leds: np.ndarray, *, out: np.ndarray | None = None
+                 ) -> np.ndarray:
         """Descriptor pixels of every CR, concatenated in template order (see region_slices):
         with folded projections each CR's rectangle of the warped box (before the Laplacian),
-        else its blurred, feathered pixels. Also sets last_normalised."""
+        else its blurred, feathered pixels; written into `out` (float32, contiguous) when
+        given. Also sets last_normalised."""
+        pixels = np.empty(self.classifier.n_inputs, np.float32) if out is None else out
         if self._folded:
             box = self.normaliser.warp_box(img, leds)
             self._warped_box, self._last_normalised = box, None
-            pixels = np.empty(self.classifier.n_inputs, np.float32)
             for in_pixels, in_box, shape in self._rectangles:
                 pixels[in_pixels].reshape(shape)[...] = box[in_box]
             return pixels
         normalised, box = self.descriptor.compute(img, leds)
         self._warped_box, self._last_normalised = None, normalised
-        return box.ravel()[self.gather_index] * self.gather_weight
+        np.multiply(box.ravel()[self.gather_index], self.gather_weight, out=pixels)
+        return pixels
 
     @property
     def last_normalised(self) -> np.ndarray | None:

@@ -1,0 +1,62 @@
+"""Offline `coart analyze` of the demo performance, per frame, in several source trees
+interleaved (before/after in the same run on a loaded host), each in a fresh process on one
+core: the analyzer built, then the video decoded, analysed and written as a states CSV, timed
+by process CPU (every thread) and wall. Medians in ms/frame.
+
+    PYTHONPATH=$PWD .venv/bin/python -m tests.bench_analyze_ab /tmp/before $PWD --runs 5
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+
+CHILD = r"""
+import json, sys, time, cv2
+cv2.setNumThreads(1)
+from model.analysis import write_states_csv
+from model.demo import ensure_demo
+from model.demo_project import ensure_demo_project
+from model.frames import open_source
+from model.project import Project
+project = Project.open(ensure_demo_project())
+analyzer = project.analyzer()
+mode = sys.argv[1]
+cpu, wall = time.process_time(), time.perf_counter()
+source = open_source(ensure_demo().performance_video, working_size=tuple(project.template.frame_size))
+if mode == "offline":
+    n = write_states_csv(sys.argv[2], analyzer.iter_source(source), project.template)
+else:
+    n = 0
+    for i, img in enumerate(source):
+        analyzer.analyze_frame(img, i)
+        n += 1
+print(json.dumps({"cpu": (time.process_time() - cpu) / n * 1e3, "wall": (time.perf_counter() - wall) / n * 1e3}))
+"""
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser()
+    parser.add_argument("trees", nargs="+")
+    parser.add_argument("--runs", type=int, default=5)
+    parser.add_argument("--mode", default="offline", choices=["offline", "live"])
+    args = parser.parse_args()
+    env = {**os.environ, "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"}
+    results = {tree: [] for tree in args.trees}
+    for run in range(args.runs):
+        for k, tree in enumerate(args.trees):
+            out = subprocess.run(["taskset", "-c", "0", sys.executable, "-c", CHILD, args.mode,
+                                  f"/tmp/bench_ab_{os.getpid()}_{k}.csv"],
+                                 env={**env, "PYTHONPATH": tree}, capture_output=True, text=True,
+                                 check=True, cwd=tree)
+            results[tree].append(json.loads(out.stdout.strip().splitlines()[-1]))
+    for tree, rows in results.items():
+        print(f"{tree}: {args.mode} CPU {statistics.median(r['cpu'] for r in rows):.3f} ms/frame, "
+              f"wall {statistics.median(r['wall'] for r in rows):.3f} (medians of {len(rows)})")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,88 @@
+"""Where the CPU of offline `coart analyze` goes, stage by stage, on one core (issue 12).
+
+    PYTHONPATH=$PWD OMP_NUM_THREADS=1 taskset -c 0 .venv/bin/python -m tests.profile_analyze
+
+Decodes the demo performance once (timed alone), then times, on the frames in memory, each
+stage of Analyzer.iter_analysis and of the CSV writing by thread CPU time; repeats and prints
+medians in microseconds per frame. Not a test (no timing assertions in the suite)."""
+from __future__ import annotations
+
+import argparse
+import io
+import csv
+import statistics
+import time
+
+import cv2
+import numpy as np
+
+
+def _decode(path, size):
+    from model.frames import open_source
+    cpu, wall = time.process_time(), time.perf_counter()
+    with open_source(path, working_size=size) as source:
+        frames = np.stack(list(source))
+    return frames, (time.process_time() - cpu) / len(frames), (time.perf_counter() - wall) / len(frames)
+
+
+def _stages(analyzer, frames, names):
+    from model.analysis import states_csv_row
+    from model.registration import fill_gaps_stream
+    clock = time.thread_time
+    analyzer.reset()
+    t = {"registration": 0.0, "features": 0.0, "classify+results": 0.0, "csv rows": 0.0}
+    regs = []
+    start = clock()
+    for i, img in enumerate(frames):
+        regs.append(((i, img), analyzer.registrar.update(img, i)))
+    t["registration"] = clock() - start
+    filled = list(fill_gaps_stream(iter(regs), analyzer.max_gap))
+    rows = np.empty((len(frames), analyzer.classifier.n_inputs), np.float32)
+    start = clock()
+    pending, n = [], 0
+    for (i, img), reg in filled:
+        if reg.points is not None:
+            analyzer.features(img, reg.points, out=rows[n])
+            n += 1
+        pending.append((img, i, reg, reg.points is not None))
+    t["features"] = clock() - start
+    start = clock()
+    results, row = [], 0
+    for s in range(0, len(pending), 16):
+        batch = pending[s:s + 16]
+        tracked = sum(p[3] for p in batch)
+        results.extend(r for _, r in analyzer._classify_pending(batch, rows[row:row + tracked]))
+        row += tracked
+    t["classify+results"] = clock() - start
+    start = clock()
+    writer = csv.writer(io.StringIO(), lineterminator="\n")
+    for r in results:
+        writer.writerow(states_csv_row(r, names))
+    t["csv rows"] = clock() - start
+    return {k: v / len(frames) * 1e6 for k, v in t.items()}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--repeats", type=int, default=5)
+    args = parser.parse_args()
+    cv2.setNumThreads(1)
+    from model.demo import ensure_demo
+    from model.demo_project import ensure_demo_project
+    from model.project import Project
+    project = Project.open(ensure_demo_project())
+    size = tuple(project.template.frame_size)
+    decode = [_decode(ensure_demo().performance_video, size)[1:] for _ in range(args.repeats)]
+    frames = _decode(ensure_demo().performance_video, size)[0]
+    analyzer = project.analyzer()
+    names = project.template.names()
+    runs = [_stages(analyzer, frames, names) for _ in range(args.repeats)]
+    print(f"decode (process CPU / wall, us/frame): {statistics.median(d[0] for d in decode) * 1e6:.0f}"
+          f" / {statistics.median(d[1] for d in decode) * 1e6:.0f}")
+    for key in runs[0]:
+        print(f"{key:>18}: {statistics.median(r[key] for r in runs):6.1f} us/frame (thread CPU)")
+    print(f"{'sum':>18}: {statistics.median(sum(r.values()) for r in runs):6.1f}")
+
+
+if __name__ == "__main__":
+    main()
