@@ -307,11 +307,13 @@ class VideoFileSource(FrameSource):
         # the same, in the same order).
         def decoded() -> Iterator[np.ndarray]:
             cap = _open_capture(str(self._path), f"video {self._path}")
+            decoded_bgr = None  # reused: a fresh 230 kB array per frame costs its page faults
             try:
                 for _ in range(self.count):
-                    ok, frame = cap.read()
+                    ok, frame = cap.read(decoded_bgr)
                     if not ok or frame is None:
                         return
+                    decoded_bgr = frame
                     yield to_working_gray(frame, self.size, colour_order="BGR")
             finally:
                 cap.release()

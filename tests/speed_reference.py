@@ -20,13 +20,23 @@ def _record(results) -> dict[str, np.ndarray]:
             "distance": np.array([[s.distance for s in r.regions.values()] for r in results])}
 
 
-def analyse() -> dict[str, np.ndarray]:
+def analyse(projections: np.ndarray | None = None) -> dict[str, np.ndarray]:
+    """The results, and the folded projections they were computed with. `projections` (a
+    reference's) replace the analyzer's own: OpenCV's precise distance transform (the CR
+    feather) and Gaussian blur (the fold) differ by float32 ulps from one process to the next
+    (heap and stack layout), and the inverse-distance weights of the k-NN rule magnify that to
+    ~3e-3 on a few intensities; with the same projections two processes (the code before and
+    after a change) compare the per-frame arithmetic itself."""
     from model.demo import ensure_demo
     from model.demo_project import ensure_demo_project
     from model.frames import open_source
     from model.project import Project
     project = Project.open(ensure_demo_project())
     analyzer = project.analyzer()
+    regions = analyzer.classifier.regions
+    if projections is not None:
+        for r, saved in zip(regions, np.split(projections, np.cumsum([r.projection.size for r in regions])[:-1])):
+            r.projection[...] = saved.reshape(r.projection.shape)   # in place: shared views
     with open_source(ensure_demo().performance_video,
                      working_size=tuple(project.template.frame_size)) as source:
         frames = list(source)
@@ -34,6 +44,7 @@ def analyse() -> dict[str, np.ndarray]:
     analyzer.reset()
     out.update({f"live_{k}": v for k, v in
                 _record(analyzer.analyze_frame(img, i) for i, img in enumerate(frames)).items()})
+    out["projections"] = np.concatenate([r.projection.ravel() for r in regions])
     return out
 
 
@@ -60,6 +71,7 @@ if __name__ == "__main__":
     if action == "save":
         np.savez(path, **analyse())
     else:
-        problems = check(dict(np.load(path, allow_pickle=False)), analyse())
+        reference = dict(np.load(path, allow_pickle=False))
+        problems = check(reference, analyse(reference["projections"]))
         print("\n".join(problems) or "same results")
         sys.exit(1 if problems else 0)
