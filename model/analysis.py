@@ -693,15 +693,39 @@ def write_states_csv(path: str | Path, results: Iterable[FrameResult], template:
     nothing is left and an earlier file is untouched. Returns the number of rows."""
     from model.outputs import atomic_file
     names = template.names()
+    # CR names the csv module would quote go through it; others are written as plain lines,
+    # formatted by one %-format each (measured 15 -> 8 us/row, the same bytes).
+    plain = not any(c in n for n in names for c in ',"\r\n') and not any(n != n.strip() for n in names)
     rows = 0
     with atomic_file(path) as tmp:
         with open(tmp, "w", encoding="utf-8", newline="") as f:
             writer = csv.writer(f, lineterminator="\n")
             writer.writerow(states_csv_header(template))
+            lines = []
             for r in results:
-                writer.writerow(states_csv_row(r, names))
+                if plain:
+                    lines.append(_states_csv_line(r, names))
+                    if len(lines) == _CSV_WRITE_LINES:
+                        f.write("".join(lines))
+                        lines = []
+                else:
+                    writer.writerow(states_csv_row(r, names))
                 rows += 1
+            f.write("".join(lines))
     return rows
+
+
+_CSV_WRITE_LINES = 256
+_CSV_STATE_FORMAT = ",".join(["%.4f"] * N_MUSCLES)
+
+
+def _states_csv_line(r: FrameResult, names: list[str]) -> str:
+    """states_csv_row as the line csv.writer writes when no cell needs quoting."""
+    states = [r.regions.get(n, NEUTRAL_STATE) for n in names]
+    distances = ["" if d != d else "%.4f" % d for d in [s.distance for s in states]]  # NaN: ""
+    return "%d,%s,%s,%s,%s\n" % (r.index, _CSV_STATE_FORMAT % tuple(r.state.tolist()),
+                                ",".join([s.name() for s in states]), ",".join(distances),
+                                r.led_status)
 
 
 def read_states_csv(path: str | Path, *, max_rows: int = MAX_STATES_ROWS) -> tuple[np.ndarray, np.ndarray]:

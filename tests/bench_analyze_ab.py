@@ -12,6 +12,7 @@ import json
 import os
 import statistics
 import subprocess
+import tempfile
 import sys
 
 CHILD = r"""
@@ -49,7 +50,7 @@ def main() -> None:
     for run in range(args.runs):
         for k, tree in enumerate(args.trees):
             out = subprocess.run(["taskset", "-c", "0", sys.executable, "-c", CHILD, args.mode,
-                                  f"/tmp/bench_ab_{os.getpid()}_{k}.csv"],
+                                  os.path.join(tempfile.gettempdir(), f"bench_ab_{os.getpid()}_{k}.csv")],
                                  env={**env, "PYTHONPATH": tree}, capture_output=True, text=True,
                                  check=True, cwd=tree)
             results[tree].append(json.loads(out.stdout.strip().splitlines()[-1]))

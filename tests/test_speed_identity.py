@@ -166,3 +166,29 @@ def test_batched_similarities_are_bitwise_those_of_one_frame(demo):
     classifier._batch_similarities(pixels, batched)
     single = np.stack([classifier.similarities(row).copy() for row in pixels])
     assert np.array_equal(batched, single)
+
+
+def test_states_csv_plain_lines_are_the_csv_modules(demo, tmp_path):
+    """write_states_csv formats its rows itself when no cell needs quoting: the same bytes as
+    csv.writer, lost frames (empty distances) included; a name to quote goes through csv."""
+    import csv
+    import dataclasses
+
+    from model.analysis import states_csv_header, states_csv_row, write_states_csv
+    from model.regions import Template
+    project, frames = demo
+    results = project.analyzer().analyze_source(frames[55:80])
+    assert {r.led_status for r in results} >= {"tracked", "lost"}
+    for template in (project.template, Template(project.template.frame_size, [
+            dataclasses.replace(r, name=f'{r.name}, "quoted"') for r in project.template.regions])):
+        renamed = [dataclasses.replace(r, regions=dict(zip(template.names(), r.regions.values())))
+                   for r in results]
+        path = tmp_path / "states.csv"
+        write_states_csv(path, iter(renamed), template)
+        expected = tmp_path / "expected.csv"
+        with open(expected, "w", encoding="utf-8", newline="") as f:
+            writer = csv.writer(f, lineterminator="\n")
+            writer.writerow(states_csv_header(template))
+            for r in renamed:
+                writer.writerow(states_csv_row(r, template.names()))
+        assert path.read_bytes() == expected.read_bytes()
