@@ -266,11 +266,17 @@ class _AllRegions:
         of them (1.2 MB on the demo, more than L2) streaming in again for every frame."""
         coefficients = np.zeros((len(pixels), *self.coefficients.shape), np.float32)
         for row, (projection, inputs, own) in enumerate(self._projecting):
-            for frame, frame_pixels in zip(coefficients, pixels):
-                frame[row, :len(own)] = np.dot(projection, frame_pixels[inputs])
-        for frame, c in zip(out, coefficients):
-            self.coefficients[...] = c
-            frame[...] = self._similarities_of_coefficients()
+            for frame, frame_pixels in zip(coefficients, pixels[:, inputs]):
+                frame[row, :len(own)] = np.dot(projection, frame_pixels)
+        # _similarities_of_coefficients on all frames at once: elementwise operations, the
+        # einsum's reduction over each row and matmul's GEMV per (frame, CR) are the very
+        # kernels of one frame (bit-identical, test), in 5 numpy calls instead of 5 per frame.
+        c = coefficients
+        c /= np.maximum(np.sqrt(np.einsum("fij,fij->fi", c, c)), EPS)[:, :, None]
+        np.matmul(self.signatures, c[:, :, :, None], out=out[:, :, :, None])
+        out += self.padding
+        if len(out):   # left as one frame's call leaves them (the last frame's)
+            self.coefficients[...], self.similarity[...] = c[-1], out[-1]
 
     def classify_batch(self, pixels: np.ndarray, stabiliser: Stabiliser | None
                        ) -> list[list[RegionState]]:
