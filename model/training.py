@@ -634,7 +634,11 @@ def collect_training_data(source, template: Template, labels: Labels, normaliser
     data = {}
     for name, (frames, muscle, intensity, take, index, *_) in plan.items():
         ok = found[name]
-        data[name] = TrainingData(name, frames[ok], X[name][ok], muscle[ok], intensity[ok],
+        # Each CR's rows are kept as collected when none was lost (no copy), else compacted
+        # and the collection's array dropped at once: the vectors are held once, not twice.
+        vectors = X.pop(name)
+        vectors = vectors if ok.all() else vectors[ok]
+        data[name] = TrainingData(name, frames[ok], vectors, muscle[ok], intensity[ok],
                                   take[ok], index, lost=int((~ok).sum()),
                                   laplacian_ksize=descriptor.laplacian_ksize, blur=descriptor.blur,
                                   feather_width=descriptor.feather_width,

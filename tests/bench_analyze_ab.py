@@ -1,7 +1,9 @@
 """Offline `coart analyze` of the demo performance, per frame, in several source trees
 interleaved (before/after in the same run on a loaded host), each in a fresh process on one
-core: the analyzer built, then the video decoded, analysed and written as a states CSV, timed
-by process CPU (every thread) and wall. Medians in ms/frame.
+core: offline, the analyzer built, then the video decoded, analysed and written as a states
+CSV, timed by process CPU (every thread) and wall per frame; live (--mode live), the median
+over the frames (in memory) of one analyze_frame, thread CPU and wall. Medians of the runs,
+ms/frame.
 
     PYTHONPATH=$PWD .venv/bin/python -m tests.bench_analyze_ab /tmp/before $PWD --runs 5
 """
@@ -30,11 +32,20 @@ cpu, wall = time.process_time(), time.perf_counter()
 source = open_source(ensure_demo().performance_video, working_size=tuple(project.template.frame_size))
 if mode == "offline":
     n = write_states_csv(sys.argv[2], analyzer.iter_source(source), project.template)
-else:
-    n = 0
-    for i, img in enumerate(source):
-        analyzer.analyze_frame(img, i)
-        n += 1
+else:   # live: analyze_frame on the frames in memory, per frame (thread CPU), 2nd pass
+    import numpy as np
+    frames = list(source)
+    for _ in range(2):
+        analyzer.reset()
+        cpu_ns, wall_ns = [], []
+        for i, img in enumerate(frames):
+            c0, w0 = time.thread_time_ns(), time.perf_counter_ns()
+            analyzer.analyze_frame(img, i)
+            cpu_ns.append(time.thread_time_ns() - c0)
+            wall_ns.append(time.perf_counter_ns() - w0)
+    print(json.dumps({"cpu": float(np.median(cpu_ns)) / 1e6, "wall": float(np.median(wall_ns)) / 1e6}))
+    sys.exit(0)
+n = max(n, 1)
 print(json.dumps({"cpu": (time.process_time() - cpu) / n * 1e3, "wall": (time.perf_counter() - wall) / n * 1e3}))
 """
 
