@@ -210,15 +210,19 @@ def quad_shape_deviation(quad: np.ndarray) -> float:
     Non-convex or nearly collinear quads (tiny area for their sides) are inf.
     """
     tl, tr, bl, br = quad.tolist() if isinstance(quad, np.ndarray) else quad
-    ring = (tl, tr, br, bl)
-    edges = [(ring[(i + 1) % 4][0] - ring[i][0], ring[(i + 1) % 4][1] - ring[i][1]) for i in range(4)]
-    turns = [edges[i][0] * edges[(i + 1) % 4][1] - edges[i][1] * edges[(i + 1) % 4][0] for i in range(4)]
-    mean_side = sum(math.hypot(ex, ey) for ex, ey in edges) / 4
-    if mean_side <= 0 or min(turns) <= 0:
+    # Written out (it runs on every tracked frame): the ring TL -> TR -> BR -> BL, its edges,
+    # the turns between consecutive edges, in the order the sums were always taken.
+    (ax, ay), (bx, by), (cx, cy), (dx, dy) = tl, tr, br, bl
+    e0x, e0y, e1x, e1y = bx - ax, by - ay, cx - bx, cy - by
+    e2x, e2y, e3x, e3y = dx - cx, dy - cy, ax - dx, ay - dy
+    mean_side = (math.hypot(e0x, e0y) + math.hypot(e1x, e1y) + math.hypot(e2x, e2y)
+                 + math.hypot(e3x, e3y)) / 4
+    if mean_side <= 0 or min(e0x * e1y - e0y * e1x, e1x * e2y - e1y * e2x,
+                             e2x * e3y - e2y * e3x, e3x * e0y - e3y * e0x) <= 0:
         return math.inf
     # Shoelace area; twice the area is the sum of the cross products of consecutive vertices.
-    area = 0.5 * abs(sum(ring[i][0] * ring[(i + 1) % 4][1] - ring[i][1] * ring[(i + 1) % 4][0]
-                         for i in range(4)))
+    area = 0.5 * abs((ax * by - ay * bx) + (bx * cy - by * cx) + (cx * dy - cy * dx)
+                     + (dx * ay - dy * ax))
     if area < 0.05 * mean_side ** 2:
         return math.inf
     mismatch = (math.hypot(tr[0] - tl[0] - br[0] + bl[0], tr[1] - tl[1] - br[1] + bl[1])
