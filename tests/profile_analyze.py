@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import argparse
 import io
-import csv
 import statistics
 import time
 
@@ -26,7 +25,7 @@ def _decode(path, size):
 
 
 def _stages(analyzer, frames, names):
-    from model.analysis import states_csv_row
+    from model.analysis import _states_csv_line
     from model.registration import fill_gaps_stream
     clock = time.thread_time
     analyzer.reset()
@@ -55,9 +54,7 @@ def _stages(analyzer, frames, names):
         row += tracked
     t["classify+results"] = clock() - start
     start = clock()
-    writer = csv.writer(io.StringIO(), lineterminator="\n")
-    for r in results:
-        writer.writerow(states_csv_row(r, names))
+    io.StringIO().write("".join([_states_csv_line(r, names) for r in results]))
     t["csv rows"] = clock() - start
     return {k: v / len(frames) * 1e6 for k, v in t.items()}
 
