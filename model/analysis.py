@@ -524,15 +524,18 @@ class Analyzer:
         with folded projections each CR's rectangle of the warped box (before the Laplacian),
         else its blurred, feathered pixels; written into `out` (float32, contiguous) when
         given. Also sets last_normalised."""
-        pixels = np.empty(self.classifier.n_inputs, np.float32) if out is None else out
         if self._folded:
             box = self.normaliser.warp_box(img, leds)
             self._warped_box, self._last_normalised = box, None
+            # Allocated after the warp, whose temporaries are then free (measured 13 us/frame
+            # live against allocating first).
+            pixels = np.empty(self.classifier.n_inputs, np.float32) if out is None else out
             for in_pixels, in_box, shape in self._rectangles:
                 pixels[in_pixels].reshape(shape)[...] = box[in_box]
             return pixels
         normalised, box = self.descriptor.compute(img, leds)
         self._warped_box, self._last_normalised = None, normalised
+        pixels = np.empty(self.classifier.n_inputs, np.float32) if out is None else out
         np.multiply(box.ravel()[self.gather_index], self.gather_weight, out=pixels)
         return pixels
 
