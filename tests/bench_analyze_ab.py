@@ -58,13 +58,14 @@ def main() -> None:
     args = parser.parse_args()
     env = {**os.environ, "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"}
     results = {tree: [] for tree in args.trees}
-    for run in range(args.runs):
-        for k, tree in enumerate(args.trees):
-            out = subprocess.run(["taskset", "-c", "0", sys.executable, "-c", CHILD, args.mode,
-                                  os.path.join(tempfile.gettempdir(), f"bench_ab_{os.getpid()}_{k}.csv")],
-                                 env={**env, "PYTHONPATH": tree}, capture_output=True, text=True,
-                                 check=True, cwd=tree)
-            results[tree].append(json.loads(out.stdout.strip().splitlines()[-1]))
+    with tempfile.TemporaryDirectory() as tmp:
+        for run in range(args.runs):
+            for k, tree in enumerate(args.trees):
+                out = subprocess.run(["taskset", "-c", "0", sys.executable, "-c", CHILD, args.mode,
+                                      os.path.join(tmp, f"states_{k}.csv")],
+                                     env={**env, "PYTHONPATH": tree}, capture_output=True,
+                                     text=True, check=True, cwd=tree)
+                results[tree].append(json.loads(out.stdout.strip().splitlines()[-1]))
     for tree, rows in results.items():
         print(f"{tree}: {args.mode} CPU {statistics.median(r['cpu'] for r in rows):.3f} ms/frame, "
               f"wall {statistics.median(r['wall'] for r in rows):.3f} (medians of {len(rows)})")
