@@ -192,7 +192,8 @@ def render_take(project, character: Character | str | Path, out: str | Path, *, 
                 states: str | Path | np.ndarray | None = None, side_by_side: bool = False,
                 fps: float | None = None, feather: int | None = None, force: bool = False,
                 size: tuple[int, int] | None = None, background=None, smooth: bool = False,
-                swaps=None, progress: Progress = None, cancel: Cancel = None) -> RenderResult:
+                audio_source=None, head=None, swaps=None,
+                progress: Progress = None, cancel: Cancel = None) -> RenderResult:
     """Render a performance with `character` (a Character, or a name/folder resolved through
     `project`) to `out` (.mp4, .mov, .webm, .gif or a folder of RGBA PNGs).
 
@@ -205,7 +206,10 @@ def render_take(project, character: Character | str | Path, out: str | Path, *, 
     new or empty; `force` replaces one holding only an earlier sequence.
     `size` (w, h) fits each frame (aspect kept); `background` (model.background.Background)
     fills the character's transparent surround, or keeps it (transparent: PNG, .mov, .webm).
-    Rendered from a video, a movie output carries that video's sound.
+    Rendered from a video, a movie output carries that video's sound (or `audio_source`'s, a
+    recorded take's). `head` (n, len(head_motion.AXES)) moves the character per frame as a
+    take recorded it (model.head_motion.apply_to_image).
+
     `swaps` (per frame: Compositor.composite's swaps, e.g. model.puppet.take_swaps of a take)
     shows the swap sets the performance's triggers chose."""
     from model.analysis import read_states_csv
@@ -256,6 +260,9 @@ def render_take(project, character: Character | str | Path, out: str | Path, *, 
                 frame = compositor.composite(
                     state, swaps=swaps[count - 1] if swaps is not None and count <= len(swaps)
                     else None)
+                if head is not None and count <= len(head):
+                    from model.head_motion import HeadPose, apply_to_image
+                    frame = apply_to_image(frame, HeadPose(*(float(v) for v in head[count - 1])))
                 if side_by_side:
                     frame = side_by_side_frame(img, normalised, frame)
                 frame = fill_surround(fit_frame(frame, out_size), background)
@@ -269,7 +276,8 @@ def render_take(project, character: Character | str | Path, out: str | Path, *, 
         elif kind == "gif":
             count = write_gif(target, rendered(), rate)
         else:
-            count = write_movie(target, rendered(), rate, audio_source=video)
+            count = write_movie(target, rendered(), rate,
+                                audio_source=video if audio_source is None else audio_source)
     finally:
         if source is not None:
             source.close()

@@ -8,7 +8,10 @@ at the playhead; [ and ] set the selected segment's start / end; Delete removes 
 under the playhead is shown beside the per-CR override of the selected take (for asymmetric
 gestures) and the list of problems (click one to jump to it). "Propose" segments the video from
 the motion energy (model.segmentation.propose_segments); the proposal is a draft until "Accept" makes it the
-labels in one undoable step.
+labels in one undoable step. The gestures are the nine of the catalogue and the template's
+combinations (pseudo-muscles: "smile+cheek_pinch" for a CR combining zygomatic and risorius,
+model.calibration.session_gestures), each with a timeline row; a combination take holds for the
+CRs that list that combination.
 
 Every edit of the project is one LabelsEditCommand (app/pages/labels_commands.py).
 """
@@ -25,6 +28,7 @@ from app.pages.base import Page
 from app.pages.labels_commands import LabelsEditCommand
 from model.editing import copy_labels
 from app.workers import Worker
+from model.calibration import session_gestures
 from model.catalogue import GESTURES
 from model.errors import CoartError
 from model.labels import Labels, Segment
@@ -69,8 +73,9 @@ class LabelsPage(Page):
     # -- construction ---------------------------------------------------------------------------
     def _build(self) -> None:
         self.gesture_combo = QComboBox()
-        self.gesture_combo.addItems(GESTURES)
-        self.gesture_combo.setToolTip("The gesture that P, A and N start a phase of")
+        self.gesture_combo.addItems(GESTURES)   # and the template's combinations: _sync_gestures
+        self.gesture_combo.setToolTip("The gesture that P, A and N start a phase of (a "
+                                      "combination, a+b, is a CR's pseudo-muscle)")
         self.scope_combo = QComboBox()
         self.scope_combo.setToolTip("Motion energy of the whole face or of one CR")
         self.propose_button = QPushButton("Propose segments")
@@ -169,8 +174,8 @@ class LabelsPage(Page):
                 self._n_frames = len(self._source)
             except CoartError as err:
                 self._source_error = str(err)
-        self.timeline.setFrameCount(max(1, self._frames_from_labels(project)))
-        self.timeline.setPlayhead(0)
+        self.timeline.set_frame_count(max(1, self._frames_from_labels(project)))
+        self.timeline.set_playhead(0)
         super().set_project(project, undo_stack)
         self._show_thumbnail()
 
@@ -184,13 +189,15 @@ class LabelsPage(Page):
     def refresh(self) -> None:
         if self.project is None:
             return
+        shown_needs = self.needs()
         self._syncing = True
         try:
             self._sync_scopes()
+            self._sync_gestures()
             segments = self._segments()
-            self.timeline.setSegments(segments)
+            self.timeline.set_segments(segments)
             self._selected = self._selected if self._selected < len(segments) else -1
-            self.timeline.setSelectedIndex(self._selected)
+            self.timeline.set_selected_index(self._selected)
             self._sync_problems()
             self._sync_selection()
             self._sync_buttons()
@@ -198,6 +205,8 @@ class LabelsPage(Page):
             self._syncing = False
         self._show_energy()
         self._start_energy_if_needed()
+        if self.needs() != shown_needs:   # refreshed late (page hidden): the badge follows
+            self.needs_changed.emit()
 
     def needs(self) -> str | None:
         if self.project is None:
@@ -234,6 +243,21 @@ class LabelsPage(Page):
         self.scope_combo.setCurrentText(current if current in names else FACE)
         self.scope_combo.blockSignals(False)
 
+    def _sync_gestures(self) -> None:
+        """The gesture choice and the timeline rows: the nine and the template's combinations
+        (a combination no CR lists any more keeps its row while segments name it)."""
+        gestures = list(session_gestures(self.project.template))
+        if [self.gesture_combo.itemText(i) for i in range(self.gesture_combo.count())] != gestures:
+            current = self.gesture_combo.currentText()
+            self.gesture_combo.blockSignals(True)
+            self.gesture_combo.clear()
+            self.gesture_combo.addItems(gestures)
+            self.gesture_combo.setCurrentText(current if current in gestures else gestures[0])
+            self.gesture_combo.blockSignals(False)
+        named = [s.gesture for s in self._segments() if s.gesture not in gestures]
+        if self.timeline.rows() != gestures + list(dict.fromkeys(named)):
+            self.timeline.set_rows(gestures)
+
     def _sync_problems(self) -> None:
         labels = self._labels()
         self._problems = ([] if labels is None else
@@ -243,7 +267,7 @@ class LabelsPage(Page):
             [f"frame {problem.frame}: {problem.message}" for problem in self._problems],
             "No labels yet: press P at the start of a take, or Propose segments"
             if labels is None else "No problems")
-        self.timeline.setProblems([(p.frame, p.message) for p in self._problems])
+        self.timeline.set_problems([(p.frame, p.message) for p in self._problems])
 
     def _sync_selection(self) -> None:
         labels = self._labels()
@@ -288,7 +312,7 @@ class LabelsPage(Page):
         self._thumbnail_timer.start(0)
 
     def thumbnail_frame(self) -> int:
-        dragged = self.timeline.draggedEdgeFrame()
+        dragged = self.timeline.dragged_edge_frame()
         return self.timeline.playhead() if dragged is None else dragged
 
     @Slot()
@@ -296,7 +320,7 @@ class LabelsPage(Page):
         if self._source is None:
             return
         try:
-            self.thumbnail.setImage(self._source.read(self.thumbnail_frame()))
+            self.thumbnail.set_image(self._source.read(self.thumbnail_frame()))
         except CoartError as err:
             self.status_message.emit(str(err))
 
@@ -371,7 +395,7 @@ class LabelsPage(Page):
         energies = self._current_energy()
         scope = self.scope_combo.currentText()
         curve = None if energies is None else energies.get(scope, energies[FACE])
-        self.timeline.setEnergy(None if curve is None else np.nan_to_num(curve))
+        self.timeline.set_energy(None if curve is None else np.nan_to_num(curve))
 
     # -- proposal -------------------------------------------------------------------------------
     def propose(self) -> None:
@@ -500,10 +524,10 @@ class LabelsPage(Page):
         if not 0 <= row < len(self._problems):
             return
         problem = self._problems[row]
-        self.timeline.setPlayhead(problem.frame)
+        self.timeline.set_playhead(problem.frame)
         self._on_playhead_moved(problem.frame)
         if problem.segment is not None:
-            self.timeline.setSelectedIndex(problem.segment)
+            self.timeline.set_selected_index(problem.segment)
         self.timeline.setFocus()
 
 

@@ -13,9 +13,10 @@ from dataclasses import dataclass
 import numpy as np
 from PySide6.QtCore import QThread, Signal
 
+from model.catalogue import N_MUSCLES, components
 from model.character import Character, level_of
 from model.compositor import DEFAULT_FEATHER, Compositor
-from model.errors import CancelledError, CoartError
+from model.errors import CancelledError
 from model.takes import LED_STATUSES, Take, TakeRecorder
 
 
@@ -42,8 +43,10 @@ class AnalysisFeed:
 
     paced = True                     # False for a live camera: take frames as they come
 
-    def __init__(self, project, spec, loop: bool = True):
-        self.project, self.spec, self.loop = project, spec, loop
+    def __init__(self, project, spec, loop: bool = True, camera: bool = False):
+        """`spec`: a video path, or with `camera` a camera's device (an index; a video path
+        stands in for a camera in tests, read as a live device)."""
+        self.project, self.spec, self.loop, self.camera = project, spec, loop, camera
         self.source = self.analyzer = None
         self.fps = 30.0
         self.chain = None            # model.puppet.PuppetChain, built in open()
@@ -56,7 +59,9 @@ class AnalysisFeed:
         CR is untrained)."""
         from model.frames import CameraSource, open_source
         self.analyzer = self.project.analyzer()
-        self.source = open_source(self.spec, working_size=tuple(self.project.template.frame_size))
+        size = tuple(self.project.template.frame_size)
+        self.source = (CameraSource(self.spec, working_size=size) if self.camera
+                       else open_source(self.spec, working_size=size))
         self.fps = self.source.fps or 30.0
         self.paced = not isinstance(self.source, CameraSource)
         self.regions = self.project.template.names()
@@ -90,7 +95,9 @@ class AnalysisFeed:
         self.raw_state = result.state
         self.head = self.chain.head_pose(result)
         result = self.chain.process(result)
-        pairs = [(s.muscle, level_of(s.intensity, levels) if s.muscle >= 0 else 0)
+        # The bars name a combination (pseudo-muscle); takes store its first muscle (below).
+        pairs = [(s.combination if s.combination >= 0 else s.muscle,
+                  level_of(s.intensity, levels) if s.muscle >= 0 else 0)
                  for s in (result.regions[n] for n in self.regions)]
         normalised = None if result.led_status == "lost" else self.analyzer.last_normalised
         return (result.state, pairs, self.analyzer.last_points, result.led_status,
@@ -106,8 +113,9 @@ class ReplayFeed:
     puppet chain (triggers included), so it replays exactly as performed."""
 
     paced = True
+    camera = False
     chain = None
-    confidence = raw_state = head = None
+    confidence = raw_state = None
 
     def set_puppet(self, settings: dict) -> None:
         self.puppet = settings
@@ -115,6 +123,7 @@ class ReplayFeed:
     def __init__(self, take: Take, puppet: dict | None = None):
         self.take = take
         self.fps = take.fps
+        self.head = None
         self.puppet = puppet or {}      # the bindings that find the take's swap sets again
 
     def swaps_at(self, index: int) -> list[tuple[str, str]]:
@@ -122,6 +131,10 @@ class ReplayFeed:
         from model.behaviours import Trigger, swaps_for_keys
         bindings = [Trigger.from_dict(t) for t in self.puppet.get("triggers", [])]
         return swaps_for_keys(bindings, self.take.triggers_at(index))
+
+    @property
+    def moves_head(self) -> bool:
+        return self.take.head is not None
 
     def open(self) -> None:
         pass
@@ -133,6 +146,7 @@ class ReplayFeed:
 
     def process(self, index: int, img, levels: int):
         take = self.take
+        self.head = take.head_at(index) if take.head is not None else None
         state = take.states[index]
         pairs = [(m, level_of(float(state[m]), levels) if m >= 0 else 0)
                  for m in take.region_muscles[index].tolist()]
@@ -319,7 +333,7 @@ class LiveThread(QThread):
             pass
 
     def _process(self, index: int, img) -> None:
-        read_time = time.perf_counter()
+        read_time, read_clock = time.perf_counter(), time.monotonic()
         with self._lock:
             character, self._pending_character = self._pending_character, None
             puppet, self._pending_puppet = self._pending_puppet, None
@@ -336,7 +350,8 @@ class LiveThread(QThread):
             index, img, self._compositor.character.levels)
         composite = self._compositor.composite(state, swaps=self._swaps_on(index, chain))
         head = getattr(self.feed, "head", None)
-        moving = chain is not None and chain.head.enabled and head is not None
+        moving = head is not None and (chain.head.enabled if chain is not None
+                                       else getattr(self.feed, "moves_head", False))
         if moving:
             from model.head_motion import apply_to_image
             composite = apply_to_image(composite, head)
@@ -350,13 +365,22 @@ class LiveThread(QThread):
                             triggers=self._triggers_on(index, chain))
         with self._lock:
             if self._recorder is not None:
-                self._recorder.append(state, [m for m, _ in pairs], status or "lost",
+                self._recorder.append(state, [_single(m) for m, _ in pairs], status or "lost",
                                       img if self._recorder.keep_frames else None,
                                       () if chain is None else
-                                      tuple(t.key for t in chain.triggers.active()))
+                                      tuple(t.key for t in chain.triggers.active()),
+                                      head=head if moving else None,
+                                      time=(read_clock if getattr(self.feed, "camera", False)
+                                            else index / self.feed.fps))
             self._result = result
             self._taken.clear()
             notify, self._gui_waiting = not self._gui_waiting, True
         self.processed += 1
         if notify:
             self.resultReady.emit()
+
+
+def _single(muscle: int) -> int:
+    """A take's per-CR muscle: a combination is stored as its first muscle (the take's state
+    vector carries all of them)."""
+    return muscle if muscle < N_MUSCLES else components(muscle)[0]
