@@ -44,7 +44,7 @@ def working_shape(native_size: tuple[int, int], working_size: tuple[int, int]) -
     return (working_size[0], max(1, round(native_h * scale))), scale
 
 
-def to_working_gray(frame: np.ndarray, size: tuple[int, int], colour_order: str = "RGB") -> np.ndarray:
+def to_working_grey(frame: np.ndarray, size: tuple[int, int], colour_order: str = "RGB") -> np.ndarray:
     """Grayscale uint8 at `size` (w, h) from a gray / RGB(A) / BGR(A) frame of any size."""
     if frame.dtype != np.uint8:
         frame = np.clip(frame, 0, 255).astype(np.uint8)
@@ -116,7 +116,7 @@ class ArraySource(FrameSource):
         self.count = frames.shape[0]
 
     def read(self, i: int) -> np.ndarray:
-        return to_working_gray(self._frames[self._check_index(i)], self.size)
+        return to_working_grey(self._frames[self._check_index(i)], self.size)
 
 
 def natural_key(path: Path) -> list:
@@ -171,7 +171,7 @@ class ImageFolderSource(FrameSource):
         if img.shape != self._native_shape:
             raise SourceError(f"image {file} is {img.shape[1]}x{img.shape[0]}, but the first image of "
                               f"{self.name} is {self._native_shape[1]}x{self._native_shape[0]}")
-        return to_working_gray(img, self.size)
+        return to_working_grey(img, self.size)
 
     @property
     def files(self) -> list[Path]:
@@ -298,7 +298,7 @@ class VideoFileSource(FrameSource):
             self._next += 1
         if not ok or frame is None:
             raise SourceError(f"cannot read frame {i} of video {self.name}")
-        return to_working_gray(frame, self.size, colour_order="BGR")
+        return to_working_grey(frame, self.size, colour_order="BGR")
 
     def __iter__(self) -> Iterator[np.ndarray]:
         # A capture of its own, so iterating does not disturb random access (and vice versa),
@@ -314,7 +314,7 @@ class VideoFileSource(FrameSource):
                     if not ok or frame is None:
                         return
                     decoded_bgr = frame
-                    yield to_working_gray(frame, self.size, colour_order="BGR")
+                    yield to_working_grey(frame, self.size, colour_order="BGR")
             finally:
                 cap.release()
         return prefetched(decoded)
@@ -361,11 +361,11 @@ class CameraSource(FrameSource):
         frame = self._grab_frame()
         if frame is None:
             raise SourceError(f"{self.name} stopped delivering frames")
-        return to_working_gray(frame, self.size, colour_order="BGR")
+        return to_working_grey(frame, self.size, colour_order="BGR")
 
     def __iter__(self) -> Iterator[np.ndarray]:
         while (frame := self._grab_frame()) is not None:
-            yield to_working_gray(frame, self.size, colour_order="BGR")
+            yield to_working_grey(frame, self.size, colour_order="BGR")
 
     def close(self) -> None:
         with self._lock:

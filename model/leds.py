@@ -334,7 +334,7 @@ def _best_four(centres: np.ndarray, areas: np.ndarray, brightness: np.ndarray, p
 def _detect(img: np.ndarray, params: LedParams, prior: np.ndarray | None = None) -> _Blobs | None:
     """Find the four LEDs (the paper's area window, then a lower floor: an LED whose soft edge
     merges with the skin before its core passes the floor), then measure each on its soft blob."""
-    img = _as_gray(img)
+    img = _as_grey(img)
     found = _find(img, params, prior)
     if found is not None and not _led_like(img, found.points):
         found = None  # a spot of bright skin stood in for an LED
@@ -542,7 +542,7 @@ def learn_bounds(img: np.ndarray, points: np.ndarray, params: LedParams = LedPar
     `points` of `img` (those flagged `visible`; all by default): the level a quarter of the
     way from the dimmest LED's peak down to its surroundings, and the median core area there.
     Unchanged when no LED is bright above its surroundings."""
-    img = _as_gray(img)
+    img = _as_grey(img)
     points = np.asarray(points, float)
     visible = np.ones(len(points), bool) if visible is None else np.asarray(visible, bool)
     h, w = img.shape
@@ -621,7 +621,7 @@ def detect_leds(img: np.ndarray, params: LedParams = LedParams()) -> np.ndarray 
     return None if found is None else found.points
 
 
-def _as_gray(img: np.ndarray) -> np.ndarray:
+def _as_grey(img: np.ndarray) -> np.ndarray:
     img = np.asarray(img)
     if img.ndim != 2 or img.dtype != np.uint8:
         raise LedError(f"LED detection needs a grayscale uint8 frame, got {img.dtype} {img.shape}")
@@ -637,7 +637,7 @@ def refine_seed(img: np.ndarray, clicks: np.ndarray, params: LedParams = LedPara
     compactness and similarity are not applied, since the clicks say which blobs are the LEDs.
     Raises LedError naming the clicks when no threshold gives four distinct blobs near them.
     """
-    img = _as_gray(img)
+    img = _as_grey(img)
     clicks = np.asarray(clicks, float)
     if clicks.shape != (4, 2) or not np.all(np.isfinite(clicks)):
         raise LedError(f"a seed needs four (x, y) points, got {clicks.shape}")
@@ -657,7 +657,7 @@ def reference_from_clicks(img: np.ndarray, clicks, params: LedParams = LedParams
     (points (4, 2), found (4,) bool). Each click snaps to the measured centre of the bright blob
     nearest it (within `seed_radius`, no larger than `area_max`) if there is one; a click with no
     blob near it (an LED hidden on that frame) is kept as clicked."""
-    img = _as_gray(img)
+    img = _as_grey(img)
     clicks = np.asarray(clicks, float)
     if clicks.shape != (4, 2) or not np.all(np.isfinite(clicks)):
         raise LedError(f"a seed needs four (x, y) points, got {clicks.shape}")
@@ -763,7 +763,7 @@ class LedTracker:
         return None if self._last is None else self._last.points.copy()
 
     def update(self, img: np.ndarray) -> LedResult:
-        img = _as_gray(img)
+        img = _as_grey(img)
         if self._seed is not None:
             seed, self._seed = self._seed, None  # a seed that fails is not retried forever
             return self._accept(refine_seed(img, seed, self.params), "seeded", moved=False, img=img)

@@ -101,7 +101,7 @@ def _face_cascade() -> cv2.CascadeClassifier:
 
 def find_face(img: np.ndarray, min_size: int = 40) -> tuple[int, int, int, int] | None:
     """The largest frontal face (x, y, w, h) of a grayscale frame, or None."""
-    faces = _face_cascade().detectMultiScale(_gray(img), scaleFactor=1.1, minNeighbors=4,
+    faces = _face_cascade().detectMultiScale(_grey(img), scaleFactor=1.1, minNeighbors=4,
                                              minSize=(min_size, min_size))
     if len(faces) == 0:
         return None
@@ -121,7 +121,7 @@ _HIGHPASS_GAIN = 2.0  # log units x 64 x 2: ~1.3 grey levels per 1 % of brightne
 
 def lighting_invariant(img: np.ndarray, ksize: int = 15) -> np.ndarray:
     """uint8: 128 + (log I - its local mean over a ksize box), what the points are tracked on."""
-    f = cv2.LUT(_gray(img), _LOG_LUT)
+    f = cv2.LUT(_grey(img), _LOG_LUT)
     return cv2.addWeighted(f, _HIGHPASS_GAIN, cv2.blur(f, (ksize, ksize)), -_HIGHPASS_GAIN, 128.0,
                            dtype=cv2.CV_8U)
 
@@ -156,7 +156,7 @@ def rigid_mask(frame_size: tuple[int, int], face: tuple[int, int, int, int], tem
     return mask
 
 
-def _gray(img: np.ndarray) -> np.ndarray:
+def _grey(img: np.ndarray) -> np.ndarray:
     img = np.asarray(img)
     if img.ndim == 3:
         img = cv2.cvtColor(img, cv2.COLOR_RGB2GRAY)
@@ -184,7 +184,7 @@ class FaceReference:
                  reference_points: np.ndarray | None = None, template=None,
                  params: MarkerlessParams | None = None):
         self.params = params or MarkerlessParams()
-        neutral = _gray(neutral)
+        neutral = _grey(neutral)
         self.frame_size = (neutral.shape[1], neutral.shape[0])
         self.face = tuple(int(v) for v in face)
         self.points = (face_reference_points(self.face) if reference_points is None

@@ -44,8 +44,8 @@ def plan_samples(project, n_frames: int, levels: int) -> dict[tuple[str, int, in
     return plan
 
 
-def _as_rgb(gray: np.ndarray) -> np.ndarray:
-    g = np.clip(np.rint(gray), 0, 255).astype(np.uint8)
+def _as_rgb(grey: np.ndarray) -> np.ndarray:
+    g = np.clip(np.rint(grey), 0, 255).astype(np.uint8)
     return np.repeat(g[:, :, None], 3, axis=2)
 
 

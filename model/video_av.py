@@ -68,14 +68,14 @@ _VP9_OPTIONS = {"crf": "24", "b": "0", "deadline": "realtime", "cpu-used": "8", 
                 "auto-alt-ref": "0"}
 WEBM_VP9_ALPHA = VideoFormat(".webm", "webm", "libvpx-vp9", "yuva420p", True, "libopus", _VP9_OPTIONS)
 WEBM_VP9 = VideoFormat(".webm", "webm", "libvpx-vp9", "yuv420p", False, "libopus", _VP9_OPTIONS)
-MKV_FFV1_GRAY = VideoFormat(".mkv", "matroska", "ffv1", "gray", False, "flac", {"level": "3"})
+MKV_FFV1_GREY = VideoFormat(".mkv", "matroska", "ffv1", "gray", False, "flac", {"level": "3"})
 MKV_FFV1_RGB = VideoFormat(".mkv", "matroska", "ffv1", "bgr0", False, "flac", {"level": "3"})
 
 VIDEO_SUFFIXES = (".mp4", ".mov", ".webm", ".mkv")
 ALPHA_SUFFIXES = (".mov", ".webm")
 
 
-def video_format(path: str | Path, alpha: bool = False, gray: bool = False) -> VideoFormat:
+def video_format(path: str | Path, alpha: bool = False, grey: bool = False) -> VideoFormat:
     """The encoding for `path`'s suffix; RenderError for an unknown suffix or alpha in mp4/mkv."""
     suffix = Path(path).suffix.lower()
     if suffix == ".mp4":
@@ -90,7 +90,7 @@ def video_format(path: str | Path, alpha: bool = False, gray: bool = False) -> V
     if suffix == ".mkv":
         if alpha:
             raise RenderError(f"{path}: the lossless .mkv recorder keeps no alpha")
-        return MKV_FFV1_GRAY if gray else MKV_FFV1_RGB
+        return MKV_FFV1_GREY if grey else MKV_FFV1_RGB
     raise RenderError(f"{path}: unknown video type {suffix or '(none)'!r}; "
                       f"use .mp4, .mov, .webm or .mkv")
 
@@ -290,10 +290,10 @@ class VideoWriterAV:
     on failure, which leaves whatever was written for the caller to delete)."""
 
     def __init__(self, path: str | Path, fps: float, size: tuple[int, int], *, alpha: bool = False,
-                 gray: bool = False, audio_source: str | Path | None = None,
+                 grey: bool = False, audio_source: str | Path | None = None,
                  audio_offset_frames: int = 0, background=WHITE, fmt: VideoFormat | None = None):
         self.path = Path(path)
-        self.format = fmt or video_format(self.path, alpha=alpha, gray=gray)
+        self.format = fmt or video_format(self.path, alpha=alpha, grey=grey)
         self.rate = frame_rate(fps)
         self.frame_size = (int(size[0]), int(size[1]))
         if self.frame_size[0] <= 0 or self.frame_size[1] <= 0:
@@ -461,7 +461,7 @@ def write_video_av(path: str | Path, frames: Iterable[np.ndarray], fps: float, *
                 keep_alpha = alpha if alpha is not None else (
                     frame.ndim == 3 and frame.shape[2] == 4 and Path(path).suffix.lower() in ALPHA_SUFFIXES)
                 writer = VideoWriterAV(path, fps, (frame.shape[1], frame.shape[0]), alpha=keep_alpha,
-                                       gray=frame.ndim == 2, audio_source=audio_source,
+                                       grey=frame.ndim == 2, audio_source=audio_source,
                                        audio_offset_frames=audio_offset_frames, background=background)
             writer.write(frame)
             if progress is not None and writer.count % 10 == 0:
@@ -505,12 +505,12 @@ def write_lossless_video(path: str | Path, frames: Iterable[np.ndarray], fps: fl
     return count
 
 
-def lossless_recorder(path: str | Path, fps: float, size: tuple[int, int], *, gray: bool = True) -> VideoWriterAV:
+def lossless_recorder(path: str | Path, fps: float, size: tuple[int, int], *, grey: bool = True) -> VideoWriterAV:
     """A streaming FFV1 writer for a live recording (camera frames one by one)."""
     path = Path(path)
     if path.suffix.lower() != ".mkv":
         raise RenderError(f"{path}: a lossless recording is written as .mkv (FFV1)")
-    return VideoWriterAV(path, fps, size, gray=gray)
+    return VideoWriterAV(path, fps, size, grey=grey)
 
 
 # ---- GIF -----------------------------------------------------------------------------------

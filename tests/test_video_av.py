@@ -194,18 +194,18 @@ def test_a_source_without_sound_gives_a_silent_video(tmp_path):
 
 def test_ffv1_recording_is_lossless(tmp_path):
     rng = np.random.default_rng(0)
-    gray = [rng.integers(0, 256, (48, 64), dtype=np.uint8) for _ in range(5)]
+    grey = [rng.integers(0, 256, (48, 64), dtype=np.uint8) for _ in range(5)]
     out = tmp_path / "calibration.mkv"
-    assert write_lossless_video(out, gray, FPS) == 5
+    assert write_lossless_video(out, grey, FPS) == 5
     with av.open(str(out)) as c:
         assert c.streams.video[0].codec_context.name == "ffv1"
         back = [f.to_ndarray(format="gray") for f in c.decode(video=0)]
-    assert len(back) == 5 and all(np.array_equal(a, b) for a, b in zip(gray, back))
+    assert len(back) == 5 and all(np.array_equal(a, b) for a, b in zip(grey, back))
     # The engine's frame sources (OpenCV) read it too.
     from model.frames import open_source
     src = open_source(out, working_size=(64, 48))
     try:
-        assert len(src) == 5 and np.array_equal(src.read(3), gray[3])
+        assert len(src) == 5 and np.array_equal(src.read(3), grey[3])
     finally:
         src.close()
 
