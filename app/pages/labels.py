@@ -365,7 +365,12 @@ class LabelsPage(Page):
 
     @Slot(object)
     def _on_energy_done(self, energies: dict) -> None:
+        # Shown at once: has_energy() and the curve on screen never disagree.
         self._energy_cache[self._worker_key] = energies
+        if self.project is not None:
+            self._show_energy()
+            self._sync_problems()           # the motion check of each take needs the energy
+            self._sync_buttons()            # Propose needs it too
 
     @Slot(object)
     def _on_energy_failed(self, err: BaseException) -> None:
@@ -377,8 +382,6 @@ class LabelsPage(Page):
         self._worker = None
         self._show_energy_bar()
         if self.project is not None:
-            self._show_energy()
-            self._sync_problems()           # the motion check of each take needs the energy
             self._sync_buttons()
             self._start_energy_if_needed()  # the template changed meanwhile
 
