@@ -266,11 +266,17 @@ class _AllRegions:
         of them (1.2 MB on the demo, more than L2) streaming in again for every frame."""
         coefficients = np.zeros((len(pixels), *self.coefficients.shape), np.float32)
         for row, (projection, inputs, own) in enumerate(self._projecting):
-            for frame, frame_pixels in zip(coefficients, pixels):
-                frame[row, :len(own)] = np.dot(projection, frame_pixels[inputs])
-        for frame, c in zip(out, coefficients):
-            self.coefficients[...] = c
-            frame[...] = self._similarities_of_coefficients()
+            for frame, frame_pixels in zip(coefficients, pixels[:, inputs]):
+                frame[row, :len(own)] = np.dot(projection, frame_pixels)
+        # _similarities_of_coefficients on all frames at once: elementwise operations, the
+        # einsum's reduction over each row and matmul's GEMV per (frame, CR) are the very
+        # kernels of one frame (bit-identical, test), in 5 numpy calls instead of 5 per frame.
+        c = coefficients
+        c /= np.maximum(np.sqrt(np.einsum("fij,fij->fi", c, c)), EPS)[:, :, None]
+        np.matmul(self.signatures, c[:, :, :, None], out=out[:, :, :, None])
+        out += self.padding
+        if len(out):   # left as one frame's call leaves them (the last frame's)
+            self.coefficients[...], self.similarity[...] = c[-1], out[-1]
 
     def classify_batch(self, pixels: np.ndarray, stabiliser: Stabiliser | None
                        ) -> list[list[RegionState]]:
@@ -479,21 +485,31 @@ class Analyzer:
                 self._check_frame(img, i)
                 yield (i, img), self.registrar.update(img, i)
 
-        pending: list[tuple[np.ndarray, int, FrameRegistration, np.ndarray | None]] = []
+        batch = max(int(batch), 1)
+        # The features of a batch's tracked frames are written into one buffer, row by row:
+        # measured 20 us/frame for stacking fresh per-frame vectors (and their page faults).
+        rows = np.empty((batch, self.classifier.n_inputs), np.float32)
+        pending: list[tuple[np.ndarray, int, FrameRegistration, bool]] = []
+        n_tracked = 0
         for (i, img), reg in fill_gaps_stream(registered(), gap):
-            pending.append((img, i, reg, None if reg.points is None else self.features(img, reg.points)))
-            if len(pending) >= max(int(batch), 1):
-                yield from self._classify_pending(pending)
-                pending = []
-        yield from self._classify_pending(pending)
+            tracked = reg.points is not None
+            if tracked:
+                self.features(img, reg.points, out=rows[n_tracked])
+                n_tracked += 1
+            pending.append((img, i, reg, tracked))
+            if len(pending) >= batch:
+                yield from self._classify_pending(pending, rows[:n_tracked])
+                pending, n_tracked = [], 0
+        yield from self._classify_pending(pending, rows[:n_tracked])
 
-    def _classify_pending(self, pending: list) -> Iterator[tuple[np.ndarray, FrameResult]]:
-        """The results of frames whose features are computed, in order: the tracked ones
-        classified together, the lost ones holding the state before them."""
-        rows = [pixels for *_, pixels in pending if pixels is not None]
-        batched = iter(self.classifier.classify_batch(np.stack(rows), self.stabiliser) if rows else ())
-        for img, i, reg, pixels in pending:
-            if pixels is None:
+    def _classify_pending(self, pending: list, rows: np.ndarray
+                          ) -> Iterator[tuple[np.ndarray, FrameResult]]:
+        """The results of frames whose features are computed (`rows`, one per tracked frame of
+        `pending`), in order: the tracked ones classified together, the lost ones holding the
+        state before them."""
+        batched = iter(self.classifier.classify_batch(rows, self.stabiliser) if len(rows) else ())
+        for img, i, reg, tracked in pending:
+            if not tracked:
                 yield img, self.analyze_registered(img, i, reg)
                 continue
             states = next(batched)
@@ -502,20 +518,26 @@ class Analyzer:
             yield img, self._tracked_result(i, reg, dict(zip(self.region_names, states)))
 
     # The two stages of a tracked frame, public so that `coart bench` can time them apart.
-    def features(self, img: np.ndarray, leds: np.ndarray) -> np.ndarray:
+    def features(self, img: np.ndarray, leds: np.ndarray, *, out: np.ndarray | None = None
+                 ) -> np.ndarray:
         """Descriptor pixels of every CR, concatenated in template order (see region_slices):
         with folded projections each CR's rectangle of the warped box (before the Laplacian),
-        else its blurred, feathered pixels. Also sets last_normalised."""
+        else its blurred, feathered pixels; written into `out` (float32, contiguous) when
+        given. Also sets last_normalised."""
         if self._folded:
             box = self.normaliser.warp_box(img, leds)
             self._warped_box, self._last_normalised = box, None
-            pixels = np.empty(self.classifier.n_inputs, np.float32)
+            # Allocated after the warp, whose temporaries are then free (measured 13 us/frame
+            # live against allocating first).
+            pixels = np.empty(self.classifier.n_inputs, np.float32) if out is None else out
             for in_pixels, in_box, shape in self._rectangles:
                 pixels[in_pixels].reshape(shape)[...] = box[in_box]
             return pixels
         normalised, box = self.descriptor.compute(img, leds)
         self._warped_box, self._last_normalised = None, normalised
-        return box.ravel()[self.gather_index] * self.gather_weight
+        pixels = np.empty(self.classifier.n_inputs, np.float32) if out is None else out
+        np.multiply(box.ravel()[self.gather_index], self.gather_weight, out=pixels)
+        return pixels
 
     @property
     def last_normalised(self) -> np.ndarray | None:
@@ -680,15 +702,39 @@ def write_states_csv(path: str | Path, results: Iterable[FrameResult], template:
     nothing is left and an earlier file is untouched. Returns the number of rows."""
     from model.outputs import atomic_file
     names = template.names()
+    # CR names the csv module would quote go through it; others are written as plain lines,
+    # formatted by one %-format each (measured 15 -> 8 us/row, the same bytes).
+    plain = not any(c in n for n in names for c in ',"\r\n') and not any(n != n.strip() for n in names)
     rows = 0
     with atomic_file(path) as tmp:
         with open(tmp, "w", encoding="utf-8", newline="") as f:
             writer = csv.writer(f, lineterminator="\n")
             writer.writerow(states_csv_header(template))
+            lines = []
             for r in results:
-                writer.writerow(states_csv_row(r, names))
+                if plain:
+                    lines.append(_states_csv_line(r, names))
+                    if len(lines) == _CSV_WRITE_LINES:
+                        f.write("".join(lines))
+                        lines = []
+                else:
+                    writer.writerow(states_csv_row(r, names))
                 rows += 1
+            f.write("".join(lines))
     return rows
+
+
+_CSV_WRITE_LINES = 256
+_CSV_STATE_FORMAT = ",".join(["%.4f"] * N_MUSCLES)
+
+
+def _states_csv_line(r: FrameResult, names: list[str]) -> str:
+    """states_csv_row as the line csv.writer writes when no cell needs quoting."""
+    states = [r.regions.get(n, NEUTRAL_STATE) for n in names]
+    distances = ["" if d != d else "%.4f" % d for d in [s.distance for s in states]]  # NaN: ""
+    return "%d,%s,%s,%s,%s\n" % (r.index, _CSV_STATE_FORMAT % tuple(r.state.tolist()),
+                                ",".join([s.name() for s in states]), ",".join(distances),
+                                r.led_status)
 
 
 def read_states_csv(path: str | Path, *, max_rows: int = MAX_STATES_ROWS) -> tuple[np.ndarray, np.ndarray]:
