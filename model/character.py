@@ -287,14 +287,9 @@ class Character:
         except CharacterError:
             self.rects[region] = old
             raise
-        w, h = self.rects[region][2:]
-        for state, img in list(self.samples.items()):
-            if state[0] == region and img.shape[:2] != (h, w):
-                fitted = np.zeros((h, w, 4), np.uint8)
-                ch, cw = min(h, img.shape[0]), min(w, img.shape[1])
-                fitted[:ch, :cw] = img[:ch, :cw]
-                self.samples[state] = fitted
-        self._fit_swap_samples(region)
+        _fit_samples(self.samples, region, self.rects[region])
+        for swap in self.swap_sets.values():
+            _fit_samples(swap.samples, region, self.rects[region])
         self.revision += 1
 
     def set_neutral(self, image: np.ndarray) -> None:
@@ -453,16 +448,6 @@ class Character:
         """Every swap-set sample under its file name (relative to the character folder)."""
         return {swap_filename(swap.name, *state): img
                 for swap in self.swap_sets.values() for state, img in swap.samples.items()}
-
-    def _fit_swap_samples(self, region: str) -> None:
-        w, h = self.rects[region][2:]
-        for swap in self.swap_sets.values():
-            for state, img in list(swap.samples.items()):
-                if state[0] == region and img.shape[:2] != (h, w):
-                    fitted = np.zeros((h, w, 4), np.uint8)
-                    ch, cw = min(h, img.shape[0]), min(w, img.shape[1])
-                    fitted[:ch, :cw] = img[:ch, :cw]
-                    swap.samples[state] = fitted
 
     def _swap_manifest(self) -> dict:
         if not self.swap_sets:
@@ -654,6 +639,18 @@ def _drop_stale_swap_files(folder: Path, wanted: set[str]) -> None:
 MAX_MANIFEST_BYTES = 16 * 1024 * 1024
 
 
+def _fit_samples(samples: dict, region: str, rect) -> None:
+    """A resized CR rectangle: its samples cut or padded (transparent) to the new size, kept
+    at the top-left."""
+    w, h = rect[2:]
+    for state, img in list(samples.items()):
+        if state[0] == region and img.shape[:2] != (h, w):
+            fitted = np.zeros((h, w, 4), np.uint8)
+            ch, cw = min(h, img.shape[0]), min(w, img.shape[1])
+            fitted[:ch, :cw] = img[:ch, :cw]
+            samples[state] = fitted
+
+
 def _refuse_links(folder: Path) -> None:
     """A standalone character folder is written only through real folders and files: a link
     (or special file) there would make a save write or delete outside it."""
@@ -731,13 +728,13 @@ def _parse_sample_map(samples, ch: Character, path: Path):
     if not isinstance(samples, dict):
         raise CharacterError(f"{path}: 'samples' must map region -> muscle name -> level -> file")
     for region, by_muscle in samples.items():
-        for muscle_name, by_level in (by_muscle or {}).items() if isinstance(by_muscle, dict) else ():
+        for name_of_muscle, by_level in (by_muscle or {}).items() if isinstance(by_muscle, dict) else ():
             for level, rel in (by_level or {}).items() if isinstance(by_level, dict) else ():
-                where = f"{path}: sample {region}/{muscle_name}/{level}"
+                where = f"{path}: sample {region}/{name_of_muscle}/{level}"
                 try:
-                    state = (region, muscle_id_of_name(muscle_name), int(level))
+                    state = (region, muscle_id_of_name(name_of_muscle), int(level))
                     ch._check_state(*state)
-                    yield state, _relative(rel, path, f"sample {region}/{muscle_name}/{level}")
+                    yield state, _relative(rel, path, f"sample {region}/{name_of_muscle}/{level}")
                 except (KeyError, ValueError, OverflowError):
                     ch.problems.append(f"{where}: unknown muscle or level")
                 except CharacterError as err:
