@@ -22,25 +22,26 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
-from PySide6.QtCore import QObject, Qt, Signal, Slot
+from PySide6.QtCore import Qt, Slot
 from PySide6.QtGui import QKeySequence, QShortcut
-from PySide6.QtWidgets import (QApplication, QCheckBox, QComboBox, QDialog, QFileDialog,
-                               QHBoxLayout, QLabel, QLineEdit, QListWidget, QListWidgetItem, QMenu,
-                               QMessageBox, QPushButton, QSpinBox, QSplitter, QVBoxLayout,
-                               QWidget)
+from PySide6.QtWidgets import (QApplication, QCheckBox, QComboBox, QLabel, QPushButton, QSplitter,
+                               QVBoxLayout, QWidget)
 
 from app.pages.base import Page
 from app.pages.perform_live import AnalysisFeed, LiveResult, LiveThread, ReplayFeed
 from app.pages.character_commands import library_for
-from app.pages.perform_commands import AddTakeCommand, DeleteTakeCommand, SetPuppetCommand
+from app.pages.perform_commands import SetPuppetCommand
+from app.pages.perform_dialogs import PerformDialogs
+from app.pages.perform_outputs import PerformOutputs
 from app.pages.perform_puppet import PuppetPanel
+from app.pages.perform_takes import EXPORTS, PerformTakes  # EXPORTS: the kinds, for tests
+from app.pages.perform_triggers import PerformTriggers, _MidiBridge
 from app.workers import Worker, run_with_progress
 from model.character import BUNDLED_DIR, Character, bundled_characters, load_character
 from model.compositor import feather_of
 from model.errors import CoartError, SourceError
 from model.cameras import NO_CAMERA, list_cameras
-from model.take_export import ExportOptions, TakeSound, export_take, finish_take
-from model.takes import Take, list_takes, load_take
+from model.take_export import ExportOptions, TakeSound
 from widgets.common import CHECKED_BUTTON_STYLE
 from widgets.flow_layout import FlowLayout, row_widget as _row, scrolled
 from widgets.image_view import ImageView
@@ -50,67 +51,14 @@ from widgets.state_bars import StateBars
 
 SPEEDS = (("1×", 1.0), ("½×", 0.5), ("2×", 2.0), ("As fast as possible", None))
 SOURCES = (("demo", "Demo performance"), ("file", "Video file"), ("camera", "Camera"))
-EXPORTS = (("mp4", "Video (mp4, H.264)…"), ("mov", "Video with alpha (mov, ProRes 4444)…"),
-           ("webm", "Video with alpha (webm, VP9)…"), ("png", "PNG sequence with alpha…"),
-           ("gif", "GIF…"),
-           ("csv", "States CSV…"), ("json", "States JSON…"),
-           ("openface", "OpenFace action units (CSV)…"),
-           ("openface_json", "OpenFace action units (JSON lines)…"))
-EXPORT_SUFFIX = {"openface": "csv", "openface_json": "jsonl"}
-DEFAULT_OSC_PORT = 39539           # the usual VMC receiver port
-VIDEO_EXPORTS = ("mp4", "mov", "webm", "png", "gif")     # rendered: the options dialog first
 STALE_BANNER_STYLE = ("QLabel#staleBanner { background: #5a4410; color: #ffe6a8; "
                       "border: 1px solid #c9962b; padding: 4px; }")
-# The output window's surround: a chroma key for OBS window capture, or transparency.
-OUTPUT_SURROUNDS = (("Checkerboard", "checker"), ("Green key", "#00ff00"), ("Blue key", "#0000ff"),
-                    ("Magenta key", "#ff00ff"), ("White", "#ffffff"), ("Transparent", None))
 READOUT_INTERVAL_S = 0.25          # relaying out the readout text every frame costs time
-VIDEO_FILTER = "Videos (*.mp4 *.avi *.mov *.mkv);;All files (*)"
-
-
-class PerformDialogs:
-    """The questions the page asks (tests substitute answers)."""
-
-    def open_video(self, parent: QWidget) -> Path | None:
-        path, _ = QFileDialog.getOpenFileName(parent, "Performance video", "", VIDEO_FILTER)
-        return Path(path) if path else None
-
-    def export_path(self, parent: QWidget, kind: str, suggested: str) -> Path | None:
-        if kind == "png":
-            folder = QFileDialog.getExistingDirectory(parent, "Folder for the PNG sequence")
-            return Path(folder) / suggested if folder else None
-        suffix = EXPORT_SUFFIX.get(kind, kind)
-        path, _ = QFileDialog.getSaveFileName(parent, f"Export take as {kind}",
-                                              f"{suggested}.{suffix}", f"{kind} (*.{suffix})")
-        return Path(path) if path else None
-
-    def export_options(self, parent: QWidget, kind: str, options: ExportOptions,
-                       character_size: tuple[int, int]) -> ExportOptions | None:
-        """Size, frame rate and background of a rendered export (None: cancelled)."""
-        from app.pages.perform_export import ExportOptionsDialog
-        dialog = ExportOptionsDialog(parent, kind, options, character_size)
-        return dialog.options() if dialog.exec() == QDialog.DialogCode.Accepted else None
-
-    def confirm_stale(self, parent: QWidget, stale: dict[str, str]) -> bool:
-        """Play although some CRs' models are out of date?"""
-        lines = "\n".join(f"• {name}: {why}" for name, why in stale.items())
-        answer = QMessageBox.question(
-            parent, "Models out of date",
-            f"These CRs were trained on something that has changed since:\n{lines}\n\n"
-            "They may show the wrong states. Retrain them on Train, or play anyway?",
-            QMessageBox.StandardButton.Yes | QMessageBox.StandardButton.No,
-            QMessageBox.StandardButton.No)
-        return answer == QMessageBox.StandardButton.Yes
-
-
-class _MidiBridge(QObject):
-    """Carries MIDI note events from mido's thread to the page (a queued signal)."""
-    event = Signal(str, bool)
 
 
 # ---- the page -------------------------------------------------------------------------------
 
-class PerformPage(Page):
+class PerformPage(PerformTakes, PerformOutputs, PerformTriggers, Page):
     title = "Perform"
     aspects = frozenset({"characters", "takes", "models", "template", "settings", "leds"})
 
@@ -188,22 +136,7 @@ class PerformPage(Page):
         self.microphone_combo.setMinimumContentsLength(10)
         self.microphone_combo.setSizeAdjustPolicy(
             QComboBox.SizeAdjustPolicy.AdjustToMinimumContentsLengthWithIcon)
-        self.osc_check = QCheckBox("OSC out")
-        self.osc_check.toggled.connect(self._on_osc_toggled)
-        self.osc_host = QLineEdit("127.0.0.1")
-        self.osc_host.setMaximumWidth(120)
-        self.osc_port = QSpinBox()
-        self.osc_port.setRange(1, 65535)
-        self.osc_port.setValue(DEFAULT_OSC_PORT)
-        self.vmc_sender = None
-        self.surround_combo = QComboBox()
-        for text, value in OUTPUT_SURROUNDS:
-            self.surround_combo.addItem(text, value)
-        self.surround_combo.currentIndexChanged.connect(self._on_surround_changed)
-        self.screen_combo = QComboBox()
-        self.output_button = QPushButton("Output window")
-        self.output_button.setCheckable(True)
-        self.output_button.toggled.connect(self._on_output_toggled)
+        self._build_output_controls()
         # Groups that stay together; the bar wraps between them on a narrow window.
         controls = QWidget()
         controls.setObjectName("performControls")
@@ -318,35 +251,6 @@ class PerformPage(Page):
         for name, text in self.TOOLTIPS.items():
             getattr(self, name).setToolTip(text)
 
-    def _build_takes_box(self) -> QWidget:
-        box = QWidget()
-        self.takes_list = QListWidget()
-        self.takes_list.currentRowChanged.connect(lambda _row: self._update_take_buttons())
-        self.replay_button = QPushButton("Replay")
-        self.replay_button.clicked.connect(self.replay_selected)
-        self.delete_button = QPushButton("Delete")
-        self.delete_button.clicked.connect(self.delete_selected)
-        self.export_button = QPushButton("Export")
-        menu = QMenu(self.export_button)
-        for kind, text in EXPORTS:
-            menu.addAction(text, lambda k=kind: self.export_selected(k))
-        self.export_button.setMenu(menu)
-        buttons = QHBoxLayout()
-        for b in (self.replay_button, self.delete_button, self.export_button):
-            buttons.addWidget(b)
-        buttons.addStretch(1)
-        layout = QVBoxLayout(box)
-        layout.setContentsMargins(4, 4, 4, 4)
-        layout.addWidget(self.takes_list, 1)
-        layout.addLayout(buttons)
-        return box
-
-    def _fill_screens(self) -> None:
-        self.screen_combo.clear()
-        for i, screen in enumerate(OutputWindow.available_screens()):
-            size = screen.geometry().size()
-            self.screen_combo.addItem(f"Display {i + 1} ({size.width()}×{size.height()})", i)
-
     # -- the document -----------------------------------------------------------------------
     def set_project(self, project, undo_stack) -> None:
         self.stop()
@@ -424,62 +328,6 @@ class PerformPage(Page):
         except CoartError as err:
             self.report_error(text, err)
 
-    def keyPressEvent(self, event) -> None:  # noqa: N802
-        if not self._trigger_key(event, True):
-            super().keyPressEvent(event)
-
-    def keyReleaseEvent(self, event) -> None:  # noqa: N802
-        if not self._trigger_key(event, False):
-            super().keyReleaseEvent(event)
-
-    def _trigger_key(self, event, pressed: bool) -> bool:
-        """A bound trigger key: sent to the live thread (auto-repeats ignored); True if bound."""
-        if self.project is None:
-            return False
-        from PySide6.QtGui import QKeySequence
-        key = QKeySequence(event.key()).toString().upper()
-        from model.behaviours import Trigger
-        bound = any(Trigger.from_dict(t).key == key
-                    for t in self.project.settings.get("puppet", {}).get("triggers", []))
-        if not bound:
-            return False
-        if not event.isAutoRepeat():
-            self.apply_trigger(key, pressed)
-        return True
-
-    @Slot(str, bool)
-    def apply_trigger(self, key: str, pressed: bool) -> None:
-        """A trigger key (keyboard or "MIDI:<note>") went down / up."""
-        self.pressed_triggers = (self.pressed_triggers | {key}) if pressed else (
-            self.pressed_triggers - {key})
-        if self.live is not None:
-            self.live.trigger(key, pressed)
-
-    def _bound_midi(self) -> bool:
-        from model.midi_input import is_midi_key
-        triggers = self.project.settings.get("puppet", {}).get("triggers", [])
-        return any(is_midi_key(str(t.get("key", ""))) for t in triggers if isinstance(t, dict))
-
-    def _open_midi(self) -> None:
-        """While playing with a MIDI trigger bound: notes from the first MIDI input fire it
-        (no backend or device: the Triggers tab's line says so)."""
-        from model.midi_input import MidiTriggerInput, MidiUnavailable
-        if self.midi is not None or not self._bound_midi():
-            return
-        midi = MidiTriggerInput(self._midi_bridge.event.emit, open_input=self._midi_opener)
-        try:
-            name = midi.open()
-        except MidiUnavailable as err:
-            self.puppet_panel.midi_label.setText(str(err))
-            return
-        self.midi = midi
-        self.puppet_panel.midi_label.setText(f"MIDI: listening on {name}")
-
-    def _close_midi(self) -> None:
-        midi, self.midi = self.midi, None
-        if midi is not None:
-            midi.close()
-
     def _fill_character_combo(self) -> None:
         names = library_for(self.project).names()
         keys = [f"project:{n}" for n in names] + [f"bundled:{n}" for n in bundled_characters()
@@ -543,37 +391,6 @@ class PerformPage(Page):
         if shown != self._played_character:
             self.live.set_character(character)
             self._played_character = shown
-
-    def _fill_takes(self) -> None:
-        try:
-            takes = list_takes(self.project)
-        except CoartError as err:
-            self.report_error("Takes", err)
-            takes = []
-        current = self.selected_take_id()
-        self.takes_list.blockSignals(True)
-        self.takes_list.clear()
-        for info in takes:
-            frames = "with frames" if info.has_frames else "states only"
-            item = QListWidgetItem(f"{info.name} — {info.frames} frames, "
-                                   f"{info.duration:.1f} s, {frames}")
-            item.setData(Qt.ItemDataRole.UserRole, info.id)
-            self.takes_list.addItem(item)
-            if info.id == current:
-                self.takes_list.setCurrentItem(item)
-        if self.takes_list.currentRow() < 0 and takes:
-            self.takes_list.setCurrentRow(len(takes) - 1)
-        self.takes_list.blockSignals(False)
-        self._update_take_buttons()
-
-    def selected_take_id(self) -> str | None:
-        item = self.takes_list.currentItem()
-        return item.data(Qt.ItemDataRole.UserRole) if item is not None else None
-
-    def _update_take_buttons(self) -> None:
-        has = self.selected_take_id() is not None
-        for b in (self.replay_button, self.delete_button, self.export_button):
-            b.setEnabled(has)
 
     # -- sources and playback ---------------------------------------------------------------
     def _on_source_kind(self, *_args) -> None:
@@ -761,165 +578,12 @@ class PerformPage(Page):
                                  + (f", triggers {' '.join(result.triggers)}"
                                     if result.triggers else ""))
 
-    # -- recording --------------------------------------------------------------------------
-    @Slot(bool)
-    def _on_record_toggled(self, recording: bool) -> None:
-        if self.live is None:
-            return
-        if recording:
-            self._sound = self._start_sound()
-            self.live.start_recording(self.project.template.names(),
-                                      self.keep_frames_check.isChecked())
-            self.record_button.setText("■ Stop recording")
-            return
-        self.record_button.setText("● Record")
-        recorder = self.live.stop_recording()
-        sound = self._stop_sound()
-        if recorder is None or not len(recorder):
-            return
-        name = f"take_{len(list_takes(self.project)) + 1}"
-        self._run(Worker(finish_take, recorder, name, sound, callbacks=False), f"Storing {name}",
-                  lambda outcome: self.undo_stack.push(AddTakeCommand(self.project, *outcome)))
-
-    def _toggle_record(self) -> None:
-        if self.record_button.isEnabled():
-            self.record_button.toggle()
-
-    def _start_sound(self) -> TakeSound | None:
-        """Where the take's sound comes from: the video file played, or the chosen microphone
-        for a camera (recorded into a WAV while the take records)."""
-        feed = getattr(self.live, "feed", None)
-        if isinstance(feed, AnalysisFeed) and not feed.camera:
-            return TakeSound(Path(feed.spec)) if isinstance(feed.spec, (str, Path)) else None
-        choice = self.microphone_combo.currentData()
-        if not isinstance(feed, AnalysisFeed) or choice is None:
-            return None
-        import tempfile
-        from model.audio_input import MicrophoneRecorder
-        device, input_format = choice
-        folder = Path(tempfile.mkdtemp(prefix="coart-take-sound-"))
-        self.microphone = MicrophoneRecorder(device, input_format)
-        try:
-            self.microphone.start(folder / "sound.wav")
-        except CoartError as err:
-            self.microphone = None
-            self.source_line.setText(f"{err}: the take is recorded without sound")
-            self.source_line.show()
-            return None
-        return None     # the start time is known now; the file when it is stopped
-
-    def _stop_sound(self) -> TakeSound | None:
-        sound, self._sound = self._sound, None
-        microphone, self.microphone = self.microphone, None
-        if microphone is None:
-            return sound
-        try:
-            return TakeSound(microphone.stop(), starts_at=microphone.started_at)
-        except CoartError as err:
-            self.status_message.emit(f"{err}: the take is kept without sound")
-            return None
-
     def _run(self, worker: Worker, title: str, on_done) -> Worker:
         worker.signals.returned.connect(on_done)
         worker.signals.errored.connect(lambda err: self.report_error(title, err))
         worker.signals.cancelled.connect(lambda: self.status_message.emit(f"{title}: cancelled"))
         run_with_progress(worker, title, self)
         return worker
-
-    # -- takes ------------------------------------------------------------------------------
-    def replay_selected(self) -> Worker | None:
-        take_id = self.selected_take_id()
-        if take_id is None:
-            return None
-
-        def start(take: Take) -> None:
-            self.stop()
-            self.replaying = take_id
-            self._start(ReplayFeed(take, self.project.settings.get("puppet", {})))
-        return self._run(Worker(load_take, self.project, take_id, callbacks=False),
-                         "Loading the take", start)
-
-    def delete_selected(self) -> None:
-        take_id = self.selected_take_id()
-        if take_id is None:
-            return
-        info = next(t for t in list_takes(self.project) if t.id == take_id)
-        if self.replaying == take_id:
-            self.stop()
-        self.undo_stack.push(DeleteTakeCommand(self.project, info))
-
-    def export_selected(self, kind: str) -> Worker | None:
-        take_id, character = self.selected_take_id(), self._current_character()
-        if take_id is None or character is None:
-            return None
-        info = next(t for t in list_takes(self.project) if t.id == take_id)
-        size = fps = background = None
-        if kind in VIDEO_EXPORTS:
-            options = self.dialogs.export_options(
-                self, kind, ExportOptions(self.export_options.size, info.fps,
-                                          self.export_options.background), character.size)
-            if options is None:
-                return None
-            try:
-                size, fps, background = options.parsed()
-            except CoartError as err:
-                self.report_error("Export", err)
-                return None
-            self.export_options = options
-        out = self.dialogs.export_path(self, kind, f"{info.name.replace(' ', '_')}_{character.name}")
-        if out is None:
-            return None
-        snapshot = character.duplicate(character.name)
-
-        def job(*, progress, cancel):
-            take = load_take(self.project, take_id)
-            # The user chose the target in a dialog: an earlier PNG sequence of ours there is
-            # replaced (a folder holding anything else is still refused).
-            return export_take(self.project, take, snapshot, kind, out, background=background,
-                               size=size, fps=fps, force=True, progress=progress, cancel=cancel)
-        return self._run(Worker(job), f"Exporting {info.name}",
-                         lambda path: self.status_message.emit(f"Wrote {path}"))
-
-    # -- OSC out ----------------------------------------------------------------------------
-    @Slot(bool)
-    def _on_osc_toggled(self, on: bool) -> None:
-        from model.vmc import VmcSender, load_mapping
-        old, self.vmc_sender = self.vmc_sender, None
-        if on:
-            try:
-                self.vmc_sender = VmcSender(self.osc_host.text().strip(), self.osc_port.value(),
-                                            load_mapping(self.project))
-            except CoartError as err:
-                self.osc_check.blockSignals(True)
-                self.osc_check.setChecked(False)
-                self.osc_check.blockSignals(False)
-                self.report_error("OSC out", err)
-        if self.live is not None:
-            self.live.set_vmc_sender(self.vmc_sender)
-        del old      # not closed here: the analysis thread may be sending its last frame with it
-        self.osc_host.setEnabled(self.vmc_sender is None)
-        self.osc_port.setEnabled(self.vmc_sender is None)
-
-    # -- output window ----------------------------------------------------------------------
-    @Slot(bool)
-    def _on_output_toggled(self, shown: bool) -> None:
-        if shown:
-            # Full screen only on another display than the studio's: on a single display it
-            # would cover the studio (Esc or double-click still toggles full screen).
-            screen = self.screen_combo.currentData()
-            target = self.output_window.resolve_screen(screen)
-            self.output_window.show_on_screen(screen, full_screen=target is not self.screen())
-            if self.last_result is not None:
-                self.output_window.set_image(self.last_result.composite)
-        else:
-            self.output_window.hide()
-
-    @Slot(int)
-    def _on_surround_changed(self, _index: int) -> None:
-        self.output_window.set_surround(self.surround_combo.currentData())
-        if self.output_window.isVisible():      # transparency is chosen when a window is shown
-            self.output_window.hide()
-            self.output_window.show_on_screen(self.screen_combo.currentData())
 
     def hideEvent(self, event) -> None:  # noqa: N802
         # Playing for nobody costs both cores; the output window keeps it going.
