@@ -38,24 +38,19 @@ from pathlib import Path
 import numpy as np
 from PySide6.QtCore import Qt, Slot
 from PySide6.QtGui import QColor, QImage, QKeySequence, QShortcut
-from PySide6.QtWidgets import (QApplication, QButtonGroup, QColorDialog, QComboBox, QDialog,
-                               QFileDialog, QHBoxLayout, QInputDialog, QLabel, QMenu,
-                               QMessageBox, QPushButton, QSizePolicy, QSplitter, QStackedWidget,
-                               QTabWidget, QVBoxLayout, QWidget)
+from PySide6.QtWidgets import (QApplication, QButtonGroup, QColorDialog, QDialog, QFileDialog,
+                               QHBoxLayout, QInputDialog, QLabel, QMessageBox, QPushButton,
+                               QSizePolicy, QSplitter, QStackedWidget, QTabWidget, QVBoxLayout,
+                               QWidget)
 
 from app.pages.base import Page
-from app.pages.character_commands import (NEUTRAL_TARGET, AddCharacterCommand,
-                                          AddSwapSetCommand, RemoveSwapSetCommand,
-                                          RenameSwapSetCommand, SetSwapRegionsCommand,
-                                          CharacterLibrary, PaintStrokeCommand,
-                                          RenameCharacterCommand, ReplaceCharacterCommand,
-                                          SetRectCommand,
-                                          SetSampleCommand, describe_target, library_for,
-                                          target_image)
-from app.workers import Worker, run_with_progress, while_alive
-from model.character import (BUNDLED_DIR, Character, State, blank_drawing, bundled_characters,
-                             default_drawing_size, load_character, read_png_rgba,
-                             scaled_template_rects)
+from app.pages.character_commands import (NEUTRAL_TARGET, CharacterLibrary, PaintStrokeCommand,
+                                          SetRectCommand, SetSampleCommand, describe_target,
+                                          library_for, target_image)
+from app.pages.character_library import CharacterLibraryBar
+from app.pages.character_swaps import CharacterSwapSets
+from app.workers import Worker, while_alive
+from model.character import Character, State, read_png_rgba, scaled_template_rects
 from model.character_editing import actor_training_frame, neighbour_level, sample_for_import
 from model.compositor import feather_of
 from model.errors import CoartError
@@ -69,8 +64,6 @@ from widgets.state_grid import StateGrid
 from widgets.swap_sets import SwapSetPanel
 
 IMAGE_FILTER = "Images (*.png *.jpg *.jpeg *.bmp *.tif *.tiff);;All files (*)"
-BUNDLED_SUFFIX = " (bundled)"
-BLANK_COLOUR = (255, 255, 255)
 ONIONS = (("neutral", "Neutral drawing", 40, "Opacity of the neutral drawing under the sample"),
           ("actor", "Actor's training frame", 35,
            "Opacity of the actor's pose-normalised training frame for this state"),
@@ -116,7 +109,7 @@ class CharacterDialogs:
 
 # ---- the page -------------------------------------------------------------------------------
 
-class CharacterPage(Page):
+class CharacterPage(CharacterLibraryBar, CharacterSwapSets, Page):
     title = "Character"
     aspects = frozenset({"characters", "template", "models", "video", "leds"})
 
@@ -138,36 +131,7 @@ class CharacterPage(Page):
 
     # -- construction -----------------------------------------------------------------------
     def _build(self) -> None:
-        self.character_combo = QComboBox()
-        self.character_combo.setMinimumWidth(180)
-        self.character_combo.setToolTip("The character to paint: the project's own, or a "
-                                        "bundled one (copied into the project when chosen)")
-        self.character_combo.activated.connect(self._on_character_chosen)
-        self.new_button = QPushButton("New")
-        self.new_button.setToolTip("A new character: from a neutral drawing (any size), or "
-                                   "blank at a size you choose (default 1024 px high)")
-        new_menu = QMenu(self.new_button)
-        new_menu.addAction("From a neutral image…", self.new_from_image)
-        new_menu.addAction("Blank…", self.new_blank)
-        self.new_button.setMenu(new_menu)
-        self.duplicate_button = QPushButton("Duplicate")
-        self.duplicate_button.setToolTip("A copy of this character under a new name")
-        self.duplicate_button.clicked.connect(self.duplicate_character)
-        self.rename_button = QPushButton("Rename")
-        self.rename_button.setToolTip("Rename this character (undoable)")
-        self.rename_button.clicked.connect(self.rename_character)
-        self.populate_button = QPushButton("Populate from training video")
-        self.populate_button.setToolTip("A character cut from the actor's own calibration "
-                                        "frames (video reconstruction)")
-        self.populate_button.clicked.connect(self.populate)
-        self.info_label = QLabel()
-        self.info_label.setObjectName("characterInfo")
-        bar = QHBoxLayout()
-        bar.addWidget(QLabel("Character"))
-        for w in (self.character_combo, self.new_button, self.duplicate_button,
-                  self.rename_button, self.populate_button):
-            bar.addWidget(w)
-        bar.addWidget(self.info_label, 1)
+        bar = self._build_character_bar()
 
         self.grid = StateGrid()
         self.grid.set_cell_size(52, 40)
@@ -398,18 +362,6 @@ class CharacterPage(Page):
             self.character_name = None
             return None
 
-    def _fill_character_combo(self, names: list[str]) -> None:
-        self.character_combo.blockSignals(True)
-        self.character_combo.clear()
-        for name in names:
-            self.character_combo.addItem(name, f"project:{name}")
-        for name in bundled_characters():
-            if name not in names:
-                self.character_combo.addItem(name + BUNDLED_SUFFIX, f"bundled:{name}")
-        index = self.character_combo.findData(f"project:{self.character_name}")
-        self.character_combo.setCurrentIndex(index)
-        self.character_combo.blockSignals(False)
-
     def _refresh_grid(self, character: Character) -> None:
         layout = (tuple((r.name, r.slots) for r in character.regions), character.levels)
         if layout != self._grid_layout or self._thumb_owner is not character:
@@ -623,239 +575,3 @@ class CharacterPage(Page):
         if state is not None and character is not None:
             self._push(SetSampleCommand(self.project, character, state, None,
                                         f"Clear {describe_target(state)}"))
-
-    # -- swap sets --------------------------------------------------------------------------
-    def _refresh_swaps(self, character: Character | None) -> None:
-        if character is None:
-            self.swap_panel.show_sets([], [], None)
-            self.swap_panel.setEnabled(False)
-            return
-        self.swap_panel.setEnabled(True)
-        sets = []
-        for swap in character.swap_sets.values():
-            view = character.swap_view(swap.name)
-            sets.append((swap.name, swap.regions, len(swap.samples), len(view.states())))
-        self.swap_panel.show_sets([r.name for r in character.regions], sets, self.swap_name)
-
-    @Slot(object)
-    def edit_swap_set(self, name: str | None) -> None:
-        """Show swap set `name` (None: the base samples) in the grid and on the canvas."""
-        if name == self.swap_name:
-            return
-        self.swap_name = name
-        if self.target != NEUTRAL_TARGET:
-            self.target = None
-        self.refresh()
-
-    @Slot(str, list)
-    def new_swap_set(self, name: str, regions: list) -> None:
-        character = self.base_character()
-        if character is None:
-            return
-        try:
-            character.check_swap_set(name, regions)
-        except CoartError as err:
-            self.report_error("New swap set", err)
-            return
-        self._push(AddSwapSetCommand(self.project, character, name, regions))
-        self.edit_swap_set(name)
-
-    @Slot(str, str)
-    def rename_swap_set(self, old: str, new: str) -> None:
-        character = self.base_character()
-        if character is None or new == old:
-            return
-        try:
-            character.check_swap_set(new)
-        except CoartError as err:
-            self.report_error("Rename swap set", err)
-            return
-        self.swap_name = new
-        self._push(RenameSwapSetCommand(self.project, character, old, new))
-
-    @Slot(str)
-    def delete_swap_set(self, name: str) -> None:
-        character = self.base_character()
-        if character is None or name not in character.swap_sets:
-            return
-        self.swap_name = None
-        self.target = None
-        self._push(RemoveSwapSetCommand(self.project, character, name))
-
-    def copy_base_sample(self) -> None:
-        """The selected state of the shown swap set starts as a copy of its base sample."""
-        character, state = self.character(), self._selected_state()
-        base = getattr(character, "base", None)
-        if base is None or state is None:
-            return
-        sample = base.samples.get(state)
-        if sample is None:
-            self.status_message.emit(f"{describe_target(state)} has no base sample to copy")
-            return
-        self._push(SetSampleCommand(self.project, character, state, sample.copy(),
-                                    f"Copy the base sample into swap set {self.swap_name}: "
-                                    f"{describe_target(state)}"))
-
-    @Slot(str, list)
-    def set_swap_regions(self, name: str, regions: list) -> None:
-        character = self.base_character()
-        if character is None or name not in character.swap_sets:
-            return
-        try:
-            character._check_swap_regions(name, regions)
-        except CoartError as err:
-            self.report_error("Swap set CRs", err)
-            self.refresh()
-            return
-        self._push(SetSwapRegionsCommand(self.project, character, name, regions))
-
-    # -- characters -------------------------------------------------------------------------
-    @Slot(int)
-    def _on_character_chosen(self, index: int) -> None:
-        kind, name = self.character_combo.itemData(index).split(":", 1)
-        if kind == "project":
-            self.select_character(name)
-            return
-        try:
-            bundled = load_character(BUNDLED_DIR / name)
-        except CoartError as err:
-            self.report_error(f"Cannot load the bundled character {name}", err)
-            self.refresh()
-            return
-        self._add_character(bundled.duplicate(self.library.free_name(name)),
-                            f"Copy bundled character {name} into the project")
-
-    def select_character(self, name: str) -> None:
-        if name != self.character_name:
-            self.character_name = name
-            self.target = None
-            self.swap_name = None
-            self._actor_frames.clear()
-            self.refresh()
-
-    def _add_character(self, character: Character, text: str) -> None:
-        try:
-            self.library.check_new_name(character.name)
-        except CoartError as err:
-            self.report_error(text, err)
-            return
-        problems = character.fits(self.project.template)
-        if problems:
-            self.status_message.emit("Note: " + "; ".join(problems))
-        self.character_name = character.name
-        self.target = None
-        self._push(AddCharacterCommand(self.project, self.library, character, text))
-
-    def _ask_new_name(self, title: str, base: str) -> str | None:
-        return self.dialogs.ask_text(self, title, "Name", self.library.free_name(base))
-
-    def new_from_image(self) -> None:
-        path = self.dialogs.open_image(self, "Neutral drawing of the new character")
-        if path is None:
-            return
-        try:
-            neutral = read_png_rgba(path)
-        except CoartError as err:
-            self.report_error("New character", err)
-            return
-        self._new_character(neutral)
-
-    def new_blank(self) -> None:
-        """A transparent drawing of the size the artist asks for (default 1024 px high, the
-        template's aspect); the CR rectangles are mapped onto it from the analysis frame."""
-        template = self.project.template
-        tw, th = template.frame_size
-        size = self.dialogs.ask_drawing_size(self, default_drawing_size(template), tw / th)
-        if size is None:
-            return
-        try:
-            blank = blank_drawing(*size, colour=BLANK_COLOUR)
-        except CoartError as err:
-            self.report_error("New character", err)
-            return
-        self._new_character(blank)
-
-    def _new_character(self, neutral: np.ndarray) -> None:
-        name = self._ask_new_name("New character", "character")
-        if name is None:
-            return
-        try:
-            character = Character.new(name, self.project.template, neutral)
-        except CoartError as err:
-            self.report_error("New character", err)
-            return
-        self._add_character(character, f"New character {name}")
-
-    def duplicate_character(self) -> None:
-        character = self.character()
-        if character is None:
-            return
-        name = self._ask_new_name("Duplicate character", f"{character.name} copy")
-        if name is None:
-            return
-        try:
-            copy = character.duplicate(name)
-        except CoartError as err:
-            self.report_error("Duplicate character", err)
-            return
-        self._add_character(copy, f"Duplicate {character.name} as {name}")
-
-    def rename_character(self) -> None:
-        old = self.character_name
-        if old is None:
-            return
-        new = self.dialogs.ask_text(self, "Rename character", "New name", old)
-        if new is None or new == old:
-            return
-        try:
-            self.library.check_new_name(new)
-        except CoartError as err:
-            self.report_error("Rename character", err)
-            return
-        self.character_name = new
-        self._push(RenameCharacterCommand(self.project, self.library, old, new))
-
-    def populate(self) -> Worker | None:
-        """Build a video-reconstruction character from the training video in a worker."""
-        if self._populate_worker is not None:
-            return None
-        name = self._ask_new_name("Populate from training video", "actor")
-        if name is None:
-            return None
-        replace = name in self.library
-        try:
-            self.project.check_character_name(name, replacing=replace)
-        except CoartError as err:
-            self.report_error("Populate", err)
-            return None
-        if replace and not self.dialogs.confirm(
-                self, "Populate from training video",
-                f"Replace the character “{name}” with one cut from the training video? "
-                "(Undo puts it back.)"):
-            return None
-        from model.populate import populate_character
-        worker = Worker(populate_character, self.project, name, add=False, force=replace)
-        worker.signals.returned.connect(while_alive(
-                self, lambda ch: self._add_populated(ch, replace)))
-        worker.signals.errored.connect(while_alive(
-                self, lambda err: self.report_error("Populate", err)))
-        worker.signals.cancelled.connect(while_alive(
-                self, lambda: self.status_message.emit("Populate cancelled")))
-        worker.signals.finished.connect(self._on_populate_finished)
-        self._populate_worker = worker
-        run_with_progress(worker, f"Populating {name} from the training video", self)
-        return worker
-
-    def _add_populated(self, character: Character, replace: bool) -> None:
-        text = f"Populate {character.name} from the training video"
-        if not replace:
-            self._add_character(character, text)
-            return
-        self.character_name = character.name
-        self.target = None
-        self._push(ReplaceCharacterCommand(self.project, self.library, character, text))
-
-    def _on_populate_finished(self) -> None:
-        # The character is in memory; it is written into the project with the next save.
-        self._populate_worker = None
-
