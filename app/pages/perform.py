@@ -35,7 +35,7 @@ from app.pages.perform_dialogs import PerformDialogs
 from app.pages.perform_outputs import PerformOutputs
 from app.pages.perform_puppet import PuppetPanel
 from app.pages.perform_takes import PerformTakes
-from app.pages.perform_takes import EXPORTS, export_take  # noqa: F401 (the page's names, for tests)
+from app.pages.perform_takes import EXPORTS, export_take  # noqa: F401 (re-exported for tests)
 from app.pages.perform_triggers import PerformTriggers, _MidiBridge
 from app.workers import Worker, run_with_progress
 from model.character import BUNDLED_DIR, Character, bundled_characters, load_character
