@@ -178,6 +178,7 @@ SAVER = textwrap.dedent("""
         assets = plain_assets(seed)
         assets["models/big.npz"] = npz_bytes({"x": np.full(200_000, seed, np.int32)})
         storage.save_project(folder, plain_document(seed), assets)
+        print("saved", flush=True)
 """)
 
 
@@ -195,6 +196,9 @@ def run_kill_trials(n_trials: int, tmp_path: Path) -> tuple[int, int]:
         child = subprocess.Popen([sys.executable, "-c", SAVER, str(folder), str(trial * 1000)],
                                  cwd=ROOT, stdout=subprocess.PIPE, text=True)
         assert child.stdout.readline().strip() == "ready"
+        # One save completed first (however loaded the machine), then a kill at a random
+        # moment of the saves that follow, mid-write or between them.
+        assert child.stdout.readline().strip() == "saved"
         time.sleep(rng.uniform(0.0, window))
         child.send_signal(signal.SIGKILL)
         child.wait()
@@ -213,10 +217,10 @@ def run_kill_trials(n_trials: int, tmp_path: Path) -> tuple[int, int]:
 
 def test_a_save_killed_at_random_moments_never_leaves_an_unloadable_project(tmp_path):
     loadable, advanced = run_kill_trials(10, tmp_path)
-    assert loadable == 10 and advanced >= 1  # the kills did land around real saves
+    assert loadable == 10 and advanced == 10  # every trial's kill landed among real saves
 
 
 @pytest.mark.slow
 def test_two_hundred_saves_killed_at_random_moments_all_load(tmp_path):
     loadable, advanced = run_kill_trials(200, tmp_path)
-    assert loadable == 200 and advanced >= 20
+    assert loadable == 200 and advanced == 200
