@@ -37,7 +37,7 @@ from app.pages.perform_puppet import PuppetPanel
 from app.pages.perform_takes import PerformTakes
 from app.pages.perform_takes import EXPORTS, export_take  # noqa: F401 (re-exported for tests)
 from app.pages.perform_triggers import PerformTriggers, _MidiBridge
-from app.workers import Worker, run_with_progress
+from app.workers import Worker, run_with_progress, while_alive
 from model.character import BUNDLED_DIR, Character, bundled_characters, load_character
 from model.compositor import feather_of
 from model.errors import CoartError, SourceError
@@ -371,7 +371,7 @@ class PerformPage(PerformTakes, PerformOutputs, PerformTriggers, Page):
         worker.signals.returned.connect(loaded)
         worker.signals.errored.connect(
             lambda err: self.report_error(f"Cannot load character {name}", err))
-        worker.signals.finished.connect(lambda: self._loading.discard(name))
+        worker.signals.finished.connect(while_alive(self, lambda: self._loading.discard(name)))
         worker.start()
 
     def select_character(self, key: str) -> None:
@@ -581,8 +581,9 @@ class PerformPage(PerformTakes, PerformOutputs, PerformTriggers, Page):
 
     def _run(self, worker: Worker, title: str, on_done) -> Worker:
         worker.signals.returned.connect(on_done)
-        worker.signals.errored.connect(lambda err: self.report_error(title, err))
-        worker.signals.cancelled.connect(lambda: self.status_message.emit(f"{title}: cancelled"))
+        worker.signals.errored.connect(while_alive(self, lambda err: self.report_error(title, err)))
+        worker.signals.cancelled.connect(while_alive(
+            self, lambda: self.status_message.emit(f"{title}: cancelled")))
         run_with_progress(worker, title, self)
         return worker
 
