@@ -30,7 +30,6 @@ plays any performance analysed with that template.
 from __future__ import annotations
 
 import io
-import json
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -41,7 +40,7 @@ from PIL import Image
 from model.catalogue import MUSCLES, N_MUSCLES, components, muscle_id_of_name, muscle_name, \
     parse_combination
 from model.errors import CharacterError
-from model.fileio import atomic_write_bytes, atomic_write_json
+from model.fileio import atomic_write_bytes, atomic_write_json, read_json
 
 FORMAT = "coart-character"
 FORMAT_VERSION = 1
@@ -668,18 +667,12 @@ def _refuse_links(folder: Path) -> None:
 
 
 def _read_manifest(path: Path) -> dict:
-    try:
-        if path.is_symlink():
-            raise CharacterError(f"{path}: is a symbolic link; not followed")
-        if path.is_file() and path.stat().st_size > MAX_MANIFEST_BYTES:
-            raise CharacterError(f"{path}: too large to be a character manifest")
-        d = json.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise CharacterError(f"{path}: not a character folder (no {MANIFEST})") from None
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as err:
-        raise CharacterError(f"{path}: unreadable manifest ({err})") from None
-    except RecursionError:
-        raise CharacterError(f"{path}: unreadable manifest (nested too deeply)") from None
+    if path.is_symlink():
+        raise CharacterError(f"{path}: is a symbolic link; not followed")
+    if not path.exists():
+        raise CharacterError(f"{path}: not a character folder (no {MANIFEST})")
+    # The project's bounded reader: size, depth, huge numbers and NaN refused in one line.
+    d = read_json(path, CharacterError, "a character manifest", max_bytes=MAX_MANIFEST_BYTES)
     _check_header(d, path)
     return d
 

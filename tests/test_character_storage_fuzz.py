@@ -69,3 +69,13 @@ def test_ten_thousand_fuzzed_character_files():
     assert loaded + refused >= 9_900
     print(f"10000 fuzzed character.json files: {loaded} loaded, {refused} refused with one "
           "CharacterError line")
+
+
+def test_a_huge_number_in_the_manifest_is_one_character_error(tmp_path):
+    # Found by the 10,000-case fuzz: a 5,001-digit integer raised ValueError from json.
+    folder = tmp_path / "ch"
+    manifest = _valid_folder(folder)
+    text = json.dumps(manifest).replace('"levels": ', '"levels": ' + "9" * 5001 + ', "x": ', 1)
+    (folder / "character.json").write_text(text)
+    with pytest.raises(CharacterError, match="number"):
+        Character.load(folder)
