@@ -93,15 +93,7 @@ def test_trigger_key_forces_the_cr_and_the_take_replays_identically(qtbot, windo
     assert take.trigger_keys == ("B",)
     np.testing.assert_array_equal(take.triggers[:, 0] == 1, forced)   # the key, frame by frame
 
-    shown = []
-    original = page.show_result
-    page.show_result = lambda result: (shown.append(result), original(result))
-    page.set_speed(None)
-    page.takes_list.setCurrentRow(0)
-    qtbot.mouseClick(page.replay_button, Qt.MouseButton.LeftButton)
-    qtbot.waitUntil(lambda: page.replaying == info.id, timeout=5000)
-    qtbot.waitUntil(lambda: page.live is None, timeout=10000)
-    assert shown
+    shown = replay_first_take(qtbot, page, info.id)
     for result in shown:
         np.testing.assert_array_equal(result.state, take.states[result.index])
         assert result.triggers == take.triggers_at(result.index)       # replayed
@@ -235,14 +227,20 @@ def test_a_swap_trigger_shows_the_characters_swap_set_live_and_in_the_replay(qtb
     swapped = np.array(["S" in take.triggers_at(i) for i in range(len(take))])
     assert swapped.sum() >= RECORDED_FRAMES and (~swapped).any()
 
+    shown = replay_first_take(qtbot, page, info.id)
+    for result in shown:
+        assert (centre(result) == (255, 0, 255)) == bool(swapped[result.index]), result.index
+
+
+def replay_first_take(qtbot, page, take_id) -> list:
+    """Replay the first take by its button, as fast as possible; the results it showed."""
     shown = []
     original = page.show_result
     page.show_result = lambda result: (shown.append(result), original(result))
     page.set_speed(None)
     page.takes_list.setCurrentRow(0)
     qtbot.mouseClick(page.replay_button, Qt.MouseButton.LeftButton)
-    qtbot.waitUntil(lambda: page.replaying == info.id, timeout=5000)
+    qtbot.waitUntil(lambda: page.replaying == take_id, timeout=5000)
     qtbot.waitUntil(lambda: page.live is None, timeout=10000)
     assert shown
-    for result in shown:
-        assert (centre(result) == (255, 0, 255)) == bool(swapped[result.index]), result.index
+    return shown
