@@ -52,7 +52,7 @@ from model.leds import LedParams
 from model.regions import Template
 from model.registration import (DEFAULT_MAX_GAP, FrameRegistration, LedRegistrar, Registrar,
                                 fill_gaps_stream, max_gap_of, registrar_for)
-from model.training import EPS, Descriptor, RegionModel, nearest_signatures_state
+from model.training import EPS, Descriptor, NearestSignatures, RegionModel
 
 
 @dataclass(frozen=True)
@@ -226,6 +226,9 @@ class _AllRegions:
         for row, r in enumerate(self.regions):
             self.muscle[row, :len(r.muscle)] = r.muscle
             self.intensity[row, :len(r.muscle)] = r.intensity
+        # The rule on these labels, prepared once; and a batch's, the labels once per frame (kept
+        # for the next batch of as many frames).
+        self.rule = self._batch_rule = NearestSignatures(self.muscle, self.intensity)
         self.stacked = all(r.projection is not None for r in self.regions)
         if self.stacked:
             self.coefficients = np.zeros((len(ordered), max(k_sizes)), np.float32)
@@ -294,10 +297,9 @@ class _AllRegions:
         if stabiliser is not None:
             return [[r.classify_stabilised(frame[row, :len(r.muscle)], stabiliser)
                      for row, r in enumerate(self.regions)] for frame in similarity]
-        muscle, intensity, best = nearest_signatures_state(
-            similarity.reshape(n * n_regions, n_signatures),
-            np.broadcast_to(self.muscle, similarity.shape).reshape(-1, n_signatures),
-            np.broadcast_to(self.intensity, similarity.shape).reshape(-1, n_signatures))
+        if len(self._batch_rule.muscle) != n * n_regions:
+            self._batch_rule = NearestSignatures(np.tile(self.muscle, (n, 1)), np.tile(self.intensity, (n, 1)))
+        muscle, intensity, best = self._batch_rule(similarity.reshape(n * n_regions, n_signatures))
         distance = np.sqrt(np.maximum(2.0 - 2.0 * best, 0.0))
         states = [RegionState(m, i, d) for m, i, d
                   in zip(muscle.tolist(), intensity.tolist(), distance.tolist())]
@@ -321,11 +323,10 @@ class _AllRegions:
         if stabiliser is not None:
             return [r.classify_stabilised(similarity[row, :len(r.muscle)], stabiliser)
                     for row, r in enumerate(self.regions)]
-        muscle, intensity, best = nearest_signatures_state(similarity, self.muscle, self.intensity)
+        muscle, intensity, best = self.rule.states(similarity)
         # Both vectors have unit length, so ‖K − s‖² = 2 − 2 K·s.
         distance = np.sqrt(np.maximum(2.0 - 2.0 * best, 0.0))
-        return [RegionState(m, i, d) for m, i, d
-                in zip(muscle.tolist(), intensity.tolist(), distance.tolist())]
+        return [RegionState(m, i, d) for m, i, d in zip(muscle, intensity, distance.tolist())]
 
 
 class Analyzer:

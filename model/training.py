@@ -212,33 +212,95 @@ def nearest_signatures_state(similarity: np.ndarray, muscle: np.ndarray, intensi
     and b of each row), the position along the muscle's own path instead (path_intensity).
     The Analyzer and classify_batch use the weighted mean: since the training intensities are
     read from the face (face_intensities) they are no staircase any more, and the path reading
-    measured 0.001-0.003 worse MAE on every real-face configuration."""
-    n_rows, n_signatures = similarity.shape
-    k = min(k, n_signatures)
-    flat_similarity, flat_muscle = similarity.ravel(), muscle.ravel()
-    row_offset = np.arange(n_rows) * n_signatures
-    nearest_column = similarity.argmax(axis=1)
-    nearest = row_offset + nearest_column
-    winner = flat_muscle[nearest]
-    # The k nearest are those at least as similar as the k-th (np.partition of the values is
-    # several times faster than np.argpartition on short rows); the rest works on those few,
-    # in flat indices, because numpy's per-call cost dominates arrays this small.
-    kth = np.partition(similarity, n_signatures - k, axis=1)[:, n_signatures - k]
-    near = np.flatnonzero(similarity >= kth[:, None])
-    row_start = np.searchsorted(near, row_offset)
-    near_muscle = flat_muscle[near]
-    # Weight 1/‖K − s‖² = 1/(2 − 2 K·s), up to a constant (measured the same as 1/‖K − s‖).
-    same_muscle = near_muscle == winner[near // n_signatures]
-    weight = same_muscle / (1.0 + SIMILARITY_FLOOR - flat_similarity[near])
-    mean_intensity = (np.add.reduceat(weight * intensity.ravel()[near], row_start)
-                      / np.add.reduceat(weight, row_start))
-    if pair_similarity is not None:
-        mean_intensity = path_intensity(similarity, muscle, intensity, nearest_column, winner,
-                                        mean_intensity, pair_similarity)
-    n_neutral = np.add.reduceat(near_muscle == -1, row_start, dtype=np.int32)
-    state_muscle = np.where(n_neutral > k // 2, -1, winner)
-    return (state_muscle, np.where(state_muscle >= 0, mean_intensity, 0.0),
-            flat_similarity[nearest])
+    measured 0.001-0.003 worse MAE on every real-face configuration.
+
+    For one table of labels applied to many similarity matrices, NearestSignatures prepares it
+    once (the same states)."""
+    return NearestSignatures(muscle, intensity, k)(similarity, pair_similarity)
+
+
+class NearestSignatures:
+    """nearest_signatures_state for one table of signature labels `muscle` / `intensity` (rows,
+    n_sig), made once and applied to one similarity matrix after another (the Analyzer's CRs,
+    frame after frame): the flat labels, the row offsets and the scratch arrays of the k-th
+    search are kept, because numpy's per-call cost dominates arrays this small (measured in
+    live analysis: the allocations were ~10 % of the rule). Not for concurrent use (scratch)."""
+
+    def __init__(self, muscle: np.ndarray, intensity: np.ndarray, k: int = NEIGHBOURS):
+        if muscle.ndim != 2 or muscle.shape != intensity.shape:
+            raise ValueError(f"muscle {muscle.shape} and intensity {intensity.shape} are no one table")
+        self.muscle, self.intensity = muscle, intensity
+        n_rows, n_signatures = muscle.shape
+        self.k = min(k, n_signatures)
+        self.flat_muscle, self.flat_intensity = muscle.ravel(), intensity.ravel()
+        self.row_offset = np.arange(n_rows) * n_signatures
+        self.k_row_start = np.arange(n_rows) * self.k  # the rows' starts with k neighbours each
+        self._selected: np.ndarray | None = None      # np.partition's copy, partitioned in place
+        self._near = np.empty(muscle.shape, bool)
+
+    def __call__(self, similarity: np.ndarray,
+                 pair_similarity: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(muscle, intensity, similarity of the nearest signature) of each row of `similarity`
+        (the table's shape), as nearest_signatures_state."""
+        winner, near_muscle, row_start, mean_intensity, best = self._vote(similarity, pair_similarity)
+        n_neutral = np.add.reduceat(near_muscle == -1, row_start, dtype=np.int32)
+        state_muscle = np.where(n_neutral > self.k // 2, -1, winner)
+        return state_muscle, np.where(state_muscle >= 0, mean_intensity, 0.0), best
+
+    def states(self, similarity: np.ndarray) -> tuple[list[int], list[float], np.ndarray]:
+        """The muscles and intensities of __call__ as lists (what the Analyzer makes its
+        RegionStates of), and the similarities of the nearest signatures. For a few rows the
+        neutral vote is cheaper in Python than numpy's reduceat and where (measured in live
+        analysis, 9 CRs: the rule 68 -> 55 us)."""
+        winner, near_muscle, row_start, mean_intensity, best = self._vote(similarity)
+        if row_start is self.k_row_start:
+            n_neutral = [row.count(-1) for row in near_muscle.reshape(-1, self.k).tolist()]
+        else:
+            n_neutral = np.add.reduceat(near_muscle == -1, row_start, dtype=np.int32).tolist()
+        half = self.k // 2
+        muscles = [-1 if n > half else m for m, n in zip(winner.tolist(), n_neutral)]
+        return muscles, [x if m >= 0 else 0.0 for m, x in zip(muscles, mean_intensity.tolist())], best
+
+    def _vote(self, similarity: np.ndarray, pair_similarity=None):
+        """Per row: the nearest signature's muscle, the muscles of the k nearest (flat, each
+        row's from its row_start on), the winner's mean intensity and the nearest similarity."""
+        if similarity.shape != self.muscle.shape:
+            raise ValueError(f"similarity {similarity.shape} does not fit the labels {self.muscle.shape}")
+        n_rows, n_signatures = similarity.shape
+        k, flat_muscle = self.k, self.flat_muscle
+        flat_similarity = similarity.ravel()
+        nearest_column = similarity.argmax(axis=1)
+        nearest = self.row_offset + nearest_column
+        winner = flat_muscle[nearest]
+        # The k nearest are those at least as similar as the k-th (partitioning the values is
+        # several times faster than np.argpartition on short rows); the rest works on those few,
+        # in flat indices, because numpy's per-call cost dominates arrays this small.
+        if self._selected is None or self._selected.dtype != similarity.dtype:
+            self._selected = np.empty(similarity.shape, similarity.dtype)
+        selected = self._selected
+        selected[...] = similarity
+        selected.partition(n_signatures - k, axis=1)
+        np.greater_equal(similarity, selected[:, n_signatures - k, None], out=self._near)
+        near = self._near.ravel().nonzero()[0]
+        near_muscle = flat_muscle[near]
+        if len(near) == n_rows * k:
+            # No row has a tie at its k-th (the usual case: every row has at least k, unless a
+            # similarity is NaN and the states mean nothing), so the rows start every k and the
+            # winner broadcasts instead of being gathered.
+            row_start = self.k_row_start
+            same_muscle = (near_muscle.reshape(n_rows, k) == winner[:, None]).ravel()
+        else:
+            row_start = np.searchsorted(near, self.row_offset)
+            same_muscle = near_muscle == winner[near // n_signatures]
+        # Weight 1/‖K − s‖² = 1/(2 − 2 K·s), up to a constant (measured the same as 1/‖K − s‖).
+        weight = same_muscle / (1.0 + SIMILARITY_FLOOR - flat_similarity[near])
+        mean_intensity = (np.add.reduceat(weight * self.flat_intensity[near], row_start)
+                          / np.add.reduceat(weight, row_start))
+        if pair_similarity is not None:
+            mean_intensity = path_intensity(similarity, self.muscle, self.intensity, nearest_column,
+                                            winner, mean_intensity, pair_similarity)
+        return winner, near_muscle, row_start, mean_intensity, flat_similarity[nearest]
 
 
 def path_intensity(similarity: np.ndarray, muscle: np.ndarray, intensity: np.ndarray,
