@@ -55,7 +55,7 @@ from model.registration import (DEFAULT_MAX_GAP, FrameRegistration, LedRegistrar
 from model.training import EPS, Descriptor, NearestSignatures, RegionModel
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, init=False)
 class RegionState:
     muscle: int       # -1 = neutral
     intensity: float  # 0 for neutral
@@ -63,6 +63,13 @@ class RegionState:
     # A pseudo-muscle's id (model.catalogue.pseudo_id) when the state is a combination: every
     # muscle of it is at `intensity`, and `muscle` is its first, for readers of one muscle.
     combination: int = -1
+
+    def __init__(self, muscle: int, intensity: float, distance: float, combination: int = -1):
+        # Into the instance's dict rather than through the frozen dataclass's object.__setattr__
+        # per field: one is made per CR and frame (measured 9 states 7.4 -> 4.1 us).
+        fields = self.__dict__
+        fields["muscle"], fields["intensity"], fields["distance"] = muscle, intensity, distance
+        fields["combination"] = combination
 
     @property
     def muscles(self) -> tuple[int, ...]:

@@ -194,3 +194,21 @@ def test_the_demo_models_classify_as_the_reference_rule(demo):
                   np.broadcast_to(model.intensity, similarity.shape))
         assert_bit_identical(nearest_signatures_state(similarity, *labels),
                              reference_state(similarity, *labels)), name
+
+
+def test_region_state_keeps_its_dataclass_interface():
+    """RegionState's own __init__ (issue 12: cheaper) keeps the frozen dataclass's behaviour."""
+    import dataclasses
+
+    from model.analysis import RegionState
+    state = RegionState(3, 0.5, 0.25)
+    assert state == RegionState(muscle=3, intensity=0.5, distance=0.25, combination=-1)
+    assert state != RegionState(3, 0.5, 0.25, 17) and hash(state) == hash(RegionState(3, 0.5, 0.25))
+    assert dataclasses.astuple(state) == (3, 0.5, 0.25, -1)
+    assert dataclasses.replace(state, combination=17) == RegionState(3, 0.5, 0.25, 17)
+    assert repr(state) == "RegionState(muscle=3, intensity=0.5, distance=0.25, combination=-1)"
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        state.muscle = 4
+    match state:
+        case RegionState(muscle, intensity, distance, combination):
+            assert (muscle, intensity, distance, combination) == (3, 0.5, 0.25, -1)
