@@ -51,6 +51,7 @@ Points are float64 (4, 2) arrays of (x, y) ordered TL, TR, BL, BR.
 """
 from __future__ import annotations
 
+import functools
 import itertools
 import math
 from dataclasses import asdict, dataclass, fields, replace
@@ -750,7 +751,6 @@ class LedTracker:
         self._seed = None if seed is None else np.asarray(seed, float)
         self._last: _Blobs | None = None
         self._velocity = np.zeros((4, 2))
-        self._luts: dict[int, np.ndarray] = {}
         self._lost_run = 0
 
     @property
@@ -771,7 +771,7 @@ class LedTracker:
             prediction = self._last.points + self._velocity
             blobs = self._track(img, prediction)
             if blobs is not None:
-                return self._accept(blobs, "tracked", moved=True)
+                return self._accept(blobs, "tracked", moved=True, sides=self._tracked_sides)
         blobs = self.reacquire(img)
         if blobs is not None:
             return self._accept(blobs, "redetected", moved=self._last is not None and self._lost_run == 0,
@@ -809,7 +809,9 @@ class LedTracker:
             return None
         return blobs
 
-    def _accept(self, blobs: _Blobs, status: str, moved: bool, img: np.ndarray | None = None) -> LedResult:
+    def _accept(self, blobs: _Blobs, status: str, moved: bool, img: np.ndarray | None = None,
+                sides=None) -> LedResult:
+        """Take `blobs` as the track's new position; `sides` are its `_quad_sides` when known."""
         if self._bounds is None and img is not None:
             self._bounds = LedBounds.of(learn_bounds(img, blobs.points, self.params))
         if self._sides is None:
@@ -817,65 +819,99 @@ class LedTracker:
         self._lost_run = 0
         self._velocity = blobs.points - self._last.points if moved else np.zeros((4, 2))
         self._last = blobs
-        self._last_sides = _quad_sides(blobs.points)
+        self._last_sides = _quad_sides(blobs.points) if sides is None else sides
         return LedResult(blobs.points.copy(), status)
 
     def _track(self, img: np.ndarray, prediction: np.ndarray) -> _Blobs | None:
-        """Examine only a window around each predicted centre (the hot path: plain floats)."""
+        """Examine only a window around each predicted centre (the hot path: plain floats and
+        conditionals written out, and the moments of all the windows in one matrix product,
+        `_window_moments`)."""
         last, p = self._last, self.params
         h, w = img.shape
-        points, areas = [], []
+        radius, most_change = p.search_radius, p.max_area_change
+        least_change = 1 / most_change
         soft = last.soft or last.thresholds
+        areas = []
+        blobs = []    # (weights, bounding box of their non-zero pixels): each core, each soft blob
+        windows = []  # per LED: (x0, y0, last area, index of its core in blobs, of its soft blob or -1)
+        ux0 = uy0 = 1 << 30  # the union of the boxes
+        ux1 = uy1 = 0
         for (px, py), last_area, threshold, soft_level in zip(prediction.tolist(), last.areas.tolist(),
                                                                last.thresholds, soft):
-            half = int(math.sqrt(last_area / math.pi) * 1.5 + p.search_radius) + 1
-            cx, cy = int(round(px)), int(round(py))
-            x0, y0 = max(cx - half, 0), max(cy - half, 0)
-            x1, y1 = min(cx + half + 1, w), min(cy + half + 1, h)
+            half = int(math.sqrt(last_area / math.pi) * 1.5 + radius) + 1
+            cx, cy = round(px), round(py)
+            x0 = cx - half if cx > half else 0
+            y0 = cy - half if cy > half else 0
+            x1 = cx + half + 1 if cx + half + 1 < w else w
+            y1 = cy + half + 1 if cy + half + 1 < h else h
             if x1 - x0 < 3 or y1 - y0 < 3:
                 return None
-            lut = self._luts.get(threshold)
-            if lut is None:
-                lut = self._luts[threshold] = _excess_lut(threshold)
             window = img[y0:y1, x0:x1]
-            weights = cv2.LUT(window, lut)  # (I - t)+, so area = pixels above t
+            weights = cv2.LUT(window, _excess_lut(threshold))  # (I - t)+, so area = pixels above t
             area = cv2.countNonZero(weights)
-            lone = bool(area) and _lone_blob(weights, area)
-            if area and not lone:
+            if area == 0:
+                return None
+            box = bx, by, bw, bh = cv2.boundingRect(weights)
+            # One blob clear of the window edge? (Its box reaches the edge, or is mostly empty, if not.)
+            lone = (bx > 0 and by > 0 and bx + bw < x1 - x0 and by + bh < y1 - y0
+                    and area >= MIN_LONE_BLOB_FILL * bw * bh)
+            if not lone:
                 # Something else above the threshold is in the window (bright skin, a rim, a
                 # highlight): keep only the blob nearest the prediction.
-                weights, area = _nearest_blob(weights, px - x0, py - y0)
+                weights, area, box = _nearest_blob(weights, px - x0, py - y0)
+                bx, by, bw, bh = box
             # Consistency with the last frame, not the detection range: a seeded LED may lie outside it.
-            if area == 0 or not 1 / p.max_area_change <= area / last_area <= p.max_area_change:
+            if area == 0 or not least_change <= area / last_area <= most_change:
                 return None
-            centre = _window_centroid(weights, p.max_elongation)
-            if centre is None:
-                return None
+            soft_index = -1
             if lone and soft_level < threshold:
-                soft_centre = self._soft_centre(window, soft_level)
-                if soft_centre is not None and math.dist(soft_centre, centre) <= _soft_shift_max(last_area):
+                # The soft blob counts only when, at its level, the window still holds it alone
+                # clear of the edge (else the skin around it came up: keep the core's centre).
+                soft_weights = cv2.LUT(window, _excess_lut(soft_level))
+                soft_area = cv2.countNonZero(soft_weights)
+                if soft_area:
+                    soft_box = cv2.boundingRect(soft_weights)
+                    if _lone_box(soft_box, soft_area, x1 - x0, y1 - y0):
+                        soft_index = len(blobs)
+                        blobs.append((soft_weights, soft_box))
+                        # The soft box holds the core's, so it stands for both in the union.
+                        bx, by, bw, bh = soft_box
+            windows.append((x0, y0, last_area, len(blobs), soft_index))
+            blobs.append((weights, box))
+            areas.append(area)
+            if bx < ux0:
+                ux0 = bx
+            if by < uy0:
+                uy0 = by
+            if bx + bw > ux1:
+                ux1 = bx + bw
+            if by + bh > uy1:
+                uy1 = by + bh
+        moments = _window_moments(blobs, (ux0, uy0, ux1, uy1))
+        points = []
+        for x0, y0, last_area, core, soft_index in windows:
+            m00, m10, m01, m20, m11, m02 = moments[core]
+            elongated = _too_elongated(m00, m10, m01, m20, m11, m02, p.max_elongation)
+            if elongated is None:  # too close to call in these floats: as cv2.moments decides
+                elongated = _window_centroid(blobs[core][0], p.max_elongation) is None
+            if elongated:
+                return None
+            centre = (m10 / m00, m01 / m00)
+            if soft_index >= 0:
+                s00, s10, s01 = moments[soft_index][:3]
+                soft_centre = (s10 / s00, s01 / s00)
+                if math.dist(soft_centre, centre) <= _soft_shift_max(last_area):
                     centre = soft_centre
             points.append((x0 + centre[0], y0 + centre[1]))
-            areas.append(area)
-        if not self._consistent(points):
+        sides = self._consistent(points)
+        if sides is None:
             return None
+        self._tracked_sides = sides
         return _Blobs(np.array(points), np.array(areas, float), last.thresholds, last.soft)
 
-    def _soft_centre(self, window: np.ndarray, level: int) -> tuple[float, float] | None:
-        """Centre of (I - level)+ over the window when, at that level, it still holds one blob
-        clear of the window edge (else None: the skin around it came up, keep the core's)."""
-        lut = self._luts.get(level)
-        if lut is None:
-            lut = self._luts[level] = _excess_lut(level)
-        weights = cv2.LUT(window, lut)
-        area = cv2.countNonZero(weights)
-        if not area or not _lone_blob(weights, area):
-            return None
-        m = cv2.moments(weights)
-        return m["m10"] / m["m00"], m["m01"] / m["m00"]
-
-    def _consistent(self, points: list[tuple[float, float]]) -> bool:
-        """Same TL, TR, BL, BR order, still a plausible quad, sides changed only a little.
+    def _consistent(self, points: list[tuple[float, float]]) -> tuple[float, float, float, float] | None:
+        """The quad's sides (as `_quad_sides`) if it has the same TL, TR, BL, BR order, is still a
+        plausible quad and its sides changed only a little; else None.
 
         The order holds when TL→TR→BR→BL is still a clockwise convex ring whose top and bottom
         edges point within 45° of +x (what `order_quad` would choose); written out in floats
@@ -883,14 +919,18 @@ class LedTracker:
         """
         tl, tr, bl, br = points
         if quad_shape_deviation(points) > self.params.max_shape_deviation:
-            return False  # also rejects a ring that is no longer convex and clockwise
+            return None  # also rejects a ring that is no longer convex and clockwise
         hx = tr[0] - tl[0] + br[0] - bl[0]
         hy = tr[1] - tl[1] + br[1] - bl[1]
         if abs(hy) >= hx:
-            return False
+            return None
         before = self._last_sides
         now = (math.dist(tl, tr), math.dist(bl, br), math.dist(tl, bl), math.dist(tr, br))
-        return max(abs(a / b - 1) for a, b in zip(now, before)) <= self.params.max_shape_change
+        most = self.params.max_shape_change
+        if (abs(now[0] / before[0] - 1) > most or abs(now[1] / before[1] - 1) > most
+                or abs(now[2] / before[2] - 1) > most or abs(now[3] / before[3] - 1) > most):
+            return None
+        return now
 
 
 def _soft_shift_max(core_area: float) -> float:
@@ -904,31 +944,81 @@ def _soft_shift_max(core_area: float) -> float:
 MIN_LONE_BLOB_FILL = 0.5
 
 
-def _lone_blob(weights: np.ndarray, area: int) -> bool:
-    """Whether the pixels above the threshold can be one blob clear of the window edge (cheap:
-    their bounding box, which reaches the edge or is mostly empty otherwise)."""
-    x, y, bw, bh = cv2.boundingRect(weights)
-    h, w = weights.shape
-    inside = x > 0 and y > 0 and x + bw < w and y + bh < h
-    return inside and area >= MIN_LONE_BLOB_FILL * bw * bh
+def _lone_box(box: tuple[int, int, int, int], area: int, w: int, h: int) -> bool:
+    """Whether the pixels above the threshold in a w x h window, `area` of them within bounding
+    box `box`, can be one blob clear of the window edge (their box reaches the edge or is
+    mostly empty otherwise)."""
+    x, y, bw, bh = box
+    return x > 0 and y > 0 and x + bw < w and y + bh < h and area >= MIN_LONE_BLOB_FILL * bw * bh
 
 
-def _nearest_blob(weights: np.ndarray, px: float, py: float) -> tuple[np.ndarray, int]:
-    """(weights of only the 8-connected blob whose centroid is nearest (px, py), its area);
-    area 0 when that blob touches the window edge (cut by it: a bar, the background, a missed jump)."""
+def _nearest_blob(weights: np.ndarray, px: float, py: float
+                  ) -> tuple[np.ndarray, int, tuple[int, int, int, int]]:
+    """(weights of only the 8-connected blob whose centroid is nearest (px, py), its area, its
+    bounding box); area 0 when that blob touches the window edge (cut by it: a bar, the
+    background, a missed jump)."""
     _, labels, stats, centroids = cv2.connectedComponentsWithStats(
         (weights > 0).view(np.uint8), connectivity=8, ltype=cv2.CV_16U)
     label = 1 + int(np.argmin(np.hypot(centroids[1:, 0] - px, centroids[1:, 1] - py)))
     x, y, bw, bh, area = stats[label].tolist()
     h, w = weights.shape
     if x == 0 or y == 0 or x + bw == w or y + bh == h:
-        return weights, 0
-    return np.where(labels == label, weights, 0).astype(np.uint8), area
+        return weights, 0, (x, y, bw, bh)
+    return np.where(labels == label, weights, 0).astype(np.uint8), area, (x, y, bw, bh)
 
 
+@functools.lru_cache(maxsize=64)
 def _excess_lut(threshold: int) -> np.ndarray:
     """Lookup table i -> max(i - threshold, 0): one cv2.LUT call gives a window's blob weights."""
     return np.clip(np.arange(256) - threshold, 0, 255).astype(np.uint8)
+
+
+@functools.lru_cache(maxsize=256)
+def _moment_weights(x0: int, y0: int, x1: int, y1: int) -> np.ndarray:
+    """((y1 - y0) * (x1 - x0), 6) float64: for each pixel (x, y) of that box, row-major,
+    1, x, y, x², x y, y² (a box's pixels times these are its raw moments m00, m10, m01, m20,
+    m11, m02)."""
+    y, x = np.mgrid[y0:y1, x0:x1].reshape(2, -1).astype(np.float64)
+    return np.stack([np.ones_like(x), x, y, x * x, x * y, y * y], axis=1)
+
+
+def _window_moments(blobs: list[tuple[np.ndarray, tuple[int, int, int, int]]],
+                    union: tuple[int, int, int, int]) -> list[list[float]]:
+    """Raw moments [m00, m10, m01, m20, m11, m02] of each window's weights, given the bounding
+    box of their non-zero pixels and the union (x0, y0, x1, y1) of those boxes: all windows in
+    one matrix product over that union (nothing outside its box counts). Every sum is of
+    integers far below 2**53, so exact in float64 whatever the order of summation: bit for bit
+    cv2.moments' (which costs a call and a dict per window, three times this on the demo)."""
+    shape = blobs[0][0].shape
+    if any(weights.shape != shape for weights, _ in blobs):  # a window cut by the image edge
+        return [[m["m00"], m["m10"], m["m01"], m["m20"], m["m11"], m["m02"]]
+                for m in (cv2.moments(weights) for weights, _ in blobs)]
+    x0, y0, x1, y1 = union
+    crops = np.array([weights[y0:y1, x0:x1] for weights, _ in blobs], np.float64)
+    return (crops.reshape(len(blobs), -1) @ _moment_weights(x0, y0, x1, y1)).tolist()
+
+
+# Relative margin around the elongation bound (and around minor = 0) within which the central
+# moments' last bits, which cv2.moments (IPP) rounds its own way, could change the decision.
+ELONGATION_GUARD = 1e-7
+
+
+def _too_elongated(m00: float, m10: float, m01: float, m20: float, m11: float, m02: float,
+                   max_elongation: float) -> bool | None:
+    """Whether a blob with these raw moments is more elongated than allowed (`_window_centroid`'s
+    test), or None when it lies within ELONGATION_GUARD of the bound (let cv2.moments decide)."""
+    inv = 1.0 / m00
+    cx, cy = m10 * inv, m01 * inv
+    cxx, cyy, cxy = (m20 - m10 * cx) / m00, (m02 - m01 * cy) / m00, (m11 - m10 * cy) / m00
+    spread = math.sqrt((cxx - cyy) ** 2 + 4 * cxy * cxy)
+    major, minor = (cxx + cyy + spread) / 2, (cxx + cyy - spread) / 2
+    if minor <= ELONGATION_GUARD * major:
+        return None if minor >= -ELONGATION_GUARD * major else True
+    limit = max_elongation ** 2
+    ratio = major / minor
+    if abs(ratio - limit) <= ELONGATION_GUARD * limit:
+        return None
+    return ratio > limit
 
 
 def _window_centroid(weights: np.ndarray, max_elongation: float) -> tuple[float, float] | None:
