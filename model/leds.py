@@ -284,7 +284,8 @@ def _compactness(mask: np.ndarray) -> float:
 def _candidates(img: np.ndarray, threshold: int, params: LedParams):
     """Compact blobs within the area range: (centres (n, 2), areas (n,), brightness (n,))."""
     _, binary = cv2.threshold(img, threshold, 255, cv2.THRESH_BINARY)
-    n, labels, stats, _ = cv2.connectedComponentsWithStats(binary, connectivity=8)
+    n, labels, stats, _ = cv2.connectedComponentsWithStats(binary, connectivity=8,
+                                                           ltype=_label_type(img.shape))
     image_area = img.shape[0] * img.shape[1]
     areas = stats[1:, cv2.CC_STAT_AREA]
     in_range = np.flatnonzero((areas >= params.area_min * image_area) & (areas <= params.area_max * image_area)) + 1
@@ -299,6 +300,15 @@ def _candidates(img: np.ndarray, threshold: int, params: LedParams):
         kept_areas.append(stats[label, cv2.CC_STAT_AREA])
         brightness.append(float(patch[mask].mean()))
     return np.array(centres, float).reshape(-1, 2), np.array(kept_areas, float), np.array(brightness)
+
+
+def _label_type(shape: tuple[int, int]) -> int:
+    """16-bit labels for connectedComponentsWithStats where they cannot overflow: 8-connected
+    components lie at least a pixel apart, so an h x w image holds at most ceil(h/2) * ceil(w/2)
+    of them (the labels are half the memory to write: a failed detection on the demo frames
+    8.8 -> 4.8 ms)."""
+    h, w = shape
+    return cv2.CV_16U if ((h + 1) // 2) * ((w + 1) // 2) < 1 << 16 else cv2.CV_32S
 
 
 def _best_four(centres: np.ndarray, areas: np.ndarray, brightness: np.ndarray, params: LedParams,
@@ -831,23 +841,36 @@ class LedTracker:
         radius, most_change = p.search_radius, p.max_area_change
         least_change = 1 / most_change
         soft = last.soft or last.thresholds
+        centres, last_areas, thresholds = prediction.tolist(), last.areas.tolist(), last.thresholds
+        # While the track holds and the windows share t: (I - t)+ in one lookup over the box
+        # holding them (a lost frame rather stops at the first window without its LED).
+        frames = shared = None
+        if self._lost_run == 0 and thresholds[0] == thresholds[1] == thresholds[2] == thresholds[3]:
+            frames = [_window_about(px, py, last_area, radius, w, h)
+                      for (px, py), last_area in zip(centres, last_areas)]
+            if None in frames:
+                return None
+            x0s, y0s, x1s, y1s = zip(*frames)
+            fx0, fy0, fx1, fy1 = min(x0s), min(y0s), max(x1s), max(y1s)
+            covered = sum([(x1 - x0) * (y1 - y0) for x0, y0, x1, y1 in frames])
+            if (fx1 - fx0) * (fy1 - fy0) <= SHARED_LOOKUP_MAX * covered:
+                shared = cv2.LUT(img[fy0:fy1, fx0:fx1], _excess_lut(thresholds[0]))
         areas = []
         blobs = []    # (weights, bounding box of their non-zero pixels): each core, each soft blob
         windows = []  # per LED: (x0, y0, last area, index of its core in blobs, of its soft blob or -1)
         ux0 = uy0 = 1 << 30  # the union of the boxes
         ux1 = uy1 = 0
-        for (px, py), last_area, threshold, soft_level in zip(prediction.tolist(), last.areas.tolist(),
-                                                               last.thresholds, soft):
-            half = int(math.sqrt(last_area / math.pi) * 1.5 + radius) + 1
-            cx, cy = round(px), round(py)
-            x0 = cx - half if cx > half else 0
-            y0 = cy - half if cy > half else 0
-            x1 = cx + half + 1 if cx + half + 1 < w else w
-            y1 = cy + half + 1 if cy + half + 1 < h else h
-            if x1 - x0 < 3 or y1 - y0 < 3:
+        for k, ((px, py), last_area, threshold, soft_level) in enumerate(zip(centres, last_areas,
+                                                                             thresholds, soft)):
+            bounds = _window_about(px, py, last_area, radius, w, h) if frames is None else frames[k]
+            if bounds is None:
                 return None
+            x0, y0, x1, y1 = bounds
             window = img[y0:y1, x0:x1]
-            weights = cv2.LUT(window, _excess_lut(threshold))  # (I - t)+, so area = pixels above t
+            if shared is None:
+                weights = cv2.LUT(window, _excess_lut(threshold))  # (I - t)+: area = pixels above t
+            else:
+                weights = shared[y0 - fy0:y1 - fy0, x0 - fx0:x1 - fx0]
             area = cv2.countNonZero(weights)
             if area == 0:
                 return None
@@ -933,11 +956,31 @@ class LedTracker:
         return now
 
 
+def _window_about(px: float, py: float, last_area: float, radius: float, w: int, h: int
+                  ) -> tuple[int, int, int, int] | None:
+    """The window (x0, y0, x1, y1) of a w x h frame examined for an LED predicted at (px, py)
+    whose blob had `last_area` pixels, or None when the frame leaves less than 3 x 3 of it."""
+    half = int(math.sqrt(last_area / math.pi) * 1.5 + radius) + 1
+    cx, cy = round(px), round(py)
+    x0 = cx - half if cx > half else 0
+    y0 = cy - half if cy > half else 0
+    x1 = cx + half + 1 if cx + half + 1 < w else w
+    y1 = cy + half + 1 if cy + half + 1 < h else h
+    if x1 - x0 < 3 or y1 - y0 < 3:
+        return None
+    return x0, y0, x1, y1
+
+
 def _soft_shift_max(core_area: float) -> float:
     """How far the soft centre may lie from the core's: an LED is round, so both agree; a blob
     that merged with a neighbour (a second light, a highlight) pulls the soft one away."""
     return max(1.0, 0.2 * math.sqrt(core_area / math.pi))
 
+
+# A new frame is not in the cache yet: one lookup over the rows of the box holding the four
+# windows costs less than four over the windows apart, up to about this ratio of their areas
+# (demo, 320x240: 1.5, four windows 20.5 -> 14.1 us).
+SHARED_LOOKUP_MAX = 2.0
 
 # A single blob fills at least this share of its bounding box (a disc pi/4, an ellipse at the
 # largest tracked elongation turned 45 degrees about 0.54); less means more than one blob.
@@ -993,9 +1036,19 @@ def _window_moments(blobs: list[tuple[np.ndarray, tuple[int, int, int, int]]],
     if any(weights.shape != shape for weights, _ in blobs):  # a window cut by the image edge
         return [[m["m00"], m["m10"], m["m01"], m["m20"], m["m11"], m["m02"]]
                 for m in (cv2.moments(weights) for weights, _ in blobs)]
-    x0, y0, x1, y1 = union
+    # The crop: a square about the windows' centre holding the union, its half side rounded up so
+    # that few crops (and cached moment weights) serve every frame.
+    h, w = shape
+    cx, cy = w // 2, h // 2
+    ux0, uy0, ux1, uy1 = union
+    reach = -(-max(cx - ux0, ux1 - 1 - cx, cy - uy0, uy1 - 1 - cy) // CROP_STEP) * CROP_STEP
+    x0, y0 = max(cx - reach, 0), max(cy - reach, 0)
+    x1, y1 = min(cx + reach + 1, w), min(cy + reach + 1, h)
     crops = np.array([weights[y0:y1, x0:x1] for weights, _ in blobs], np.float64)
-    return (crops.reshape(len(blobs), -1) @ _moment_weights(x0, y0, x1, y1)).tolist()
+    return crops.reshape(len(blobs), -1).dot(_moment_weights(x0, y0, x1, y1)).tolist()
+
+
+CROP_STEP = 4
 
 
 # Relative margin around the elongation bound (and around minor = 0) within which the central

@@ -159,7 +159,10 @@ def _synthetic_sequence(seed: int, n: int = 240, sigma=6.0, noise=3.0, edge: boo
 
 
 @pytest.mark.parametrize("seed", range(4))
-def test_tracks_of_moving_flickering_leds_are_unchanged(seed):
+@pytest.mark.parametrize("shared_lookup_max", [0.0, leds.SHARED_LOOKUP_MAX, math.inf])
+def test_tracks_of_moving_flickering_leds_are_unchanged(seed, shared_lookup_max, monkeypatch):
+    # One lookup per window, over the box holding them all when it is not too large, or always.
+    monkeypatch.setattr(leds, "SHARED_LOOKUP_MAX", shared_lookup_max)
     frozen = _assert_same_tracks(_synthetic_sequence(seed))
     assert frozen.windows_seen["soft"] > 0  # the soft LEDs are measured at their soft level
 
@@ -232,3 +235,25 @@ def test_elongation_decision_is_cv2_moments_or_left_to_it():
             else:
                 assert mine == (_old_window_centroid(weights, max_elongation) is None)
     assert undecided < 30  # single pixels and lines only
+
+
+def test_detection_with_16_bit_labels_is_unchanged(monkeypatch):
+    frames = _synthetic_sequence(3, n=40) + [np.zeros((240, 320), np.uint8)]
+    frames += [draw_leds(face_background(1), rolled(NEUTRAL_LEDS, 8)[:3])]  # one LED off: fails
+    lean = [leds._detect(img, LedParams()) for img in frames]
+    monkeypatch.setattr(leds, "_label_type", lambda shape: cv2.CV_32S)
+    before = [leds._detect(img, LedParams()) for img in frames]
+    assert any(b is None for b in before) and any(b is not None for b in before)
+    for a, b in zip(lean, before):
+        assert (a is None) == (b is None)
+        if a is not None:
+            assert a.points.tobytes() == b.points.tobytes() and a.thresholds == b.thresholds
+
+
+def test_labels_are_16_bit_only_where_they_cannot_overflow():
+    assert leds._label_type((240, 320)) == cv2.CV_16U
+    assert leds._label_type((480, 640)) == cv2.CV_32S  # 76,800 isolated pixels fit in 16 bits no more
+    worst = np.zeros((480, 640), np.uint8)
+    worst[::2, ::2] = 255
+    n, labels, _, _ = cv2.connectedComponentsWithStats(worst, connectivity=8, ltype=leds._label_type(worst.shape))
+    assert n == 240 * 320 + 1 and labels.max() == 240 * 320
