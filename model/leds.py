@@ -1029,9 +1029,10 @@ def _window_moments(blobs: list[tuple[np.ndarray, tuple[int, int, int, int]]],
                     union: tuple[int, int, int, int]) -> list[list[float]]:
     """Raw moments [m00, m10, m01, m20, m11, m02] of each window's weights, given the bounding
     box of their non-zero pixels and the union (x0, y0, x1, y1) of those boxes: all windows in
-    one matrix product over that union (nothing outside its box counts). Every sum is of
-    integers far below 2**53, so exact in float64 whatever the order of summation: bit for bit
-    cv2.moments' (which costs a call and a dict per window, three times this on the demo)."""
+    one matrix product over a crop holding that union (nothing outside its box counts). Every
+    sum is of integers far below 2**53, so exact in float64 whatever the order of summation:
+    bit for bit cv2.moments' (a call and a dict per window: four windows of the demo 19.6 ->
+    8.7 us)."""
     shape = blobs[0][0].shape
     if any(weights.shape != shape for weights, _ in blobs):  # a window cut by the image edge
         return [[m["m00"], m["m10"], m["m01"], m["m20"], m["m11"], m["m02"]]
@@ -1048,6 +1049,7 @@ def _window_moments(blobs: list[tuple[np.ndarray, tuple[int, int, int, int]]],
     return crops.reshape(len(blobs), -1).dot(_moment_weights(x0, y0, x1, y1)).tolist()
 
 
+# Half sides of the moments' crop are multiples of this: a handful of crops on a whole video.
 CROP_STEP = 4
 
 

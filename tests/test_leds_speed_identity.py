@@ -153,6 +153,7 @@ def _synthetic_sequence(seed: int, n: int = 240, sigma=6.0, noise=3.0, edge: boo
             x, y = points[i % 4] + rng.normal(0, 1, 2) + (12, 6)
             cv2.circle(img, (int(x), int(y)), 4, 238.0, -1)
         off = rng.random(4) < (0.3 if 40 <= i % 97 < 50 else 0.01)
+        off |= (points < 0).any(axis=1) | (points >= (320, 240)).any(axis=1)  # out of the picture
         frame = draw_leds(img, points[~off], np.broadcast_to(sigma, (4,))[~off])
         frames.append(frame)
     return frames
