@@ -1012,17 +1012,22 @@ def _nearest_blob(weights: np.ndarray, px: float, py: float
 
 @functools.lru_cache(maxsize=64)
 def _excess_lut(threshold: int) -> np.ndarray:
-    """Lookup table i -> max(i - threshold, 0): one cv2.LUT call gives a window's blob weights."""
-    return np.clip(np.arange(256) - threshold, 0, 255).astype(np.uint8)
+    """Lookup table i -> max(i - threshold, 0): one cv2.LUT call gives a window's blob weights.
+    Cached, so read-only."""
+    lut = np.clip(np.arange(256) - threshold, 0, 255).astype(np.uint8)
+    lut.flags.writeable = False
+    return lut
 
 
 @functools.lru_cache(maxsize=256)
 def _moment_weights(x0: int, y0: int, x1: int, y1: int) -> np.ndarray:
     """((y1 - y0) * (x1 - x0), 6) float64: for each pixel (x, y) of that box, row-major,
     1, x, y, x², x y, y² (a box's pixels times these are its raw moments m00, m10, m01, m20,
-    m11, m02)."""
+    m11, m02). Cached, so read-only."""
     y, x = np.mgrid[y0:y1, x0:x1].reshape(2, -1).astype(np.float64)
-    return np.stack([np.ones_like(x), x, y, x * x, x * y, y * y], axis=1)
+    weights = np.stack([np.ones_like(x), x, y, x * x, x * y, y * y], axis=1)
+    weights.flags.writeable = False
+    return weights
 
 
 def _window_moments(blobs: list[tuple[np.ndarray, tuple[int, int, int, int]]],
