@@ -730,16 +730,23 @@ def _is_safe_relative(rel: str) -> bool:
                                                               for p in parts)
 
 
-def _link_on_the_way(root: Path, rel: str) -> str | None:
+def _link_on_the_way(root: Path, rel: str, folders: dict[str, str | None] | None = None
+                     ) -> str | None:
     """Why the file ``rel`` of the project ``root`` is refused: a link or special file at the
-    file or any folder on the way to it (never followed); None if there is none."""
-    path = root
+    file or any folder on the way to it (never followed); None if there is none. `folders`
+    remembers the folders' answers across the files of one check (assets share folders)."""
+    folders = {} if folders is None else folders
     parts = rel.split("/")
-    for i, part in enumerate(parts):
-        path = path / part
-        problem = _not_plain(path, allow_dir=i < len(parts) - 1)
+    for i in range(1, len(parts) + 1):
+        sub = "/".join(parts[:i])
+        if i < len(parts):
+            if sub not in folders:
+                folders[sub] = _not_plain(root / sub, allow_dir=True)
+            problem = folders[sub]
+        else:
+            problem = _not_plain(root / sub, allow_dir=False)
         if problem:
-            what = "it" if i == len(parts) - 1 else f"the folder {path}"
+            what = "it" if i == len(parts) else f"the folder {root / sub}"
             return (f"refused: {what} {problem} (links and special files are not followed "
                     "inside a project)")
     return None
@@ -750,9 +757,10 @@ def _check_assets(folder: Path, manifest_path: Path, entries: dict):
     problems: list[str] = []
     damaged: set[str] = set()
     root = folder.resolve()
+    folders: dict[str, str | None] = {}
     for key, entry in sorted(entries.items()):
         ref = AssetRef(key, entry["path"], entry["size"], entry["sha256"])
-        problem = _asset_problem(folder / ref.path, root, ref)
+        problem = _asset_problem(root, ref, folders)
         if problem:
             problems.append(f"{folder / ref.path}: {problem} (asset {key} of {manifest_path})")
             damaged.add(key)
@@ -761,20 +769,26 @@ def _check_assets(folder: Path, manifest_path: Path, entries: dict):
     return assets, problems, damaged
 
 
-def _asset_problem(path: Path, root: Path, ref: AssetRef) -> str | None:
+def _asset_problem(root: Path, ref: AssetRef, folders: dict[str, str | None]) -> str | None:
+    """Why the asset's file is not usable; None if it is intact. Its path is a safe relative
+    one (no "..", checked with the manifest), so with no link on the way the file lies inside
+    the project: one lstat per folder per load and one stat per file (a project opens with
+    ~150 assets)."""
+    path = root / ref.path
     try:
-        link = _link_on_the_way(root, ref.path)
+        link = _link_on_the_way(root, ref.path, folders)
         if link:
             return link
-        if root not in path.resolve().parents:
-            return "refused: it leads outside the project folder"
-        if not path.is_file():
+        try:
+            st = os.stat(path)
+        except FileNotFoundError:
             return "missing"
-        size = path.stat().st_size
-        if size != ref.size:
-            return f"damaged (size {size} bytes, expected {ref.size})"
-        if _hash_cached(path, os.stat(path)) != ref.sha256:
+        if not stat.S_ISREG(st.st_mode):
+            return "missing"
+        if st.st_size != ref.size:
+            return f"damaged (size {st.st_size} bytes, expected {ref.size})"
+        if _hash_cached(path, st) != ref.sha256:
             return "damaged (checksum does not match)"
-    except (OSError, RuntimeError) as err:  # RuntimeError: a symlink loop
-        return f"cannot read ({getattr(err, 'strerror', None) or err})"
+    except OSError as err:
+        return f"cannot read ({err.strerror or err})"
     return None
