@@ -634,8 +634,18 @@ def _fold_laplacian(rectangle: tuple[slice, slice], projection: np.ndarray, norm
         if weight != 0:
             read_rows = _reflect_101(rows + dy - radius, height) - out_rows.start
             read_cols = _reflect_101(cols + dx - radius, width) - out_cols.start
-            np.add.at(folded, (slice(None), read_rows[:, None], read_cols[None, :]), weight * coefficients)
+            if _is_run(read_rows) and _is_run(read_cols):   # no reflection: one addition each
+                folded[:, read_rows[0]:read_rows[-1] + 1, read_cols[0]:read_cols[-1] + 1] += \
+                    weight * coefficients
+            else:
+                np.add.at(folded, (slice(None), read_rows[:, None], read_cols[None, :]),
+                          weight * coefficients)
     return (out_rows, out_cols), folded.reshape(len(projection), -1).astype(np.float32)
+
+
+def _is_run(index: np.ndarray) -> bool:
+    """Whether the indices are consecutive and ascending (each read once, as a slice)."""
+    return bool(np.all(np.diff(index) == 1))
 
 
 def _reflect_101(index: np.ndarray, size: int) -> np.ndarray:
