@@ -4,7 +4,7 @@ VENV   ?= .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed-stamp
 
-.PHONY: demo test test-slow bench lint screenshots clean-venv
+.PHONY: demo test test-slow bench lint screenshots clean-venv bytecode
 
 # (Re)install only when the project's requirements change; fast when done.
 $(STAMP): pyproject.toml
@@ -13,16 +13,22 @@ $(STAMP): pyproject.toml
 	@$(PY) -m pip install --quiet -e '.[test]'
 	@touch $(STAMP)
 
-demo: $(STAMP)
+# The project's own bytecode, compiled ahead: a headless command then starts without compiling
+# its modules (~0.12 s of `coart analyze`'s start-up), even where PYTHONDONTWRITEBYTECODE is set.
+# Up-to-date files are only checked, so this is quick on every run.
+bytecode: $(STAMP)
+	@$(PY) -m compileall -q app model widgets characters >/dev/null
+
+demo: bytecode
 	@$(VENV)/bin/coart --demo
 
-test: $(STAMP)
+test: bytecode
 	QT_QPA_PLATFORM=offscreen $(PY) -m pytest -q -m "not slow"
 
 test-slow: $(STAMP)
 	QT_QPA_PLATFORM=offscreen $(PY) -m pytest -q -m slow
 
-bench: $(STAMP)
+bench: bytecode
 	@$(VENV)/bin/coart bench
 
 lint: $(STAMP)

@@ -35,7 +35,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-from PIL import Image
 
 from model.catalogue import MUSCLES, N_MUSCLES, components, muscle_id_of_name, muscle_name, \
     parse_combination
@@ -106,6 +105,7 @@ def read_png_rgba(path: Path) -> np.ndarray:
     if path.is_symlink():
         raise CharacterError(f"{path}: is a symbolic link; character files are not read "
                              "through links")
+    from PIL import Image   # here, not at import: headless analysis reads no image
     try:
         with Image.open(path) as im:
             w, h = im.size
@@ -127,6 +127,8 @@ def read_png_rgba(path: Path) -> np.ndarray:
 
 
 def png_bytes(rgba: np.ndarray) -> bytes:
+    from PIL import Image
+
     buf = io.BytesIO()
     Image.fromarray(rgba, "RGBA").save(buf, format="PNG", optimize=True)
     return buf.getvalue()
