@@ -142,7 +142,10 @@ class ImageFolderSource(FrameSource):
             raise SourceError(f"image folder {path} does not exist")
         first = self._load(self._files[0])
         self._native_shape = first.shape
-        self.size, self.scale = working_shape((first.shape[1], first.shape[0]), working_size)
+        self._source_shape = (first.shape[1], first.shape[0])
+        # The first frame's grey at its own size: the luma plane is used only where it matches.
+        self._first_grey = to_working_grey(first, self._source_shape, colour_order="BGR")
+        self.size, self.scale = working_shape(self._source_shape, working_size)
         self.fps = float(fps)
         self.count = len(self._files)
 
@@ -178,13 +181,61 @@ class ImageFolderSource(FrameSource):
         return list(self._files)
 
 
-def _open_capture(target: str | int, name: str) -> cv2.VideoCapture:
-    cap = cv2.VideoCapture(target)
+def _open_capture(target: str | int, name: str, *, decoder_threads: int = 0) -> cv2.VideoCapture:
+    """`decoder_threads` 0: the backend's choice (FFmpeg: one per core)."""
+    cap = (cv2.VideoCapture(target, cv2.CAP_ANY, [cv2.CAP_PROP_N_THREADS, decoder_threads])
+           if decoder_threads else cv2.VideoCapture(target))
     if not cap.isOpened():
         cap.release()
         raise SourceError(f"cannot open {name}")
     return cap
 
+
+# Grey from a decoder's luma plane Y, as OpenCV's decoder gives it through BGR for a pixel
+# without colour: video ("limited") range, floor((Y - 16)·255/219) clipped (equal on every
+# level, tests/test_frames_luma.py), or full range (JPEG's), unchanged.
+LIMITED_RANGE_GREY = np.clip(np.floor((np.arange(256) - 16) * 255 / 219), 0, 255).astype(np.uint8)
+FULL_RANGE_GREY = np.arange(256, dtype=np.uint8)
+
+
+def luma_to_grey_lut(plane: np.ndarray | None, grey: np.ndarray) -> np.ndarray | None:
+    """The LUT taking the luma `plane` of a frame to that frame's `grey` exactly, None if
+    neither range does (a frame with colour, or no luma plane)."""
+    if plane is None or plane.dtype != np.uint8 or plane.shape != grey.shape:
+        return None
+    for lut in (LIMITED_RANGE_GREY, FULL_RANGE_GREY):
+        if np.array_equal(cv2.LUT(plane, lut), grey):
+            return lut
+    return None
+
+
+class _OpenCvWarningsOff:
+    """While any holder is inside, OpenCV logs errors only: it warns that a YUV frame comes
+    as its luma plane on the first read that lets it log, so reading planes keeps it off (a
+    count, so that readers on several threads restore the level once, when the last leaves)."""
+
+    def __init__(self):
+        self._lock, self._holders, self._level = threading.Lock(), 0, None
+
+    def __enter__(self):
+        with self._lock:
+            if self._holders == 0:
+                self._level = cv2.utils.logging.getLogLevel()
+                cv2.utils.logging.setLogLevel(cv2.utils.logging.LOG_LEVEL_ERROR)
+            self._holders += 1
+
+    def __exit__(self, *exc):
+        with self._lock:
+            self._holders -= 1
+            if self._holders == 0:
+                cv2.utils.logging.setLogLevel(self._level)
+
+
+_opencv_warnings_off = _OpenCvWarningsOff()
+
+
+# Frames up to this size are decoded by one thread when read in order (see VideoFileSource).
+SMALL_VIDEO_PIXELS = 640 * 480
 
 # Frames a reader thread hands over at once, and chunks it may decode ahead: one queue
 # hand-over per frame costs more than the GIL-free decode it overlaps at 320x240.
@@ -271,8 +322,19 @@ class VideoFileSource(FrameSource):
         self.count = reported if reported > 0 else self._count_by_decoding()
         fps = self._cap.get(cv2.CAP_PROP_FPS)
         self.fps = float(fps) if fps and np.isfinite(fps) and fps > 0 else DEFAULT_FPS
-        self.size, self.scale = working_shape((first.shape[1], first.shape[0]), working_size)
+        self._source_shape = (first.shape[1], first.shape[0])
+        # The first frame's grey at its own size: the luma plane is used only where it matches.
+        self._first_grey = to_working_grey(first, self._source_shape, colour_order="BGR")
+        self.size, self.scale = working_shape(self._source_shape, working_size)
         self._working_size = working_size
+
+    def _sequential_decoder_threads(self) -> int:
+        """One decoder thread up to SMALL_VIDEO_PIXELS a frame: there its consumer (analysis,
+        rendering) costs as much as decoding, so the reader thread and the consumer fill two
+        cores and FFmpeg's frame threads only compete with them (measured: decode CPU 0.54 →
+        0.34 ms a 320x240 H.264 frame); larger frames keep FFmpeg's threads."""
+        width, height = self._source_shape
+        return 1 if width * height <= SMALL_VIDEO_PIXELS else 0
 
     def _count_by_decoding(self) -> int:
         cap = _open_capture(str(self._path), f"video {self._path}")
@@ -302,22 +364,46 @@ class VideoFileSource(FrameSource):
 
     def __iter__(self) -> Iterator[np.ndarray]:
         # A capture of its own, so iterating does not disturb random access (and vice versa),
-        # decoded on a reader thread: read() and the gray conversion release the GIL, so the
+        # decoded on a reader thread: read() and the grey conversion release the GIL, so the
         # decoding overlaps the consumer's work when a second core is free (the frames are
         # the same, in the same order).
         def decoded() -> Iterator[np.ndarray]:
-            cap = _open_capture(str(self._path), f"video {self._path}")
-            decoded_bgr = None  # reused: a fresh 230 kB array per frame costs its page faults
+            with _opencv_warnings_off:
+                yield from grey_frames()
+
+        def grey_frames() -> Iterator[np.ndarray]:
+            cap, luma_grey, first = self._sequential_capture()
+            buffer = None  # reused: a fresh 230 kB array per frame costs its page faults
             try:
-                for _ in range(self.count):
-                    ok, frame = cap.read(decoded_bgr)
+                if first is not None:
+                    yield to_working_grey(first, self.size)
+                for _ in range(self.count - (first is not None)):
+                    ok, frame = cap.read(buffer)
                     if not ok or frame is None:
                         return
-                    decoded_bgr = frame
+                    buffer = frame
+                    if luma_grey is not None:
+                        frame = cv2.LUT(frame, luma_grey)
                     yield to_working_grey(frame, self.size, colour_order="BGR")
             finally:
                 cap.release()
         return prefetched(decoded)
+
+    def _sequential_capture(self) -> tuple[cv2.VideoCapture, np.ndarray | None, np.ndarray | None]:
+        """(capture, LUT, grey frame 0 or None): the decoder's luma plane through the LUT that
+        gives exactly the BGR→grey of the first frame (a grey video: the actor's IR camera);
+        else (the video has colour, or its decoder gives no luma plane) a BGR capture, no LUT,
+        frame 0 still to read. Reading the plane skips YUV→BGR and BGR→grey: measured 0.335 →
+        0.283 ms a 320x240 H.264 frame."""
+        name, threads = f"video {self._path}", self._sequential_decoder_threads()
+        cap = _open_capture(str(self._path), name, decoder_threads=threads)
+        if cap.set(cv2.CAP_PROP_CONVERT_RGB, 0):
+            ok, plane = cap.read()
+            lut = luma_to_grey_lut(plane, self._first_grey) if ok else None
+            if lut is not None:
+                return cap, lut, cv2.LUT(plane, lut)
+        cap.release()
+        return _open_capture(str(self._path), name, decoder_threads=threads), None, None
 
     def close(self) -> None:
         with self._lock:
@@ -345,7 +431,10 @@ class CameraSource(FrameSource):
         self.count = None
         fps = self._cap.get(cv2.CAP_PROP_FPS)
         self.fps = float(fps) if fps and np.isfinite(fps) and fps > 0 else DEFAULT_FPS
-        self.size, self.scale = working_shape((first.shape[1], first.shape[0]), working_size)
+        self._source_shape = (first.shape[1], first.shape[0])
+        # The first frame's grey at its own size: the luma plane is used only where it matches.
+        self._first_grey = to_working_grey(first, self._source_shape, colour_order="BGR")
+        self.size, self.scale = working_shape(self._source_shape, working_size)
 
     def _grab_frame(self) -> np.ndarray | None:
         with self._lock:

@@ -1,6 +1,6 @@
 """Offline `coart analyze` of the demo performance, per frame, in several source trees
 interleaved (before/after in the same run on a loaded host), each in a fresh process on one
-core: offline, the analyzer built, then the video decoded, analysed and written as a states
+core (--cpus: more): offline, the analyzer built, then the video decoded, analysed and written as a states
 CSV, timed by process CPU (every thread) and wall per frame; live (--mode live), the median
 over the frames (in memory) of one analyze_frame, thread CPU and wall. Medians of the runs,
 ms/frame.
@@ -55,13 +55,14 @@ def main() -> None:
     parser.add_argument("trees", nargs="+")
     parser.add_argument("--runs", type=int, default=5)
     parser.add_argument("--mode", default="offline", choices=["offline", "live"])
+    parser.add_argument("--cpus", default="0", help="taskset's CPU list, e.g. 0,1 for two cores")
     args = parser.parse_args()
     env = {**os.environ, "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"}
     results = {tree: [] for tree in args.trees}
     with tempfile.TemporaryDirectory() as tmp:
         for run in range(args.runs):
             for k, tree in enumerate(args.trees):
-                out = subprocess.run(["taskset", "-c", "0", sys.executable, "-c", CHILD, args.mode,
+                out = subprocess.run(["taskset", "-c", args.cpus, sys.executable, "-c", CHILD, args.mode,
                                       os.path.join(tmp, f"states_{k}.csv")],
                                      env={**env, "PYTHONPATH": tree}, capture_output=True,
                                      text=True, check=True, cwd=tree)
