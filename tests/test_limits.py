@@ -311,3 +311,31 @@ def test_read_json_refuses_oversized_files(tmp_path):
     path.write_text("[" + "0," * 1000 + "0]")
     with pytest.raises(LabelError, match="too large"):
         read_json(path, LabelError, "the labels", max_bytes=100)
+
+
+def test_npz_arrays_read_in_one_pass_equal_numpys_own_reader():
+    rng = np.random.default_rng(5)
+    arrays = {"f4": rng.normal(size=(7, 5)).astype(np.float32), "fortran": np.asfortranarray(
+              rng.normal(size=(4, 6))), "big_endian": np.arange(9, dtype=">i4").reshape(3, 3),
+              "scalar": np.array(3.5), "empty": np.zeros((0, 4), np.int16),
+              "bools": rng.random(11) > 0.5, "text": np.array(["ab", "cde"])}
+    data = npz_bytes(arrays)
+    read = load_npz(data)
+    with np.load(io.BytesIO(data), allow_pickle=False) as reference:
+        assert sorted(read) == sorted(reference.files)
+        for name in reference.files:
+            assert read[name].dtype == reference[name].dtype and read[name].shape == reference[name].shape
+            np.testing.assert_array_equal(read[name], reference[name])
+            assert read[name].flags.writeable
+    assert read["fortran"].flags.f_contiguous
+
+
+def test_a_truncated_npz_member_is_damaged():
+    header = b"{'descr': '<f4', 'fortran_order': False, 'shape': (100,), }"
+    header += b" " * (63 - (len(header) + 10) % 64) + b"\n"
+    npy = b"\x93NUMPY\x01\x00" + struct.pack("<H", len(header)) + header + b"\0" * 40   # 10 of 100
+    buf = io.BytesIO()
+    with zipfile.ZipFile(buf, "w") as z:
+        z.writestr("x.npy", npy)
+    with pytest.raises(NpzError, match="damaged"):
+        load_npz(buf.getvalue())
