@@ -192,7 +192,9 @@ def train_regions(inputs: TrainingInputs, method: str, regions: list[str] | None
         source.close()
     outcome = TrainingOutcome(method, inputs)
     for j, name in enumerate(names):
-        d = data[name]
+        # Each CR's vectors are dropped once it is done: the peak memory is the collection's,
+        # not the collection's plus every CR's cross-validation copies.
+        d = data.pop(name)
         _check(cancel)
         if not (d.muscle >= 0).any():
             lost = f" ({d.lost} of its frames lost their LEDs)" if d.lost else ""

@@ -36,7 +36,6 @@ VARIANCE_KEPT of the frames' variation about their mean, capped by K_MAX and the
 """
 from __future__ import annotations
 
-import warnings
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 
@@ -300,11 +299,23 @@ def choose_k(C: np.ndarray, variance_kept: float = VARIANCE_KEPT, k_max: int = K
     return max(1, min(k, k_max, m - 1 if m > 1 else 1))
 
 
-def whitening_gram(C: np.ndarray) -> np.ndarray:
+def blas_threads() -> int:
+    """The BLAS thread limit in force: the environment's (OMP_NUM_THREADS...), or a caller's
+    threadpool_limits (the studio leaves a core for its GUI)."""
+    from threadpoolctl import threadpool_info
+    counts = [lib["num_threads"] for lib in threadpool_info() if lib.get("user_api") == "blas"]
+    return max(counts, default=1)
+
+
+def whitening_gram(C: np.ndarray, threads: int = 1) -> np.ndarray:
     """(n_train x n_train) Gram matrix of C's frames each centred over its pixels: what
-    FastICA whitens with (and, corrected, what choose_k reads)."""
+    FastICA whitens with (and, corrected, what choose_k reads). `threads`: BLAS threads for
+    the product, the one large one of a training (~6 GFLOP on a 4,000-pixel CR): unlike the
+    small matrices around it, it gains from a second thread (0.158 → 0.081 s), and each entry
+    is still summed by one thread in one order, so the matrix is the same."""
     XT = C.T - C.T.mean(axis=1, keepdims=True)
-    return XT @ XT.T
+    with threadpool_limits(limits=max(int(threads), 1), user_api="blas"):
+        return XT @ XT.T
 
 
 # Below this many frames the full eigendecomposition is cheap and ARPACK has no room.
@@ -352,9 +363,6 @@ def _fast_ica(C: np.ndarray, k: int, seed: int, gram: np.ndarray) -> np.ndarray:
     samples, frames as features), with its whitening done here on only the k leading
     eigenpairs (scikit-learn decomposes the whole Gram matrix: the cube of the frames) and the
     same rotation (its parallel FastICA on the whitened data, the same seeded start)."""
-    # Imported here: scikit-learn takes ~1 s to import and analysis never fits a basis.
-    from sklearn.decomposition import FastICA
-    from sklearn.exceptions import ConvergenceWarning
     n_pix, n_frames = C.shape
     k = min(k, n_pix, n_frames)
     XT = C.T - C.T.mean(axis=1, keepdims=True)
@@ -364,14 +372,41 @@ def _fast_ica(C: np.ndarray, k: int, seed: int, gram: np.ndarray) -> np.ndarray:
     K = (u / d).T                             # (k, n_frames) whitening
     X1 = (K @ XT) * np.sqrt(n_pix)
     w_init = np.random.RandomState(seed).normal(size=(k, k))
-    ica = FastICA(whiten=False, w_init=w_init, max_iter=ICA_MAX_ITER, tol=1e-3)
-    with warnings.catch_warnings():
-        # A not-quite-converged unmixing still spans the same whitened subspace; the
-        # signatures are computed through the very M used for classification, so they agree.
-        warnings.simplefilter("ignore", ConvergenceWarning)
-        ica.fit(X1.T)
-    S = (ica.components_ @ (K @ XT)).T
+    # A not-quite-converged unmixing still spans the same whitened subspace; the signatures
+    # are computed through the very M used for classification, so they agree.
+    W = ica_rotation(X1, w_init, ICA_MAX_ITER, tol=1e-3)
+    S = (W @ (K @ XT)).T
     return S / np.std(S, axis=0, keepdims=True)
+
+
+def ica_rotation(X1: np.ndarray, w_init: np.ndarray, max_iter: int, tol: float) -> np.ndarray:
+    """The unmixing W of whitened data X1 (k x n) by parallel FastICA with the logcosh
+    contrast (alpha 1): scikit-learn's `FastICA(whiten=False, w_init=...)`, written out with
+    its operations in its order (sklearn.decomposition._fastica: _ica_par, _logcosh,
+    _sym_decorrelation; BSD licence), so W is the same to the bit (test). Why: importing
+    scikit-learn costs ~1 s and ~50 MB of a training, for these few lines."""
+    W = _sym_decorrelation(w_init)
+    p_ = float(X1.shape[1])
+    for _ in range(max_iter):
+        gwtx = np.tanh(np.dot(W, X1))
+        g_wtx = np.empty(gwtx.shape[0], dtype=gwtx.dtype)
+        for i, gwtx_i in enumerate(gwtx):
+            g_wtx[i] = (1 - gwtx_i ** 2).mean()
+        W1 = _sym_decorrelation(np.dot(gwtx, X1.T) / p_ - g_wtx[:, np.newaxis] * W)
+        lim = max(abs(abs(np.einsum("ij,ij->i", W1, W)) - 1))
+        W = W1
+        if lim < tol:
+            break
+    return W
+
+
+def _sym_decorrelation(W: np.ndarray) -> np.ndarray:
+    """(W Wᵀ)^(-1/2) W, as scikit-learn computes it."""
+    from scipy import linalg
+
+    s, u = linalg.eigh(np.dot(W, W.T))
+    s = np.clip(s, a_min=np.finfo(W.dtype).tiny, a_max=None)
+    return np.linalg.multi_dot([u * (1.0 / np.sqrt(s)), u.T, W])
 
 
 APEX_LABEL = 0.999      # a training label at least this high is the muscle's apex state
@@ -414,7 +449,7 @@ def face_intensities(X: np.ndarray, muscle: np.ndarray, intensity: np.ndarray, t
     neutral = muscle < 0
     if not neutral.any():
         return muscle, intensity
-    n = X[neutral].astype(np.float64).mean(axis=0)
+    n = _mean_of_rows(X, np.flatnonzero(neutral))
     for m in np.unique(muscle[~neutral]):
         own = muscle == m
         apex_of_muscle = own & (intensity >= APEX_LABEL)
@@ -425,7 +460,7 @@ def face_intensities(X: np.ndarray, muscle: np.ndarray, intensity: np.ndarray, t
         for t in np.unique(take[own]):
             rows = np.flatnonzero(own & (take == t))
             apex = intensity[rows] >= APEX_LABEL
-            a = X[rows[apex] if apex.any() else apex_of_muscle].astype(np.float64).mean(axis=0)
+            a = _mean_of_rows(X, rows[apex] if apex.any() else np.flatnonzero(apex_of_muscle))
             direction = a - n
             scale = float(direction @ direction)
             if scale <= EPS:
@@ -446,6 +481,17 @@ def face_intensities(X: np.ndarray, muscle: np.ndarray, intensity: np.ndarray, t
         still = own & (intensity < FACE_NEUTRAL)
         muscle[still], intensity[still] = -1, 0.0
     return muscle, intensity
+
+
+def _mean_of_rows(X: np.ndarray, rows: np.ndarray, block: int = 256) -> np.ndarray:
+    """X[rows].astype(float64).mean(axis=0) to the bit (numpy sums down axis 0 row after row,
+    and so does this), a block of rows at a time: the copy of every neutral row of a large CR
+    was the training's largest temporary (~70 MB at 9,000 frames)."""
+    total = np.zeros(X.shape[1])
+    for start in range(0, len(rows), block):
+        for row in X[rows[start:start + block]].astype(np.float64):
+            total += row
+    return total / len(rows)
 
 
 def _arc_fractions(X: np.ndarray, rows: np.ndarray, neutral: np.ndarray, apex: np.ndarray) -> np.ndarray:
@@ -504,12 +550,14 @@ def train_region(region: Region | str, X: np.ndarray, muscle: np.ndarray, intens
         coeffs = X.astype(np.float64)
     else:
         # The matrices are small (a few thousand pixels x a few hundred frames): BLAS threads
-        # cost more than they give (measured: the SVD of choose_k took 0.6 s threaded, 5 ms not).
+        # cost more than they give (measured: the SVD of choose_k took 0.6 s threaded, 5 ms not),
+        # except in the Gram product, which keeps the limit in force.
+        gram_threads = blas_threads()
         with threadpool_limits(limits=1):
             # Only the sample the basis is fitted on is held in float64 (rows of X gathered:
             # columns of a float64 copy of all of it cost 0.1 s and 150 MB on a 9,000-frame CR).
             C = basis_sample(X.T).astype(np.float64)
-            gram = whitening_gram(C) if method == "ica" or not k else None
+            gram = whitening_gram(C, gram_threads) if method == "ica" or not k else None
             k = k or choose_k(C, gram=gram)
             S = fit_basis(C, method, k, seed, gram=gram)
             M_full = np.linalg.pinv(S)

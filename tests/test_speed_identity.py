@@ -121,6 +121,26 @@ def test_choose_k_and_the_basis_are_those_of_the_full_decompositions():
     np.testing.assert_allclose(fit_basis(C, "ica", 5, seed=0), reference, atol=1e-7 * np.abs(reference).max())
 
 
+def test_the_ica_rotation_is_scikit_learns_to_the_bit():
+    """Training no longer imports scikit-learn: its parallel FastICA, written out, gives the
+    very unmixing matrix, converged or stopped at max_iter (issue 12)."""
+    import warnings
+
+    from sklearn.decomposition import FastICA
+
+    from model.training import ica_rotation
+    rng = np.random.default_rng(2)
+    for k, n, max_iter in ((3, 500, 400), (6, 2000, 400), (8, 900, 3)):
+        sources = rng.laplace(size=(k, n)) * rng.uniform(0.5, 2, (k, 1))
+        X1 = np.linalg.qr(rng.normal(size=(k, k)))[0] @ sources
+        X1 = (X1 - X1.mean(axis=1, keepdims=True)) / X1.std(axis=1, keepdims=True)
+        w_init = np.random.RandomState(k).normal(size=(k, k))
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            reference = FastICA(whiten=False, w_init=w_init, max_iter=max_iter, tol=1e-3).fit(X1.T)
+        assert np.array_equal(ica_rotation(X1, w_init, max_iter, tol=1e-3), reference.components_)
+
+
 def test_video_iteration_on_a_reader_thread_gives_the_decoded_frames(tmp_path):
     """Sequential frames come from a reader thread: the same frames as random access, in
     order; a consumer that stops early stops the thread; a decode error reaches the consumer."""
