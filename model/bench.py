@@ -6,8 +6,9 @@ FastICA.transform + KNeighborsClassifier.predict) measured in the same run, so t
 skewed by the machine's load at another moment. Training time is one full `Project.train` of the
 demo calibration session (all nine CRs); beside it, all CRs trained on the demo's training
 vectors grown to 2,500 and 9,000 calibration frames (repeated with noise: a proxy, not a
-recorded calibration). The offline line is `coart analyze`'s own path with decoding; start-up
-is a whole `coart analyze` of 10 frames in a fresh process.
+recorded calibration), and a whole `coart train` of a 9,000-frame calibration video as a user
+runs it (its seconds and peak RSS). The offline line is `coart analyze`'s own path with
+decoding; start-up is a whole `coart analyze` of 10 frames in a fresh process.
 """
 from __future__ import annotations
 
@@ -358,6 +359,57 @@ def _time_training_at(project, data: dict, n_frames: int) -> dict:
     return {"frames": n_frames, "seconds": seconds, "peak_mb": peak / 2 ** 20}
 
 
+def _time_train_command(paths, n_frames: int = 9000) -> dict:
+    """`coart new` + `coart train` of an n_frames calibration (the demo session repeated with
+    camera noise, its labels shifted along) in a fresh process, as a user runs it (decode,
+    tracking, descriptors, training; the machine's cores): wall seconds of the train command
+    and its peak RSS."""
+    import json
+    import subprocess
+    import sys
+    import tempfile
+
+    from model.frames import open_source, write_video
+    with open_source(paths.train_video) as source:
+        session = np.stack(list(source))
+    labels = json.loads(Path(paths.labels_json).read_text(encoding="utf-8"))
+    rng = np.random.default_rng(0)
+    takes, segments, total = [], [], 0
+    while total < n_frames:
+        take = session[:n_frames - total]
+        if total:
+            take = np.clip(take + rng.integers(-2, 3, take.shape), 0, 255).astype(np.uint8)
+        segments += [{**g, "start": g["start"] + total, "end": g["end"] + total}
+                     for g in labels["segments"] if g["end"] < len(take)]
+        takes.append(take)
+        total += len(take)
+    with tempfile.TemporaryDirectory(prefix="coart-bench-train-") as tmp:
+        folder = Path(tmp)
+        write_video(folder / "calibration.mp4", np.concatenate(takes), fps=30)
+        (folder / "labels.json").write_text(json.dumps({**labels, "segments": segments}), encoding="utf-8")
+        cli = [sys.executable, "-m", "app.cli"]
+        root = Path(__file__).resolve().parents[1]
+        subprocess.run([*cli, "new", str(folder / "p.coart"), "--video", str(folder / "calibration.mp4"),
+                        "--labels", str(folder / "labels.json"), "--regions", str(paths.regions_json)],
+                       check=True, capture_output=True, cwd=root)
+        t0 = time.perf_counter()
+        done = subprocess.run([sys.executable, "-c", _PEAK_RSS_AFTER_CLI, "train", str(folder / "p.coart")],
+                              check=True, capture_output=True, text=True, cwd=root)
+        seconds = time.perf_counter() - t0
+    peak_kb = int(done.stderr.rsplit("VmHWM:", 1)[1].split()[0])
+    return {"frames": int(total), "seconds": seconds, "peak_rss_mb": peak_kb / 1024}
+
+
+# The CLI, then its own peak resident memory (VmHWM: since exec, unlike ru_maxrss, which keeps
+# the forking parent's).
+_PEAK_RSS_AFTER_CLI = """import sys
+from app.cli import main
+code = main()
+print([line for line in open('/proc/self/status') if line.startswith('VmHWM:')][0], file=sys.stderr)
+sys.exit(code)
+"""
+
+
 def run_bench(n_frames: int = 400, sklearn_frames: int = 100, progress: Progress = None, *,
               quick: bool = False) -> dict:
     """Every timing on the demo, one core. `quick` (the suite's smoke test): the scikit-learn
@@ -400,6 +452,7 @@ def run_bench(n_frames: int = 400, sklearn_frames: int = 100, progress: Progress
         scaled = [] if quick else [_time_training_at(project, data, n) for n in (2500, 9000)]
         train_s = _time_training(project, data, quick)
     startup = None if quick else _time_startup(project_path, paths.performance_video, size)
+    train_command = None if quick else _time_train_command(paths)
     stages = {k: _stats(v) for k, v in stage_times.items()}
     total = {**_stats(total_times), "cpu_median_ms": float(np.median(total_cpu)) / 1e6}
     sk_total = (stages["led_tracking"]["median_ms"] + stages["normalisation"]["median_ms"]
@@ -423,7 +476,7 @@ def run_bench(n_frames: int = 400, sklearn_frames: int = 100, progress: Progress
             "total": sk_total / total["median_ms"]},
         "training": {"seconds": train_s, "calibration_frames": n_calib,
                      "regions": 1 if quick else len(project.template.regions), "scaled": scaled},
-        "offline": offline, "startup": startup,
+        "offline": offline, "startup": startup, "train_command": train_command,
         "lost_frames": int(sum(r.led_status == "lost" for r in results)),
         "machine": {"python": platform.python_version(), "cpu": platform.processor() or platform.machine(),
                     "cores": os.cpu_count()},
@@ -473,6 +526,10 @@ def format_report(r: dict) -> str:
              f"calibration frames",
              *(f"  training all CRs at {t['frames']} frames: {t['seconds']:.2f} s, peak "
                f"{t['peak_mb']:.0f} MB traced" for t in r["training"]["scaled"])]
+    if r.get("train_command"):
+        t = r["train_command"]
+        lines.append(f"  coart train of a {t['frames']}-frame calibration (decode, tracking, training; "
+                     f"all cores): {t['seconds']:.2f} s, peak RSS {t['peak_rss_mb']:.0f} MB")
     if r.get("startup"):
         lines.append(f"  start-up, coart analyze of 10 frames: {r['startup']['median_s']:.2f} s wall")
     return "\n".join(lines)

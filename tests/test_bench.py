@@ -25,6 +25,7 @@ def test_bench_reports_every_stage_and_the_scikit_learn_path(quick_report):
     assert report["frames"] == 30 and report["regions"] == 9 and report["lost_frames"] == 0
     assert report["offline"]["frames"] == 30 and report["offline"]["mean_ms"] > 0
     assert report["offline"]["median_ms"] > 0 and report["startup"] is None
+    assert report["train_command"] is None   # the full bench only
     for case in ("tracked_frame", "reacquire_failed_dark", "reacquire_failed_one_off",
                  "lost_frame_update"):  # the failed-detection cost (issue 9)
         assert report["registration"][case]["median_ms"] > 0
@@ -40,6 +41,8 @@ def test_the_full_report_formats_start_up_and_training_at_scale(quick_report):
     report = copy.deepcopy(quick_report)
     report["training"].update(regions=9, scaled=[{"frames": 9000, "seconds": 4.2, "peak_mb": 300.0}])
     report["startup"] = {"median_s": 0.25, "runs": 3}
+    report["train_command"] = {"frames": 9000, "seconds": 4.5, "peak_rss_mb": 390.0}
     text = format_report(report)
+    assert "coart train of a 9000-frame calibration" in text and "4.50 s, peak RSS 390 MB" in text
     assert "training all CRs at 9000 frames: 4.20 s, peak 300 MB" in text
     assert "start-up, coart analyze of 10 frames: 0.25 s" in text
