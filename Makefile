@@ -25,13 +25,13 @@ demo: bytecode
 test: bytecode
 	QT_QPA_PLATFORM=offscreen $(PY) -m pytest -q -m "not slow"
 
-test-slow: $(STAMP)
+test-slow: bytecode
 	QT_QPA_PLATFORM=offscreen $(PY) -m pytest -q -m slow
 
 bench: bytecode
 	@$(VENV)/bin/coart bench
 
-lint: $(STAMP)
+lint: bytecode
 	@$(VENV)/bin/lint-imports
 
 clean-venv:
@@ -39,7 +39,7 @@ clean-venv:
 
 # The README's pictures: each page of the demo project, rendered offscreen at the window's
 # default size and at a laptop's and a desktop's, plus the start screen (no project).
-screenshots: $(STAMP)
+screenshots: bytecode
 	@mkdir -p docs/screenshots
 	@for page in capture regions labels train character perform; do \
 		QT_QPA_PLATFORM=offscreen $(VENV)/bin/coart --demo --page $$page \
