@@ -591,7 +591,8 @@ def _acquire(img: np.ndarray, bounds: LedBounds, params: LedParams, prior: np.nd
     _, binary = cv2.threshold(img, bounds.level, 255, cv2.THRESH_BINARY)
     if cv2.countNonZero(binary) < 4 * bounds.area_min:
         return None
-    n, _, stats, centroids = cv2.connectedComponentsWithStats(binary, connectivity=8, ltype=cv2.CV_16U)
+    n, _, stats, centroids = cv2.connectedComponentsWithStats(binary, connectivity=8,
+                                                              ltype=_label_type(binary.shape))
     areas = stats[1:, cv2.CC_STAT_AREA].astype(float)
     bw, bh = stats[1:, cv2.CC_STAT_WIDTH], stats[1:, cv2.CC_STAT_HEIGHT]
     ok = ((areas >= bounds.area_min) & (areas <= bounds.area_max)
