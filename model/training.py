@@ -281,16 +281,22 @@ def choose_k(C: np.ndarray, variance_kept: float = VARIANCE_KEPT, k_max: int = K
     whitening_gram of that sample, when the caller has it (train_region shares it with
     fit_basis)."""
     C = basis_sample(C)
-    m = C.shape[1]
     if gram is None:
         gram = whitening_gram(C)
+    return _k_of(gram, C.mean(axis=0), C.shape[0], variance_kept, k_max)
+
+
+def _k_of(gram: np.ndarray, frame_means: np.ndarray, n_pix: int, variance_kept: float = VARIANCE_KEPT,
+          k_max: int = K_MAX) -> int:
+    """choose_k from the sample's whitening Gram matrix and its frames' means over their pixels."""
+    m = len(gram)
     # The Gram matrix of the variation about the mean frame, from that of the frames centred
     # over their pixels (their pixel sums are zero): H (G + p mu mu^T) H, H centring frames.
-    mu = C.mean(axis=0)
+    mu = frame_means
     h = mu - mu.mean()
     variation = gram - gram.mean(axis=0, keepdims=True)
     variation -= variation.mean(axis=1, keepdims=True)
-    variation += C.shape[0] * np.outer(h, h)
+    variation += n_pix * np.outer(h, h)
     # Only the leading eigenvalues matter: k is capped at k_max, so at most k_max - 1 of them
     # are summed against the whole (the trace).
     leading = _leading_eigen(variation, max(k_max - 1, 1), vectors=False).clip(min=0)
@@ -313,7 +319,10 @@ def whitening_gram(C: np.ndarray, threads: int = 1) -> np.ndarray:
     the product, the one large one of a training (~6 GFLOP on a 4,000-pixel CR): unlike the
     small matrices around it, it gains from a second thread (0.158 → 0.081 s), and each entry
     is still summed by one thread in one order, so the matrix is the same."""
-    XT = C.T - C.T.mean(axis=1, keepdims=True)
+    return _gram_of_centred(C.T - C.T.mean(axis=1, keepdims=True), threads)
+
+
+def _gram_of_centred(XT: np.ndarray, threads: int = 1) -> np.ndarray:
     with threadpool_limits(limits=max(int(threads), 1), user_api="blas"):
         return XT @ XT.T
 
@@ -340,6 +349,20 @@ def _leading_eigen(gram: np.ndarray, k: int, vectors: bool = True):
     return (d[order], u[:, order]) if vectors else d[order]
 
 
+def _ica_basis(C: np.ndarray, k: int | None, seed: int, threads: int) -> tuple[np.ndarray, int]:
+    """(fit_basis(C, "ica", k), k) with k = choose_k(C) when None, on the one float64 copy of
+    the sample C (at most BASIS_FRAMES frames), which this consumes: its frames are centred in
+    place (C is the transpose of rows gathered from X, so C.T is C-contiguous: the very XT that
+    whitening_gram and _fast_ica compute, bit for bit) instead of a copy each (~40 MB at 4,000
+    pixels)."""
+    frame_means = C.mean(axis=0)      # choose_k's, of the frames before centring
+    XT = np.ascontiguousarray(C.T)    # C itself when, as gathered, its transpose is contiguous
+    XT -= XT.mean(axis=1, keepdims=True)
+    gram = _gram_of_centred(XT, threads)
+    k = k or _k_of(gram, frame_means, XT.shape[1])
+    return _ica_of_centred(XT, k, seed, gram), k
+
+
 def basis_sample(C: np.ndarray, most: int = BASIS_FRAMES) -> np.ndarray:
     """C (n_pix x n_train) itself, or `most` of its frames evenly spaced when it has more."""
     if C.shape[1] <= most:
@@ -363,9 +386,13 @@ def _fast_ica(C: np.ndarray, k: int, seed: int, gram: np.ndarray) -> np.ndarray:
     samples, frames as features), with its whitening done here on only the k leading
     eigenpairs (scikit-learn decomposes the whole Gram matrix: the cube of the frames) and the
     same rotation (its parallel FastICA on the whitened data, the same seeded start)."""
-    n_pix, n_frames = C.shape
+    return _ica_of_centred(C.T - C.T.mean(axis=1, keepdims=True), k, seed, gram)
+
+
+def _ica_of_centred(XT: np.ndarray, k: int, seed: int, gram: np.ndarray) -> np.ndarray:
+    """_fast_ica from the sample's frames centred over their pixels, XT (n_train x n_pix)."""
+    n_frames, n_pix = XT.shape
     k = min(k, n_pix, n_frames)
-    XT = C.T - C.T.mean(axis=1, keepdims=True)
     d, u = _leading_eigen(gram, k)
     d = np.sqrt(np.maximum(d, np.finfo(d.dtype).eps * 10))
     u *= np.sign(u[0])                        # scikit-learn's sign convention
@@ -557,9 +584,13 @@ def train_region(region: Region | str, X: np.ndarray, muscle: np.ndarray, intens
             # Only the sample the basis is fitted on is held in float64 (rows of X gathered:
             # columns of a float64 copy of all of it cost 0.1 s and 150 MB on a 9,000-frame CR).
             C = basis_sample(X.T).astype(np.float64)
-            gram = whitening_gram(C, gram_threads) if method == "ica" or not k else None
-            k = k or choose_k(C, gram=gram)
-            S = fit_basis(C, method, k, seed, gram=gram)
+            if method == "ica":
+                S, k = _ica_basis(C, k, seed, gram_threads)
+            else:
+                gram = whitening_gram(C, gram_threads) if not k else None
+                k = k or choose_k(C, gram=gram)
+                S = fit_basis(C, method, k, seed, gram=gram)
+            del C
             M_full = np.linalg.pinv(S)
         M, basis = M_full.astype(np.float32), S.astype(np.float32)
         coeffs = np.concatenate([(M_full @ X[start:start + COEFFICIENT_ROWS].T.astype(np.float64)).T

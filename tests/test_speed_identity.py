@@ -141,6 +141,21 @@ def test_the_ica_rotation_is_scikit_learns_to_the_bit():
         assert np.array_equal(ica_rotation(X1, w_init, max_iter, tol=1e-3), reference.components_)
 
 
+def test_the_ica_basis_on_one_copy_of_the_sample_is_the_basis_of_the_public_steps():
+    """train_region centres its float64 sample in place (one copy, not three): k and the basis
+    are those of choose_k and fit_basis, to the bit, sampled or not (issue 12)."""
+    from model.training import BASIS_FRAMES, _ica_basis, basis_sample, choose_k, fit_basis, whitening_gram
+    rng = np.random.default_rng(4)
+    for n_frames in (300, BASIS_FRAMES + 500):
+        X = (rng.normal(size=(n_frames, 700)) + rng.normal(size=(1, 700)) * 5).astype(np.float32)
+        C = basis_sample(X.T).astype(np.float64)
+        gram = whitening_gram(C)
+        k = choose_k(C, gram=gram)
+        expected = fit_basis(C, "ica", k, seed=0, gram=gram)
+        basis, k_found = _ica_basis(basis_sample(X.T).astype(np.float64), None, 0, threads=1)
+        assert k_found == k and np.array_equal(basis, expected)
+
+
 def test_video_iteration_on_a_reader_thread_gives_the_decoded_frames(tmp_path):
     """Sequential frames come from a reader thread: the same frames as random access, in
     order; a consumer that stops early stops the thread; a decode error reaches the consumer."""
