@@ -4,7 +4,7 @@ VENV   ?= .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed-stamp
 
-.PHONY: demo test test-slow bench lint screenshots clean-venv
+.PHONY: demo test test-slow bench lint screenshots clean-venv bytecode
 
 # (Re)install only when the project's requirements change; fast when done.
 $(STAMP): pyproject.toml
@@ -13,19 +13,25 @@ $(STAMP): pyproject.toml
 	@$(PY) -m pip install --quiet -e '.[test]'
 	@touch $(STAMP)
 
-demo: $(STAMP)
+# The project's own bytecode, compiled ahead: a headless command then starts without compiling
+# its modules (~0.12 s of `coart analyze`'s start-up), even where PYTHONDONTWRITEBYTECODE is set.
+# Up-to-date files are only checked, so this is quick on every run.
+bytecode: $(STAMP)
+	@$(PY) -m compileall -q app model widgets characters >/dev/null
+
+demo: bytecode
 	@$(VENV)/bin/coart --demo
 
-test: $(STAMP)
+test: bytecode
 	QT_QPA_PLATFORM=offscreen $(PY) -m pytest -q -m "not slow"
 
-test-slow: $(STAMP)
+test-slow: bytecode
 	QT_QPA_PLATFORM=offscreen $(PY) -m pytest -q -m slow
 
-bench: $(STAMP)
+bench: bytecode
 	@$(VENV)/bin/coart bench
 
-lint: $(STAMP)
+lint: bytecode
 	@$(VENV)/bin/lint-imports
 
 clean-venv:
@@ -33,7 +39,7 @@ clean-venv:
 
 # The README's pictures: each page of the demo project, rendered offscreen at the window's
 # default size and at a laptop's and a desktop's, plus the start screen (no project).
-screenshots: $(STAMP)
+screenshots: bytecode
 	@mkdir -p docs/screenshots
 	@for page in capture regions labels train character perform; do \
 		QT_QPA_PLATFORM=offscreen $(VENV)/bin/coart --demo --page $$page \
