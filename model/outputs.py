@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import os
 import re
-import secrets
 import stat
 from collections.abc import Iterable, Iterator
 from contextlib import contextmanager
@@ -175,7 +174,7 @@ def _check_frames_folder(target: Path, force: bool) -> None:
 
 def _partial_name(target: Path, kind: str) -> Path:
     # The suffix is kept: OpenCV and Pillow choose the container from it.
-    return target.with_name(f".{target.name}.{os.getpid()}-{secrets.token_hex(4)}.{kind}{target.suffix}")
+    return target.with_name(f".{target.name}.{os.getpid()}-{os.urandom(4).hex()}.{kind}{target.suffix}")
 
 
 def _pid_alive(pid: int) -> bool:

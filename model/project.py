@@ -52,7 +52,7 @@ validate, stale_regions, training_summary, analyzer).
 from __future__ import annotations
 
 import copy
-import uuid
+import os
 from pathlib import Path
 from typing import Any, Callable
 
@@ -88,7 +88,7 @@ class Project(ProjectFiles, ProjectCharacterFiles, ProjectEngine):
                  led_params: LedParams | None = None, led_reference: np.ndarray | None = None,
                  settings: dict | None = None):
         self.path: Path | None = None
-        self.uid = uuid.uuid4().hex
+        self.uid = os.urandom(16).hex()   # an opaque id (uuid4's width; uuid costs an import)
         self.template = template
         self.labels = labels
         self.led_params = led_params or LedParams()

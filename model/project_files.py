@@ -10,7 +10,6 @@ manifest this document was read from (``_manifest_sha``, a save refuses when it 
 from __future__ import annotations
 
 import os
-import secrets
 import shutil
 from pathlib import Path
 from typing import TYPE_CHECKING, Callable
@@ -88,7 +87,7 @@ class ProjectFiles:
         (replacing an existing project only with ``overwrite``, under its lock)."""
         path = Path(path).absolute()
         _remove_stale_builds(path)
-        build = path.with_name(f".{path.name}.new-{secrets.token_hex(4)}")
+        build = path.with_name(f".{path.name}.new-{os.urandom(4).hex()}")
         try:
             self.save(build)
             lock.acquire(build, "creating")
@@ -522,7 +521,7 @@ def _move_into_place(build: Path, path: Path, *, overwrite: bool) -> None:
     if not storage.is_project_folder(path):
         if not _looks_like_interrupted_create(path):
             raise ProjectSaveError(f"{path}: is not a CoArt project; not replacing it")
-    old = path.with_name(f".{path.name}.old-{secrets.token_hex(4)}")
+    old = path.with_name(f".{path.name}.old-{os.urandom(4).hex()}")
     with lock.holding(path, "replacing"):
         os.rename(path, old)
         os.rename(build, path)

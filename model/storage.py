@@ -54,7 +54,6 @@ import hashlib
 import json
 import os
 import re
-import secrets
 import stat
 from dataclasses import dataclass, field
 from pathlib import Path, PurePosixPath
@@ -409,7 +408,7 @@ class _SaveTransaction:
         """Temp file, fsync, os.replace. ``new_file``: the target is this save's to remove on
         failure (a fresh asset name), not a file that existed before (the manifest)."""
         self.mkdirs(target.parent)
-        tmp = target.with_name(f".{target.name}.{secrets.token_hex(4)}.tmp")
+        tmp = target.with_name(f".{target.name}.{os.urandom(4).hex()}.tmp")
         fd = _os_open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644)
         try:
             try:

@@ -41,7 +41,6 @@ from dataclasses import dataclass
 
 import cv2
 import numpy as np
-from threadpoolctl import threadpool_limits
 
 from model.catalogue import PHASES, PSEUDO_BASE, is_pseudo, muscle_name
 from model.errors import CancelledError, TrainingError
@@ -385,6 +384,7 @@ def whitening_gram(C: np.ndarray, threads: int = 1) -> np.ndarray:
 
 
 def _gram_of_centred(XT: np.ndarray, threads: int = 1) -> np.ndarray:
+    from threadpoolctl import threadpool_limits   # here: analysis imports this module, never trains
     with threadpool_limits(limits=max(int(threads), 1), user_api="blas"):
         return XT @ XT.T
 
@@ -641,6 +641,7 @@ def train_region(region: Region | str, X: np.ndarray, muscle: np.ndarray, intens
         # The matrices are small (a few thousand pixels x a few hundred frames): BLAS threads
         # cost more than they give (measured: the SVD of choose_k took 0.6 s threaded, 5 ms not),
         # except in the Gram product, which keeps the limit in force.
+        from threadpoolctl import threadpool_limits
         gram_threads = blas_threads()
         with threadpool_limits(limits=1):
             # Only the sample the basis is fitted on is held in float64 (rows of X gathered:
