@@ -777,7 +777,10 @@ def collect_training_data(source, template: Template, labels: Labels, normaliser
         if needed and result.points is not None:
             box = descriptor.blurred_box(img, result.points).ravel()
             for name, row in needed:
-                X[name][row] = box[plan[name][5]] * plan[name][6]
+                # Gathered and weighted in the CR's row itself (no temporaries: the same values).
+                vector = X[name][row]
+                np.take(box, plan[name][5], out=vector)
+                np.multiply(vector, plan[name][6], out=vector)
                 found[name][row] = True
         if progress is not None and i % 50 == 0:
             progress(0.5 * i / max(last, 1), f"tracking frame {i}/{last + 1}")
