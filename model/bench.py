@@ -373,19 +373,19 @@ def _time_train_command(paths, n_frames: int = 9000) -> dict:
     with open_source(paths.train_video) as source:
         session = np.stack(list(source))
     labels = json.loads(Path(paths.labels_json).read_text(encoding="utf-8"))
-    rng = np.random.default_rng(0)
-    takes, segments, total = [], [], 0
-    while total < n_frames:
-        take = session[:n_frames - total]
-        if total:
-            take = np.clip(take + rng.integers(-2, 3, take.shape), 0, 255).astype(np.uint8)
-        segments += [{**g, "start": g["start"] + total, "end": g["end"] + total}
-                     for g in labels["segments"] if g["end"] < len(take)]
-        takes.append(take)
-        total += len(take)
+    starts = range(0, n_frames, len(session))
+    segments = [{**g, "start": g["start"] + start, "end": g["end"] + start}
+                for start in starts for g in labels["segments"] if g["end"] < min(len(session), n_frames - start)]
+
+    def calibration():   # streamed to the writer: the repeats are never all in memory
+        rng = np.random.default_rng(0)
+        for start in starts:
+            for frame in session[:n_frames - start]:
+                yield frame if start == 0 else np.clip(frame + rng.integers(-2, 3, frame.shape),
+                                                       0, 255).astype(np.uint8)
     with tempfile.TemporaryDirectory(prefix="coart-bench-train-") as tmp:
         folder = Path(tmp)
-        write_video(folder / "calibration.mp4", np.concatenate(takes), fps=30)
+        total = write_video(folder / "calibration.mp4", calibration(), fps=30)
         (folder / "labels.json").write_text(json.dumps({**labels, "segments": segments}), encoding="utf-8")
         cli = [sys.executable, "-m", "app.cli"]
         root = Path(__file__).resolve().parents[1]
