@@ -142,10 +142,7 @@ class ImageFolderSource(FrameSource):
             raise SourceError(f"image folder {path} does not exist")
         first = self._load(self._files[0])
         self._native_shape = first.shape
-        self._source_shape = (first.shape[1], first.shape[0])
-        # The first frame's grey at its own size: the luma plane is used only where it matches.
-        self._first_grey = to_working_grey(first, self._source_shape, colour_order="BGR")
-        self.size, self.scale = working_shape(self._source_shape, working_size)
+        self.size, self.scale = working_shape((first.shape[1], first.shape[0]), working_size)
         self.fps = float(fps)
         self.count = len(self._files)
 
