@@ -156,6 +156,15 @@ def test_the_ica_basis_on_one_copy_of_the_sample_is_the_basis_of_the_public_step
         assert k_found == k and np.array_equal(basis, expected)
 
 
+def test_the_blockwise_mean_of_rows_is_numpys_to_the_bit():
+    from model.training import _mean_of_rows
+    rng = np.random.default_rng(6)
+    X = (rng.normal(size=(1500, 613)) * rng.uniform(0.01, 100, (1500, 1))).astype(np.float32)
+    for rows in (np.arange(1500), np.flatnonzero(rng.random(1500) < 0.3), np.array([42]),
+                 np.arange(0, 1500, 7)[::-1]):
+        assert np.array_equal(_mean_of_rows(X, rows, block=64), X[rows].astype(np.float64).mean(axis=0))
+
+
 def test_video_iteration_on_a_reader_thread_gives_the_decoded_frames(tmp_path):
     """Sequential frames come from a reader thread: the same frames as random access, in
     order; a consumer that stops early stops the thread; a decode error reaches the consumer."""
