@@ -46,6 +46,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from model.aligned import aligned_copy, aligned_empty
 from model.catalogue import MUSCLES, N_MUSCLES, PSEUDO_BASE, components, muscle_name
 from model.errors import CancelledError, SourceError, TrainingError
 from model.leds import LedParams
@@ -613,8 +614,11 @@ def _fold_descriptor(model: RegionModel, region, descriptor: Descriptor
     images = weighted.reshape(-1, *shape)
     if descriptor.blur > 0:
         ksize = descriptor.blur_ksize
-        images = np.stack([cv2.GaussianBlur(image, (ksize, ksize), descriptor.blur,
-                                            borderType=cv2.BORDER_CONSTANT) for image in images])
+        blurred = aligned_empty(images.shape, np.float32)
+        for image, out in zip(images, blurred):   # aligned in and out: the same bits every run
+            cv2.GaussianBlur(aligned_copy(image), (ksize, ksize), descriptor.blur, dst=out,
+                             borderType=cv2.BORDER_CONSTANT)
+        images = blurred
     return rectangle, np.ascontiguousarray(images[:, rectangle[0], rectangle[1]].reshape(len(images), -1))
 
 
