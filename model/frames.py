@@ -320,8 +320,10 @@ class VideoFileSource(FrameSource):
         fps = self._cap.get(cv2.CAP_PROP_FPS)
         self.fps = float(fps) if fps and np.isfinite(fps) and fps > 0 else DEFAULT_FPS
         self._source_shape = (first.shape[1], first.shape[0])
-        # The first frame's grey at its own size: the luma plane is used only where it matches.
-        self._first_grey = to_working_grey(first, self._source_shape, colour_order="BGR")
+        # The first frame's grey at its own size, until the first sequential read has decided
+        # whether the luma plane gives it (_sequential_capture); then the decision is kept.
+        self._first_grey: np.ndarray | None = to_working_grey(first, self._source_shape, colour_order="BGR")
+        self._luma_grey: np.ndarray | None = None
         self.size, self.scale = working_shape(self._source_shape, working_size)
         self._working_size = working_size
 
@@ -391,16 +393,22 @@ class VideoFileSource(FrameSource):
         gives exactly the BGR→grey of the first frame (a grey video: the actor's IR camera);
         else (the video has colour, or its decoder gives no luma plane) a BGR capture, no LUT,
         frame 0 still to read. Reading the plane skips YUV→BGR and BGR→grey: measured 0.335 →
-        0.283 ms a 320x240 H.264 frame."""
+        0.283 ms a 320x240 H.264 frame. Decided on the first sequential read and kept, so a
+        colour video is opened and its frame 0 decoded twice only once per source."""
         name, threads = f"video {self._path}", self._sequential_decoder_threads()
         cap = _open_capture(str(self._path), name, decoder_threads=threads)
-        if cap.set(cv2.CAP_PROP_CONVERT_RGB, 0):
-            ok, plane = cap.read()
-            lut = luma_to_grey_lut(plane, self._first_grey) if ok else None
-            if lut is not None:
-                return cap, lut, cv2.LUT(plane, lut)
-        cap.release()
-        return _open_capture(str(self._path), name, decoder_threads=threads), None, None
+        first_grey = self._first_grey   # a local: two readers may decide at once (alike)
+        if first_grey is not None or self._luma_grey is not None:   # undecided, or luma
+            if cap.set(cv2.CAP_PROP_CONVERT_RGB, 0):
+                ok, plane = cap.read()
+                if first_grey is not None:   # the first read decides, once per source
+                    self._luma_grey = luma_to_grey_lut(plane, first_grey) if ok else None
+                    self._first_grey = None
+                if ok and self._luma_grey is not None:
+                    return cap, self._luma_grey, cv2.LUT(plane, self._luma_grey)
+            cap.release()
+            cap = _open_capture(str(self._path), name, decoder_threads=threads)
+        return cap, None, None
 
     def close(self) -> None:
         with self._lock:
@@ -428,10 +436,7 @@ class CameraSource(FrameSource):
         self.count = None
         fps = self._cap.get(cv2.CAP_PROP_FPS)
         self.fps = float(fps) if fps and np.isfinite(fps) and fps > 0 else DEFAULT_FPS
-        self._source_shape = (first.shape[1], first.shape[0])
-        # The first frame's grey at its own size: the luma plane is used only where it matches.
-        self._first_grey = to_working_grey(first, self._source_shape, colour_order="BGR")
-        self.size, self.scale = working_shape(self._source_shape, working_size)
+        self.size, self.scale = working_shape((first.shape[1], first.shape[0]), working_size)
 
     def _grab_frame(self) -> np.ndarray | None:
         with self._lock:

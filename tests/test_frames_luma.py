@@ -93,3 +93,16 @@ def test_reading_planes_leaves_opencv_logging_as_it_was(tmp_path):
         first_two.close()   # stopped early
         list(source)
     assert cv2.utils.logging.getLogLevel() == before
+
+
+def test_the_decision_is_kept_for_the_next_reads(tmp_path):
+    grey, colour = tmp_path / "grey.mp4", tmp_path / "colour.mp4"
+    write_video(grey, _grey_frames(6), fps=30)
+    rng = np.random.default_rng(1)
+    write_video(colour, [rng.integers(0, 256, (240, 320, 3), dtype=np.uint8) for _ in range(4)], fps=30)
+    for path, luma in ((grey, LIMITED_RANGE_GREY), (colour, None)):
+        with VideoFileSource(path) as source:
+            first = np.stack(list(source))
+            assert source._luma_grey is luma and source._first_grey is None
+            np.testing.assert_array_equal(np.stack(list(source)), first)
+            np.testing.assert_array_equal(first, np.stack([source.read(i) for i in range(len(source))]))
