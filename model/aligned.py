@@ -23,9 +23,3 @@ def aligned_empty(shape: tuple[int, ...], dtype) -> np.ndarray:
     start = -raw.ctypes.data % ALIGNMENT
     return raw[start:start + nbytes].view(dtype).reshape(shape)
 
-
-def aligned_copy(array: np.ndarray) -> np.ndarray:
-    """`array`'s values in an aligned_empty array of its shape and dtype."""
-    out = aligned_empty(array.shape, array.dtype)
-    out[...] = array
-    return out

@@ -46,7 +46,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from model.aligned import aligned_copy, aligned_empty
+from model.aligned import aligned_empty
 from model.catalogue import MUSCLES, N_MUSCLES, PSEUDO_BASE, components, muscle_name
 from model.errors import CancelledError, SourceError, TrainingError
 from model.leds import LedParams
@@ -609,14 +609,17 @@ def _fold_descriptor(model: RegionModel, region, descriptor: Descriptor
     radius = descriptor.blur_ksize // 2 if descriptor.blur > 0 else 0
     rectangle = (slice(max(int(rows.min()) - radius, 0), min(int(rows.max()) + radius + 1, shape[0])),
                  slice(max(int(cols.min()) - radius, 0), min(int(cols.max()) + radius + 1, shape[1])))
-    weighted = np.zeros((len(model.M), shape[0] * shape[1]), np.float32)
+    # Both stacks aligned, so each image lies at the same address offset in every run: the
+    # blur gives the same bits (model.aligned).
+    weighted = aligned_empty((len(model.M), shape[0] * shape[1]), np.float32)
+    weighted[...] = 0
     weighted[:, index] = model.M * descriptor.pixel_weights(region)[None, :]
     images = weighted.reshape(-1, *shape)
     if descriptor.blur > 0:
         ksize = descriptor.blur_ksize
         blurred = aligned_empty(images.shape, np.float32)
-        for image, out in zip(images, blurred):   # aligned in and out: the same bits every run
-            cv2.GaussianBlur(aligned_copy(image), (ksize, ksize), descriptor.blur, dst=out,
+        for image, out in zip(images, blurred):
+            cv2.GaussianBlur(image, (ksize, ksize), descriptor.blur, dst=out,
                              borderType=cv2.BORDER_CONSTANT)
         images = blurred
     return rectangle, np.ascontiguousarray(images[:, rectangle[0], rectangle[1]].reshape(len(images), -1))

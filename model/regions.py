@@ -14,7 +14,7 @@ import cv2
 import numpy as np
 
 import resources
-from model.aligned import aligned_copy, aligned_empty
+from model.aligned import aligned_empty
 from model.catalogue import MUSCLES, N_MUSCLES, components, is_pseudo, muscle_name, parse_combination
 from model.errors import RegionError
 from model.fileio import MAX_IMAGE_PIXELS, atomic_write_json, read_json
@@ -73,16 +73,17 @@ class Region:
     def feather(self, frame_size: tuple[int, int], width: float = 10) -> np.ndarray:
         """float32 (h, w) blend mask: 1.0 deep inside, falling linearly to 0 at the polygon edge
         over a `width`-pixel border (inward, so a sample never bleeds outside its CR)."""
-        mask = self.mask(frame_size).astype(np.uint8)
-        # Pad so the frame border counts as outside only where the polygon actually touches it;
-        # both buffers aligned, so that every run gives the same bits (model.aligned).
-        padded = aligned_copy(cv2.copyMakeBorder(mask, 1, 1, 1, 1, cv2.BORDER_CONSTANT, value=0))
-        distance = aligned_empty(padded.shape, np.float32)
-        cv2.distanceTransform(padded, cv2.DIST_L2, cv2.DIST_MASK_PRECISE, dst=distance)
-        distance = distance[1:-1, 1:-1]
+        mask = self.mask(frame_size)
         if width <= 0:
             return mask.astype(np.float32)
-        return np.clip(distance / float(width), 0.0, 1.0).astype(np.float32)
+        # Padded so the frame border counts as outside only where the polygon actually touches
+        # it; both buffers aligned, so that every run gives the same bits (model.aligned).
+        padded = aligned_empty((mask.shape[0] + 2, mask.shape[1] + 2), np.uint8)
+        padded[...] = 0
+        padded[1:-1, 1:-1] = mask
+        distance = aligned_empty(padded.shape, np.float32)
+        cv2.distanceTransform(padded, cv2.DIST_L2, cv2.DIST_MASK_PRECISE, dst=distance)
+        return np.clip(distance[1:-1, 1:-1] / float(width), 0.0, 1.0).astype(np.float32)
 
     def to_dict(self) -> dict:
         d = {"name": self.name, "muscles": list(self.muscles),

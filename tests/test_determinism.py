@@ -9,7 +9,7 @@ import hashlib
 
 import numpy as np
 
-from model.aligned import ALIGNMENT, aligned_copy, aligned_empty
+from model.aligned import ALIGNMENT, aligned_empty
 
 
 def _digest(array):
@@ -21,9 +21,6 @@ def test_aligned_arrays_start_at_the_alignment():
         a = aligned_empty(shape, dtype)
         assert a.shape == shape and a.dtype == dtype and a.flags.c_contiguous
         assert a.ctypes.data % ALIGNMENT == 0 or a.size == 0
-    source = np.arange(12, dtype=np.float32).reshape(3, 4)[:, 1:]
-    copy = aligned_copy(source)
-    assert np.array_equal(copy, source) and copy.ctypes.data % ALIGNMENT == 0
 
 
 def _heap_noise(i):
