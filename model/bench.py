@@ -396,8 +396,9 @@ def _time_train_command(paths, n_frames: int = 9000) -> dict:
         done = subprocess.run([sys.executable, "-c", _PEAK_RSS_AFTER_CLI, "train", str(folder / "p.coart")],
                               check=True, capture_output=True, text=True, cwd=root)
         seconds = time.perf_counter() - t0
-    peak_kb = int(done.stderr.rsplit("VmHWM:", 1)[1].split()[0])
-    return {"frames": int(total), "seconds": seconds, "peak_rss_mb": peak_kb / 1024}
+    peak = done.stderr.rsplit("VmHWM:", 1)
+    return {"frames": int(total), "seconds": seconds,
+            "peak_rss_mb": int(peak[1].split()[0]) / 1024 if len(peak) == 2 else None}
 
 
 # The CLI, then its own peak resident memory (VmHWM: since exec, unlike ru_maxrss, which keeps
@@ -405,7 +406,11 @@ def _time_train_command(paths, n_frames: int = 9000) -> dict:
 _PEAK_RSS_AFTER_CLI = """import sys
 from app.cli import main
 code = main()
-print([line for line in open('/proc/self/status') if line.startswith('VmHWM:')][0], file=sys.stderr)
+try:   # Linux; elsewhere no figure
+    with open('/proc/self/status') as status:
+        print(*[line for line in status if line.startswith('VmHWM:')], file=sys.stderr)
+except OSError:
+    pass
 sys.exit(code)
 """
 
@@ -529,7 +534,8 @@ def format_report(r: dict) -> str:
     if r.get("train_command"):
         t = r["train_command"]
         lines.append(f"  coart train of a {t['frames']}-frame calibration (decode, tracking, training; "
-                     f"all cores): {t['seconds']:.2f} s, peak RSS {t['peak_rss_mb']:.0f} MB")
+                     f"all cores): {t['seconds']:.2f} s, peak RSS "
+                     + ("n/a" if t["peak_rss_mb"] is None else f"{t['peak_rss_mb']:.0f} MB"))
     if r.get("startup"):
         lines.append(f"  start-up, coart analyze of 10 frames: {r['startup']['median_s']:.2f} s wall")
     return "\n".join(lines)

@@ -729,12 +729,10 @@ def _is_safe_relative(rel: str) -> bool:
                                                               for p in parts)
 
 
-def _link_on_the_way(root: Path, rel: str, folders: dict[str, str | None] | None = None
-                     ) -> str | None:
+def _link_on_the_way(root: Path, rel: str, folders: dict[str, str | None]) -> str | None:
     """Why the file ``rel`` of the project ``root`` is refused: a link or special file at the
     file or any folder on the way to it (never followed); None if there is none. `folders`
     remembers the folders' answers across the files of one check (assets share folders)."""
-    folders = {} if folders is None else folders
     parts = rel.split("/")
     for i in range(1, len(parts) + 1):
         sub = "/".join(parts[:i])
@@ -771,8 +769,8 @@ def _check_assets(folder: Path, manifest_path: Path, entries: dict):
 def _asset_problem(root: Path, ref: AssetRef, folders: dict[str, str | None]) -> str | None:
     """Why the asset's file is not usable; None if it is intact. Its path is a safe relative
     one (no "..", checked with the manifest), so with no link on the way the file lies inside
-    the project: one lstat per folder per load and one stat per file (a project opens with
-    ~150 assets)."""
+    the project: one lstat per folder per load, an lstat and a stat per file (a project opens
+    with ~150 assets)."""
     path = root / ref.path
     try:
         link = _link_on_the_way(root, ref.path, folders)
