@@ -238,6 +238,8 @@ SMALL_VIDEO_PIXELS = 640 * 480
 # hand-over per frame costs more than the GIL-free decode it overlaps at 320x240.
 PREFETCH_CHUNK = 8
 PREFETCH_CHUNKS = 4
+# How often a reader blocked on a full queue looks whether its consumer stopped.
+PREFETCH_PUT_TIMEOUT_S = 0.1
 
 
 def prefetched(frames: Callable[[], Iterator[np.ndarray]]) -> Iterator[np.ndarray]:
@@ -253,7 +255,7 @@ def prefetched(frames: Callable[[], Iterator[np.ndarray]]) -> Iterator[np.ndarra
     def hand_over(item) -> bool:
         while not stop.is_set():
             try:
-                chunks.put(item, timeout=0.1)
+                chunks.put(item, timeout=PREFETCH_PUT_TIMEOUT_S)
                 return True
             except queue.Full:
                 continue
@@ -289,9 +291,24 @@ def prefetched(frames: Callable[[], Iterator[np.ndarray]]) -> Iterator[np.ndarra
                 yield from item
         finally:
             stop.set()
-            reader.join()
+            # A reader blocked on a full queue would wait out its put's timeout (measured:
+            # 100 ms added to every analysis stopped before the video's end); taking the
+            # chunks frees it at once.
+            while reader.is_alive():
+                _drain(chunks)
+                reader.join(timeout=0.01)
 
     return consume()
+
+
+def _drain(chunks) -> None:
+    import queue
+
+    try:
+        while True:
+            chunks.get_nowait()
+    except queue.Empty:
+        pass
 
 
 class VideoFileSource(FrameSource):

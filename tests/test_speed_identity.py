@@ -194,6 +194,29 @@ def test_video_iteration_on_a_reader_thread_gives_the_decoded_frames(tmp_path):
         list(stream)
 
 
+def test_a_consumer_that_stops_frees_a_reader_blocked_on_a_full_queue(monkeypatch):
+    """Stopping early (an islice, a cancelled analysis) does not wait out the reader's put
+    timeout: the consumer takes the chunks, so the blocked put returns and the reader stops."""
+    import threading
+    import time
+
+    import model.frames as frames_module
+    monkeypatch.setattr(frames_module, "PREFETCH_PUT_TIMEOUT_S", 120.0)
+    full = threading.Event()
+
+    def endless():
+        for i in range(10 ** 9):
+            if i == frames_module.PREFETCH_CHUNK * (frames_module.PREFETCH_CHUNKS + 1):
+                full.set()   # the queue is full and the reader blocked in put
+            yield np.zeros((2, 2), np.uint8)
+    stream = frames_module.prefetched(endless)
+    next(stream)
+    assert full.wait(60)
+    before = time.monotonic()
+    stream.close()
+    assert time.monotonic() - before < 60   # without the drain: the put's 120 s
+
+
 def test_batched_similarities_are_bitwise_those_of_one_frame(demo):
     """The batch applies each CR's projection to every frame before the next CR (cache
     reuse), with the very calls of one frame: the similarities are equal bit for bit."""
