@@ -1038,16 +1038,21 @@ def _window_moments(blobs: list[tuple[np.ndarray, tuple[int, int, int, int]]],
     one matrix product over a crop holding that union (nothing outside its box counts). Every
     sum is of integers far below 2**53, so exact in float64 whatever the order of summation:
     bit for bit cv2.moments' (a call and a dict per window: four windows of the demo 19.6 ->
-    8.7 us)."""
-    shape = blobs[0][0].shape
-    if any(weights.shape != shape for weights, _ in blobs):  # a window cut by the image edge
+    8.7 us). Windows may differ in size (LEDs of different areas get windows a pixel or two
+    apart: on a photographed face most frames): the crop then lies in the smallest of them."""
+    h, w = blobs[0][0].shape
+    for weights, _ in blobs:   # written out: two min() over generators cost 4 us a frame
+        if weights.shape[0] < h:
+            h = weights.shape[0]
+        if weights.shape[1] < w:
+            w = weights.shape[1]
+    ux0, uy0, ux1, uy1 = union
+    if ux1 > w or uy1 > h:   # a blob beyond the smallest window (one cut by the image edge)
         return [[m["m00"], m["m10"], m["m01"], m["m20"], m["m11"], m["m02"]]
                 for m in (cv2.moments(weights) for weights, _ in blobs)]
     # The crop: a square about the windows' centre holding the union, its half side rounded up so
     # that few crops (and cached moment weights) serve every frame.
-    h, w = shape
     cx, cy = w // 2, h // 2
-    ux0, uy0, ux1, uy1 = union
     reach = -(-max(cx - ux0, ux1 - 1 - cx, cy - uy0, uy1 - 1 - cy) // CROP_STEP) * CROP_STEP
     x0, y0 = max(cx - reach, 0), max(cy - reach, 0)
     x1, y1 = min(cx + reach + 1, w), min(cy + reach + 1, h)

@@ -192,6 +192,21 @@ def test_tracks_of_a_demo_like_performance_are_unchanged():
     _assert_same_tracks(frames)
 
 
+def test_tracks_of_a_photographed_face_are_unchanged(monkeypatch):
+    """LEDs of different areas get windows a pixel or two apart in size: their moments are
+    still one matrix product (over a crop within the smallest window), the same bits."""
+    from tests.realface import FaceRig, performance
+    sizes = []
+    moments = leds._window_moments
+
+    def recording(blobs, union):
+        sizes.append(len({weights.shape for weights, _ in blobs}))
+        return moments(blobs, union)
+    monkeypatch.setattr(leds, "_window_moments", recording)
+    frozen = _assert_same_tracks(performance(FaceRig(), seed=1, n_frames=120).frames)
+    assert max(sizes) > 1 and frozen.windows_seen["soft"] > 0
+
+
 # ----------------------------------------------------------------------------- the pieces
 
 def _random_blob_window(rng, size: int):
@@ -217,6 +232,28 @@ def test_batched_window_moments_are_cv2_moments_bit_for_bit():
         got = leds._window_moments(list(zip(windows, boxes)), union)
         for weights, moments in zip(windows, got):
             m = cv2.moments(weights)
+            assert moments == [m["m00"], m["m10"], m["m01"], m["m20"], m["m11"], m["m02"]]
+
+
+def test_window_moments_of_windows_of_different_sizes_are_cv2_moments_bit_for_bit(monkeypatch):
+    """A crop within the smallest window when the blobs' union fits there; else each window
+    alone (cv2.moments): bit for bit either way."""
+    rng = np.random.default_rng(2)
+    alone, moments_of = [], cv2.moments
+    monkeypatch.setattr(leds.cv2, "moments", lambda weights: alone.append(1) or moments_of(weights))
+    cases = [[np.pad(_random_blob_window(rng, 9), (size - 9) // 2) for size in sizes]
+             for sizes in ((41, 43, 41, 45), (15, 17, 19, 15), (47, 47, 49, 47))]   # LEDs centred
+    cases.append([_random_blob_window(rng, size) for size in (41, 43, 41, 45)])   # filling them
+    for case, windows in enumerate(cases):
+        windows = [w for w in windows if w.any()]
+        boxes = [cv2.boundingRect(w) for w in windows]
+        union = (min(b[0] for b in boxes), min(b[1] for b in boxes),
+                 max(b[0] + b[2] for b in boxes), max(b[1] + b[3] for b in boxes))
+        alone.clear()
+        got = leds._window_moments(list(zip(windows, boxes)), union)
+        assert bool(alone) == (case == 3)
+        for weights, moments in zip(windows, got):
+            m = moments_of(weights)
             assert moments == [m["m00"], m["m10"], m["m01"], m["m20"], m["m11"], m["m02"]]
 
 
