@@ -49,6 +49,7 @@ import numpy as np
 from model.aligned import aligned_empty
 from model.catalogue import MUSCLES, N_MUSCLES, PSEUDO_BASE, components, muscle_name
 from model.errors import CancelledError, SourceError, TrainingError
+from model.fold_cache import cached_folds, fold_key
 from model.leds import LedParams
 from model.regions import Template
 from model.registration import (DEFAULT_MAX_GAP, FrameRegistration, LedRegistrar, Registrar,
@@ -367,8 +368,8 @@ class Analyzer:
         # "pixels" models cannot fold; they gather their pixels and weight them.
         self._folded = not any(m.uses_identity for m in ordered)
         if self._folded:
-            inputs = [_fold_laplacian(*_fold_descriptor(m, r, self.descriptor), self.normaliser)
-                      for m, r in zip(ordered, template.regions)]
+            inputs = cached_folds(fold_key(ordered, template.regions, self.descriptor),
+                                  [len(m.M) for m in ordered], lambda: self._fold(ordered))
             projections = [projection for _, projection in inputs]
         else:
             self.gather_index = self.descriptor.box_index(np.concatenate([m.pixel_index for m in ordered]))
@@ -385,6 +386,10 @@ class Analyzer:
         self.median = NeutralMedian(len(self.region_names)) if neutral_median else None
         # CRs with pseudo-muscles: their class labels PSEUDO_BASE + j become combination states.
         self._pseudo = {n: models[n] for n in self.region_names if models[n].combinations}
+
+    def _fold(self, ordered: list[RegionModel]) -> list[tuple[tuple[slice, slice], np.ndarray]]:
+        return [_fold_laplacian(*_fold_descriptor(m, r, self.descriptor), self.normaliser)
+                for m, r in zip(ordered, self.template.regions)]
 
     @staticmethod
     def _check_models(template: Template, models: dict[str, RegionModel],

@@ -307,28 +307,30 @@ def _time_offline(project, video, n_frames: int) -> dict:
 
 def _time_startup(project_path: Path, video, frame_size, runs: int = 3) -> dict:
     """Wall time of a whole `coart analyze` of a 10-frame video in a fresh process, one core,
-    one BLAS thread: the median of `runs`."""
+    one BLAS thread: the median of `runs`, and the first run apart, which folds the analyzer's
+    projections into an empty per-user cache (model.fold_cache) that the others load."""
     import subprocess
     import sys
     import tempfile
 
     from model.frames import write_video
     frames = _load_frames(video, 10, frame_size)
-    env = {**os.environ, "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"}
     one_core = getattr(os, "sched_getaffinity", None) and min(os.sched_getaffinity(0))
     pin = (lambda: os.sched_setaffinity(0, {one_core})) if one_core is not None else None
     with tempfile.TemporaryDirectory() as tmp:
+        env = {**os.environ, "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1",
+               "COART_CACHE_DIR": str(Path(tmp) / "cache")}
         clip = Path(tmp) / "ten.mp4"
         write_video(clip, list(frames), fps=30)
         command = [sys.executable, "-m", "app.cli", "analyze", str(project_path), str(clip),
                    "--out", str(Path(tmp) / "states.csv")]
         walls = []
-        for _ in range(runs):
+        for _ in range(1 + runs):
             t0 = time.perf_counter()
             subprocess.run(command, env=env, preexec_fn=pin, check=True, capture_output=True,
                            cwd=Path(__file__).resolve().parents[1])
             walls.append(time.perf_counter() - t0)
-    return {"median_s": float(np.median(walls)), "runs": runs}
+    return {"median_s": float(np.median(walls[1:])), "runs": runs, "first_s": walls[0]}
 
 
 def _time_training_at(project, data: dict, n_frames: int) -> dict:
@@ -537,5 +539,6 @@ def format_report(r: dict) -> str:
                      f"all cores): {t['seconds']:.2f} s, peak RSS "
                      + ("n/a" if t["peak_rss_mb"] is None else f"{t['peak_rss_mb']:.0f} MB"))
     if r.get("startup"):
-        lines.append(f"  start-up, coart analyze of 10 frames: {r['startup']['median_s']:.2f} s wall")
+        lines.append(f"  start-up, coart analyze of 10 frames: {r['startup']['median_s']:.2f} s wall"
+                     f" (the first, folding into an empty cache: {r['startup']['first_s']:.2f} s)")
     return "\n".join(lines)

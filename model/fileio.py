@@ -277,7 +277,7 @@ def load_npz(source: str | os.PathLike | bytes, *,
         _refuse_npy(source)
     try:
         with zipfile.ZipFile(io.BytesIO(source)) as archive:
-            return _read_npz_members(archive, expected or {}, max_bytes)
+            return _read_npz_members(archive, expected or {}, max_bytes, source)
     except NpzError:
         raise
     except (zipfile.BadZipFile, zlib.error, EOFError, KeyError, ValueError, OSError,
@@ -301,15 +301,18 @@ def _refuse_npy(source: bytes) -> None:
     raise NpzError("a single .npy array, not an .npz archive")
 
 
-def _read_npz_members(archive: zipfile.ZipFile, expected: Mapping[str, tuple], max_bytes: int
-                      ) -> dict[str, np.ndarray]:
+def _read_npz_members(archive: zipfile.ZipFile, expected: Mapping[str, tuple], max_bytes: int,
+                      source: bytes) -> dict[str, np.ndarray]:
     """The members' arrays, each header checked before its data is read (so the arrays read
     never exceed `max_bytes` in all), in one pass: np.load would parse every header again
-    (measured 3.6 → 1.8 ms a model file)."""
+    (measured 3.6 → 1.8 ms a model file). A stored member (np.savez: no compression) is read
+    straight from `source`, the archive's bytes, its CRC checked as zipfile would: zipfile's
+    chunked reads cost 2.5 of the 4.9 ms a 1.2 MB archive took."""
     arrays, total = {}, 0
     for info in archive.infolist():
         name = info.filename[:-4] if info.filename.endswith(".npy") else info.filename
-        with archive.open(info) as member:
+        stored = _stored_member(source, info)
+        with (io.BytesIO(stored[:NPY_HEADER_MAX]) if stored is not None else archive.open(info)) as member:
             version = np.lib.format.read_magic(member)
             reader = (np.lib.format.read_array_header_1_0 if version == (1, 0)
                       else np.lib.format.read_array_header_2_0)
@@ -319,12 +322,40 @@ def _read_npz_members(archive: zipfile.ZipFile, expected: Mapping[str, tuple], m
             total += count * dtype.itemsize
             if total > max_bytes:
                 raise NpzError(f"its arrays expand to more than {max_bytes} bytes")
-            data = member.read(count * dtype.itemsize)
+            if stored is None:
+                data = member.read(count * dtype.itemsize)
+            else:
+                offset = member.tell()
+                data = stored[offset:offset + count * dtype.itemsize]
         if len(data) != count * dtype.itemsize:
             raise NpzError(f"damaged .npz (array {name!r} is truncated)")
         flat = np.frombuffer(data, dtype=dtype, count=count).copy()   # owned and writable
         arrays[name] = flat.reshape(shape[::-1]).T if fortran else flat.reshape(shape)
     return arrays
+
+
+# An .npy header is at most this long (numpy refuses longer ones by default), magic included.
+NPY_HEADER_MAX = 10_000 + 16
+_LOCAL_HEADER = 30   # bytes of a zip local file header before its name and extra field
+
+
+def _stored_member(source: bytes, info: zipfile.ZipInfo) -> memoryview | None:
+    """The data of an uncompressed, unencrypted member as a view of the archive's bytes, its
+    CRC checked (NpzError if it does not match); None for any other member (zipfile reads it)."""
+    if info.compress_type != zipfile.ZIP_STORED or info.flag_bits & 0x1:
+        return None
+    start = info.header_offset
+    header = source[start:start + _LOCAL_HEADER]
+    if len(header) != _LOCAL_HEADER or header[:4] != b"PK\x03\x04":
+        return None
+    begin = start + _LOCAL_HEADER + int.from_bytes(header[26:28], "little") \
+        + int.from_bytes(header[28:30], "little")
+    data = memoryview(source)[begin:begin + info.compress_size]
+    if len(data) != info.compress_size or info.compress_size != info.file_size:
+        return None
+    if zlib.crc32(data) != info.CRC:
+        raise NpzError(f"damaged .npz (bad CRC of {info.filename!r})")
+    return data
 
 
 def _check_npz_member(name: str, shape: tuple, dtype: np.dtype, expected: Mapping[str, tuple]) -> None:

@@ -40,11 +40,11 @@ def test_bench_reports_every_stage_and_the_scikit_learn_path(quick_report):
 def test_the_full_report_formats_start_up_and_training_at_scale(quick_report):
     report = copy.deepcopy(quick_report)
     report["training"].update(regions=9, scaled=[{"frames": 9000, "seconds": 4.2, "peak_mb": 300.0}])
-    report["startup"] = {"median_s": 0.25, "runs": 3}
+    report["startup"] = {"median_s": 0.25, "runs": 3, "first_s": 0.31}
     report["train_command"] = {"frames": 9000, "seconds": 4.5, "peak_rss_mb": 390.0}
     text = format_report(report)
     assert "coart train of a 9000-frame calibration" in text and "4.50 s, peak RSS 390 MB" in text
     report["train_command"]["peak_rss_mb"] = None   # no /proc (not Linux)
     assert "4.50 s, peak RSS n/a" in format_report(report)
     assert "training all CRs at 9000 frames: 4.20 s, peak 300 MB" in text
-    assert "start-up, coart analyze of 10 frames: 0.25 s" in text
+    assert "start-up, coart analyze of 10 frames: 0.25 s" in text and "empty cache: 0.31 s" in text

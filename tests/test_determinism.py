@@ -27,8 +27,15 @@ def _heap_noise(i):
     return [np.empty(1000 + i * 3331, np.uint8), np.empty(77 + i * 13, np.float32)]
 
 
-def test_feathers_are_the_same_whatever_the_heap():
+def _folding_every_build(monkeypatch):
+    """Analyzers that fold their projections themselves (no per-user cache of the folds)."""
+    import model.analysis
+    monkeypatch.setattr(model.analysis, "cached_folds", lambda key, rows, fold: fold())
+
+
+def test_feathers_are_the_same_whatever_the_heap(monkeypatch):
     """The photographed face's template: its feathers came out two ways in twelve builds."""
+    _folding_every_build(monkeypatch)
     from model.regions import Template
     from tests.realface import FaceRig
     template = Template.from_dict(FaceRig().regions())
@@ -44,7 +51,8 @@ def test_feathers_are_the_same_whatever_the_heap():
     assert len(feathers) == 1
 
 
-def test_projections_are_the_same_in_every_build():
+def test_projections_are_the_same_in_every_build(monkeypatch):
+    _folding_every_build(monkeypatch)
     from model.demo_project import ensure_demo_project
     from model.project import Project
     project = Project.open(ensure_demo_project(), read_only=True)

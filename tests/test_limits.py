@@ -339,3 +339,19 @@ def test_a_truncated_npz_member_is_damaged():
         z.writestr("x.npy", npy)
     with pytest.raises(NpzError, match="damaged"):
         load_npz(buf.getvalue())
+
+
+def test_npz_members_stored_or_compressed_read_alike_and_a_flipped_byte_is_damage():
+    """Stored members are read straight from the archive's bytes, their CRC checked as zipfile
+    would; compressed ones (np.savez_compressed) through zipfile."""
+    arrays = {"M": np.arange(600, dtype=np.float32).reshape(20, 30), "index": np.arange(7)}
+    stored = npz_bytes(arrays)
+    compressed = io.BytesIO()
+    np.savez_compressed(compressed, **arrays)
+    for data in (stored, compressed.getvalue()):
+        read = load_npz(data)
+        assert all(np.array_equal(read[k], v) for k, v in arrays.items())
+    damaged = bytearray(stored)
+    damaged[stored.index(np.float32(300).tobytes())] ^= 0x40   # inside M's data
+    with pytest.raises(NpzError, match="damaged"):
+        load_npz(bytes(damaged))
