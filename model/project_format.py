@@ -97,6 +97,8 @@ def decode_settings(value) -> dict:
         raise ProjectLoadError(f"settings: feather_width must be a number 0..1000, got {width!r}")
     if settings["registration"] not in REGISTRATIONS:
         raise ProjectLoadError(f"settings: registration must be one of {', '.join(REGISTRATIONS)}")
+    if settings["puppet"] == {}:   # the defaults, valid: no need to import model.puppet (6 ms)
+        return settings
     from model.puppet import check_puppet_settings   # late: model.puppet imports the analysis
     try:   # validated, but kept as written (its users fill in the defaults): saves stay byte-identical
         check_puppet_settings(settings["puppet"])

@@ -313,3 +313,9 @@ def test_auto_blink_is_deterministic_so_takes_replay():
     chain.reset()
     np.testing.assert_array_equal(np.stack([chain.process(frame(i)).state for i in range(600)]),
                                   runs[0])
+
+
+def test_the_empty_puppet_setting_that_project_open_does_not_check_is_valid():
+    """Project.open skips model.puppet's check for {} (the default): it must pass it."""
+    from model.puppet import DEFAULT_PUPPET
+    assert check_puppet_settings({}) == check_puppet_settings(DEFAULT_PUPPET)
