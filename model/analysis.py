@@ -278,8 +278,9 @@ class _AllRegions:
         of them (1.2 MB on the demo, more than L2) streaming in again for every frame."""
         coefficients = np.zeros((len(pixels), *self.coefficients.shape), np.float32)
         for row, (projection, inputs, own) in enumerate(self._projecting):
-            for frame, frame_pixels in zip(coefficients, pixels[:, inputs]):
-                frame[row, :len(own)] = np.dot(projection, frame_pixels)
+            # A stack of matrix-vector products: matmul runs the GEMV of np.dot for each frame
+            # (the same bits, test) in one call (offline 37 → 23 us a frame).
+            np.matmul(projection, pixels[:, inputs, None], out=coefficients[:, row, :len(own), None])
         # _similarities_of_coefficients on all frames at once: elementwise operations, the
         # einsum's reduction over each row and matmul's GEMV per (frame, CR) are the very
         # kernels of one frame (bit-identical, test), in 5 numpy calls instead of 5 per frame.
