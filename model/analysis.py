@@ -378,8 +378,12 @@ class Analyzer:
             projections = [None if m.uses_identity else np.ascontiguousarray(m.M) for m in ordered]
         self.classifier = _AllRegions(ordered, projections)
         if self._folded:
-            # (where in features(), where in the warped box, its shape), for each CR.
-            self._rectangles = [(r.pixels, (rows, cols), (rows.stop - rows.start, cols.stop - cols.start))
+            # Every frame is warped into one box, so each CR's rectangle of it is a view made
+            # once: (where in features(), that view, its shape), for each CR (the copies 30 → 24
+            # us a frame, and the warp allocates nothing).
+            bx0, by0, bx1, by1 = self.normaliser.box
+            self._box = np.empty((by1 - by0, bx1 - bx0), np.float32)
+            self._rectangles = [(r.pixels, self._box[rows, cols], (rows.stop - rows.start, cols.stop - cols.start))
                                 for ((rows, cols), _), r in zip(inputs, self.classifier.regions)]
         self._last_normalised: np.ndarray | None = None
         self._warped_box: np.ndarray | None = None  # the folded path's, until last_normalised is read
@@ -540,13 +544,13 @@ class Analyzer:
         else its blurred, feathered pixels; written into `out` (float32, contiguous) when
         given. Also sets last_normalised."""
         if self._folded:
-            box = self.normaliser.warp_box(img, leds)
-            self._warped_box, self._last_normalised = box, None
+            self._warped_box = self.normaliser.warp_box(img, leds, out=self._box)
+            self._last_normalised = None
             # Allocated after the warp, whose temporaries are then free (measured 13 us/frame
             # live against allocating first).
             pixels = np.empty(self.classifier.n_inputs, np.float32) if out is None else out
-            for in_pixels, in_box, shape in self._rectangles:
-                pixels[in_pixels].reshape(shape)[...] = box[in_box]
+            for in_pixels, rectangle, shape in self._rectangles:
+                pixels[in_pixels].reshape(shape)[...] = rectangle
             return pixels
         normalised, box = self.descriptor.compute(img, leds)
         self._warped_box, self._last_normalised = None, normalised

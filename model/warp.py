@@ -142,9 +142,9 @@ class PoseNormaliser:
         sy1 = min(max(math.ceil(max(ys)) + 2, sy0 + 1), h)
         return sx0, sy0, sx1, sy1
 
-    def warp_box(self, img: np.ndarray, leds) -> np.ndarray:
-        """The warped pixels of the box (roi + kernel margin, `box`), float32; `roi_in_box`
-        locates the roi in it."""
+    def warp_box(self, img: np.ndarray, leds, out: np.ndarray | None = None) -> np.ndarray:
+        """The warped pixels of the box (roi + kernel margin, `box`), float32, written into
+        `out` (float32, the box's shape) when given; `roi_in_box` locates the roi in it."""
         img = self._check_frame(img)
         c = self.coefficients(leds).tolist()
         c1, c2, c3, c4, c5, c6, c7, c8 = c
@@ -157,7 +157,7 @@ class PoseNormaliser:
         rows = self._row_basis @ k
         map_x = rows[:, 0:2] @ self._col_basis
         map_y = rows[:, 2:4] @ self._col_basis
-        return cv2.remap(source, map_x, map_y, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+        return cv2.remap(source, map_x, map_y, cv2.INTER_LINEAR, dst=out, borderMode=cv2.BORDER_REPLICATE)
 
     def full_frame(self, patch: np.ndarray) -> np.ndarray:
         """The (h, w) frame of a box-sized patch: the roi's part of it, 0 elsewhere."""

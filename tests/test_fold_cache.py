@@ -51,7 +51,7 @@ def test_a_second_analyzer_loads_the_folds_with_the_same_bits_and_states(demo, c
     assert len(calls) == len(project.template.regions)   # nothing folded again
     for a, b in zip(folded.classifier._projecting, loaded.classifier._projecting):
         assert a[0].tobytes() == b[0].tobytes() and a[1] == b[1]
-    assert folded._rectangles == loaded._rectangles
+    assert [(p, s) for p, _, s in folded._rectangles] == [(p, s) for p, _, s in loaded._rectangles]
     assert _states(folded, frames) == _states(loaded, frames)
 
 
