@@ -260,8 +260,9 @@ class _AllRegions:
         if not self.stacked:
             return self._similarities_one_by_one(pixels)
         for projection, inputs, coefficients in self._projecting:
-            # Measured: np.dot then assigning beats matmul(..., out=coefficients).
-            coefficients[...] = np.dot(projection, pixels[inputs])
+            # Measured: np.dot into the row beats assigning its result (36 → 33 us) and
+            # matmul(..., out=coefficients).
+            np.dot(projection, pixels[inputs], out=coefficients)
         return self._similarities_of_coefficients()
 
     def _similarities_of_coefficients(self) -> np.ndarray:
