@@ -10,7 +10,8 @@ MediaPipe is not a dependency of the studio: it runs in another interpreter that
 Per frame: the whole command on the performance minus the same command on its first 10 frames
 (start-up and model loading cancel), as wall time and as CPU time of the process (all its threads;
 the CPU time leaves out a loaded host's run-queue waits). Start-up: the 10-frame run's wall time.
-Each figure is the median of --runs runs, the two tools interleaved.
+Each figure comes from the medians of --runs runs (long and short apart), the two tools
+interleaved.
 """
 from __future__ import annotations
 
@@ -109,10 +110,15 @@ def main() -> int:
                 long_wall, long_cpu, out = timed(command(files["PERF.mp4"]))
                 short_wall, short_cpu, _ = timed(command(files["SHORT.mp4"]))
                 faces = out.strip() if name == "mediapipe" else faces
-                n = args.frames - SHORT
-                runs[name].append(((long_wall - short_wall) / n * 1e3, (long_cpu - short_cpu) / n * 1e3,
-                                   short_wall, long_wall))
-    med = {k: np.median(np.array(v), axis=0) for k, v in runs.items()}
+                runs[name].append((long_wall, long_cpu, short_wall, short_cpu))
+    # Per frame from the medians of the long and of the short runs: the difference of one pair
+    # of runs doubles a loaded host's noise (a slow short run gave x16 once).
+    n = args.frames - SHORT
+    med = {}
+    for name, rows in runs.items():
+        long_wall, long_cpu, short_wall, short_cpu = np.median(np.array(rows), axis=0)
+        med[name] = np.array([(long_wall - short_wall) / n * 1e3, (long_cpu - short_cpu) / n * 1e3,
+                              short_wall, long_wall])
     print(f"coart analyze vs MediaPipe face mesh, photographed face, {args.frames} frames 320x240, "
           f"one core, medians of {args.runs} (per frame = long run - {SHORT}-frame run)")
     for name in ("coart", "mediapipe"):
