@@ -8,8 +8,8 @@ cache folder (model.userdirs), one .npz per set of inputs, named by a digest of 
 fold reads; a later analyzer of the same models loads them (~2 ms), the same bits.
 
 A cache is never needed: an entry that is missing, unreadable, damaged or of other shapes is
-folded again, and one that cannot be written is skipped. Entries are written atomically; only
-the newest KEEP_ENTRIES are kept.
+folded again, and one that cannot be written is skipped. Entries are written atomically (not
+fsynced: one lost in a crash is folded again); only the KEEP_ENTRIES most recently used are kept.
 """
 from __future__ import annotations
 
@@ -25,6 +25,7 @@ from model.fileio import NpzError, atomic_write_bytes, load_npz, npz_bytes
 # Bumped whenever the fold's arithmetic changes: entries of another version are never read.
 FOLD_VERSION = 1
 KEEP_ENTRIES = 32
+STALE_TEMPORARY_S = 600
 FOLDS_FOLDER = "folds"
 
 Fold = tuple[tuple[slice, slice], np.ndarray]   # (rectangle of the warped box, projection)
@@ -102,20 +103,34 @@ def _store(folder: Path, path: Path, folds: list[Fold]) -> None:
                            for (rows, cols), _ in folds], np.int64).reshape(-1, 4)
     projections = np.concatenate([projection.ravel() for _, projection in folds]).astype(np.float32)
     try:
-        atomic_write_bytes(path, npz_bytes({"rectangles": rectangles, "projections": projections}))
+        # All or nothing, but not fsynced: a lost entry is only folded again.
+        atomic_write_bytes(path, npz_bytes({"rectangles": rectangles, "projections": projections}),
+                           durable=False)
         _prune(folder)
     except OSError:
         pass   # a read-only or full cache folder: the next analyzer folds again
 
 
 def _prune(folder: Path) -> None:
-    """Keep the newest KEEP_ENTRIES entries."""
-    entries = []
+    """Keep the KEEP_ENTRIES most recently used entries; drop a write's leftover temporary
+    file (a crash between writing and renaming) once it is STALE_TEMPORARY_S old."""
+    import time
+
+    entries, stale = [], time.time_ns() - STALE_TEMPORARY_S * 10 ** 9
     for entry in os.scandir(folder):
-        if entry.name.endswith(".npz") and entry.is_file(follow_symlinks=False):
-            entries.append((entry.stat(follow_symlinks=False).st_mtime_ns, entry.path))
-    for _, stale in sorted(entries, reverse=True)[KEEP_ENTRIES:]:
-        try:
-            os.unlink(stale)
-        except OSError:
-            pass
+        if not entry.is_file(follow_symlinks=False):
+            continue
+        modified = entry.stat(follow_symlinks=False).st_mtime_ns
+        if entry.name.endswith(".npz"):
+            entries.append((modified, entry.path))
+        elif entry.name.endswith(".tmp") and modified < stale:
+            _unlink(entry.path)
+    for _, path in sorted(entries, reverse=True)[KEEP_ENTRIES:]:
+        _unlink(path)
+
+
+def _unlink(path: str) -> None:
+    try:
+        os.unlink(path)
+    except OSError:
+        pass

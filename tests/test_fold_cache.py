@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import dataclasses
 import os
+import time
 
 import numpy as np
 import pytest
@@ -120,7 +121,13 @@ def test_only_the_newest_entries_are_kept(cache, monkeypatch):
     for i in range(3):
         cached(i)
         os.utime(cache / f"{i:040x}.npz", ns=(i * 10 ** 9, i * 10 ** 9))   # long ago
+    leftover, fresh = cache / f".{1:040x}.npz.x.tmp", cache / f".{2:040x}.npz.y.tmp"
+    for temporary, age_s in ((leftover, 3600), (fresh, 1)):
+        temporary.write_bytes(b"a write cut short")
+        when = (time.time() - age_s) * 1e9
+        os.utime(temporary, ns=(int(when), int(when)))
     cached(0)   # a hit: used again now
-    cached(9)   # a new entry: the least recently used one goes
+    cached(9)   # a new entry: the least recently used one goes, and the old leftover
     assert folded == [0, 1, 2, 9]
     assert sorted(p.stem for p in cache.glob("*.npz")) == [f"{i:040x}" for i in (0, 2, 9)]
+    assert fresh.exists() and not leftover.exists()   # a write under way is left alone
