@@ -545,8 +545,10 @@ class Analyzer:
         else its blurred, feathered pixels; written into `out` (float32, contiguous) when
         given. Also sets last_normalised."""
         if self._folded:
-            self._warped_box = self.normaliser.warp_box(img, leds, out=self._box)
-            self._last_normalised = None
+            box = self.normaliser.warp_box(img, leds, out=self._box)
+            if box is not self._box:   # OpenCV allocated anew: the rectangles view the buffer
+                self._box[...] = box
+            self._warped_box, self._last_normalised = self._box, None
             # Allocated after the warp, whose temporaries are then free (measured 13 us/frame
             # live against allocating first).
             pixels = np.empty(self.classifier.n_inputs, np.float32) if out is None else out
