@@ -50,6 +50,9 @@ def _check_new_project_place(target: Path) -> None:
 
 
 def cmd_train(args, progress_for) -> int:
+    # OpenCV's threads only spin on the descriptors of small frames (measured, collecting
+    # 9,000: CPU 7.7-9.6 → 6.2-6.6 s, wall 4.0-5.1 → 3.9-4.1 s); the fits keep BLAS's threads.
+    _one_opencv_thread()
     from model.project import Project
 
     # A damaged file is refused (one line naming it) unless the user asks to retrain over it.
@@ -90,6 +93,10 @@ def _one_compute_thread() -> None:
     import os
     for name in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
         os.environ.setdefault(name, "1")
+    _one_opencv_thread()
+
+
+def _one_opencv_thread() -> None:
     import cv2
     cv2.setNumThreads(1)
 
