@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import math
 import os
+import queue
 import re
 import threading
 from collections.abc import Callable, Iterable, Iterator
@@ -246,8 +247,6 @@ def prefetched(frames: Callable[[], Iterator[np.ndarray]]) -> Iterator[np.ndarra
     """The frames of `frames()` in order, produced on a reader thread a few chunks ahead. The
     thread stops when the consumer does (the generator closed or dropped); an error in it is
     raised in the consumer."""
-    import queue
-
     chunks: queue.Queue = queue.Queue(maxsize=PREFETCH_CHUNKS)
     stop = threading.Event()
     end = object()
@@ -301,9 +300,7 @@ def prefetched(frames: Callable[[], Iterator[np.ndarray]]) -> Iterator[np.ndarra
     return consume()
 
 
-def _drain(chunks) -> None:
-    import queue
-
+def _drain(chunks: queue.Queue) -> None:
     try:
         while True:
             chunks.get_nowait()

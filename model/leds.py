@@ -876,9 +876,7 @@ class LedTracker:
             if area == 0:
                 return None
             box = bx, by, bw, bh = cv2.boundingRect(weights)
-            # One blob clear of the window edge? (Its box reaches the edge, or is mostly empty, if not.)
-            lone = (bx > 0 and by > 0 and bx + bw < x1 - x0 and by + bh < y1 - y0
-                    and area >= MIN_LONE_BLOB_FILL * bw * bh)
+            lone = _lone_box(box, area, x1 - x0, y1 - y0)   # one blob clear of the window edge?
             if not lone:
                 # Something else above the threshold is in the window (bright skin, a rim, a
                 # highlight): keep only the blob nearest the prediction.
